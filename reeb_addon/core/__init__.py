@@ -1,0 +1,36 @@
+"""reeb_addon.core: the method of Mohamed & Ben Hamza (2012) in plain numpy/scipy.
+
+One module per concept of the paper:
+
+* :mod:`.field` - normalized mixture distance (Eqs. 4-13)
+* :mod:`.skeleton` - Reeb skeleton from level bands (Algorithm 1)
+* :mod:`.pruning` - removal of non-salient branches (Section 4)
+* :mod:`.features` - endpoint features (Section 4.3.1)
+* :mod:`.matching` - endpoint correspondence and dissimilarity (Algorithm 2, Eqs. 14-15)
+* :mod:`.index` - indexing by endpoint count and ranking (Section 4.1)
+* :mod:`.descriptor` - the pipeline of Algorithm 3 and the descriptor it leaves
+
+Nothing here imports bpy.
+"""
+
+from .descriptor import DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse, describe
+from .features import FEATURE_NAMES, endpoint_features
+from .field import MixtureField, minimal_enclosing_sphere, mixture_distance
+from .index import DescriptorTable, rank
+from .matching import (
+    METHODS,
+    dissimilarity,
+    dissimilarity_matrix,
+    endpoint_correspondence,
+    endpoint_dissimilarity,
+)
+from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
+from .skeleton import NODE_BAND, NODE_JOINT, NODE_ROOT, ReebSkeleton, reeb_skeleton
+
+__all__ = [
+    "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_RESOLUTION", "DescriptorTable", "FEATURE_NAMES", "METHODS",
+    "MixtureField", "NODE_BAND", "NODE_JOINT", "NODE_ROOT", "ReebSkeleton", "ShapeAnalysis",
+    "ShapeDescriptor", "analyse", "describe", "dissimilarity", "dissimilarity_matrix",
+    "endpoint_correspondence", "endpoint_dissimilarity", "endpoint_features", "minimal_enclosing_sphere",
+    "mixture_distance", "prune", "rank", "reeb_skeleton",
+]

@@ -1,0 +1,224 @@
+"""The whole pipeline of Algorithm 3, steps 1-8, and the descriptor it leaves.
+
+``analyse(vertices (m, 3), triangles (F, 3), ...)`` -> :class:`ShapeAnalysis`
+(field, raw and pruned skeleton, descriptor, per-stage timings).
+``describe(...)`` -> :class:`ShapeDescriptor`, what matching needs: the
+endpoint features (n, 3), a few counts, and the parameters used, with JSON
+(``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
+``from_bytes``) round trips. ``from_*`` treat their input as untrusted: they
+check it and raise ValueError, they never evaluate or unpickle.
+
+The field is computed over the vertices that triangles use, so a stray
+vertex (left over from modelling) cannot move the centroid or stretch the
+range; unused vertices still get a value, from the same formula, clipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dc_field, replace
+import math
+import struct
+import time
+
+import numpy as np
+
+from .features import endpoint_features
+from .field import MixtureField, mixture_distance, validate_vertices
+from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
+from .skeleton import ReebSkeleton, reeb_skeleton, validate_triangles
+
+__all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
+
+DEFAULT_RESOLUTION = 22
+_MAGIC = b"RGPD"
+_VERSION = 1
+_HEADER = struct.Struct("<4sBBHddIIII")
+_FLAG_PAPER, _FLAG_LAM_AUTO, _FLAG_REFINE = 1, 2, 4
+_MAX_ENDPOINTS = 1_000_000
+
+
+@dataclass(frozen=True)
+class ShapeDescriptor:
+    """What matching needs of one shape.
+
+    features : (n, 3) endpoint features (:func:`~.features.endpoint_features`).
+    n_nodes, n_edges, n_loops : of the pruned skeleton.
+    resolution, prune_threshold, lam, lam_auto, paper, refine_loops : the parameters used
+    (``lam`` is the value used, ``lam_auto`` whether it came from the data).
+    """
+
+    features: np.ndarray
+    n_nodes: int
+    n_edges: int
+    n_loops: int
+    resolution: int = DEFAULT_RESOLUTION
+    prune_threshold: float = DEFAULT_PRUNE_THRESHOLD
+    lam: float = float("nan")
+    lam_auto: bool = True
+    paper: bool = False
+    refine_loops: bool = True
+
+    @property
+    def n_endpoints(self) -> int:
+        return len(self.features)
+
+    @property
+    def parameters(self) -> tuple:
+        """The settings two descriptors must share to be compared."""
+        return (self.resolution, round(self.prune_threshold, 12),
+                "auto" if self.lam_auto else round(self.lam, 12), self.paper, self.refine_loops)
+
+    def to_dict(self) -> dict:
+        return {
+            "format": "reeb_addon.ShapeDescriptor",
+            "version": _VERSION,
+            "features": self.features.tolist(),
+            "n_nodes": self.n_nodes,
+            "n_edges": self.n_edges,
+            "n_loops": self.n_loops,
+            "resolution": self.resolution,
+            "prune_threshold": self.prune_threshold,
+            "lam": self.lam,
+            "lam_auto": self.lam_auto,
+            "paper": self.paper,
+            "refine_loops": self.refine_loops,
+        }
+
+    @classmethod
+    def from_dict(cls, data) -> "ShapeDescriptor":
+        if not isinstance(data, dict) or data.get("format") != "reeb_addon.ShapeDescriptor":
+            raise ValueError("not a reeb_addon shape descriptor")
+        if data.get("version") != _VERSION:
+            raise ValueError(f"unsupported descriptor version {data.get('version')!r}")
+        try:
+            feats = np.asarray(data["features"], dtype=np.float64).reshape(-1, 3)
+            out = cls(
+                features=feats,
+                n_nodes=_count(data["n_nodes"]),
+                n_edges=_count(data["n_edges"]),
+                n_loops=_count(data["n_loops"]),
+                resolution=_count(data["resolution"]),
+                prune_threshold=float(data["prune_threshold"]),
+                lam=float(data["lam"]),
+                lam_auto=bool(data["lam_auto"]),
+                paper=bool(data["paper"]),
+                refine_loops=bool(data["refine_loops"]),
+            )
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"malformed descriptor: {exc}") from None
+        return out._checked()
+
+    def to_bytes(self) -> bytes:
+        flags = (_FLAG_PAPER * self.paper) | (_FLAG_LAM_AUTO * self.lam_auto) | (_FLAG_REFINE * self.refine_loops)
+        head = _HEADER.pack(_MAGIC, _VERSION, flags, self.resolution, self.prune_threshold, self.lam,
+                            self.n_nodes, self.n_edges, self.n_loops, len(self.features))
+        return head + np.ascontiguousarray(self.features, dtype="<f8").tobytes()
+
+    @classmethod
+    def from_bytes(cls, blob) -> "ShapeDescriptor":
+        blob = bytes(blob)
+        if len(blob) < _HEADER.size:
+            raise ValueError("descriptor bytes are truncated")
+        magic, version, flags, res, thr, lam, nn, ne, nl, n = _HEADER.unpack_from(blob)
+        if magic != _MAGIC:
+            raise ValueError("not a reeb_addon shape descriptor")
+        if version != _VERSION:
+            raise ValueError(f"unsupported descriptor version {version}")
+        if n > _MAX_ENDPOINTS or len(blob) != _HEADER.size + 24 * n:
+            raise ValueError("descriptor bytes have the wrong length")
+        feats = np.frombuffer(blob, dtype="<f8", offset=_HEADER.size).reshape(n, 3).astype(np.float64)
+        return cls(features=feats, n_nodes=nn, n_edges=ne, n_loops=nl, resolution=res, prune_threshold=thr,
+                   lam=lam, lam_auto=bool(flags & _FLAG_LAM_AUTO), paper=bool(flags & _FLAG_PAPER),
+                   refine_loops=bool(flags & _FLAG_REFINE))._checked()
+
+    def _checked(self) -> "ShapeDescriptor":
+        if not np.isfinite(self.features).all():
+            raise ValueError("descriptor features must be finite")
+        if self.resolution < 1 or not math.isfinite(self.prune_threshold) or self.prune_threshold < 0:
+            raise ValueError("descriptor parameters are out of range")
+        return self
+
+    def __eq__(self, other):
+        return (isinstance(other, ShapeDescriptor) and self.to_bytes() == other.to_bytes())
+
+    def __hash__(self):
+        return hash(self.to_bytes())
+
+
+def _count(x) -> int:
+    if isinstance(x, bool) or int(x) != x or x < 0:
+        raise ValueError(f"expected a non-negative integer, got {x!r}")
+    return int(x)
+
+
+@dataclass
+class ShapeAnalysis:
+    """Everything :func:`analyse` computed: ``field``, ``raw_skeleton``, ``skeleton`` (pruned), ``descriptor``."""
+
+    field: MixtureField
+    raw_skeleton: ReebSkeleton
+    skeleton: ReebSkeleton
+    endpoint_nodes: np.ndarray
+    descriptor: ShapeDescriptor
+    timings: dict = dc_field(default_factory=dict)
+
+
+def analyse(
+    vertices,
+    triangles,
+    resolution: int = DEFAULT_RESOLUTION,
+    prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+    lam: float | None = None,
+    *,
+    paper: bool = False,
+    refine_loops: bool | None = None,
+) -> ShapeAnalysis:
+    """Field, skeleton, pruning and endpoint features of one mesh.
+
+    ``paper=True`` reproduces the paper: raw Euclidean term in the field and
+    R equal bands without loop refinement (unless ``refine_loops`` says otherwise).
+    Raises ValueError with the reason for unusable input.
+    """
+    if refine_loops is None:
+        refine_loops = not paper
+    t0 = time.perf_counter()
+    v = validate_vertices(vertices)
+    tri = validate_triangles(triangles, len(v))
+    used = np.zeros(len(v), bool)
+    used[tri.ravel()] = True
+    if used.all():
+        fld = mixture_distance(v, lam, paper=paper)
+    else:
+        if used.sum() < 4:
+            raise ValueError(f"triangles use only {int(used.sum())} distinct vertices; need at least 4")
+        fld = mixture_distance(v[used], lam, paper=paper)
+        fld = replace(fld, values=fld.evaluate(v))
+    t1 = time.perf_counter()
+    raw = reeb_skeleton(v, tri, fld, resolution, refine_loops=refine_loops)
+    t2 = time.perf_counter()
+    pruned = prune(raw, prune_threshold)
+    t3 = time.perf_counter()
+    feats, ends = endpoint_features(pruned, return_nodes=True)
+    t4 = time.perf_counter()
+    desc = ShapeDescriptor(
+        features=feats,
+        n_nodes=pruned.n_nodes,
+        n_edges=len(pruned.edges),
+        n_loops=pruned.n_loops,
+        resolution=int(resolution),
+        prune_threshold=float(prune_threshold),
+        lam=fld.lam,
+        lam_auto=lam is None,
+        paper=bool(paper),
+        refine_loops=bool(refine_loops),
+    )
+    timings = {"field": t1 - t0, "skeleton": t2 - t1, "pruning": t3 - t2, "features": t4 - t3, "total": t4 - t0}
+    return ShapeAnalysis(fld, raw, pruned, ends, desc, timings)
+
+
+def describe(vertices, triangles, resolution: int = DEFAULT_RESOLUTION,
+             prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
+             *, paper: bool = False, refine_loops: bool | None = None) -> ShapeDescriptor:
+    """The :class:`ShapeDescriptor` of one mesh (see :func:`analyse`)."""
+    return analyse(vertices, triangles, resolution, prune_threshold, lam,
+                   paper=paper, refine_loops=refine_loops).descriptor

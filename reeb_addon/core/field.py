@@ -1,0 +1,259 @@
+"""Normalized mixture distance on mesh vertices (Mohamed & Ben Hamza 2012, Eqs. 4-13).
+
+``mixture_distance(vertices)`` takes ``vertices`` (m, 3) and returns a
+:class:`MixtureField` holding the normalized field (m,) in [0, 1], the
+centroid ``c`` (3,), the mixture weight ``lam`` and the affine matrix ``A``
+(3, 3).
+
+* ``c`` is the exact centre of the minimal enclosing sphere of the vertices
+  (Section 3: "the centroid c ... is the center of the minimal enclosing
+  sphere"), see :func:`minimal_enclosing_sphere`.
+* ``A = m (Vcᵀ Vc)⁻¹`` (Eq. 7). The paper calls ``A`` "the covariance
+  matrix"; it is the *inverse* of the second-moment matrix about ``c``, which
+  is what makes ``‖p - c‖²_A`` a Mahalanobis distance.
+* ``d = λ e + (1 - λ) a`` (Eq. 8) with ``e`` the squared Euclidean and ``a``
+  the squared affine distance to ``c``, normalized by Eq. 13.
+
+Where this departs from the paper, and why
+------------------------------------------
+Scale. Eq. 13 is claimed to make the field scale invariant, but ``e`` grows
+as s² under scaling by s while ``a`` does not change, so for a fixed λ the
+*mix* changes with scale, and the λ of Section 5,
+``max_i e_i / (e_i + a_i)``, tends to 1 for large objects and to 0 for small
+ones. The default (``paper=False``) therefore measures ``e`` in units of the
+mean squared radius: ``e = 3 ‖p - c‖² / mean_i ‖p_i - c‖²``. Both terms then
+have mean exactly 3 over the vertices (``mean a = trace(A Vcᵀ Vc) / m = 3``),
+so λ keeps its meaning as the weight of the Euclidean term, and the field,
+λ and everything built on it are invariant to rotation, translation and
+uniform scale. ``paper=True`` uses the raw squared distance, as printed.
+
+Degenerate input. For planar or collinear vertex sets ``Vcᵀ Vc`` is singular
+and the paper's ``A`` does not exist. We use the Moore-Penrose
+pseudo-inverse with a relative cut-off, i.e. the Mahalanobis distance within
+the affine hull of the vertices (the only directions the data spans), which
+is the limit of the 3-D definition as the shape is flattened. A field whose
+range is below round-off (a perfect sphere, where ``e`` and ``a`` are both
+constant) is reported as the constant 0 instead of amplified rounding noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import itertools
+
+import numpy as np
+
+__all__ = ["MixtureField", "mixture_distance", "minimal_enclosing_sphere", "validate_vertices"]
+
+# Relative field range below which the field is treated as constant.
+_FLAT_FIELD = 1e-9
+# Singular values below this fraction of the largest count as zero in A's pseudo-inverse.
+_RANK_TOL = 1e-9
+# Rounds of the outer loop of the enclosing-sphere solver (it needs 1-4 in practice).
+_MAX_ROUNDS = 64
+
+
+@dataclass(frozen=True)
+class MixtureField:
+    """Result of :func:`mixture_distance`.
+
+    values : (m,) float64 in [0, 1], the normalized mixture distance (Eq. 13).
+    centroid : (3,) centre of the minimal enclosing sphere, in input units.
+    radius : radius of that sphere, in input units.
+    lam : the mixture weight λ of the Euclidean term (Eq. 8).
+    affine : (3, 3) the matrix ``A`` of Eq. 7, in input units.
+    euclidean_scale : the factor applied to ‖p - c‖² (1 in paper mode).
+    rank : rank of ``Vcᵀ Vc`` (3 for a solid shape, 2 planar, 1 collinear).
+    """
+
+    values: np.ndarray
+    centroid: np.ndarray
+    radius: float
+    lam: float
+    affine: np.ndarray
+    euclidean_scale: float
+    rank: int
+    raw_min: float
+    raw_max: float
+
+    def evaluate(self, points: np.ndarray) -> np.ndarray:
+        """The same normalized field at other points (k, 3) -> (k,), clipped to [0, 1]."""
+        p = np.asarray(points, dtype=np.float64) - self.centroid
+        raw = _mix(p, self.affine, self.lam, self.euclidean_scale)
+        span = self.raw_max - self.raw_min
+        if span <= 0.0:
+            return np.zeros(len(p))
+        return np.clip((raw - self.raw_min) / span, 0.0, 1.0)
+
+
+def validate_vertices(vertices) -> np.ndarray:
+    """Return ``vertices`` as a C-contiguous (m, 3) float64 array or raise ValueError."""
+    v = np.asarray(vertices)
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise ValueError(f"vertices must have shape (m, 3), got {v.shape}")
+    if v.dtype.kind not in "fiu":
+        raise ValueError(f"vertices must be numeric, got dtype {v.dtype}")
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    if len(v) < 4:
+        raise ValueError(f"need at least 4 vertices, got {len(v)}")
+    if not np.isfinite(v).all():
+        bad = int((~np.isfinite(v).all(axis=1)).sum())
+        raise ValueError(f"{bad} vertices have NaN or infinite coordinates")
+    return v
+
+
+def mixture_distance(vertices, lam: float | None = None, *, paper: bool = False) -> MixtureField:
+    """Normalized mixture distance of Eqs. 8 and 13 on ``vertices`` (m, 3).
+
+    ``lam`` is the weight of the Euclidean term in [0, 1]; ``None`` picks it
+    from the data as in Section 5: ``λ = max_i e_i / (e_i + a_i)``.
+    ``paper=True`` reproduces the printed formulas (scale-dependent λ and
+    field, see the module docstring).
+
+    Raises ValueError for fewer than 4 vertices, non-finite coordinates, or
+    vertices that all coincide.
+    """
+    v = validate_vertices(vertices)
+    if lam is not None and not (0.0 <= float(lam) <= 1.0):
+        raise ValueError(f"lam must lie in [0, 1], got {lam}")
+
+    # Work in a unit box: the same arithmetic at 1e-8 and 1e8 scale.
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    extent = float((hi - lo).max())
+    if not extent > 0.0:
+        raise ValueError("all vertices coincide: the mixture distance is undefined")
+    offset = (lo + hi) * 0.5
+    unit = (v - offset) / extent
+
+    centre, radius = minimal_enclosing_sphere(unit)
+    pc = unit - centre
+    m = len(pc)
+    second_moment = pc.T @ pc
+    affine, rank = _affine_matrix(second_moment, m)
+    e_unit = np.einsum("ij,ij->i", pc, pc)
+    mean_e = float(e_unit.mean())
+    if paper:
+        # Raw squared distance in input units (e scales with extent²).
+        scale = extent * extent
+    else:
+        scale = 3.0 / mean_e
+    e = e_unit * scale
+    a = np.einsum("ij,jk,ik->i", pc, affine, pc)
+    if lam is None:
+        lam = _data_lambda(e, a)
+    lam = float(lam)
+    raw = lam * e + (1.0 - lam) * a
+    dmin, dmax = float(raw.min()), float(raw.max())
+    span = dmax - dmin
+    if span <= _FLAT_FIELD * max(abs(dmax), abs(dmin), np.finfo(float).tiny):
+        values = np.zeros(m)
+        dmax = dmin
+    else:
+        values = (raw - dmin) / span
+
+    # Report c, r, A in the caller's units.
+    affine_in = affine / (extent * extent)
+    scale_in = scale / (extent * extent)
+    return MixtureField(
+        values=values,
+        centroid=centre * extent + offset,
+        radius=radius * extent,
+        lam=lam,
+        affine=affine_in,
+        euclidean_scale=scale_in,
+        rank=rank,
+        raw_min=dmin,
+        raw_max=dmax,
+    )
+
+
+def _mix(pc: np.ndarray, affine: np.ndarray, lam: float, scale: float) -> np.ndarray:
+    e = np.einsum("ij,ij->i", pc, pc) * scale
+    a = np.einsum("ij,jk,ik->i", pc, affine, pc)
+    return lam * e + (1.0 - lam) * a
+
+
+def _affine_matrix(second_moment: np.ndarray, m: int) -> tuple[np.ndarray, int]:
+    """A = m (Vcᵀ Vc)⁻¹, or its pseudo-inverse form when Vcᵀ Vc is singular."""
+    w, q = np.linalg.eigh(second_moment)
+    keep = w > _RANK_TOL * w.max()
+    inv = np.where(keep, 1.0 / np.where(keep, w, 1.0), 0.0)
+    return m * (q * inv) @ q.T, int(keep.sum())
+
+
+def _data_lambda(e: np.ndarray, a: np.ndarray) -> float:
+    """Section 5: λ = max_i e_i / (e_i + a_i), over vertices away from c."""
+    total = e + a
+    ok = total > 1e-12 * total.max()
+    return float(np.max(e[ok] / total[ok]))
+
+
+# --- Minimal enclosing sphere ------------------------------------------------------------
+
+
+def minimal_enclosing_sphere(points, *, tol: float = 1e-12) -> tuple[np.ndarray, float]:
+    """Exact minimal enclosing sphere of ``points`` (m, 3) -> (centre (3,), radius).
+
+    Welzl-type with a vectorised outer loop: solve exactly (Welzl's recursion
+    on a small support set) for a set S of extreme points, find the points
+    farthest outside that sphere in one numpy pass over all points, add them
+    to S and repeat. The radius grows strictly at each round, so it ends, and
+    it ends only when every point lies inside (up to ``tol`` relative to the
+    radius): the result is the minimal sphere of all points, not a bound.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    if len(p) == 0:
+        raise ValueError("minimal enclosing sphere of no points")
+    # Seed with the extremes along 13 directions (axes, face and body diagonals).
+    dirs = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)], dtype=np.float64)
+    proj = p @ dirs.T
+    seed = np.unique(np.concatenate([proj.argmin(axis=0), proj.argmax(axis=0)]))
+    support = p[seed]
+    rng = np.random.default_rng(0)
+    for _ in range(_MAX_ROUNDS):
+        centre, r2 = _welzl(support[rng.permutation(len(support))])
+        d2 = np.einsum("ij,ij->i", p - centre, p - centre)
+        limit = r2 * (1.0 + tol) + tol * tol
+        outside = np.flatnonzero(d2 > limit)
+        if len(outside) == 0:
+            return centre, float(np.sqrt(r2))
+        worst = outside[np.argsort(d2[outside])[-8:]]
+        support = np.concatenate([support, p[worst]])
+    # Only reachable when round-off defeats the exact solver: stay enclosing.
+    return centre, float(np.sqrt(d2.max()))
+
+
+def _welzl(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Welzl's algorithm (iterative move-to-front form) on a small point set."""
+    pts = [row for row in points]
+
+    def sphere_of(boundary):
+        return _circumsphere(np.array(boundary)) if boundary else (pts[0].copy(), 0.0)
+
+    def mini(n, boundary):
+        centre, r2 = sphere_of(boundary)
+        if len(boundary) == 4:
+            return centre, r2
+        for i in range(n):
+            q = pts[i]
+            if np.dot(q - centre, q - centre) > r2 * (1.0 + 1e-12) + 1e-24:
+                centre, r2 = mini(i, boundary + [q])
+        return centre, r2
+
+    return mini(len(pts), [])
+
+
+def _circumsphere(b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Smallest sphere with all of the 1-4 points ``b`` on its surface."""
+    if len(b) == 1:
+        return b[0].copy(), 0.0
+    p0 = b[0]
+    d = b[1:] - p0
+    gram = d @ d.T
+    rhs = 0.5 * np.einsum("ij,ij->i", d, d)
+    # Affinely dependent boundary points (collinear/coplanar): least squares
+    # gives the centre within their affine hull.
+    coef, *_ = np.linalg.lstsq(gram, rhs, rcond=None)
+    centre = p0 + coef @ d
+    r2 = float(np.max(np.einsum("ij,ij->i", b - centre, b - centre)))
+    return centre, r2

@@ -1,0 +1,123 @@
+"""Indexing by endpoint count and ranking (Section 4.1).
+
+A :class:`DescriptorTable` packs N descriptors into flat arrays
+(``counts`` (N,), ``features`` (Σ n_i, 3)) grouped by endpoint count, so one
+query is scored against a whole group at once with the batch forms of
+:mod:`.matching`.
+
+``rank(query, library, method, top_k, index_tolerance)`` -> ``[(position,
+dissimilarity), ...]``: the paper first narrows the search to shapes whose
+endpoint count is within ``index_tolerance`` of the query's (Section 4.1: "an
+error rate of 2 or 3 nodes"), then ranks them by D. When fewer than
+``top_k`` shapes pass, the rest follow, ranked by D too, so a query always
+gets ``min(top_k, N)`` answers; candidates that passed the index always come
+before those that did not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .matching import METHODS, optimal_dissimilarities, paper_dissimilarities
+
+__all__ = ["DescriptorTable", "rank"]
+
+
+class DescriptorTable:
+    """Feature arrays of N descriptors, grouped by endpoint count.
+
+    counts : (N,) endpoint count of each entry (in the order given).
+    groups : {n: (positions (G,), stack (G, n, 3))}.
+    """
+
+    def __init__(self, feature_arrays, parameters=None):
+        feats = [np.asarray(getattr(f, "features", f), dtype=np.float64).reshape(-1, 3) for f in feature_arrays]
+        self.counts = np.array([len(f) for f in feats], dtype=np.int64)
+        self.parameters = parameters
+        self.groups = {}
+        for n in np.unique(self.counts):
+            pos = np.flatnonzero(self.counts == n)
+            stack = np.stack([feats[i] for i in pos]) if n else np.zeros((len(pos), 0, 3))
+            self.groups[int(n)] = (pos, stack)
+
+    @classmethod
+    def from_descriptors(cls, descriptors) -> "DescriptorTable":
+        descriptors = list(descriptors)
+        params = {d.parameters for d in descriptors}
+        if len(params) > 1:
+            raise ValueError(f"library descriptors were made with different parameters: {sorted(map(str, params))}")
+        return cls([d.features for d in descriptors], params.pop() if params else None)
+
+    @classmethod
+    def from_packed(cls, counts, features, parameters=None) -> "DescriptorTable":
+        """From ``counts`` (N,) and the rows of all entries stacked, ``features`` (Σ counts, 3)."""
+        counts = np.asarray(counts, dtype=np.int64)
+        features = np.asarray(features, dtype=np.float64).reshape(-1, 3)
+        if (counts < 0).any() or counts.sum() != len(features):
+            raise ValueError("packed descriptor counts do not match the feature rows")
+        self = cls.__new__(cls)
+        self.counts, self.parameters, self.groups = counts, parameters, {}
+        starts = np.cumsum(counts) - counts
+        for n in np.unique(counts):
+            pos = np.flatnonzero(counts == n)
+            rows = starts[pos][:, None] + np.arange(n)[None, :]
+            self.groups[int(n)] = (pos, features[rows])
+        return self
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+    def dissimilarities(self, query, method: str = "paper", counts=None) -> np.ndarray:
+        """D(query, entry) for every entry -> (N,); with ``counts`` only groups of those sizes (others inf)."""
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+        q = np.asarray(getattr(query, "features", query), dtype=np.float64).reshape(-1, 3)
+        batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
+        out = np.full(len(self.counts), np.inf)
+        for n, (pos, stack) in self.groups.items():
+            if counts is None or n in counts:
+                out[pos] = batch(q, stack)
+        return out
+
+
+def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance: int | None = 2):
+    """Rank ``library`` (descriptors, feature arrays or a DescriptorTable) against ``query``.
+
+    Returns up to ``top_k`` ``(position, dissimilarity)`` pairs, best first.
+    ``index_tolerance=None`` skips the indexing step (a linear scan).
+    """
+    if isinstance(library, DescriptorTable):
+        table = library
+    else:
+        library = list(library)
+        is_desc = len(library) > 0 and all(hasattr(x, "parameters") for x in library)
+        table = DescriptorTable.from_descriptors(library) if is_desc else DescriptorTable(library)
+    qparams = getattr(query, "parameters", None)
+    if qparams is not None and table.parameters is not None and qparams != table.parameters:
+        raise ValueError(f"query parameters {qparams} differ from the library's {table.parameters}")
+    top_k = int(top_k)
+    if top_k < 1 or len(table) == 0:
+        return []
+    nq = len(np.asarray(getattr(query, "features", query)).reshape(-1, 3))
+    if index_tolerance is None:
+        d = table.dissimilarities(query, method)
+        return _top(np.arange(len(table)), d, top_k)
+    near = {n for n in table.groups if abs(n - nq) <= index_tolerance}
+    d = table.dissimilarities(query, method, counts=near)
+    passed = np.flatnonzero(np.isin(table.counts, list(near)))
+    result = _top(passed, d[passed], top_k)
+    if len(result) < top_k:
+        rest = np.flatnonzero(~np.isin(table.counts, list(near)))
+        d_rest = table.dissimilarities(query, method, counts=set(table.groups) - near)
+        result += _top(rest, d_rest[rest], top_k - len(result))
+    return result
+
+
+def _top(positions: np.ndarray, d: np.ndarray, k: int):
+    if len(positions) == 0:
+        return []
+    k = min(k, len(positions))
+    part = np.argpartition(d, k - 1)[:k] if k < len(d) else np.arange(len(d))
+    # Ties broken by position, so the order is reproducible.
+    order = part[np.lexsort((positions[part], d[part]))]
+    return [(int(positions[i]), float(d[i])) for i in order]

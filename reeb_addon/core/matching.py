@@ -1,0 +1,178 @@
+"""Endpoint correspondence and Reeb graph path dissimilarity (Algorithm 2, Eqs. 14-15).
+
+Every function takes endpoint feature arrays (n, 3) as made by
+:func:`~.features.endpoint_features` (or descriptors holding them).
+
+``endpoint_dissimilarity(fa (n1, 3), fb (n2, 3))`` -> (n1, n2): Φ of Eq. 14,
+the Euclidean distance between feature vectors.
+
+``dissimilarity(a, b, method)``:
+
+* ``"paper"``: Algorithm 2 then Eq. 15. Algorithm 2 walks the endpoints of
+  ``a`` in order (the canonical order of ``endpoint_features``) and gives each
+  the closest endpoint of ``b`` still free, until one side runs out. Eq. 15
+  as printed sums Φ over *all* pairs (i, j), which ignores the
+  correspondence just computed and gives D(G, G) > 0; we read it as the sum
+  over corresponding pairs, the only reading under which Algorithm 2 matters
+  and D(G, G) = 0. Like the algorithm, it is not symmetric, and endpoints
+  left without a partner cost nothing, so it favours graphs with few
+  endpoints; the indexing of Section 4.1 (similar endpoint counts first)
+  is what keeps that in check.
+* ``"optimal"``: the minimum-cost one-to-one correspondence
+  (``scipy.optimize.linear_sum_assignment``) where an endpoint left without a
+  partner costs its distance to the zero feature vector, ‖f_i‖. Since
+  Φ(i, j) <= ‖f_i‖ + ‖f_j‖ it always pairs min(n1, n2) endpoints; it is
+  symmetric, zero exactly for equal feature sets, and obeys the triangle
+  inequality (a partial-matching distance with a common null point).
+
+Batch forms (:func:`paper_dissimilarities`, :func:`optimal_dissimilarities`)
+take one query and a stack of library feature arrays with the *same*
+endpoint count (G, n2, 3) and return (G,), vectorised over G.
+"""
+
+from __future__ import annotations
+
+from itertools import permutations
+import math
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+__all__ = [
+    "METHODS",
+    "endpoint_dissimilarity",
+    "endpoint_correspondence",
+    "dissimilarity",
+    "dissimilarity_matrix",
+    "paper_dissimilarities",
+    "optimal_dissimilarities",
+]
+
+METHODS = ("paper", "optimal")
+
+# Up to this many injections, the optimal batch form enumerates them all.
+_ENUMERATE_MAX = 720
+# Elements of the (chunk, injections, n) array the enumeration builds at once.
+_ENUMERATE_CHUNK = 1 << 22
+
+
+def _features(x) -> np.ndarray:
+    f = getattr(x, "features", x)
+    f = np.asarray(f, dtype=np.float64)
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise ValueError(f"endpoint features must have shape (n, 3), got {f.shape}")
+    return f
+
+
+def _check_method(method: str) -> None:
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+
+
+def endpoint_dissimilarity(fa, fb) -> np.ndarray:
+    """Φ of Eq. 14 for every pair: (n1, 3), (n2, 3) -> (n1, n2)."""
+    fa, fb = _features(fa), _features(fb)
+    return np.linalg.norm(fa[:, None, :] - fb[None, :, :], axis=2)
+
+
+def endpoint_correspondence(a, b, method: str = "paper") -> np.ndarray:
+    """Corresponding endpoint pairs (p, 2) as row indices into a's and b's features."""
+    _check_method(method)
+    phi = endpoint_dissimilarity(a, b)
+    n1, n2 = phi.shape
+    if n1 == 0 or n2 == 0:
+        return np.zeros((0, 2), np.int64)
+    if method == "optimal":
+        rows, cols = linear_sum_assignment(phi - _norms(a)[:, None] - _norms(b)[None, :])
+        return np.stack([rows, cols], 1).astype(np.int64)
+    free = np.ones(n2, bool)
+    pairs = []
+    for i in range(min(n1, n2)):
+        j = int(np.argmin(np.where(free, phi[i], np.inf)))
+        pairs.append((i, j))
+        free[j] = False
+    return np.array(pairs, np.int64)
+
+
+def _norms(x) -> np.ndarray:
+    return np.linalg.norm(_features(x), axis=1)
+
+
+def dissimilarity(a, b, method: str = "paper") -> float:
+    """D(G, G') between two descriptors or feature arrays; see the module docstring."""
+    _check_method(method)
+    fa, fb = _features(a), _features(b)
+    if method == "paper":
+        return float(paper_dissimilarities(fa, fb[None])[0])
+    phi = endpoint_dissimilarity(fa, fb)
+    total = float(_norms(fa).sum() + _norms(fb).sum())
+    if phi.size == 0:
+        return total
+    pairs = endpoint_correspondence(fa, fb, "optimal")
+    r, c = pairs[:, 0], pairs[:, 1]
+    return float(total + (phi[r, c] - _norms(fa)[r] - _norms(fb)[c]).sum())
+
+
+def paper_dissimilarities(query, stack) -> np.ndarray:
+    """Algorithm 2 + Eq. 15 of one query (n1, 3) against (G, n2, 3) -> (G,)."""
+    q = _features(query)
+    s = np.asarray(stack, dtype=np.float64)
+    g, n2 = s.shape[0], s.shape[1]
+    total = np.zeros(g)
+    if len(q) == 0 or n2 == 0 or g == 0:
+        return total
+    phi = np.linalg.norm(q[None, :, None, :] - s[:, None, :, :], axis=3)  # (G, n1, n2)
+    taken = np.zeros((g, n2), bool)
+    rows = np.arange(g)
+    for i in range(min(len(q), n2)):
+        cost = np.where(taken, np.inf, phi[:, i, :])
+        j = cost.argmin(axis=1)
+        total += cost[rows, j]
+        taken[rows, j] = True
+    return total
+
+
+def optimal_dissimilarities(query, stack) -> np.ndarray:
+    """The "optimal" D of one query (n1, 3) against (G, n2, 3) -> (G,)."""
+    q = _features(query)
+    s = np.asarray(stack, dtype=np.float64)
+    g, n2 = s.shape[0], s.shape[1]
+    qn = np.linalg.norm(q, axis=1)
+    sn = np.linalg.norm(s, axis=2) if n2 else np.zeros((g, 0))
+    base = qn.sum() + sn.sum(axis=1)
+    n1 = len(q)
+    if n1 == 0 or n2 == 0 or g == 0:
+        return base
+    gain = np.linalg.norm(q[None, :, None, :] - s[:, None, :, :], axis=3) - qn[None, :, None] - sn[:, None, :]
+    small, large = min(n1, n2), max(n1, n2)
+    if math.perm(large, small) <= _ENUMERATE_MAX:
+        # Every injection of the smaller side into the larger, a chunk of G at a time.
+        perms = np.array(list(permutations(range(large), small)))      # (P, small)
+        fixed = np.arange(small)[None, :]
+        rows, cols = (fixed, perms) if n1 <= n2 else (perms, fixed)
+        out = np.empty(g)
+        step = max(1, _ENUMERATE_CHUNK // (len(perms) * small))
+        for lo in range(0, g, step):
+            picked = gain[lo:lo + step][:, rows, cols]                     # (chunk, P, small)
+            out[lo:lo + step] = base[lo:lo + step] + picked.sum(axis=2).min(axis=1)
+        return out
+    out = np.empty(g)
+    for k in range(g):
+        r, c = linear_sum_assignment(gain[k])
+        out[k] = base[k] + gain[k][r, c].sum()
+    return out
+
+
+def dissimilarity_matrix(descriptors, method: str = "paper") -> np.ndarray:
+    """(N, N) matrix of D(descriptors[i], descriptors[j])."""
+    _check_method(method)
+    feats = [_features(d) for d in descriptors]
+    n = len(feats)
+    out = np.zeros((n, n))
+    batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
+    counts = np.array([len(f) for f in feats])
+    for i, f in enumerate(feats):
+        for c in np.unique(counts):
+            idx = np.flatnonzero(counts == c)
+            out[i, idx] = batch(f, np.stack([feats[j] for j in idx]) if c else np.zeros((len(idx), 0, 3)))
+    return out

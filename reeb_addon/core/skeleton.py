@@ -1,0 +1,528 @@
+"""Reeb skeleton of a triangle mesh under a scalar field (Algorithm 1 of the paper).
+
+``reeb_skeleton(vertices (m, 3), triangles (F, 3), field, resolution=22)``
+returns a :class:`ReebSkeleton`: one node per connected component of each
+level band ``f⁻¹[L_k, L_{k+1})`` (at the mean of its points), edges between
+components of adjacent bands that share a level curve, and a root node at the
+centroid ``c`` joined to the first band, as in Algorithm 1.
+
+How the bands are cut, exactly
+------------------------------
+The field is linear on each triangle, so a band is a region of the surface,
+not a set of vertices. Restricting the mesh to the vertices of a band (the
+naive reading of Algorithm 1) drops every part of a band that no vertex falls
+in: on a coarse mesh, an edge whose ends lie two or more bands apart crosses
+the bands in between, and those crossings hold the band together. Here every
+such edge gets one *piece* per band it passes through, and inside a triangle
+the pieces of its three edges that share a band are joined (a triangle meets
+a band in one convex polygon). With pieces, the band components are those of
+the piecewise-linear surface, whatever the mesh resolution. On a fine mesh no
+edge spans two bands and the cost is that of one ``connected_components``
+over the same-band mesh edges.
+
+Adjacent components are joined through *level curves*: the crossings of a cut
+level, chained through the triangles that cross it. Two components can share
+several level curves (a loop that crosses one level twice); collapsing them to
+one edge would drop that loop, so each such curve becomes a joint node at its
+centroid.
+
+Loops that a band hides
+-----------------------
+On a closed surface the graph of band components is a tree plus one cycle per
+handle, *unless* a whole handle fits inside one band (its component then has
+genus > 0). Per band, that hidden genus is ``(2 n_k - B_k - χ_k) / 2`` with
+``n_k`` components, ``B_k`` level curves on its boundary and Euler
+characteristic ``χ_k`` (the lower-star sum of PL Morse theory). When a closed
+part of the mesh has fewer skeleton loops than handles (genus from
+``V - E + F``), the bands that hide genus get extra cuts, between consecutive
+saddle values of the field in them (a handle shows once a cut separates its
+two saddles), and the skeleton is rebuilt, until the loops are all there (at
+most ``max_refinements`` rounds).
+``refine_loops=False`` keeps the paper's R equal bands.
+
+Mesh parts and the root
+-----------------------
+Loose parts, open boundaries, non-manifold edges and degenerate triangles need
+no special case: components are taken over whatever the triangles connect.
+The root is joined to one node per loose part, the part's component in its
+lowest band (largest area on ties), so the skeleton is connected and its cycle
+rank counts handles, not parts. Vertices used by no triangle belong to no
+node (``vertex_node == -1``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dc_field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .field import MixtureField, minimal_enclosing_sphere, validate_vertices
+
+__all__ = ["ReebSkeleton", "reeb_skeleton", "validate_triangles", "NODE_BAND", "NODE_JOINT", "NODE_ROOT"]
+
+NODE_BAND = 0   # a connected component of a level band
+NODE_JOINT = 1  # a level curve shared with another curve between the same two components
+NODE_ROOT = 2   # the centroid c
+
+# Most cut levels one refinement adds inside one band.
+_MAX_CUTS_PER_BAND = 16
+
+
+@dataclass
+class ReebSkeleton:
+    """A skeletal Reeb graph.
+
+    positions : (k, 3) node positions, in the mesh's units.
+    edges : (e, 2) int64 node pairs, each with ``edges[:, 0] < edges[:, 1]``.
+    band : (k,) int64 band index of each node (``-1`` for the root).
+    area : (k,) surface area carried by each node (sums to the mesh area).
+    kind : (k,) int8, ``NODE_BAND`` / ``NODE_JOINT`` / ``NODE_ROOT``.
+    root : index of the root node.
+    vertex_node : (m,) int64 node of each vertex, ``-1`` for unreferenced vertices.
+    levels : (b + 1,) band boundaries in field units, ``levels[0] = 0``, ``levels[-1] = 1``.
+    resolution : the requested number of equal bands R.
+    """
+
+    positions: np.ndarray
+    edges: np.ndarray
+    band: np.ndarray
+    area: np.ndarray
+    kind: np.ndarray
+    root: int
+    vertex_node: np.ndarray
+    levels: np.ndarray
+    resolution: int
+    refinements: int = 0
+    meta: dict = dc_field(default_factory=dict)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.positions)
+
+    @property
+    def degree(self) -> np.ndarray:
+        return np.bincount(self.edges.ravel(), minlength=self.n_nodes)
+
+    @property
+    def endpoints(self) -> np.ndarray:
+        """Nodes joined by exactly one edge, the root excepted (Section 4), ascending."""
+        deg = self.degree
+        ends = np.flatnonzero(deg == 1)
+        return ends[ends != self.root]
+
+    @property
+    def junctions(self) -> np.ndarray:
+        return np.flatnonzero(self.degree >= 3)
+
+    @property
+    def n_components(self) -> int:
+        return connected_components(self.adjacency(), directed=False)[0]
+
+    @property
+    def n_loops(self) -> int:
+        """Cycle rank: edges - nodes + connected components."""
+        return len(self.edges) - self.n_nodes + self.n_components
+
+    def adjacency(self, weighted: bool = False) -> sp.csr_matrix:
+        """Symmetric (k, k) adjacency; with ``weighted`` the Euclidean edge lengths."""
+        k = self.n_nodes
+        if weighted:
+            w = np.linalg.norm(self.positions[self.edges[:, 0]] - self.positions[self.edges[:, 1]], axis=1)
+            # A zero weight would read as "no edge" in a sparse matrix.
+            w = np.maximum(w, np.finfo(float).tiny)
+        else:
+            w = np.ones(len(self.edges))
+        a = sp.coo_matrix((w, (self.edges[:, 0], self.edges[:, 1])), shape=(k, k)).tocsr()
+        return (a + a.T).tocsr()
+
+
+def validate_triangles(triangles, n_vertices: int) -> np.ndarray:
+    """Return ``triangles`` as an (F, 3) int array indexing ``n_vertices`` vertices, or raise ValueError."""
+    t = np.asarray(triangles)
+    if t.size == 0:
+        raise ValueError("the mesh has no triangles")
+    if t.ndim != 2 or t.shape[1] != 3:
+        raise ValueError(f"triangles must have shape (F, 3), got {t.shape}")
+    if t.dtype.kind not in "iu":
+        if t.dtype.kind == "f" and np.isfinite(t).all() and (t == np.round(t)).all():
+            t = t.astype(np.int64)
+        else:
+            raise ValueError(f"triangles must hold integer vertex indices, got dtype {t.dtype}")
+    lo, hi = int(t.min()), int(t.max())
+    if lo < 0 or hi >= n_vertices:
+        raise ValueError(
+            f"triangles index vertices {lo}..{hi} but the mesh has {n_vertices} vertices (valid: 0..{n_vertices - 1})"
+        )
+    dtype = np.int32 if n_vertices < 2**31 - 1 else np.int64
+    return np.ascontiguousarray(t, dtype=dtype)
+
+
+def reeb_skeleton(
+    vertices,
+    triangles,
+    field,
+    resolution: int = 22,
+    *,
+    centroid=None,
+    refine_loops: bool = True,
+    max_refinements: int = 6,
+) -> ReebSkeleton:
+    """Skeletal Reeb graph of Algorithm 1 (see the module docstring).
+
+    vertices : (m, 3); triangles : (F, 3) vertex indices;
+    field : a :class:`MixtureField` or (m,) values in [0, 1];
+    centroid : root position (3,); defaults to the field's centroid, or the
+    centre of the minimal enclosing sphere when ``field`` is a plain array.
+    """
+    v = validate_vertices(vertices)
+    tri = validate_triangles(triangles, len(v))
+    if isinstance(field, MixtureField):
+        values = field.values
+        if centroid is None:
+            centroid = field.centroid
+    else:
+        values = field
+    f = np.asarray(values, dtype=np.float64)
+    if f.shape != (len(v),):
+        raise ValueError(f"field must have one value per vertex ({len(v)}), got shape {f.shape}")
+    if not np.isfinite(f).all():
+        raise ValueError("field holds NaN or infinite values")
+    f = np.clip(f, 0.0, 1.0)
+    resolution = int(resolution)
+    if resolution < 1:
+        raise ValueError(f"resolution must be at least 1, got {resolution}")
+    if centroid is None:
+        centroid = minimal_enclosing_sphere(v)[0]
+    centroid = np.asarray(centroid, dtype=np.float64).reshape(3)
+
+    mesh = _MeshArrays(v, tri, f)
+    levels = np.linspace(0.0, 1.0, resolution + 1)
+    rounds = 0
+    while True:
+        graph = _band_graph(mesh, levels)
+        if not refine_loops or rounds >= max_refinements:
+            break
+        cuts = _cuts_for_hidden_loops(mesh, graph, levels)
+        if len(cuts) == 0:
+            break
+        levels = np.unique(np.concatenate([levels, cuts]))
+        rounds += 1
+    return _assemble(mesh, graph, levels, centroid, resolution, rounds)
+
+
+# --- internals -----------------------------------------------------------------------------
+
+
+class _MeshArrays:
+    """Arrays shared by every slicing of one mesh (computed once)."""
+
+    def __init__(self, v: np.ndarray, tri: np.ndarray, f: np.ndarray):
+        self.v, self.tri, self.f = v, tri, f
+        self.m = len(v)
+        # Directed half-edges of every triangle: interior edges appear twice.
+        self.hu = tri.ravel()
+        self.hv = tri[:, [1, 2, 0]].ravel()
+        d1 = v[tri[:, 1]] - v[tri[:, 0]]
+        d2 = v[tri[:, 2]] - v[tri[:, 0]]
+        self.tri_area = 0.5 * np.linalg.norm(np.cross(d1, d2), axis=1)
+        self.referenced = np.bincount(self.hu, minlength=self.m) > 0
+        self._genus_cache = None
+
+
+@dataclass
+class _BandGraph:
+    band: np.ndarray          # (m,) band of each vertex
+    n_bands: int
+    labels: np.ndarray        # (m + pieces,) component of each vertex / piece, -1 if unused
+    n_comp: int
+    comp_band: np.ndarray     # (n_comp,)
+    piece_pos: np.ndarray     # (pieces, 3)
+    piece_band: np.ndarray    # (pieces,)
+    curve_lower: np.ndarray   # (curves,) component below each level curve
+    curve_upper: np.ndarray   # (curves,) component above
+    curve_pos: np.ndarray     # (curves, 3) centroid of each level curve
+    curve_level: np.ndarray   # (curves,) index j of the cut level L_j it lies on
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray):
+    """Flatten the integer ranges [s, s + c): (owner index, value) per element."""
+    counts = counts.astype(np.int64)
+    owner = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    value = starts.astype(np.int64)[owner] + (np.arange(int(counts.sum())) - first[owner])
+    return owner, value
+
+
+def _band_of(f: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    nb = len(levels) - 1
+    return np.minimum(np.searchsorted(levels, f, side="right") - 1, nb - 1).astype(np.int32)
+
+
+def _crossing_point(v, f, x, y, level):
+    """Point on edge x-y where the linear field equals ``level``."""
+    fx, fy = f[x], f[y]
+    t = np.clip((level - fx) / np.where(fy != fx, fy - fx, 1.0), 0.0, 1.0)
+    return v[x] + t[:, None] * (v[y] - v[x])
+
+
+def _band_graph(mesh: _MeshArrays, levels: np.ndarray) -> _BandGraph:
+    v, tri, f, m = mesh.v, mesh.tri, mesh.f, mesh.m
+    band = _band_of(f, levels)
+    bu, bv = band[mesh.hu], band[mesh.hv]
+    same = bu == bv
+
+    # Edges that span bands, with the lower-band end first.
+    cross = np.flatnonzero(~same)
+    cx, cy = mesh.hu[cross], mesh.hv[cross]
+    swap = band[cx] > band[cy]
+    cx, cy = np.where(swap, cy, cx), np.where(swap, cx, cy)
+    ekey = cx.astype(np.int64) * m + cy
+    ekey, first = np.unique(ekey, return_index=True)
+    ex, ey = cx[first], cy[first]
+    elo, ehi = band[ex].astype(np.int64), band[ey].astype(np.int64)
+
+    # Pieces: one node per band strictly inside a long edge's span.
+    inner = np.maximum(ehi - elo - 1, 0)
+    piece_off = np.cumsum(inner) - inner
+    n_pieces = int(inner.sum())
+    p_owner, p_band = _ranges(elo + 1, inner)
+    piece_pos = _crossing_point(v, f, ex[p_owner], ey[p_owner], 0.5 * (levels[p_band] + levels[p_band + 1]))
+
+    def edge_id(a, b):
+        lo_end = np.where(band[a] <= band[b], a, b)
+        hi_end = np.where(band[a] <= band[b], b, a)
+        return np.searchsorted(ekey, lo_end.astype(np.int64) * m + hi_end), lo_end, hi_end
+
+    def piece_node(a, b, k):
+        """Graph node holding edge a-b's part in band k (a vertex or a piece)."""
+        eid, lo_end, hi_end = edge_id(a, b)
+        eid = np.minimum(eid, max(len(ekey) - 1, 0))
+        node = np.where(band[lo_end] == k, lo_end, hi_end).astype(np.int64)
+        inside = (k > band[lo_end]) & (k < band[hi_end])
+        if inside.any():
+            node[inside] = m + piece_off[eid[inside]] + (k[inside] - band[lo_end][inside] - 1)
+        return node
+
+    # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
+    tb = band[tri]
+    span = tb.max(axis=1) - tb.min(axis=1)
+    order = np.argsort(tb[span >= 1], axis=1, kind="stable")
+    st = np.take_along_axis(tri[span >= 1], order, axis=1)
+    a, b, c = st[:, 0], st[:, 1], st[:, 2]
+    p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
+
+    rows, cols = [mesh.hu[same]], [mesh.hv[same]]
+    long_tri = np.flatnonzero(q - p >= 2)
+    if n_pieces:
+        # Inside one band a triangle's pieces are one convex polygon: join them.
+        for lo_b, hi_b, x, y in ((p, r, a, b), (r, q, b, c)):
+            owner, k = _ranges(lo_b[long_tri], (hi_b - lo_b + 1)[long_tri])
+            t = long_tri[owner]
+            rows.append(piece_node(a[t], c[t], k))
+            cols.append(piece_node(x[t], y[t], k))
+    n_nodes = m + n_pieces
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    g = sp.csr_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(n_nodes, n_nodes))
+    _, raw = connected_components(g, directed=True, connection="weak")
+
+    # Keep components that hold a used vertex or a piece, numbered in order of appearance.
+    used = np.concatenate([mesh.referenced, np.ones(n_pieces, bool)])
+    keep = np.zeros(raw.max() + 1, bool)
+    keep[raw[used]] = True
+    renumber = np.cumsum(keep) - 1
+    labels = np.where(used, renumber[raw], -1)
+    n_comp = int(keep.sum())
+    comp_band = np.empty(n_comp, np.int64)
+    comp_band[labels[:m][mesh.referenced]] = band[mesh.referenced]
+    if n_pieces:
+        comp_band[labels[m:]] = p_band
+
+    # Level curves: crossings of cut L_j by edges, chained inside triangles.
+    ncross = ehi - elo
+    c_off = np.cumsum(ncross) - ncross
+    c_owner, c_level = _ranges(elo + 1, ncross)
+    cpos = _crossing_point(v, f, ex[c_owner], ey[c_owner], levels[c_level])
+
+    def crossing_node(x, y, j):
+        eid, lo_end, _ = edge_id(x, y)
+        return c_off[eid] + (j - band[lo_end]) - 1
+
+    # Each triangle crossing L_j meets it on its long edge a-c and on a-b (j <= r) or b-c (j > r).
+    owner, j = _ranges(p + 1, q - p)
+    on_ab = j <= r[owner]
+    other_x = np.where(on_ab, a[owner], b[owner])
+    other_y = np.where(on_ab, b[owner], c[owner])
+    n_cross = len(c_owner)
+    cg = sp.csr_matrix(
+        (np.ones(len(j), np.int8), (crossing_node(a[owner], c[owner], j), crossing_node(other_x, other_y, j))),
+        shape=(n_cross, n_cross),
+    )
+    n_curves, curve_of = connected_components(cg, directed=True, connection="weak")
+    rep = np.full(n_curves, -1, np.int64)
+    rep[curve_of[::-1]] = np.arange(n_cross)[::-1]   # first crossing of each curve
+    re = c_owner[rep]
+    rj = c_level[rep]
+    lower = labels[piece_node(ex[re], ey[re], rj - 1)]
+    upper = labels[piece_node(ex[re], ey[re], rj)]
+    counts = np.bincount(curve_of, minlength=n_curves).astype(np.float64)
+    curve_pos = np.stack([np.bincount(curve_of, weights=cpos[:, i], minlength=n_curves) for i in range(3)], 1)
+    curve_pos /= counts[:, None]
+
+    return _BandGraph(
+        band=band,
+        n_bands=len(levels) - 1,
+        labels=labels,
+        n_comp=n_comp,
+        comp_band=comp_band,
+        piece_pos=piece_pos,
+        piece_band=p_band,
+        curve_lower=lower,
+        curve_upper=upper,
+        curve_pos=curve_pos,
+        curve_level=rj,
+    )
+
+
+def _component_parts(graph: _BandGraph) -> tuple[int, np.ndarray]:
+    """Loose part of each band component (components joined by level curves)."""
+    n = graph.n_comp
+    g = sp.coo_matrix((np.ones(len(graph.curve_lower)), (graph.curve_lower, graph.curve_upper)), shape=(n, n))
+    return connected_components(g, directed=False)
+
+
+def _cuts_for_hidden_loops(mesh: _MeshArrays, graph: _BandGraph, levels: np.ndarray) -> np.ndarray:
+    """New cut levels inside the bands that hide handles of closed parts missing loops; may be empty."""
+    n_parts, part = _component_parts(graph)
+    # Multigraph cycle rank per part: curves - components + 1.
+    loops = (np.bincount(part[graph.curve_lower], minlength=n_parts)
+             - np.bincount(part, minlength=n_parts) + 1)
+    vpart = np.full(mesh.m, -1, np.int64)
+    vpart[mesh.referenced] = part[graph.labels[: mesh.m][mesh.referenced]]
+    tpart = vpart[mesh.tri[:, 0]]
+    # Cheap bound first: for a closed surface E = 3F/2, so genus = 1 - (V - 3F/2) / 2.
+    nv = np.bincount(vpart[mesh.referenced], minlength=n_parts)
+    nf = np.bincount(tpart, minlength=n_parts)
+    genus_bound = 1.0 - (nv - 1.5 * nf) / 2.0
+    suspects = np.flatnonzero(genus_bound > loops + 0.25)
+    if len(suspects) == 0:
+        return np.empty(0)
+    genus, closed = _part_genus(mesh, vpart, tpart, n_parts)
+    missing = np.flatnonzero(closed & (genus > loops))
+    if len(missing) == 0:
+        return np.empty(0)
+
+    # Hidden genus per band, over the parts that miss loops: (2 n_k - B_k - χ_k) / 2.
+    nb = graph.n_bands
+    in_missing = np.isin(part, missing)
+    vmask = vpart >= 0
+    vmask[vmask] = np.isin(vpart[vmask], missing)
+    index = _lower_star_index(mesh, vmask)
+    chi = np.bincount(graph.band, weights=index, minlength=nb)[:nb]
+    n_k = np.bincount(graph.comp_band[in_missing], minlength=nb)
+    lv = graph.curve_level[in_missing[graph.curve_lower]]
+    b_k = np.bincount(lv, minlength=nb + 1)[:nb] + np.bincount(lv - 1, minlength=nb)[:nb]
+    hidden = np.flatnonzero((2 * n_k - b_k - chi) / 2.0 > 0.25)
+    # A handle shows once a cut separates its two saddles: cut between consecutive
+    # saddle values of each such band (its middle if it has fewer than two).
+    cuts = []
+    saddle = index < 0
+    for k in hidden:
+        vals = np.unique(mesh.f[saddle & (graph.band == k)])
+        if len(vals) < 2:
+            cuts.append([0.5 * (levels[k] + levels[k + 1])])
+            continue
+        mids = 0.5 * (vals[1:] + vals[:-1])
+        if len(mids) > _MAX_CUTS_PER_BAND:
+            mids = np.quantile(mids, np.linspace(0, 1, _MAX_CUTS_PER_BAND))
+        cuts.append(mids)
+    return np.concatenate(cuts) if cuts else np.empty(0)
+
+
+def _part_genus(mesh: _MeshArrays, vpart, tpart, n_parts):
+    """Genus and closedness of each part from V - E + F (exact edge count)."""
+    lo = np.minimum(mesh.hu, mesh.hv).astype(np.int64)
+    hi = np.maximum(mesh.hu, mesh.hv).astype(np.int64)
+    keys, counts = np.unique(lo * mesh.m + hi, return_counts=True)
+    epart = vpart[keys // mesh.m]
+    open_or_fin = np.bincount(epart[counts != 2], minlength=n_parts) > 0
+    nv = np.bincount(vpart[mesh.referenced], minlength=n_parts)
+    ne = np.bincount(epart, minlength=n_parts)
+    nf = np.bincount(tpart, minlength=n_parts)
+    chi = nv - ne + nf
+    return (2 - chi) // 2, ~open_or_fin
+
+
+def _lower_star_index(mesh: _MeshArrays, vmask: np.ndarray) -> np.ndarray:
+    """PL critical index of each vertex, 1 - (lower edges) + (lower triangles), 0 outside ``vmask``.
+
+    Vertices are ordered by (field, index) so that every simplex has one top
+    vertex; summed over a band this is the band's Euler characteristic.
+    """
+    order = np.lexsort((np.arange(mesh.m), mesh.f))
+    rank = np.empty(mesh.m, np.int64)
+    rank[order] = np.arange(mesh.m)
+    # Each edge of a closed surface appears as two half-edges: count halves.
+    top_e = np.where(rank[mesh.hu] > rank[mesh.hv], mesh.hu, mesh.hv)
+    top_t = mesh.tri[np.arange(len(mesh.tri)), rank[mesh.tri].argmax(axis=1)]
+    w = 1.0 - 0.5 * np.bincount(top_e, minlength=mesh.m) + np.bincount(top_t, minlength=mesh.m)
+    w[~vmask] = 0.0
+    return w
+
+
+def _assemble(mesh, graph: _BandGraph, levels, centroid, resolution, rounds) -> ReebSkeleton:
+    m, n = mesh.m, graph.n_comp
+    labels = graph.labels
+    vlab = labels[:m]
+    ref = mesh.referenced
+
+    # Node position: mean of its vertices and pieces.
+    members = np.concatenate([vlab[ref], labels[m:]])
+    pts = np.concatenate([mesh.v[ref], graph.piece_pos])
+    count = np.bincount(members, minlength=n).astype(np.float64)
+    pos = np.stack([np.bincount(members, weights=pts[:, i], minlength=n) for i in range(3)], 1) / count[:, None]
+    # Node area: a third of each triangle to each corner's node.
+    area = np.bincount(vlab[mesh.tri].ravel(), weights=np.repeat(mesh.tri_area / 3.0, 3), minlength=n)
+
+    # Edges: one per pair of components that share a level curve; pairs sharing
+    # several curves get a joint node per curve so their loops survive.
+    lo, up = graph.curve_lower, graph.curve_upper
+    key = lo.astype(np.int64) * n + up
+    uniq, inv, mult = np.unique(key, return_inverse=True, return_counts=True)
+    single = mult[inv] == 1
+    simple_pairs = np.stack([lo[single], up[single]], 1)
+    multi = np.flatnonzero(~single)
+    joint = n + np.arange(len(multi))
+    joint_pairs = np.concatenate([np.stack([lo[multi], joint], 1), np.stack([up[multi], joint], 1)])
+    k = n + len(multi)
+
+    # Root: one edge to each loose part's lowest component.
+    n_parts, part = _component_parts(graph)
+    order = np.lexsort((-area[:n], graph.comp_band, part))
+    first = np.ones(n, bool)
+    first[1:] = part[order[1:]] != part[order[:-1]]
+    anchors = order[first]
+    root = k
+    root_pairs = np.stack([anchors, np.full(len(anchors), root)], 1)
+
+    edges = np.concatenate([simple_pairs, joint_pairs, root_pairs]).astype(np.int64)
+    edges.sort(axis=1)
+    positions = np.concatenate([pos, graph.curve_pos[multi], centroid[None, :]])
+    band = np.concatenate([graph.comp_band, graph.curve_level[multi], [-1]]).astype(np.int64)
+    node_area = np.concatenate([area, np.zeros(len(multi)), [0.0]])
+    kind = np.concatenate([np.full(n, NODE_BAND), np.full(len(multi), NODE_JOINT), [NODE_ROOT]]).astype(np.int8)
+    return ReebSkeleton(
+        positions=positions,
+        edges=edges,
+        band=band,
+        area=node_area,
+        kind=kind,
+        root=int(root),
+        vertex_node=vlab.astype(np.int64),
+        levels=np.asarray(levels, dtype=np.float64),
+        resolution=resolution,
+        refinements=rounds,
+        meta={"parts": int(n_parts)},
+    )
