@@ -184,17 +184,18 @@ def analyse(
     t0 = time.perf_counter()
     v = validate_vertices(vertices)
     tri = validate_triangles(triangles, len(v))
-    used = np.zeros(len(v), bool)
-    used[tri.ravel()] = True
-    if used.all():
-        fld = mixture_distance(v, lam, paper=paper)
-    else:
+    fld = mixture_distance(v, lam, paper=paper)
+    t1 = time.perf_counter()
+    raw = reeb_skeleton(v, tri, fld, resolution, refine_loops=refine_loops)
+    unused = raw.vertex_node < 0
+    if unused.any():
+        # Stray vertices must not move the centroid or stretch the range: redo without them.
+        used = ~unused
         if used.sum() < 4:
             raise ValueError(f"triangles use only {int(used.sum())} distinct vertices; need at least 4")
         fld = mixture_distance(v[used], lam, paper=paper)
         fld = replace(fld, values=fld.evaluate(v))
-    t1 = time.perf_counter()
-    raw = reeb_skeleton(v, tri, fld, resolution, refine_loops=refine_loops)
+        raw = reeb_skeleton(v, tri, fld, resolution, refine_loops=refine_loops)
     t2 = time.perf_counter()
     pruned = prune(raw, prune_threshold)
     t3 = time.perf_counter()

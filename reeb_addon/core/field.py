@@ -79,7 +79,9 @@ class MixtureField:
     def evaluate(self, points: np.ndarray) -> np.ndarray:
         """The same normalized field at other points (k, 3) -> (k,), clipped to [0, 1]."""
         p = np.asarray(points, dtype=np.float64) - self.centroid
-        raw = _mix(p, self.affine, self.lam, self.euclidean_scale)
+        e = np.einsum("ij,ij->i", p, p) * self.euclidean_scale
+        a = np.einsum("ij,jk,ik->i", p, self.affine, p)
+        raw = self.lam * e + (1.0 - self.lam) * a
         span = self.raw_max - self.raw_min
         if span <= 0.0:
             return np.zeros(len(p))
@@ -96,7 +98,8 @@ def validate_vertices(vertices) -> np.ndarray:
     v = np.ascontiguousarray(v, dtype=np.float64)
     if len(v) < 4:
         raise ValueError(f"need at least 4 vertices, got {len(v)}")
-    if not np.isfinite(v).all():
+    # min/max propagate NaN and reach ±inf: a cheap test for the whole array.
+    if not (np.isfinite(v.min()) and np.isfinite(v.max())):
         bad = int((~np.isfinite(v).all(axis=1)).sum())
         raise ValueError(f"{bad} vertices have NaN or infinite coordinates")
     return v
@@ -116,40 +119,57 @@ def mixture_distance(vertices, lam: float | None = None, *, paper: bool = False)
     v = validate_vertices(vertices)
     if lam is not None and not (0.0 <= float(lam) <= 1.0):
         raise ValueError(f"lam must lie in [0, 1], got {lam}")
+    m = len(v)
+    # One contiguous column per axis: column-wise arithmetic is several times
+    # faster than (m, 3) broadcasting on large meshes.
+    cols = [np.ascontiguousarray(v[:, i]) for i in range(3)]
 
     # Work in a unit box: the same arithmetic at 1e-8 and 1e8 scale.
-    lo, hi = v.min(axis=0), v.max(axis=0)
+    lo = np.array([c.min() for c in cols])
+    hi = np.array([c.max() for c in cols])
     extent = float((hi - lo).max())
     if not extent > 0.0:
         raise ValueError("all vertices coincide: the mixture distance is undefined")
     offset = (lo + hi) * 0.5
-    unit = (v - offset) / extent
+    for c, o in zip(cols, offset):
+        c -= o
+        c *= 1.0 / extent
 
-    centre, radius = minimal_enclosing_sphere(unit)
-    pc = unit - centre
-    m = len(pc)
-    second_moment = pc.T @ pc
-    affine, rank = _affine_matrix(second_moment, m)
-    e_unit = np.einsum("ij,ij->i", pc, pc)
-    mean_e = float(e_unit.mean())
+    centre, r2, e = _enclosing_sphere(cols)
+    radius = float(np.sqrt(r2))
+    for c, o in zip(cols, centre):
+        c -= o
+    second_moment = np.array([[np.dot(ci, cj) for cj in cols] for ci in cols])
+    affine, rank, whiten = _affine_matrix(second_moment, m)
     if paper:
         # Raw squared distance in input units (e scales with extent²).
         scale = extent * extent
     else:
-        scale = 3.0 / mean_e
-    e = e_unit * scale
-    a = np.einsum("ij,jk,ik->i", pc, affine, pc)
+        scale = 3.0 / float(e.mean())
+    e *= scale
+    a = np.zeros(m)
+    for k in range(3):
+        y = cols[0] * whiten[0, k]
+        y += cols[1] * whiten[1, k]
+        y += cols[2] * whiten[2, k]
+        y *= y
+        a += y
     if lam is None:
         lam = _data_lambda(e, a)
     lam = float(lam)
-    raw = lam * e + (1.0 - lam) * a
+    raw = e
+    raw *= lam
+    a *= 1.0 - lam
+    raw += a
     dmin, dmax = float(raw.min()), float(raw.max())
     span = dmax - dmin
     if span <= _FLAT_FIELD * max(abs(dmax), abs(dmin), np.finfo(float).tiny):
         values = np.zeros(m)
         dmax = dmin
     else:
-        values = (raw - dmin) / span
+        values = raw
+        values -= dmin
+        values *= 1.0 / span
 
     # Report c, r, A in the caller's units.
     affine_in = affine / (extent * extent)
@@ -167,18 +187,13 @@ def mixture_distance(vertices, lam: float | None = None, *, paper: bool = False)
     )
 
 
-def _mix(pc: np.ndarray, affine: np.ndarray, lam: float, scale: float) -> np.ndarray:
-    e = np.einsum("ij,ij->i", pc, pc) * scale
-    a = np.einsum("ij,jk,ik->i", pc, affine, pc)
-    return lam * e + (1.0 - lam) * a
-
-
-def _affine_matrix(second_moment: np.ndarray, m: int) -> tuple[np.ndarray, int]:
-    """A = m (Vcᵀ Vc)⁻¹, or its pseudo-inverse form when Vcᵀ Vc is singular."""
+def _affine_matrix(second_moment: np.ndarray, m: int):
+    """A = m (Vcᵀ Vc)⁻¹ (pseudo-inverse when singular), its rank, and W with A = W Wᵀ."""
     w, q = np.linalg.eigh(second_moment)
     keep = w > _RANK_TOL * w.max()
-    inv = np.where(keep, 1.0 / np.where(keep, w, 1.0), 0.0)
-    return m * (q * inv) @ q.T, int(keep.sum())
+    inv = np.where(keep, m / np.where(keep, w, 1.0), 0.0)
+    whiten = q * np.sqrt(inv)
+    return whiten @ whiten.T, int(keep.sum()), whiten
 
 
 def _data_lambda(e: np.ndarray, a: np.ndarray) -> float:
@@ -201,26 +216,45 @@ def minimal_enclosing_sphere(points, *, tol: float = 1e-12) -> tuple[np.ndarray,
     it ends only when every point lies inside (up to ``tol`` relative to the
     radius): the result is the minimal sphere of all points, not a bound.
     """
-    p = np.asarray(points, dtype=np.float64)
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(p) == 0:
         raise ValueError("minimal enclosing sphere of no points")
-    # Seed with the extremes along 13 directions (axes, face and body diagonals).
-    dirs = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)], dtype=np.float64)
-    proj = p @ dirs.T
-    seed = np.unique(np.concatenate([proj.argmin(axis=0), proj.argmax(axis=0)]))
-    support = p[seed]
+    centre, r2, _ = _enclosing_sphere([np.ascontiguousarray(p[:, i]) for i in range(3)], tol)
+    return centre, float(np.sqrt(r2))
+
+
+# Seed directions: axes, face and body diagonals.
+_SEED_DIRS = [d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)]
+
+
+def _enclosing_sphere(cols, tol: float = 1e-12):
+    """Exact sphere of the points with coordinate columns ``cols`` (3 x (m,)).
+
+    Returns (centre, r², (m,) squared distance of every point to the centre).
+    """
+    seed = set()
+    for d in _SEED_DIRS:
+        proj = sum(c * w for c, w in zip(cols, d) if w)
+        seed.update((int(proj.argmin()), int(proj.argmax())))
+    points_at = lambda idx: np.stack([c[idx] for c in cols], 1)
+    support = points_at(np.array(sorted(seed)))
     rng = np.random.default_rng(0)
+    d2 = np.empty(len(cols[0]))
+    tmp = np.empty_like(d2)
     for _ in range(_MAX_ROUNDS):
         centre, r2 = _welzl(support[rng.permutation(len(support))])
-        d2 = np.einsum("ij,ij->i", p - centre, p - centre)
-        limit = r2 * (1.0 + tol) + tol * tol
-        outside = np.flatnonzero(d2 > limit)
+        d2.fill(0.0)
+        for c, o in zip(cols, centre):
+            np.subtract(c, o, out=tmp)
+            tmp *= tmp
+            d2 += tmp
+        outside = np.flatnonzero(d2 > r2 * (1.0 + tol) + tol * tol)
         if len(outside) == 0:
-            return centre, float(np.sqrt(r2))
+            return centre, r2, d2
         worst = outside[np.argsort(d2[outside])[-8:]]
-        support = np.concatenate([support, p[worst]])
+        support = np.concatenate([support, points_at(worst)])
     # Only reachable when round-off defeats the exact solver: stay enclosing.
-    return centre, float(np.sqrt(d2.max()))
+    return centre, float(d2.max()), d2
 
 
 def _welzl(points: np.ndarray) -> tuple[np.ndarray, float]:

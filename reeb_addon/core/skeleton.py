@@ -53,6 +53,7 @@ node (``vertex_node == -1``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field as dc_field
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -201,7 +202,7 @@ def reeb_skeleton(
     levels = np.linspace(0.0, 1.0, resolution + 1)
     rounds = 0
     while True:
-        graph = _band_graph(mesh, levels)
+        graph = _band_graph(mesh, levels, uniform=rounds == 0)
         if not refine_loops or rounds >= max_refinements:
             break
         cuts = _cuts_for_hidden_loops(mesh, graph, levels)
@@ -221,14 +222,46 @@ class _MeshArrays:
     def __init__(self, v: np.ndarray, tri: np.ndarray, f: np.ndarray):
         self.v, self.tri, self.f = v, tri, f
         self.m = len(v)
-        # Directed half-edges of every triangle: interior edges appear twice.
-        self.hu = tri.ravel()
-        self.hv = tri[:, [1, 2, 0]].ravel()
-        d1 = v[tri[:, 1]] - v[tri[:, 0]]
-        d2 = v[tri[:, 2]] - v[tri[:, 0]]
-        self.tri_area = 0.5 * np.linalg.norm(np.cross(d1, d2), axis=1)
-        self.referenced = np.bincount(self.hu, minlength=self.m) > 0
-        self._genus_cache = None
+        # Contiguous corner columns: np.take on them is the fastest gather.
+        self.t0, self.t1, self.t2 = (np.ascontiguousarray(tri[:, i]) for i in range(3))
+        self.tri_area = _triangle_areas(v, self.t0, self.t1, self.t2)
+        self.unused = None  # vertices no triangle uses, found by the first slicing
+
+    @cached_property
+    def referenced(self) -> np.ndarray:
+        mask = np.ones(self.m, bool)
+        mask[self.unused] = False
+        return mask
+
+    @cached_property
+    def hu(self) -> np.ndarray:
+        """Tail of every directed half-edge (interior edges appear twice); only the loop check needs them."""
+        return self.tri.ravel()
+
+    @cached_property
+    def hv(self) -> np.ndarray:
+        return np.stack([self.t1, self.t2, self.t0], 1).ravel()
+
+
+def _triangle_areas(v, t0, t1, t2) -> np.ndarray:
+    """(F,) triangle areas, one coordinate column at a time (no (F, 3) temporaries)."""
+    u, w = [], []
+    for i in range(3):
+        c = np.ascontiguousarray(v[:, i])
+        c0 = np.take(c, t0)
+        u.append(np.take(c, t1) - c0)
+        w.append(np.take(c, t2) - c0)
+    cx = u[1] * w[2] - u[2] * w[1]
+    cy = u[2] * w[0] - u[0] * w[2]
+    cz = u[0] * w[1] - u[1] * w[0]
+    cx *= cx
+    cy *= cy
+    cz *= cz
+    cx += cy
+    cx += cz
+    np.sqrt(cx, out=cx)
+    cx *= 0.5
+    return cx
 
 
 @dataclass
@@ -238,12 +271,15 @@ class _BandGraph:
     labels: np.ndarray        # (m + pieces,) component of each vertex / piece, -1 if unused
     n_comp: int
     comp_band: np.ndarray     # (n_comp,)
+    comp_vertices: np.ndarray  # (n_comp,) vertex count
+    comp_triangles: np.ndarray  # (n_comp,) triangles counted at their first corner
+    comp_area: np.ndarray     # (n_comp,) a third of each triangle's area per corner
     piece_pos: np.ndarray     # (pieces, 3)
-    piece_band: np.ndarray    # (pieces,)
     curve_lower: np.ndarray   # (curves,) component below each level curve
     curve_upper: np.ndarray   # (curves,) component above
-    curve_pos: np.ndarray     # (curves, 3) centroid of each level curve
     curve_level: np.ndarray   # (curves,) index j of the cut level L_j it lies on
+    curve_shared: np.ndarray  # (curves,) bool: another curve joins the same two components
+    shared_pos: np.ndarray    # (shared curves, 3) centroid of each shared curve
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray):
@@ -255,9 +291,14 @@ def _ranges(starts: np.ndarray, counts: np.ndarray):
     return owner, value
 
 
-def _band_of(f: np.ndarray, levels: np.ndarray) -> np.ndarray:
+def _band_of(f: np.ndarray, levels: np.ndarray, uniform: bool) -> np.ndarray:
     nb = len(levels) - 1
-    return np.minimum(np.searchsorted(levels, f, side="right") - 1, nb - 1).astype(np.int32)
+    if uniform:
+        band = (f * nb).astype(np.int32)
+    else:
+        band = (np.searchsorted(levels, f, side="right") - 1).astype(np.int32)
+    np.minimum(band, nb - 1, out=band)
+    return band
 
 
 def _crossing_point(v, f, x, y, level):
@@ -267,15 +308,25 @@ def _crossing_point(v, f, x, y, level):
     return v[x] + t[:, None] * (v[y] - v[x])
 
 
-def _band_graph(mesh: _MeshArrays, levels: np.ndarray) -> _BandGraph:
-    v, tri, f, m = mesh.v, mesh.tri, mesh.f, mesh.m
-    band = _band_of(f, levels)
-    bu, bv = band[mesh.hu], band[mesh.hv]
-    same = bu == bv
+def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGraph:
+    v, f, m = mesh.v, mesh.f, mesh.m
+    band = _band_of(f, levels, uniform)
+    b0, b1, b2 = np.take(band, mesh.t0), np.take(band, mesh.t1), np.take(band, mesh.t2)
+    s01 = b0 == b1
+    s02 = b0 == b2
+    # Same-band vertices of a triangle, joined by a spanning tree of them (enough for components).
+    s12 = (b1 == b2) & ~s01
+    rows = [mesh.t0[s01], mesh.t0[s02], mesh.t1[s12]]
+    cols = [mesh.t1[s01], mesh.t2[s02], mesh.t2[s12]]
+    # Everything else concerns the few triangles that span bands.
+    spanning = np.flatnonzero(~(s01 & s02))
+    tri = mesh.tri[spanning]
+    del b0, b1, b2, s01, s02, s12
 
     # Edges that span bands, with the lower-band end first.
-    cross = np.flatnonzero(~same)
-    cx, cy = mesh.hu[cross], mesh.hv[cross]
+    hu, hv = tri.ravel(), tri[:, [1, 2, 0]].ravel()
+    cross = band[hu] != band[hv]
+    cx, cy = hu[cross], hv[cross]
     swap = band[cx] > band[cy]
     cx, cy = np.where(swap, cy, cx), np.where(swap, cx, cy)
     ekey = cx.astype(np.int64) * m + cy
@@ -306,14 +357,11 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray) -> _BandGraph:
         return node
 
     # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
-    tb = band[tri]
-    span = tb.max(axis=1) - tb.min(axis=1)
-    order = np.argsort(tb[span >= 1], axis=1, kind="stable")
-    st = np.take_along_axis(tri[span >= 1], order, axis=1)
+    order = np.argsort(band[tri], axis=1, kind="stable")
+    st = np.take_along_axis(tri, order, axis=1)
     a, b, c = st[:, 0], st[:, 1], st[:, 2]
     p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
 
-    rows, cols = [mesh.hu[same]], [mesh.hv[same]]
     long_tri = np.flatnonzero(q - p >= 2)
     if n_pieces:
         # Inside one band a triangle's pieces are one convex polygon: join them.
@@ -328,23 +376,41 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray) -> _BandGraph:
     g = sp.csr_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(n_nodes, n_nodes))
     _, raw = connected_components(g, directed=True, connection="weak")
 
-    # Keep components that hold a used vertex or a piece, numbered in order of appearance.
-    used = np.concatenate([mesh.referenced, np.ones(n_pieces, bool)])
-    keep = np.zeros(raw.max() + 1, bool)
-    keep[raw[used]] = True
-    renumber = np.cumsum(keep) - 1
-    labels = np.where(used, renumber[raw], -1)
-    n_comp = int(keep.sum())
-    comp_band = np.empty(n_comp, np.int64)
-    comp_band[labels[:m][mesh.referenced]] = band[mesh.referenced]
+    if mesh.unused is None:
+        # An unused vertex is a singleton of the graph that no spanning triangle names.
+        size = np.bincount(raw)
+        lonely = np.flatnonzero(size[raw[:m]] == 1)
+        mesh.unused = lonely[~np.isin(lonely, tri)]
+    if len(mesh.unused) == 0:
+        labels = raw.astype(np.int64)
+        n_comp = int(raw.max()) + 1
+    else:
+        # Unused vertices are singletons of the graph: drop them, renumber the rest.
+        keep = np.ones(raw.max() + 1, bool)
+        keep[raw[mesh.unused]] = False
+        renumber = np.cumsum(keep) - 1
+        labels = renumber[raw]
+        labels[mesh.unused] = -1
+        n_comp = int(keep.sum())
+    vlab = labels[:m]
+    comp_band = np.zeros(n_comp, np.int64)
+    comp_band[vlab[vlab >= 0]] = band[vlab >= 0]
     if n_pieces:
         comp_band[labels[m:]] = p_band
+    comp_vertices = np.bincount(vlab[vlab >= 0], minlength=n_comp)
+    first_corner = np.take(vlab, mesh.t0)
+    comp_triangles = np.bincount(first_corner, minlength=n_comp)
+    # A triangle inside one band lies in one component; spanning ones give a third per corner.
+    comp_area = np.bincount(first_corner, weights=mesh.tri_area, minlength=n_comp)
+    del first_corner
+    span_area = mesh.tri_area[spanning]
+    comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
+    comp_area += np.bincount(vlab[tri].ravel(), weights=np.repeat(span_area / 3.0, 3), minlength=n_comp)
 
     # Level curves: crossings of cut L_j by edges, chained inside triangles.
     ncross = ehi - elo
     c_off = np.cumsum(ncross) - ncross
     c_owner, c_level = _ranges(elo + 1, ncross)
-    cpos = _crossing_point(v, f, ex[c_owner], ey[c_owner], levels[c_level])
 
     def crossing_node(x, y, j):
         eid, lo_end, _ = edge_id(x, y)
@@ -367,9 +433,17 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray) -> _BandGraph:
     rj = c_level[rep]
     lower = labels[piece_node(ex[re], ey[re], rj - 1)]
     upper = labels[piece_node(ex[re], ey[re], rj)]
-    counts = np.bincount(curve_of, minlength=n_curves).astype(np.float64)
-    curve_pos = np.stack([np.bincount(curve_of, weights=cpos[:, i], minlength=n_curves) for i in range(3)], 1)
-    curve_pos /= counts[:, None]
+    # Curves that share both components with another curve become joint nodes.
+    _, inv, mult = np.unique(lower * n_comp + upper, return_inverse=True, return_counts=True)
+    shared = mult[inv] > 1
+    shared_id = np.cumsum(shared) - 1
+    on_shared = np.flatnonzero(shared[curve_of])
+    sid = shared_id[curve_of[on_shared]]
+    n_shared = int(shared.sum())
+    cpos = _crossing_point(v, f, ex[c_owner[on_shared]], ey[c_owner[on_shared]], levels[c_level[on_shared]])
+    counts = np.bincount(sid, minlength=n_shared).astype(np.float64)
+    shared_pos = np.stack([np.bincount(sid, weights=cpos[:, i], minlength=n_shared) for i in range(3)], 1).astype(float)
+    shared_pos /= np.maximum(counts, 1.0)[:, None]
 
     return _BandGraph(
         band=band,
@@ -377,12 +451,15 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray) -> _BandGraph:
         labels=labels,
         n_comp=n_comp,
         comp_band=comp_band,
+        comp_vertices=comp_vertices,
+        comp_triangles=comp_triangles,
+        comp_area=comp_area,
         piece_pos=piece_pos,
-        piece_band=p_band,
         curve_lower=lower,
         curve_upper=upper,
-        curve_pos=curve_pos,
         curve_level=rj,
+        curve_shared=shared,
+        shared_pos=shared_pos,
     )
 
 
@@ -399,16 +476,16 @@ def _cuts_for_hidden_loops(mesh: _MeshArrays, graph: _BandGraph, levels: np.ndar
     # Multigraph cycle rank per part: curves - components + 1.
     loops = (np.bincount(part[graph.curve_lower], minlength=n_parts)
              - np.bincount(part, minlength=n_parts) + 1)
-    vpart = np.full(mesh.m, -1, np.int64)
-    vpart[mesh.referenced] = part[graph.labels[: mesh.m][mesh.referenced]]
-    tpart = vpart[mesh.tri[:, 0]]
-    # Cheap bound first: for a closed surface E = 3F/2, so genus = 1 - (V - 3F/2) / 2.
-    nv = np.bincount(vpart[mesh.referenced], minlength=n_parts)
-    nf = np.bincount(tpart, minlength=n_parts)
-    genus_bound = 1.0 - (nv - 1.5 * nf) / 2.0
+    # Cheap estimate first: on a closed surface E = 3F/2, so χ = V - F/2.
+    nv = np.bincount(part, weights=graph.comp_vertices, minlength=n_parts)
+    nf = np.bincount(part, weights=graph.comp_triangles, minlength=n_parts)
+    genus_bound = 1.0 - (nv - 0.5 * nf) / 2.0
     suspects = np.flatnonzero(genus_bound > loops + 0.25)
     if len(suspects) == 0:
         return np.empty(0)
+    vpart = np.full(mesh.m, -1, np.int64)
+    vpart[mesh.referenced] = part[graph.labels[: mesh.m][mesh.referenced]]
+    tpart = vpart[mesh.t0]
     genus, closed = _part_genus(mesh, vpart, tpart, n_parts)
     missing = np.flatnonzero(closed & (genus > loops))
     if len(missing) == 0:
@@ -476,24 +553,21 @@ def _assemble(mesh, graph: _BandGraph, levels, centroid, resolution, rounds) -> 
     m, n = mesh.m, graph.n_comp
     labels = graph.labels
     vlab = labels[:m]
-    ref = mesh.referenced
 
     # Node position: mean of its vertices and pieces.
-    members = np.concatenate([vlab[ref], labels[m:]])
-    pts = np.concatenate([mesh.v[ref], graph.piece_pos])
-    count = np.bincount(members, minlength=n).astype(np.float64)
-    pos = np.stack([np.bincount(members, weights=pts[:, i], minlength=n) for i in range(3)], 1) / count[:, None]
-    # Node area: a third of each triangle to each corner's node.
-    area = np.bincount(vlab[mesh.tri].ravel(), weights=np.repeat(mesh.tri_area / 3.0, 3), minlength=n)
+    members, pts = (vlab, mesh.v) if len(mesh.unused) == 0 else (vlab[mesh.referenced], mesh.v[mesh.referenced])
+    count = graph.comp_vertices + np.bincount(labels[m:], minlength=n)
+    pos = np.stack([np.bincount(members, weights=np.ascontiguousarray(pts[:, i]), minlength=n)
+                    + np.bincount(labels[m:], weights=graph.piece_pos[:, i], minlength=n) for i in range(3)], 1)
+    pos /= count[:, None]
+    area = graph.comp_area
 
     # Edges: one per pair of components that share a level curve; pairs sharing
     # several curves get a joint node per curve so their loops survive.
     lo, up = graph.curve_lower, graph.curve_upper
-    key = lo.astype(np.int64) * n + up
-    uniq, inv, mult = np.unique(key, return_inverse=True, return_counts=True)
-    single = mult[inv] == 1
-    simple_pairs = np.stack([lo[single], up[single]], 1)
-    multi = np.flatnonzero(~single)
+    single = ~graph.curve_shared
+    simple_pairs = np.unique(np.stack([lo[single], up[single]], 1), axis=0).reshape(-1, 2)
+    multi = np.flatnonzero(graph.curve_shared)
     joint = n + np.arange(len(multi))
     joint_pairs = np.concatenate([np.stack([lo[multi], joint], 1), np.stack([up[multi], joint], 1)])
     k = n + len(multi)
@@ -509,7 +583,7 @@ def _assemble(mesh, graph: _BandGraph, levels, centroid, resolution, rounds) -> 
 
     edges = np.concatenate([simple_pairs, joint_pairs, root_pairs]).astype(np.int64)
     edges.sort(axis=1)
-    positions = np.concatenate([pos, graph.curve_pos[multi], centroid[None, :]])
+    positions = np.concatenate([pos, graph.shared_pos, centroid[None, :]])
     band = np.concatenate([graph.comp_band, graph.curve_level[multi], [-1]]).astype(np.int64)
     node_area = np.concatenate([area, np.zeros(len(multi)), [0.0]])
     kind = np.concatenate([np.full(n, NODE_BAND), np.full(len(multi), NODE_JOINT), [NODE_ROOT]]).astype(np.int8)

@@ -1,0 +1,100 @@
+"""Speed and memory of the core pipeline, against a floor measured in the same run.
+
+    .venv/bin/python bench/perf_core.py [--sizes 10000 50000 100000 1000000] [--repeat 5]
+
+For a torus and a genus-2 surface at each size it prints the warm time of each
+stage (field, skeleton, pruning, features; best of ``--repeat``), the total,
+the peak memory of one run (tracemalloc, numpy's allocations included), and
+the ratio of the total to the *floor*: one numpy pass over the vertices and
+the triangle edges plus one ``scipy.sparse.csgraph.connected_components``
+over the whole mesh, which any method that finds connected parts of level
+bands must at least do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from reeb_addon import shapes  # noqa: E402
+from reeb_addon.core import analyse  # noqa: E402
+
+TARGETS = {1_000_000: 0.25, 50_000: 0.020}
+
+
+def torus_of(n):
+    k = int(round(np.sqrt(n)))
+    return shapes.torus(1.0, 0.35, k, k)
+
+
+def genus2_of(n):
+    # Vertex count of the implicit genus-2 surface scales as 1 / spacing².
+    probe = 0.06
+    v, _ = shapes.genus_surface(2, spacing=probe)
+    spacing = probe * np.sqrt(len(v) / n)
+    return shapes.genus_surface(2, spacing=spacing)
+
+
+def floor_time(v, tri, repeat):
+    best = np.inf
+    m = len(v)
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = np.einsum("ij,ij->i", v, v)                   # one pass over the vertices
+        u = tri.ravel()
+        w = np.stack([tri[:, 1], tri[:, 2], tri[:, 0]], 1).ravel()  # and over the edges
+        g = sp.csr_matrix((np.ones(len(u), np.int8), (u, w)), shape=(m, m))
+        connected_components(g, directed=True, connection="weak")
+        best = min(best, time.perf_counter() - t0)
+        del r
+    return best
+
+
+def run(name, v, tri, repeat):
+    tri = tri.astype(np.int32)
+    analyse(v, tri)  # warm-up
+    best = None
+    for _ in range(repeat):
+        t = analyse(v, tri).timings
+        if best is None or t["total"] < best["total"]:
+            best = t
+    tracemalloc.start()
+    a = analyse(v, tri)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    fl = floor_time(v, tri, repeat)
+    ms = {k: 1000 * x for k, x in best.items()}
+    target = TARGETS.get(len(v)) or TARGETS.get(int(round(len(v), -4)))
+    verdict = ""
+    if target is not None:
+        verdict = "ok" if best["total"] <= target else f"over {1000 * target:.0f} ms"
+    print(f"| {name:8s} | {len(v):>9,d} | {ms['field']:7.1f} | {ms['skeleton']:8.1f} | {ms['pruning']:6.2f} | "
+          f"{ms['features']:6.2f} | {ms['total']:8.1f} | {1000 * fl:7.1f} | {best['total'] / fl:5.2f} | "
+          f"{peak / 2**20:7.0f} | {a.skeleton.n_loops} | {verdict}")
+    sys.stdout.flush()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 50_000, 100_000, 1_000_000])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    print(f"numpy {np.__version__}, {os.cpu_count()} cpus; times in ms (best of {args.repeat}), peak memory in MiB")
+    print("| shape    |  vertices | field   | skeleton | prune  | feats  | total    | floor   | ratio | peak MiB | loops | target |")
+    print("|----------|----------:|--------:|---------:|-------:|-------:|---------:|--------:|------:|--------:|------:|--------|")
+    for n in args.sizes:
+        run("torus", *torus_of(n), args.repeat)
+        run("genus-2", *genus2_of(n), args.repeat)
+
+
+if __name__ == "__main__":
+    main()
