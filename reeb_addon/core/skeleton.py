@@ -377,10 +377,14 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     _, raw = connected_components(g, directed=True, connection="weak")
 
     if mesh.unused is None:
-        # An unused vertex is a singleton of the graph that no spanning triangle names.
+        # An unused vertex is a singleton of the graph; a used singleton is named by a
+        # spanning triangle or is all three corners of a degenerate one.
         size = np.bincount(raw)
         lonely = np.flatnonzero(size[raw[:m]] == 1)
-        mesh.unused = lonely[~np.isin(lonely, tri)]
+        if len(lonely):
+            point_tri = mesh.t0[(mesh.t0 == mesh.t1) & (mesh.t1 == mesh.t2)]
+            lonely = lonely[~np.isin(lonely, np.concatenate([tri.ravel(), point_tri]))]
+        mesh.unused = lonely
     if len(mesh.unused) == 0:
         labels = raw.astype(np.int64)
         n_comp = int(raw.max()) + 1

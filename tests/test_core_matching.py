@@ -1,0 +1,208 @@
+"""Features, invariance, robustness, matching and ranking (Sections 4-5)."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+import meshes
+from reeb_addon import shapes
+from reeb_addon.core import (
+    DescriptorTable,
+    ShapeDescriptor,
+    analyse,
+    describe,
+    dissimilarity,
+    dissimilarity_matrix,
+    endpoint_correspondence,
+    endpoint_features,
+    rank,
+)
+from reeb_addon.core.matching import optimal_dissimilarities, paper_dissimilarities
+
+
+def test_endpoint_features_by_hand():
+    v, t = meshes.articulated("figure4", 12_000)
+    s = analyse(v, t).skeleton
+    feats, ends = endpoint_features(s, return_nodes=True)
+    import scipy.sparse.csgraph as cg
+    dist = cg.dijkstra(s.adjacency(weighted=True), directed=False)
+    root_sum = dist[s.root, ends].sum()
+    for row, e in zip(feats, ends):
+        assert row[0] == pytest.approx(s.area[e] / s.area.sum())
+        assert row[1] == pytest.approx(dist[e, ends].sum() / root_sum)
+        assert row[2] == pytest.approx(dist[s.root, e] / root_sum)
+    assert feats[:, 2].sum() == pytest.approx(1.0)
+    assert (np.diff(feats[:, 2]) <= 0).all()  # canonical order
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rigid_motion_and_scale_invariance(seed):
+    rng = np.random.default_rng(seed)
+    v, t = meshes.articulated(meshes.ARTICULATED[seed], 16_000)
+    a = analyse(v, t)
+    w = shapes.random_similarity(v, rng, (1e-3, 1e3))
+    b = analyse(w, t)
+    assert b.skeleton.n_nodes == a.skeleton.n_nodes
+    assert np.array_equal(b.skeleton.edges, a.skeleton.edges)
+    assert np.array_equal(b.skeleton.vertex_node, a.skeleton.vertex_node)
+    assert np.allclose(b.descriptor.features, a.descriptor.features, atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1e8])
+def test_extreme_scale_same_skeleton(scale):
+    v, t = meshes.genus(2)
+    a, b = analyse(v, t), analyse(v * scale, t)
+    assert np.array_equal(a.skeleton.edges, b.skeleton.edges)
+    assert np.allclose(a.descriptor.features, b.descriptor.features, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", meshes.ARTICULATED)
+def test_noise_keeps_endpoint_count(kind):
+    """Section 5.1's model p + σN, σ up to 0.35 mean edge lengths."""
+    v, t = meshes.articulated(kind)
+    n0 = describe(v, t).n_endpoints
+    rng = np.random.default_rng(7)
+    for sigma in (0.1, 0.2, 0.35):
+        assert abs(describe(shapes.add_noise(v, t, sigma, rng), t).n_endpoints - n0) <= 1
+
+
+@pytest.mark.parametrize("kind", ["figure3", "figure4", "figure6"])
+def test_remeshing_keeps_endpoint_count(kind):
+    """The same shape polygonised at 25.6k and 6.4k faces (decimation to 1.6k: test_blender_robustness)."""
+    fine = meshes.articulated(kind, 25_600)
+    coarse = meshes.articulated(kind, 6_400)
+    assert abs(describe(*fine).n_endpoints - describe(*coarse).n_endpoints) <= 1
+
+
+def test_self_dissimilarity_is_zero():
+    for kind in meshes.ARTICULATED:
+        d = describe(*meshes.articulated(kind, 8000))
+        assert dissimilarity(d, d, "paper") == 0.0
+        assert dissimilarity(d, d, "optimal") == pytest.approx(0.0, abs=1e-12)
+
+
+def _library():
+    lib = []
+    for limbs in (2, 3, 4, 5, 6):
+        for pose in (0.0, 0.7):
+            lib.append(shapes.figure(limbs, pose, spacing=0.08, seed=limbs))
+    for g in (1, 2, 3):
+        lib.append(meshes.genus(g))
+    for fingers in (3, 4, 5):
+        lib.append(shapes.hand(fingers, 0.3, spacing=0.05))
+    lib.append(shapes.tube([[0, 0, 0], [1, 0, 0], [1, 1, 0], [2, 1, 0.5]], 0.15, spacing=0.05))
+    lib.append(shapes.tube([[0, 0, 0], [1, 0.2, 0], [2, 0, 0]], 0.2, spacing=0.05))
+    lib.append(meshes.genus(0))
+    lib.append(shapes.uv_sphere(1.0, 32, 16, squash=(2.0, 1.0, 0.5)))
+    lib.append(shapes.figure(4, 0.3, spacing=0.08, limb_length=1.6))
+    return lib
+
+
+@pytest.mark.parametrize("method", ["paper", "optimal"])
+def test_transformed_copy_ranks_first(method):
+    lib = _library()
+    descs = [describe(v, t) for v, t in lib]
+    assert len(descs) >= 21
+    rng = np.random.default_rng(11)
+    for target in (1, 6, 11, 14):
+        v, t = lib[target]
+        query = describe(shapes.random_similarity(v, rng, (1e-2, 1e2)), t)
+        ranked = rank(query, descs, method=method, top_k=5)
+        assert ranked[0][0] == target
+
+
+def test_optimal_is_symmetric_metric_and_matches_assignment():
+    rng = np.random.default_rng(0)
+    sets = [rng.random((n, 3)) for n in (0, 1, 2, 3, 5, 8, 9)]
+    for a in sets:
+        for b in sets:
+            dab, dba = dissimilarity(a, b, "optimal"), dissimilarity(b, a, "optimal")
+            assert dab == pytest.approx(dba)
+            for c in sets:
+                assert dissimilarity(a, c, "optimal") <= dab + dissimilarity(b, c, "optimal") + 1e-12
+    # The enumerated batch form equals the Hungarian algorithm.
+    q = rng.random((4, 3))
+    stack = rng.random((50, 5, 3))
+    batch = optimal_dissimilarities(q, stack)
+    for k in range(50):
+        phi = np.linalg.norm(q[:, None] - stack[k][None], axis=2)
+        gain = phi - np.linalg.norm(q, axis=1)[:, None] - np.linalg.norm(stack[k], axis=1)[None]
+        r, c = linear_sum_assignment(gain)
+        want = np.linalg.norm(q, axis=1).sum() + np.linalg.norm(stack[k], axis=1).sum() + gain[r, c].sum()
+        assert batch[k] == pytest.approx(want)
+
+
+def test_paper_method_is_algorithm_2():
+    rng = np.random.default_rng(2)
+    q, s = rng.random((4, 3)), rng.random((30, 6, 3))
+    batch = paper_dissimilarities(q, s)
+    for k in range(30):
+        pairs = endpoint_correspondence(q, s[k], "paper")
+        free = list(range(6))
+        total = 0.0
+        for i in range(4):
+            d = [np.linalg.norm(q[i] - s[k][j]) for j in free]
+            j = free.pop(int(np.argmin(d)))
+            assert tuple(pairs[i]) == (i, j)
+            total += min(d)
+        assert batch[k] == pytest.approx(total)
+
+
+def test_dissimilarity_matrix_and_unknown_method():
+    descs = [describe(*meshes.articulated(k, 6000)) for k in meshes.ARTICULATED]
+    for method in ("paper", "optimal"):
+        m = dissimilarity_matrix(descs, method)
+        assert m.shape == (4, 4)
+        assert np.allclose(np.diag(m), 0.0)
+        for i in range(4):
+            for j in range(4):
+                assert m[i, j] == pytest.approx(dissimilarity(descs[i], descs[j], method))
+    with pytest.raises(ValueError, match="unknown method"):
+        dissimilarity(descs[0], descs[1], "fast")
+
+
+def test_rank_indexing_and_fallback():
+    rng = np.random.default_rng(5)
+    feats = [rng.random((n, 3)) for n in (2, 3, 3, 4, 9, 10, 12)]
+    query = feats[1] + 1e-3
+    # Only counts 1..5 pass the index (tolerance 2); asking for 6 falls back to the rest.
+    r = rank(query, feats, top_k=6, index_tolerance=2)
+    assert [p for p, _ in r[:4]] == sorted([0, 1, 2, 3], key=lambda p: dissimilarity(query, feats[p]))
+    assert {p for p, _ in r[4:]} <= {4, 5, 6} and len(r) == 6
+    assert r[0][0] == 1
+    full = rank(query, feats, top_k=10, index_tolerance=None)
+    assert len(full) == 7 and full[0][0] == 1
+    table = DescriptorTable(feats)
+    assert rank(query, table, top_k=3) == rank(query, feats, top_k=3)
+    packed = DescriptorTable.from_packed([len(f) for f in feats], np.concatenate(feats))
+    assert np.allclose(packed.dissimilarities(query), table.dissimilarities(query))
+    assert rank(query, [], top_k=3) == []
+
+
+def test_rank_refuses_mixed_parameters():
+    v, t = meshes.articulated("figure3", 6000)
+    a, b = describe(v, t), describe(v, t, resolution=16)
+    with pytest.raises(ValueError, match="different parameters"):
+        rank(a, [a, b])
+    with pytest.raises(ValueError, match="differ"):
+        rank(b, [a])
+
+
+def test_descriptor_round_trips():
+    d = describe(*meshes.articulated("hand", 8000), lam=0.4)
+    j = json.loads(json.dumps(d.to_dict()))
+    assert ShapeDescriptor.from_dict(j) == d
+    blob = d.to_bytes()
+    assert len(blob) == 40 + 24 * d.n_endpoints
+    e = ShapeDescriptor.from_bytes(blob)
+    assert e == d and np.array_equal(e.features, d.features) and e.lam == 0.4 and not e.lam_auto
+    for bad in (blob[:-1], b"XXXX" + blob[4:], blob[:10], blob + b"\0" * 24):
+        with pytest.raises(ValueError):
+            ShapeDescriptor.from_bytes(bad)
+    broken = dict(j, features=[[float("nan"), 0, 0]])
+    with pytest.raises(ValueError):
+        ShapeDescriptor.from_dict(broken)
+    with pytest.raises(ValueError):
+        ShapeDescriptor.from_dict({"format": "something else"})

@@ -1,0 +1,143 @@
+"""Skeleton topology: genus, long edges, hidden handles, messy meshes (Algorithm 1)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+import meshes
+from reeb_addon import shapes
+from reeb_addon.core import NODE_ROOT, analyse, mixture_distance, prune, reeb_skeleton
+
+
+@pytest.mark.parametrize("g", [0, 1, 2, 3])
+def test_cycle_rank_equals_genus(g):
+    v, t = meshes.genus(g)
+    a = analyse(v, t, resolution=22)
+    assert a.raw_skeleton.n_loops == g
+    assert a.skeleton.n_loops == g
+    assert a.skeleton.n_components == 1
+
+
+def test_sphere_from_implicit_surface_is_a_tree():
+    v, t = shapes.genus_surface(0, spacing=0.06)
+    assert analyse(v, t).skeleton.n_loops == 0
+
+
+def test_handle_inside_one_band_is_found():
+    v, t = meshes.hidden_handle()
+    plain = reeb_skeleton(v, t, mixture_distance(v), 22, refine_loops=False)
+    # The mesh is the hard case: equal bands really lose the small handle ...
+    assert plain.n_loops == 1
+    refined = reeb_skeleton(v, t, mixture_distance(v), 22)
+    # ... and the refinement finds it.
+    assert refined.n_loops == 2
+    assert refined.refinements >= 1
+    assert len(refined.levels) > 23
+
+
+def _naive_loops(v, t, f, r=22):
+    """The naive reading of Algorithm 1: components of the vertices of each band."""
+    band = np.minimum((f * r).astype(int), r - 1)
+    m = len(v)
+    e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    same = band[e[:, 0]] == band[e[:, 1]]
+    g = sp.coo_matrix((np.ones(same.sum()), (e[same, 0], e[same, 1])), shape=(m, m))
+    n, lab = connected_components(g, directed=False)
+    up = e[band[e[:, 0]] + 1 == band[e[:, 1]]]
+    pairs = np.unique(np.stack([lab[up[:, 0]], lab[up[:, 1]]], 1), axis=0)
+    gg = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return len(pairs) - n + connected_components(gg, directed=False)[0]
+
+
+@pytest.mark.parametrize("nu,nv", [(2500, 4), (1000, 10), (400, 25), (1666, 6), (6, 1666), (10, 1000)])
+def test_coarse_torus_edges_spanning_bands(nu, nv):
+    v, t = shapes.torus(1.0, 0.35, nu, nv)
+    v = v @ shapes.random_rotation(np.random.default_rng(nu)).T
+    f = mixture_distance(v)
+    s = reeb_skeleton(v, t, f, 22)
+    assert s.n_loops == 1
+    # Every band component of the surface is a node: the top and bottom of the
+    # tube give two per band except at the inner and outer rims.
+    assert s.n_nodes >= 2 * 20
+
+
+def test_naive_slicing_fails_on_coarse_torus():
+    # Guards the test above: on these meshes band-restricted vertex sets are wrong.
+    v, t = shapes.torus(1.0, 0.35, 2500, 4)
+    assert _naive_loops(v, t, mixture_distance(v).values) != 1
+
+
+def test_loose_parts_join_the_root_once_each():
+    parts = [meshes.genus(1), shapes.uv_sphere(0.3, 24, 12), meshes.genus(0)]
+    offsets = [(0, 0, 0), (3, 0, 0), (0, 4, 0)]
+    v = np.concatenate([p[0] + o for p, o in zip(parts, offsets)])
+    base = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
+    t = np.concatenate([p[1] + b for p, b in zip(parts, base)])
+    a = analyse(v, t, prune_threshold=0.0)
+    s = a.raw_skeleton
+    assert s.meta["parts"] == 3
+    assert s.degree[s.root] == 3
+    assert s.n_components == 1
+    assert s.n_loops == 1
+    assert np.isfinite(a.descriptor.features).all()
+
+
+def test_open_boundary_nonmanifold_duplicates_degenerate_and_unused():
+    v, t = shapes.torus(1.0, 0.35, 60, 30)
+    keep = v[:, 2] > -0.2                       # cut the torus open
+    t = t[keep[t].all(axis=1)]
+    fin = np.array([[0, 1, len(v)]])            # an edge shared by three triangles
+    dup = v[:3] + 0.0                           # duplicated vertices with their own triangle
+    degenerate = np.array([[5, 5, 6], [7, 8, 7]])
+    stray = np.array([[40.0, 40.0, 40.0]])      # a vertex no triangle uses, far away
+    v2 = np.concatenate([v, [[1.0, 0.1, 0.5]], dup, stray])
+    t2 = np.concatenate([t, fin, [[len(v) + 1, len(v) + 2, len(v) + 3]], degenerate])
+    a = analyse(v2, t2)
+    s = a.skeleton
+    assert s.vertex_node[-1] == -1
+    used = np.unique(t2)
+    assert (s.vertex_node[used] >= 0).all()
+    assert np.isfinite(a.descriptor.features).all()
+    assert s.n_components == 1
+    # The stray vertex did not stretch the field: the shape's values span [0, 1].
+    assert a.field.values[used].max() == pytest.approx(1.0)
+    assert np.isclose(s.area.sum(), a.raw_skeleton.area.sum())
+
+
+def test_skeleton_arrays_are_consistent():
+    v, t = meshes.articulated("figure4", 12_000)
+    a = analyse(v, t)
+    for s in (a.raw_skeleton, a.skeleton):
+        assert s.positions.shape == (s.n_nodes, 3)
+        assert (s.edges[:, 0] < s.edges[:, 1]).all()
+        assert len(np.unique(s.edges, axis=0)) == len(s.edges)
+        assert s.kind[s.root] == NODE_ROOT
+        assert np.allclose(s.positions[s.root], a.field.centroid)
+        assert s.vertex_node.shape == (len(v),)
+        assert s.vertex_node.max() < s.n_nodes
+        # Areas are the mesh's area, shared out.
+        d1, d2 = v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]
+        assert s.area.sum() == pytest.approx(0.5 * np.linalg.norm(np.cross(d1, d2), axis=1).sum())
+
+
+def test_pruning_keeps_loops_root_and_something():
+    v, t = meshes.genus(2)
+    raw = analyse(v, t, prune_threshold=0.0).raw_skeleton
+    for thr in (0.01, 0.2, 0.9, 1.0):
+        p = prune(raw, thr)
+        assert p.n_loops == raw.n_loops
+        assert p.n_nodes >= 2
+        assert p.kind[p.root] == NODE_ROOT
+        assert p.area.sum() == pytest.approx(raw.area.sum())
+    sphere = analyse(*meshes.genus(0), prune_threshold=0.0).raw_skeleton
+    assert prune(sphere, 1.0).n_nodes >= 2
+
+
+def test_pruning_removes_noise_branches_only():
+    v, t = meshes.articulated("figure4", 20_000)
+    clean = analyse(v, t).descriptor.n_endpoints
+    noisy = shapes.add_noise(v, t, 0.3, np.random.default_rng(3))
+    a = analyse(noisy, t)
+    assert len(a.raw_skeleton.endpoints) > len(a.skeleton.endpoints)
+    assert abs(a.descriptor.n_endpoints - clean) <= 1
