@@ -126,6 +126,45 @@ class ReebSkeleton:
         """Cycle rank: edges - nodes + connected components."""
         return len(self.edges) - self.n_nodes + self.n_components
 
+    def branches(self) -> list[np.ndarray]:
+        """The edges as maximal chains: node paths whose inner nodes have degree 2.
+
+        Every edge is in exactly one chain; chains run between nodes of degree
+        != 2 (or around a cycle of degree-2 nodes). A curve with one spline per
+        chain draws the skeleton with no edge twice.
+        """
+        k = self.n_nodes
+        neighbours: list[list[int]] = [[] for _ in range(k)]
+        for e, (a, b) in enumerate(self.edges.tolist()):
+            neighbours[a].append((b, e))
+            neighbours[b].append((a, e))
+        used = np.zeros(len(self.edges), bool)
+        deg = self.degree
+        chains = []
+
+        def walk(start, nxt, e):
+            path = [start, nxt]
+            used[e] = True
+            while deg[path[-1]] == 2 and path[-1] != start:
+                here = path[-1]
+                step = [(n, f) for n, f in neighbours[here] if not used[f]]
+                if not step:
+                    break
+                n, f = step[0]
+                used[f] = True
+                path.append(n)
+            return np.array(path)
+
+        for start in np.flatnonzero(deg != 2).tolist():
+            for n, e in neighbours[start]:
+                if not used[e]:
+                    chains.append(walk(start, n, e))
+        for e in np.flatnonzero(~used).tolist():  # cycles made of degree-2 nodes only
+            if not used[e]:
+                a, b = self.edges[e]
+                chains.append(walk(int(a), int(b), e))
+        return chains
+
     def adjacency(self, weighted: bool = False) -> sp.csr_matrix:
         """Symmetric (k, k) adjacency; with ``weighted`` the Euclidean edge lengths."""
         k = self.n_nodes

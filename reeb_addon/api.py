@@ -1,0 +1,189 @@
+"""Python API for scripts, in Blender or headless (``import bpy`` in background mode).
+
+Functions take objects and return results; they raise :class:`ReebError`
+(a ``ValueError``) with a reason worded for the user when an object cannot
+be used. The operators of the add-on are thin wrappers around them.
+
+    import bpy
+    from reeb_addon import api        # or bl_ext.<repo>.reeb_addon.reeb_addon.api when installed
+    ob = bpy.data.objects["Suzanne"]
+    field = api.compute_field(ob)     # attribute "reeb_field" + colour "reeb_field_color"
+    result = api.build_skeleton(ob, resolution=22)
+    print(result.descriptor.n_endpoints, result.analysis.skeleton.n_loops)
+    api.clear_skeleton(ob)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import json
+import time
+
+import bpy
+
+from .blender import field_attributes, skeleton_objects
+from .blender.mesh_io import MeshData, ReebError, is_meshable, read_object, writable
+from .core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse
+
+__all__ = [
+    "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
+    "object_descriptor", "skeleton_objects_of",
+]
+
+DESCRIPTOR_PROP = "reeb_descriptor"
+DESCRIPTOR_KEY_PROP = "reeb_descriptor_key"
+STATS_PROP = "reeb_stats"
+# Skeleton tube radius and marker radius, as fractions of the enclosing-sphere radius.
+BEVEL_FRACTION = 0.006
+MARKER_FRACTION = 0.02
+
+
+@dataclass
+class FieldResult:
+    object: bpy.types.Object
+    values: object  # (m,) numpy array
+    lam: float
+    seconds: float
+
+
+@dataclass
+class SkeletonResult:
+    object: bpy.types.Object
+    curve: bpy.types.Object
+    markers: bpy.types.Object
+    analysis: ShapeAnalysis
+    descriptor: ShapeDescriptor
+    seconds: float
+
+
+def _analyse(obj, data: MeshData, resolution, prune_threshold, lam, paper) -> ShapeAnalysis:
+    if len(data.triangles) == 0:
+        raise ReebError(f"'{obj.name}' has no faces: a skeleton needs a surface")
+    try:
+        return analyse(data.vertices, data.triangles, resolution, prune_threshold, lam, paper=paper)
+    except ValueError as exc:
+        raise ReebError(f"'{obj.name}': {exc}") from None
+
+
+def _parameters(resolution, prune_threshold, lam, paper, use_modifiers):
+    return (int(resolution), float(prune_threshold), None if lam is None else float(lam), bool(paper),
+            bool(use_modifiers))
+
+
+def _store(obj, key: str, desc: ShapeDescriptor, stats: dict, fallback=None) -> None:
+    target = obj if writable(obj) else fallback
+    if target is None:
+        return
+    if target is obj:
+        obj[DESCRIPTOR_PROP] = json.dumps(desc.to_dict())
+        obj[DESCRIPTOR_KEY_PROP] = key
+    target[STATS_PROP] = stats
+
+
+def cached_descriptor(obj, key: str) -> ShapeDescriptor | None:
+    """The descriptor stored on ``obj`` if it was made from the same geometry and parameters."""
+    if obj.get(DESCRIPTOR_KEY_PROP) != key or DESCRIPTOR_PROP not in obj:
+        return None
+    try:
+        return ShapeDescriptor.from_dict(json.loads(obj[DESCRIPTOR_PROP]))
+    except (ValueError, TypeError):
+        return None
+
+
+def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
+                  depsgraph=None) -> FieldResult:
+    """Write the normalized mixture distance of ``obj`` as attributes of its mesh.
+
+    With ``use_modifiers`` the field is computed on the evaluated mesh and
+    written to the base mesh, which needs the modifiers to keep the vertices.
+    """
+    t0 = time.perf_counter()
+    if obj.type != "MESH":
+        raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object: the field is stored on mesh objects "
+                        "only (its skeleton can still be built)")
+    if not writable(obj):
+        raise ReebError(f"'{obj.name}' is linked from a library and cannot be changed: make it local to "
+                        "store the field (its skeleton can still be built)")
+    data = read_object(obj, use_modifiers, depsgraph)
+    base_count = len(obj.data.vertices)
+    if len(data.vertices) != base_count:
+        raise ReebError(f"modifiers of '{obj.name}' change its vertex count ({base_count} -> "
+                        f"{len(data.vertices)}), so the field cannot be stored on its mesh: apply them, "
+                        "or turn off Use Modifiers")
+    if base_count == 0:
+        raise ReebError(f"'{obj.name}' has no vertices")
+    from .core import mixture_distance
+
+    try:
+        fld = mixture_distance(data.vertices, lam, paper=paper)
+    except ValueError as exc:
+        raise ReebError(f"'{obj.name}': {exc}") from None
+    field_attributes.write_field(obj.data, fld.values)
+    return FieldResult(obj, fld.values, fld.lam, time.perf_counter() - t0)
+
+
+def object_descriptor(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                      lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
+                      depsgraph=None) -> ShapeDescriptor:
+    """The descriptor of ``obj``, from its cache when geometry and parameters are unchanged."""
+    data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
+    key = data.key(*_parameters(resolution, prune_threshold, lam, paper, use_modifiers))
+    cached = cached_descriptor(obj, key)
+    if cached is not None:
+        return cached
+    t0 = time.perf_counter()
+    a = _analyse(obj, data, resolution, prune_threshold, lam, paper)
+    _store(obj, key, a.descriptor, _stats(data, a, time.perf_counter() - t0))
+    return a.descriptor
+
+
+def _stats(data: MeshData, a: ShapeAnalysis, seconds: float) -> dict:
+    return {
+        "vertices": len(data.vertices),
+        "lambda": float(a.field.lam),
+        "nodes": int(a.skeleton.n_nodes),
+        "endpoints": int(a.descriptor.n_endpoints),
+        "loops": int(a.skeleton.n_loops),
+        "seconds": float(seconds),
+    }
+
+
+def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                   lam: float | None = None, marker_size: float = 1.0, use_modifiers: bool = False,
+                   paper: bool = False, scene=None, depsgraph=None) -> SkeletonResult:
+    """Build (or rebuild) ``obj``'s skeleton objects; curves, text and metaballs use their evaluated mesh."""
+    if not is_meshable(obj):
+        raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
+    scene = scene or bpy.context.scene
+    t0 = time.perf_counter()
+    data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
+    a = _analyse(obj, data, resolution, prune_threshold, lam, paper)
+    radius = a.field.radius
+    curve, markers = skeleton_objects.build(scene, obj, a.skeleton, a.endpoint_nodes,
+                                            bevel=BEVEL_FRACTION * radius,
+                                            marker_radius=MARKER_FRACTION * radius * float(marker_size))
+    seconds = time.perf_counter() - t0
+    key = data.key(*_parameters(resolution, prune_threshold, lam, paper, use_modifiers))
+    _store(obj, key, a.descriptor, _stats(data, a, seconds), fallback=curve)
+    return SkeletonResult(obj, curve, markers, a, a.descriptor, seconds)
+
+
+def clear_skeleton(obj) -> int:
+    """Remove ``obj``'s skeleton objects (and the add-on's materials nothing else uses); returns how many."""
+    return skeleton_objects.remove_for(obj)
+
+
+def skeleton_objects_of(obj) -> list:
+    return skeleton_objects.find_for(obj)
+
+
+def stats_of(obj) -> dict | None:
+    """Figures of the last skeleton built for ``obj`` (stored on it, or on its skeleton when linked)."""
+    if obj is None:
+        return None
+    src = obj.get("reeb_source") or obj
+    for candidate in [src] + skeleton_objects.find_for(src):
+        stats = candidate.get(STATS_PROP)
+        if stats is not None:
+            return {k: stats[k] for k in stats.keys()}
+    return None

@@ -1,0 +1,162 @@
+"""Operators: thin wrappers of :mod:`reeb_addon.api` for the UI, F3 search and ``bpy.ops.reeb.*``."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, FloatProperty, IntProperty
+
+from .. import api
+from . import field_attributes
+from .mesh_io import ReebError, is_meshable
+from .preferences import preferences
+
+NO_MESH = "Select a mesh object (or a curve, text or metaball)"
+
+
+def selected_meshables(context):
+    return [ob for ob in context.selected_objects if is_meshable(ob)]
+
+
+class _ReebOperator:
+    """Defaults from the add-on preferences for every property the caller did not set."""
+
+    def fill_defaults(self, context):
+        prefs = preferences(context)
+        if prefs is None:
+            return
+        for name in self.properties.bl_rna.properties.keys():
+            if name != "rna_type" and hasattr(prefs, name) and not self.properties.is_property_set(name):
+                setattr(self, name, getattr(prefs, name))
+
+    @classmethod
+    def poll(cls, context):
+        if not selected_meshables(context):
+            cls.poll_message_set(NO_MESH)
+            return False
+        return True
+
+    def run_each(self, context, objects, fn):
+        """Apply ``fn`` to each object with progress; report; CANCELLED when nothing worked."""
+        wm = context.window_manager
+        wm.progress_begin(0, len(objects))
+        done, errors = [], []
+        try:
+            for i, ob in enumerate(objects):
+                try:
+                    done.append(fn(ob))
+                except ReebError as exc:
+                    errors.append(str(exc))
+                wm.progress_update(i + 1)
+        finally:
+            wm.progress_end()
+        for msg in errors:
+            self.report({"WARNING"} if done else {"ERROR"}, msg)
+        return done, errors
+
+    def lam_value(self):
+        return None if self.lam_auto else self.lam
+
+
+class REEB_OT_compute_field(_ReebOperator, bpy.types.Operator):
+    """Store the normalized mixture distance of each selected mesh as an attribute and a colour"""
+
+    bl_idname = "reeb.compute_field"
+    bl_label = "Compute Reeb Field"
+    bl_options = {"REGISTER", "UNDO"}
+
+    lam_auto: BoolProperty(name="Automatic λ", default=True)
+    lam: FloatProperty(name="λ", default=0.5, min=0.0, max=1.0, subtype="FACTOR")
+    use_modifiers: BoolProperty(name="Use Modifiers", default=False)
+
+    def execute(self, context):
+        self.fill_defaults(context)
+        obs = selected_meshables(context)
+        done, _ = self.run_each(context, obs, lambda ob: api.compute_field(
+            ob, self.lam_value(), self.use_modifiers, depsgraph=context.evaluated_depsgraph_get()))
+        if not done:
+            return {"CANCELLED"}
+        field_attributes.show_vertex_colours(context.screen)
+        self.report({"INFO"}, f"Reeb field on {len(done)} object(s), λ = {done[-1].lam:.3f}")
+        return {"FINISHED"}
+
+
+class REEB_OT_build_skeleton(_ReebOperator, bpy.types.Operator):
+    """Build the Reeb skeleton of each selected object as a curve with endpoint markers"""
+
+    bl_idname = "reeb.build_skeleton"
+    bl_label = "Build Reeb Skeleton"
+    bl_options = {"REGISTER", "UNDO"}
+
+    resolution: IntProperty(name="Resolution", default=22, min=2, max=512, soft_max=64)
+    prune_threshold: FloatProperty(name="Pruning", default=0.01, min=0.0, max=1.0, soft_max=0.1, precision=3,
+                                   subtype="FACTOR")
+    lam_auto: BoolProperty(name="Automatic λ", default=True)
+    lam: FloatProperty(name="λ", default=0.5, min=0.0, max=1.0, subtype="FACTOR")
+    marker_size: FloatProperty(name="Marker Size", default=1.0, min=0.01, soft_max=5.0)
+    use_modifiers: BoolProperty(name="Use Modifiers", default=False)
+
+    def execute(self, context):
+        self.fill_defaults(context)
+        sources = [ob for ob in selected_meshables(context) if not ob.get("reeb_role")]
+        if not sources:
+            self.report({"ERROR"}, "The selection holds only skeleton objects: select their source meshes")
+            return {"CANCELLED"}
+        depsgraph = context.evaluated_depsgraph_get()
+        done, _ = self.run_each(context, sources, lambda ob: api.build_skeleton(
+            ob, self.resolution, self.prune_threshold, self.lam_value(), self.marker_size,
+            self.use_modifiers, scene=context.scene, depsgraph=depsgraph))
+        if not done:
+            return {"CANCELLED"}
+        last = done[-1]
+        self.report({"INFO"}, f"Reeb skeleton of {len(done)} object(s); last: {last.descriptor.n_endpoints} "
+                              f"endpoints, {last.analysis.skeleton.n_loops} loops")
+        return {"FINISHED"}
+
+
+class REEB_OT_clear_skeleton(bpy.types.Operator):
+    """Remove the Reeb skeletons of the selected objects (and their markers)"""
+
+    bl_idname = "reeb.clear_skeleton"
+    bl_label = "Clear Reeb Skeleton"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if not context.selected_objects:
+            cls.poll_message_set("Select an object with a Reeb skeleton")
+            return False
+        return True
+
+    def execute(self, context):
+        sources = {ob.get("reeb_source") or ob for ob in context.selected_objects}
+        removed = sum(api.clear_skeleton(ob) for ob in sources if ob is not None)
+        if not removed:
+            self.report({"WARNING"}, "No Reeb skeleton to clear in the selection")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Removed {removed} skeleton object(s)")
+        return {"FINISHED"}
+
+
+class VIEW3D_MT_reeb(bpy.types.Menu):
+    bl_label = "Reeb Skeleton"
+    bl_idname = "VIEW3D_MT_reeb"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.operator(REEB_OT_compute_field.bl_idname)
+        layout.operator(REEB_OT_build_skeleton.bl_idname)
+        layout.operator(REEB_OT_clear_skeleton.bl_idname)
+        for extra in EXTRA_MENU_ITEMS:
+            layout.operator(extra)
+
+
+# Operators of other modules (matching) add their idnames here so the menu (and F3) lists them.
+EXTRA_MENU_ITEMS: list[str] = []
+
+
+def object_menu(self, context):
+    self.layout.separator()
+    self.layout.menu(VIEW3D_MT_reeb.bl_idname)
+
+
+CLASSES = (REEB_OT_compute_field, REEB_OT_build_skeleton, REEB_OT_clear_skeleton, VIEW3D_MT_reeb)

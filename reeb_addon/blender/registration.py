@@ -1,0 +1,28 @@
+"""Register and unregister every class of the add-on, in order."""
+
+from __future__ import annotations
+
+import bpy
+
+from . import operators, panels, preferences
+
+_REGISTERED: list = []
+
+
+def _classes():
+    return [*preferences.CLASSES, *operators.CLASSES, *panels.CLASSES]
+
+
+def register():
+    for cls in _classes():
+        bpy.utils.register_class(cls)
+        _REGISTERED.append(cls)
+    preferences.register_properties()
+    bpy.types.VIEW3D_MT_object.append(operators.object_menu)
+
+
+def unregister():
+    bpy.types.VIEW3D_MT_object.remove(operators.object_menu)
+    preferences.unregister_properties()
+    while _REGISTERED:
+        bpy.utils.unregister_class(_REGISTERED.pop())

@@ -1,0 +1,49 @@
+"""Shared fixtures. Blender runs as the real ``bpy`` module in background mode.
+
+BLENDER_USER_RESOURCES points at a temporary folder before bpy is imported, so
+the tests never read or change the machine's Blender preferences.
+"""
+
+import os
+import tempfile
+
+_USER = tempfile.mkdtemp(prefix="reeb-blender-user-")
+os.environ["BLENDER_USER_RESOURCES"] = _USER
+
+import pytest  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXT_ID = "reeb_addon"
+
+
+def _raise(exc):
+    raise exc
+
+
+@pytest.fixture(scope="session")
+def addon():
+    """The extension enabled from this source tree, through a local extensions repository.
+
+    Yields the add-on's package (``bl_ext.dev.reeb_addon.reeb_addon``) for access to its api.
+    """
+    bpy = pytest.importorskip("bpy")
+    import addon_utils
+    import importlib
+
+    repo_dir = tempfile.mkdtemp(prefix="reeb-ext-repo-")
+    os.symlink(ROOT, os.path.join(repo_dir, EXT_ID))
+    prefs = bpy.context.preferences
+    prefs.extensions.repos.new(name="dev", module="dev", custom_directory=repo_dir, source="USER")
+    module = f"bl_ext.dev.{EXT_ID}"
+    addon_utils.enable(module, default_set=True, handle_error=_raise)
+    yield importlib.import_module(module + ".reeb_addon")
+    addon_utils.disable(module, default_set=True, handle_error=_raise)
+
+
+@pytest.fixture
+def scene(addon):
+    """An empty scene (the add-on stays enabled)."""
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    return bpy.context.scene
