@@ -34,7 +34,7 @@ DESCRIPTOR_PROP = "reeb_descriptor"
 DESCRIPTOR_KEY_PROP = "reeb_descriptor_key"
 STATS_PROP = "reeb_stats"
 # Skeleton tube radius and marker radius, as fractions of the enclosing-sphere radius.
-BEVEL_FRACTION = 0.006
+BEVEL_FRACTION = 0.01
 MARKER_FRACTION = 0.02
 
 

@@ -30,6 +30,7 @@ MATERIALS = {
 }
 MARKER_KINDS = ("Reeb Endpoint", "Reeb Junction", "Reeb Root")
 _MADE = "reeb_addon_made"
+MARKER_COLOR = "reeb_marker_color"
 
 
 def _icosahedron():
@@ -146,6 +147,11 @@ def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: 
     mesh.validate()
     mesh.attributes.new("reeb_node", "INT", "POINT")
     mesh.attributes["reeb_node"].data.foreach_set("value", np.repeat(nodes, nv).astype(np.int32))
+    # The same colours as an attribute, for Solid shading in "Attribute" colour mode.
+    mesh.color_attributes.new(MARKER_COLOR, "FLOAT_COLOR", "POINT")
+    rgba = np.array([MATERIALS[k] for k in MARKER_KINDS], np.float32)[np.repeat(kinds, nv)]
+    mesh.color_attributes[MARKER_COLOR].data.foreach_set("color", rgba.ravel())
+    mesh.color_attributes.active_color_name = MARKER_COLOR
     for name in MARKER_KINDS:
         mesh.materials.append(material(name))
     marker_ob = bpy.data.objects.new(mesh.name, mesh)

@@ -1,0 +1,106 @@
+"""The headless demo: a scene of generated shapes and Suzanne with fields and skeletons, saved and rendered.
+
+    python -m reeb_addon demo --output demo_out      (bpy in background mode)
+
+Writes ``demo_out/reeb_demo.blend`` and ``demo_out/reeb_demo.png`` (Workbench).
+"""
+
+from __future__ import annotations
+
+import os
+
+import bpy
+import numpy as np
+
+from . import api, shapes
+
+
+def _mesh_object(name, vertices, triangles):
+    v = np.asarray(vertices, np.float32)
+    t = np.asarray(triangles, np.int32)
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", v.ravel())
+    me.loops.add(3 * len(t))
+    me.loops.foreach_set("vertex_index", t.ravel())
+    me.polygons.add(len(t))
+    me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(len(t), 3, np.int32))
+    me.polygons.foreach_set("use_smooth", np.ones(len(t), bool))
+    me.update(calc_edges=True)
+    ob = bpy.data.objects.new(name, me)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def _normalise(v):
+    v = np.asarray(v, float)
+    c = 0.5 * (v.min(0) + v.max(0))
+    return (v - c) / (0.5 * np.linalg.norm(v.max(0) - v.min(0)))
+
+
+def build_scene():
+    """Generated shapes and Suzanne, each with its field and skeleton; returns the objects."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    # (name, mesh, rotation about x so the shape faces the camera)
+    items = [
+        ("Figure", shapes.figure(5, 0.5, spacing=0.05), 0.0),
+        ("Double Torus", shapes.genus_surface(2, spacing=0.04), 90.0),
+        ("Hand", shapes.hand(5, 0.3, 0.3, spacing=0.03), 90.0),
+        ("Triple Torus", shapes.genus_surface(3, spacing=0.04), 90.0),
+    ]
+    obs = []
+    for name, (v, t), tilt in items:
+        ob = _mesh_object(name, _normalise(v), t)
+        ob.rotation_euler = (np.radians(tilt), 0.0, 0.0)
+        obs.append(ob)
+    bpy.ops.mesh.primitive_monkey_add()
+    monkey = bpy.context.active_object
+    mod = monkey.modifiers.new("Subdivision", "SUBSURF")
+    mod.levels = 2
+    bpy.ops.object.modifier_apply(modifier=mod.name)
+    monkey.scale = (0.75, 0.75, 0.75)
+    obs.insert(2, monkey)
+    for i, ob in enumerate(obs):
+        ob.location = (2.5 * (i - (len(obs) - 1) / 2), 0.0, 0.0)
+        api.compute_field(ob)
+        api.build_skeleton(ob, marker_size=1.5)
+    return obs
+
+
+def render(path: str, width: int = 1800, height: int = 520) -> None:
+    scene = bpy.context.scene
+    cam_data = bpy.data.cameras.new("Demo Camera")
+    cam_data.type = "ORTHO"
+    cam_data.ortho_scale = 13.0
+    cam = bpy.data.objects.new("Demo Camera", cam_data)
+    scene.collection.objects.link(cam)
+    cam.location = (0.0, -12.0, 1.5)
+    cam.rotation_euler = (np.radians(83), 0.0, 0.0)
+    scene.camera = cam
+    scene.render.engine = "BLENDER_WORKBENCH"
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = False
+    shading = scene.display.shading
+    shading.light = "STUDIO"
+    shading.color_type = "VERTEX"
+    shading.show_xray = True
+    shading.xray_alpha = 0.8
+    shading.show_cavity = False
+    scene.display.render_aa = "8"
+    world = bpy.data.worlds.new("Demo World")
+    world.color = (0.55, 0.55, 0.58)
+    scene.world = world
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+
+
+def run(output: str) -> tuple[str, str]:
+    os.makedirs(output, exist_ok=True)
+    build_scene()
+    blend = os.path.abspath(os.path.join(output, "reeb_demo.blend"))
+    png = os.path.abspath(os.path.join(output, "reeb_demo.png"))
+    render(png)
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    return blend, png
