@@ -27,7 +27,8 @@ from .core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, ShapeAnalysis, Sh
 
 __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
-    "object_descriptor", "skeleton_objects_of",
+    "object_descriptor", "skeleton_objects_of", "stats_of", "Match", "find_similar", "index_library",
+    "bring_asset",
 ]
 
 DESCRIPTOR_PROP = "reeb_descriptor"
@@ -187,3 +188,103 @@ def stats_of(obj) -> dict | None:
         if stats is not None:
             return {k: stats[k] for k in stats.keys()}
     return None
+
+
+# --- similarity search ----------------------------------------------------------------------
+
+
+@dataclass
+class Match:
+    """One ranked library shape: its name, D, and where it comes from."""
+
+    name: str
+    dissimilarity: float
+    source: str                       # collection name, or library file path
+    object: object = None             # the object, for collection libraries
+    library_path: str = ""            # the .blend (or mesh file) for asset/folder libraries
+
+
+def _collection_shapes(collection, exclude):
+    skip = set(exclude)
+    return [ob for ob in collection.all_objects
+            if is_meshable(ob) and not ob.get("reeb_role") and ob not in skip]
+
+
+def asset_library_path(name: str) -> str:
+    libs = bpy.context.preferences.filepaths.asset_libraries
+    lib = libs.get(name)
+    if lib is None:
+        known = ", ".join(l.name for l in libs) or "none"
+        raise ReebError(f"no asset library named '{name}' (registered: {known})")
+    return bpy.path.abspath(lib.path)
+
+
+def index_library(library, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                  lam: float | None = None, paper: bool = False, progress=None):
+    """Index an asset library (by name) or a folder; returns an :class:`~.library.indexer.IndexReport`."""
+    import os
+
+    from .library import indexer
+
+    root = library if os.path.isdir(str(library)) else asset_library_path(str(library))
+    try:
+        return indexer.index_library(root, indexer.Settings(resolution, prune_threshold, lam, paper),
+                                     progress=progress)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
+
+
+def find_similar(obj, library, method: str = "paper", top_k: int = 10, index_tolerance: int | None = 2,
+                 resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                 lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
+                 progress=None) -> list[Match]:
+    """Rank the shapes of ``library`` by their dissimilarity to ``obj``.
+
+    ``library``: a ``bpy.types.Collection`` of this file (nested collections
+    included; descriptors cached on the objects), the name of an asset library
+    from the Preferences, or a folder (indexed incrementally first).
+    """
+    from .core import rank
+    from .library import indexer
+
+    query = object_descriptor(obj, resolution, prune_threshold, lam, use_modifiers, paper)
+    if isinstance(library, bpy.types.Collection):
+        obs = _collection_shapes(library, exclude=[obj])
+        if not obs:
+            raise ReebError(f"collection '{library.name}' holds no other mesh objects")
+        descs, kept = [], []
+        for i, ob in enumerate(obs):
+            if progress:
+                progress(i, len(obs), ob.name)
+            try:
+                descs.append(object_descriptor(ob, resolution, prune_threshold, lam, use_modifiers, paper))
+                kept.append(ob)
+            except ReebError:
+                continue  # an unusable member is left out of the ranking
+        ranked = rank(query, descs, method=method, top_k=top_k, index_tolerance=index_tolerance)
+        return [Match(kept[i].name, d, library.name, object=kept[i]) for i, d in ranked]
+    report = index_library(library, resolution, prune_threshold, lam, paper, progress=progress)
+    settings = indexer.Settings(resolution, prune_threshold, lam, paper)
+    entries = indexer.query_library(query, _root_of(library),
+                                    method, top_k, index_tolerance, settings, db_path=report.db_path)
+    return [Match(e.name, e.dissimilarity, e.path, library_path=e.path) for e in entries]
+
+
+def _root_of(library) -> str:
+    import os
+
+    return library if os.path.isdir(str(library)) else asset_library_path(str(library))
+
+
+def bring_asset(match: Match, link: bool = True, scene=None):
+    """Link (or append) a matched asset's object into the scene; returns the object."""
+    scene = scene or bpy.context.scene
+    if not match.library_path:
+        raise ReebError(f"'{match.name}' is not from an asset library")
+    with bpy.data.libraries.load(match.library_path, link=link, assets_only=True) as (src, dst):
+        if match.name not in src.objects:
+            raise ReebError(f"'{match.name}' is no longer an asset of {match.library_path}")
+        dst.objects = [match.name]
+    ob = dst.objects[0]
+    scene.collection.objects.link(ob)
+    return ob

@@ -279,6 +279,10 @@ class _RecordingLayout:
     def separator(self, **kw):
         pass
 
+    def prop_search(self, data, name, search_data, search_name, **kw):
+        assert name in data.bl_rna.properties.keys(), f"{type(data).__name__} has no property {name}"
+        assert search_name in search_data.bl_rna.properties.keys()
+
     def menu(self, idname, **kw):
         assert hasattr(bpy.types, idname), f"no menu {idname}"
 

@@ -72,3 +72,36 @@ class VIEW3D_PT_reeb_skeleton(_ReebPanel, bpy.types.Panel):
 
 
 CLASSES = [VIEW3D_PT_reeb, VIEW3D_PT_reeb_field, VIEW3D_PT_reeb_skeleton]
+
+
+class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
+    bl_label = "Match"
+    bl_parent_id = "VIEW3D_PT_reeb"
+
+    def draw(self, context):
+        s = context.scene.reeb
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(s, "library_kind")
+        if s.library_kind == "COLLECTION":
+            layout.prop(s, "library_collection")
+        else:
+            layout.prop_search(s, "asset_library", context.preferences.filepaths, "asset_libraries")
+        layout.prop(s, "method")
+        layout.prop(s, "top_k")
+        row = layout.row(align=True)
+        row.operator("reeb.find_similar", icon="VIEWZOOM")
+        if s.library_kind == "ASSET_LIBRARY":
+            row.operator("reeb.index_library", text="", icon="FILE_REFRESH")
+        if s.results:
+            layout.label(text=f"Like '{s.query_name}':")
+            layout.template_list("REEB_UL_matches", "", s, "results", s, "result_index", rows=5)
+            row = layout.row(align=True)
+            row.operator("reeb.select_match", icon="RESTRICT_SELECT_OFF")
+            op = row.operator("reeb.import_match", text="Link", icon="LINKED")
+            op.link = True
+            op = row.operator("reeb.import_match", text="Append", icon="APPEND_BLEND")
+            op.link = False
+
+
+CLASSES.append(VIEW3D_PT_reeb_match)

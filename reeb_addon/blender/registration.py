@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import bpy
 
-from . import operators, panels, preferences
+from . import match_operators, operators, panels, preferences
 
 _REGISTERED: list = []
 
 
 def _classes():
-    return [*preferences.CLASSES, *operators.CLASSES, *panels.CLASSES]
+    return [*preferences.CLASSES, *operators.CLASSES, *match_operators.CLASSES, *panels.CLASSES]
 
 
 def register():
@@ -18,6 +18,7 @@ def register():
         bpy.utils.register_class(cls)
         _REGISTERED.append(cls)
     preferences.register_properties()
+    operators.EXTRA_MENU_ITEMS[:] = match_operators.MENU_ITEMS
     bpy.types.VIEW3D_MT_object.append(operators.object_menu)
 
 

@@ -1,0 +1,1 @@
+"""Shape libraries: the SQLite index (store, no bpy) and reading libraries on disk (indexer, bpy)."""

@@ -1,0 +1,268 @@
+"""Similarity search on real libraries: asset .blend files on disk, collections, the SQLite index, the CLI."""
+
+import json
+import os
+import sqlite3
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from blender_helpers import mesh_object, select_only  # noqa: E402
+from reeb_addon import shapes  # noqa: E402
+from reeb_addon.library.store import ShapeIndex, content_hash  # noqa: E402
+
+pytestmark = pytest.mark.blender
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# Families that differ in structure; members differ in pose and detail.
+FAMILIES = {
+    "quad": [lambda i: shapes.figure(4, 0.15 * i, spacing=0.075, seed=i) for i in range(4)],
+    "hexapod": [lambda i: shapes.figure(6, 0.15 * i, spacing=0.075, seed=10 + i) for i in range(4)],
+    "biped": [lambda i: shapes.figure(2, 0.2 * i, spacing=0.075, seed=20 + i) for i in range(4)],
+    "hand": [lambda i: shapes.hand(5, 0.25 + 0.03 * i, 0.1 * i, spacing=0.05, seed=i) for i in range(4)],
+    "torus3": [lambda i: shapes.genus_surface(3, spacing=0.07, hole=0.4 + 0.03 * i) for i in range(4)],
+}
+
+
+def _family_objects():
+    out = []
+    for fam, makers in FAMILIES.items():
+        for i, make in enumerate(makers):
+            v, t = make(i)
+            out.append((f"{fam}_{i}", fam, v, t))
+    return out
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory, addon):
+    """An asset library on disk: one .blend per family, every object a marked asset."""
+    root = tmp_path_factory.mktemp("assets")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    members = _family_objects()
+    by_family = {}
+    for name, fam, v, t in members:
+        ob = mesh_object(name, v, t)
+        ob.asset_mark()
+        ob.asset_data.tags.new(fam)
+        by_family.setdefault(fam, []).append(ob)
+    for fam, obs in by_family.items():
+        bpy.data.libraries.write(str(root / f"{fam}.blend"), set(obs), fake_user=True)
+    prefs = bpy.context.preferences.filepaths
+    lib = prefs.asset_libraries.new(name="Reeb Test Library", directory=str(root))
+    yield {"root": str(root), "name": lib.name, "members": {m[0]: m for m in members}}
+    prefs.asset_libraries.remove(prefs.asset_libraries[lib.name])
+
+
+def _query_object(members, name, seed=0):
+    _, _, v, t = members[name]
+    rng = np.random.default_rng(seed)
+    w = shapes.add_noise(shapes.random_similarity(v, rng, (0.2, 5.0)), t, 0.05, rng)
+    return mesh_object(f"query {name}", w, t)
+
+
+def _library_hashes(root):
+    return {f: content_hash(os.path.join(root, f)) for f in os.listdir(root) if f.endswith(".blend")}
+
+
+def test_asset_library_query_ranks_the_asset_first(scene, library, addon):
+    api = addon.api
+    before = _library_hashes(library["root"])
+    report = api.index_library(library["name"])
+    assert len(report.indexed) == len(FAMILIES) and not report.failed
+    assert report.shapes == sum(len(m) for m in FAMILIES.values())
+    assert os.path.exists(os.path.join(library["root"], ".reeb_index.sqlite"))
+    for name in ("quad_2", "hand_1", "biped_0"):
+        q = _query_object(library["members"], name)
+        for method in ("paper", "optimal"):
+            matches = api.find_similar(q, library["name"], method=method, top_k=4)
+            assert matches[0].name == name, (method, [(m.name, m.dissimilarity) for m in matches])
+            family = name.split("_")[0]
+            # The paper's greedy correspondence mixes families more than the optimal one does.
+            assert sum(m.name.startswith(family) for m in matches) >= (3 if method == "optimal" else 2)
+            assert matches[0].library_path.endswith(f"{family}.blend")
+    # The user's library files are never written.
+    assert _library_hashes(library["root"]) == before
+
+
+def test_incremental_reindex(scene, library, addon):
+    api, root = addon.api, library["root"]
+    api.index_library(library["name"])
+    again = api.index_library(library["name"])
+    assert again.indexed == [] and again.unchanged == len(FAMILIES)
+    # Touching a file (new mtime, same bytes) re-hashes it but does not read it.
+    path = os.path.join(root, "hand.blend")
+    os.utime(path, ns=(1_700_000_000_000_000_000, 1_700_000_000_000_000_000))
+    touched = api.index_library(library["name"])
+    assert touched.verified == [path] and touched.indexed == []
+    # A changed file is the only one read again.
+    extra = mesh_object("torus3_extra", *shapes.genus_surface(3, spacing=0.08))
+    extra.asset_mark()
+    with bpy.data.libraries.load(path, link=False, assets_only=True) as (src, dst):
+        dst.objects = list(src.objects)
+    bpy.data.libraries.write(path, set(dst.objects) | {extra}, fake_user=True)
+    changed = api.index_library(library["name"])
+    assert changed.indexed == [path] and changed.shapes == again.shapes + 1
+    # A removed file is dropped with its shapes.
+    spare = os.path.join(root, "spare.blend")
+    bpy.data.libraries.write(spare, {extra}, fake_user=True)
+    assert api.index_library(library["name"]).indexed == [spare]
+    os.remove(spare)
+    dropped = api.index_library(library["name"])
+    assert dropped.removed == [spare] and dropped.shapes == changed.shapes
+
+
+def test_unreadable_file_is_skipped_and_reported(scene, library, addon):
+    bad = os.path.join(library["root"], "broken.blend")
+    with open(bad, "wb") as fh:
+        fh.write(b"BLENDER-v500 this is not a blend file" * 10)
+    try:
+        report = addon.api.index_library(library["name"])
+        assert bad in report.failed
+        assert report.shapes == sum(len(m) for m in FAMILIES.values()) + 1  # the extra torus of the test above
+        # Recorded: not retried until it changes.
+        assert bad not in addon.api.index_library(library["name"]).indexed
+    finally:
+        os.remove(bad)
+
+
+def test_corrupt_index_is_set_aside_and_rebuilt(scene, library, addon):
+    api = addon.api
+    db = api.index_library(library["name"]).db_path
+    with open(db, "r+b") as fh:
+        fh.seek(0)
+        fh.write(b"garbage, not sqlite" * 64)
+    for suffix in ("-wal", "-shm"):
+        if os.path.exists(db + suffix):
+            os.remove(db + suffix)
+    report = api.index_library(library["name"])
+    assert any("unreadable" in m for m in report.messages)
+    assert len(report.indexed) >= len(FAMILIES)
+    assert [f for f in os.listdir(library["root"]) if ".corrupt-" in f]
+
+
+def test_index_killed_mid_transaction_keeps_completed_files(tmp_path):
+    db = str(tmp_path / "index.sqlite")
+    code = f"""
+import os, sys
+sys.path.insert(0, {ROOT!r})
+import numpy as np
+from reeb_addon.core import describe
+from reeb_addon.library.store import ShapeIndex, FileState
+from reeb_addon import shapes
+d = describe(*shapes.torus(nu=40, nv=16))
+idx = ShapeIndex({db!r}, d.parameters)
+idx.put_file("/lib/a.blend", FileState(1, 1, "a"), [("A", d)])
+idx.put_file("/lib/b.blend", FileState(2, 2, "b"), [("B1", d), ("B2", d)])
+def dying():
+    yield ("C1", d)
+    os._exit(3)  # killed while the transaction of c.blend is open
+idx.put_file("/lib/c.blend", FileState(3, 3, "c"), dying())
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 3, run.stderr
+    from reeb_addon.core import describe
+
+    d = describe(*shapes.torus(nu=40, nv=16))
+    with ShapeIndex(db, d.parameters) as idx:
+        assert set(idx.known_files()) == {"/lib/a.blend", "/lib/b.blend"}
+        table, entries = idx.table()
+        assert sorted(e.name for e in entries) == ["A", "B1", "B2"]
+        assert len(table) == 3
+    assert sqlite3.connect(db).execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def test_collection_library_with_nested_collections(scene, addon):
+    api = addon.api
+    lib = bpy.data.collections.new("Library")
+    scene.collection.children.link(lib)
+    nested = bpy.data.collections.new("Nested")
+    lib.children.link(nested)
+    members = {}
+    for k, (name, fam, v, t) in enumerate(_family_objects()):
+        ob = mesh_object(name, v, t, collection=nested if k % 2 else lib)
+        members[name] = (name, fam, v, t)
+    q = _query_object(members, "hexapod_1", seed=4)
+    matches = api.find_similar(q, lib, method="optimal", top_k=4)
+    assert matches[0].name == "hexapod_1" and matches[0].object is bpy.data.objects["hexapod_1"]
+    assert sum(m.name.startswith("hexapod") for m in matches) >= 3
+    # Descriptors are cached on the members and reused while nothing changes.
+    ob = bpy.data.objects["hexapod_1"]
+    key = ob["reeb_descriptor_key"]
+    api.find_similar(q, lib, method="optimal", top_k=4)
+    assert ob["reeb_descriptor_key"] == key
+    # The operators and the results list.
+    s = scene.reeb
+    s.library_kind, s.library_collection, s.top_k, s.method = "COLLECTION", lib, 5, "optimal"
+    select_only(q)
+    assert bpy.ops.reeb.find_similar() == {"FINISHED"}
+    assert len(s.results) == 5 and s.results[0].name == "hexapod_1" and s.results[0].source == "Library"
+    assert bpy.ops.reeb.select_match(index=0) == {"FINISHED"}
+    assert bpy.context.active_object.name == "hexapod_1" and ob.select_get()
+    from test_blender_addon import _RecordingLayout
+
+    log = []
+    addon.blender.panels.VIEW3D_PT_reeb_match.draw(type("P", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    assert ("operator", "reeb.select_match") in log
+
+
+def test_asset_operators_find_and_link(scene, library, addon):
+    s = scene.reeb
+    s.library_kind, s.asset_library, s.method = "ASSET_LIBRARY", library["name"], "optimal"
+    assert bpy.ops.reeb.index_library() == {"FINISHED"}
+    q = _query_object(library["members"], "torus3_2", seed=2)
+    select_only(q)
+    assert bpy.ops.reeb.find_similar() == {"FINISHED"}
+    assert s.results[0].name.startswith("torus3") and s.results[0].library_path.endswith("torus3.blend")
+    n = len(bpy.data.objects)
+    assert bpy.ops.reeb.import_match(index=0, link=True) == {"FINISHED"}
+    linked = [o for o in bpy.data.objects if o.library is not None]
+    assert len(bpy.data.objects) == n + 1 and linked and linked[0].name == s.results[0].name
+    assert bpy.ops.reeb.import_match(index=0, link=False) == {"FINISHED"}
+    assert any(o.name.startswith(s.results[0].name) and o.library is None for o in bpy.data.objects)
+    with pytest.raises(RuntimeError, match="no asset library"):
+        s.asset_library = "Nope"
+        bpy.ops.reeb.find_similar()
+
+
+def _cli(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "reeb_addon", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout,
+                          env={**os.environ, "BLENDER_USER_RESOURCES": os.environ["BLENDER_USER_RESOURCES"]})
+
+
+def test_command_line_on_a_folder_of_mesh_files(scene, tmp_path):
+    folder = tmp_path / "meshes"
+    folder.mkdir()
+    exporters = [("obj", lambda p: bpy.ops.wm.obj_export(filepath=p, export_selected_objects=True,
+                                                         export_materials=False)),
+                 ("ply", lambda p: bpy.ops.wm.ply_export(filepath=p, export_selected_objects=True)),
+                 ("stl", lambda p: bpy.ops.wm.stl_export(filepath=p, export_selected_objects=True))]
+    objs = _family_objects()
+    for k, (name, fam, v, t) in enumerate(objs[::2]):
+        ob = mesh_object(name, v, t)
+        select_only(ob)
+        ext, export = exporters[k % 3]
+        export(str(folder / f"{name}.{ext}"))
+    (folder / "junk.obj").write_text("this is not an obj file\nf 1 2 99999\n")
+    run = _cli("index", str(folder))
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "shapes" in run.stdout and "[1/" in run.stderr
+    query = tmp_path / "query.ply"
+    _, _, v, t = objs[2]
+    q = mesh_object("q", shapes.random_similarity(v, np.random.default_rng(1), (0.5, 2.0)), t)
+    select_only(q)
+    bpy.ops.wm.ply_export(filepath=str(query), export_selected_objects=True)
+    run = _cli("query", str(query), "--library", str(folder), "--top", "3", "--json")
+    assert run.returncode == 0, run.stderr[-2000:]
+    out = json.loads(run.stdout)
+    assert out["matches"][0]["name"] == objs[2][0] and len(out["matches"]) == 3
+    table = _cli("query", str(query), "--library", str(folder), "--method", "optimal")
+    assert table.returncode == 0 and objs[2][0] in table.stdout.splitlines()[1]
+    missing = _cli("query", str(tmp_path / "nope.obj"), "--library", str(folder))
+    assert missing.returncode == 1 and "does not exist" in missing.stderr
+    assert _cli("index").returncode == 2
+    assert _cli("index", str(tmp_path / "no-such-dir")).returncode == 1
