@@ -169,8 +169,8 @@ idx.put_file("/lib/c.blend", FileState(3, 3, "c"), dying())
     d = describe(*shapes.torus(nu=40, nv=16))
     with ShapeIndex(db, d.parameters) as idx:
         assert set(idx.known_files()) == {"/lib/a.blend", "/lib/b.blend"}
-        table, entries = idx.table()
-        assert sorted(e.name for e in entries) == ["A", "B1", "B2"]
+        table, ids = idx.table()
+        assert sorted(e.name for e in idx.entries_for(ids)) == ["A", "B1", "B2"]
         assert len(table) == 3
     assert sqlite3.connect(db).execute("PRAGMA integrity_check").fetchone()[0] == "ok"
 

@@ -206,3 +206,16 @@ def test_descriptor_round_trips():
         ShapeDescriptor.from_dict(broken)
     with pytest.raises(ValueError):
         ShapeDescriptor.from_dict({"format": "something else"})
+
+
+def test_optimal_branch_and_bound_is_exact():
+    rng = np.random.default_rng(9)
+    feats = [rng.random((n, 3)) for n in rng.integers(0, 11, 3000)]
+    table = DescriptorTable(feats)
+    for nq in (0, 3, 7, 10):
+        q = rng.random((nq, 3))
+        full = table.dissimilarities(q, "optimal")
+        want = np.argsort(full, kind="stable")[:10]
+        got = table.nearest(q, "optimal", 10)
+        assert np.allclose([d for _, d in got], full[want])
+        assert [p for p, _ in got] == sorted(want.tolist(), key=lambda p: (full[p], p))

@@ -67,6 +67,39 @@ class DescriptorTable:
     def __len__(self) -> int:
         return len(self.counts)
 
+    def nearest(self, query, method: str = "paper", k: int = 10, counts=None):
+        """The ``k`` entries with the smallest D (among groups of the sizes in ``counts``).
+
+        "paper" scores every candidate (one vectorised pass per group).
+        "optimal" is exact too, but by branch and bound: a cheap lower bound
+        for every candidate, then exact assignments in order of the bound
+        until no remaining bound can beat the k-th best.
+        """
+        if method != "optimal":
+            d = self.dissimilarities(query, method, counts)
+            keep = np.isfinite(d)
+            return _top(np.flatnonzero(keep), d[keep], k)
+        q = np.asarray(getattr(query, "features", query), dtype=np.float64).reshape(-1, 3)
+        groups = [(n, pos, stack) for n, (pos, stack) in self.groups.items() if counts is None or n in counts]
+        if not groups or k < 1:
+            return []
+        bounds = np.concatenate([_optimal_lower_bounds(q, stack) for _, _, stack in groups])
+        gid = np.concatenate([np.full(len(pos), i) for i, (_, pos, _) in enumerate(groups)])
+        row = np.concatenate([np.arange(len(pos)) for _, pos, _ in groups])
+        order = np.argsort(bounds, kind="stable")
+        best_pos, best_d = [], []
+        step = max(4 * k, 64)
+        for lo in range(0, len(order), step):
+            if len(best_d) >= k and bounds[order[lo]] > np.partition(best_d, k - 1)[k - 1]:
+                break
+            chunk = order[lo:lo + step]
+            for i in np.unique(gid[chunk]):
+                sel = chunk[gid[chunk] == i]
+                _, pos, stack = groups[i]
+                best_d.extend(optimal_dissimilarities(q, stack[row[sel]]).tolist())
+                best_pos.extend(pos[row[sel]].tolist())
+        return _top(np.array(best_pos), np.array(best_d), k)
+
     def dissimilarities(self, query, method: str = "paper", counts=None) -> np.ndarray:
         """D(query, entry) for every entry -> (N,); with ``counts`` only groups of those sizes (others inf)."""
         if method not in METHODS:
@@ -78,6 +111,20 @@ class DescriptorTable:
             if counts is None or n in counts:
                 out[pos] = batch(q, stack)
         return out
+
+
+def _optimal_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
+    """Lower bounds (G,) of the "optimal" D: each endpoint of either side pays at least
+    the cheaper of its nearest partner and its own deletion cost."""
+    qn = np.linalg.norm(q, axis=1)
+    g, n = stack.shape[:2]
+    if n == 0 or len(q) == 0:
+        sn = np.linalg.norm(stack, axis=2).sum(axis=1) if n else np.zeros(g)
+        return qn.sum() + sn
+    phi = np.linalg.norm(q[None, :, None, :] - stack[:, None, :, :], axis=3)
+    lb_q = np.minimum(phi.min(axis=2), qn[None, :]).sum(axis=1)
+    lb_s = np.minimum(phi.min(axis=1), np.linalg.norm(stack, axis=2)).sum(axis=1)
+    return np.maximum(lb_q, lb_s)
 
 
 def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance: int | None = 2):
@@ -100,16 +147,11 @@ def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance
         return []
     nq = len(np.asarray(getattr(query, "features", query)).reshape(-1, 3))
     if index_tolerance is None:
-        d = table.dissimilarities(query, method)
-        return _top(np.arange(len(table)), d, top_k)
+        return table.nearest(query, method, top_k)
     near = {n for n in table.groups if abs(n - nq) <= index_tolerance}
-    d = table.dissimilarities(query, method, counts=near)
-    passed = np.flatnonzero(np.isin(table.counts, list(near)))
-    result = _top(passed, d[passed], top_k)
+    result = table.nearest(query, method, top_k, counts=near)
     if len(result) < top_k:
-        rest = np.flatnonzero(~np.isin(table.counts, list(near)))
-        d_rest = table.dissimilarities(query, method, counts=set(table.groups) - near)
-        result += _top(rest, d_rest[rest], top_k - len(result))
+        result += table.nearest(query, method, top_k - len(result), counts=set(table.groups) - near)
     return result
 
 
@@ -117,7 +159,11 @@ def _top(positions: np.ndarray, d: np.ndarray, k: int):
     if len(positions) == 0:
         return []
     k = min(k, len(positions))
-    part = np.argpartition(d, k - 1)[:k] if k < len(d) else np.arange(len(d))
+    if k < len(d):
+        kth = d[np.argpartition(d, k - 1)[k - 1]]
+        part = np.flatnonzero(d <= kth)  # everything tied with the k-th too
+    else:
+        part = np.arange(len(d))
     # Ties broken by position, so the order is reproducible.
-    order = part[np.lexsort((positions[part], d[part]))]
+    order = part[np.lexsort((positions[part], d[part]))][:k]
     return [(int(positions[i]), float(d[i])) for i in order]

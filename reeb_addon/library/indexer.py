@@ -224,6 +224,7 @@ def query_library(query: ShapeDescriptor, root: str, method: str = "paper", top_
     if not os.path.exists(db_path):
         raise ValueError(f"{root} has no index yet: index it first")
     with ShapeIndex(db_path, settings.signature) as idx:
-        table, entries = idx.table()
-    ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance)
-    return [Entry(entries[i].path, entries[i].name, d) for i, d in ranked]
+        table, ids = idx.table()
+        ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance)
+        entries = idx.entries_for(ids[[i for i, _ in ranked]])
+    return [Entry(e.path, e.name, d) for e, (_, d) in zip(entries, ranked)]

@@ -177,16 +177,28 @@ class ShapeIndex:
             raise KeyError((path, name))
         return ShapeDescriptor.from_bytes(row[0])
 
-    def table(self) -> tuple[DescriptorTable, list[Entry]]:
-        """Every shape, packed for ranking (one query, no per-row parsing)."""
-        rows = self.conn.execute("SELECT path, name, n_endpoints, features FROM shapes ORDER BY id").fetchall()
-        entries = [Entry(p, n) for p, n, _, _ in rows]
-        counts = np.array([r[2] for r in rows], dtype=np.int64)
-        blob = b"".join(r[3] for r in rows)
+    def table(self) -> tuple[DescriptorTable, np.ndarray]:
+        """Every shape packed for ranking, and the row id of each (names are fetched for results only)."""
+        rows = self.conn.execute("SELECT id, n_endpoints, features FROM shapes ORDER BY id").fetchall()
+        ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+        counts = np.fromiter((r[1] for r in rows), dtype=np.int64, count=len(rows))
+        blob = b"".join([r[2] for r in rows])
+        del rows
         if len(blob) != 24 * int(counts.sum()):
             raise ValueError(f"index {self.db_path} holds malformed feature rows")
         feats = np.frombuffer(blob, dtype="<f8").reshape(-1, 3).astype(np.float64)
         if not np.isfinite(feats).all():
             raise ValueError(f"index {self.db_path} holds non-finite features")
         params = tuple(json.loads(self.parameters))
-        return DescriptorTable.from_packed(counts, feats, parameters=params), entries
+        return DescriptorTable.from_packed(counts, feats, parameters=params), ids
+
+    def entries_for(self, ids) -> list[Entry]:
+        """Path and name of the shapes with these row ids, in the same order."""
+        ids = [int(i) for i in ids]
+        found = {}
+        for lo in range(0, len(ids), 500):
+            chunk = ids[lo:lo + 500]
+            marks = ",".join("?" * len(chunk))
+            found.update((i, Entry(p, n)) for i, p, n in
+                         self.conn.execute(f"SELECT id, path, name FROM shapes WHERE id IN ({marks})", chunk))
+        return [found[i] for i in ids]

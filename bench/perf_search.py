@@ -1,0 +1,125 @@
+"""Speed of similarity search: one query against N descriptors, index loading, incremental re-indexing.
+
+    .venv/bin/python bench/perf_search.py [--sizes 10000 1000000] [--files 1000]
+
+* query: ``rank`` (endpoint-count indexing +-2, then D, top 10) of one query
+  against N descriptors with 2-12 endpoints, for both methods, best of 5;
+  the ratio is to one vectorised pass over the same feature rows (a norm),
+  measured in the same run;
+* load: reading the N descriptors back from a SQLite index (one SELECT);
+* re-index: ``index_library`` on a folder of ``--files`` .blend assets that
+  did not change (a second run: nothing is opened), against ``os.stat`` of
+  every file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from reeb_addon.core import DescriptorTable, ShapeDescriptor, rank  # noqa: E402
+
+TARGETS = {10_000: 0.050, 1_000_000: 2.0}
+
+
+def best_of(fn, repeat=5):
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def synthetic(n, rng):
+    counts = rng.integers(2, 13, n)
+    feats = rng.random((int(counts.sum()), 3))
+    return counts, feats
+
+
+def bench_query(n, rng):
+    counts, feats = synthetic(n, rng)
+    table = DescriptorTable.from_packed(counts, feats)
+    query = rng.random((6, 3))
+    floor = best_of(lambda: np.linalg.norm(feats, axis=1))
+    for method in ("paper", "optimal"):
+        t = best_of(lambda: rank(query, table, method=method, top_k=10, index_tolerance=2))
+        target = TARGETS.get(n)
+        verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
+        print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
+    return counts, feats
+
+
+def bench_load(n, counts, feats):
+    from reeb_addon.library.store import FileState, ShapeIndex
+
+    params = (22, 0.01, "auto", False, True)
+    with tempfile.TemporaryDirectory() as d:
+        db = os.path.join(d, "index.sqlite")
+        starts = np.cumsum(counts) - counts
+        per_file = 1000
+        with ShapeIndex(db, params) as idx:
+            for f in range(0, n, per_file):
+                shapes = []
+                for i in range(f, min(n, f + per_file)):
+                    desc = ShapeDescriptor(feats[starts[i]:starts[i] + counts[i]], 10, 10, 0)
+                    shapes.append((f"shape{i}", desc))
+                idx.put_file(f"/lib/file{f}.blend", FileState(1, 1, "x"), shapes)
+        with ShapeIndex(db, params) as idx:
+            t = best_of(lambda: idx.table(), repeat=3)
+        print(f"| load index    | {n:>9,d} | {1000 * t:9.1f} |         |         |")
+
+
+def bench_reindex(n_files):
+    import bpy
+
+    from reeb_addon import shapes
+    from reeb_addon.library import indexer
+
+    with tempfile.TemporaryDirectory() as root:
+        bpy.ops.wm.read_homefile(use_empty=True)
+        v, t = shapes.torus(1.0, 0.3, 24, 10)
+        me = bpy.data.meshes.new("torus")
+        me.from_pydata(v.tolist(), [], t.tolist())
+        for i in range(n_files):
+            ob = bpy.data.objects.new(f"shape{i}", me)
+            ob.asset_mark()
+            bpy.data.libraries.write(os.path.join(root, f"lib{i:04d}.blend"), {ob}, fake_user=True)
+            bpy.data.objects.remove(ob)
+        t0 = time.perf_counter()
+        first = indexer.index_library(root)
+        t_first = time.perf_counter() - t0
+        t_again = best_of(lambda: indexer.index_library(root), repeat=3)
+        t_stat = best_of(lambda: [os.stat(os.path.join(root, f)) for f in os.listdir(root)], repeat=3)
+        again = indexer.index_library(root)
+        assert len(first.indexed) == n_files and not again.indexed and again.unchanged == n_files
+        verdict = "ok" if t_again <= 1.0 else "over 1000 ms"
+        print(f"| index (first) | {n_files:>9,d} | {1000 * t_first:9.1f} |         |         |")
+        print(f"| re-index same | {n_files:>9,d} | {1000 * t_again:9.1f} | {1000 * t_stat:7.2f} | "
+              f"{t_again / t_stat:7.1f} | {verdict}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 1_000_000])
+    ap.add_argument("--files", type=int, default=1000)
+    args = ap.parse_args()
+    rng = np.random.default_rng(0)
+    print("| step          |         N | time (ms) | floor ms | ratio | target |")
+    print("|---------------|----------:|----------:|--------:|--------:|--------|")
+    for n in args.sizes:
+        counts, feats = bench_query(n, rng)
+        bench_load(n, counts, feats)
+    if args.files:
+        bench_reindex(args.files)
+
+
+if __name__ == "__main__":
+    main()
