@@ -217,11 +217,13 @@ def handle_in_one_band(spacing: float = 0.015):
 
 
 def figure(limbs: int = 4, pose: float = 0.0, spacing: float = 0.05, seed: int | None = None,
-           limb_length: float = 1.0, body=(1.0, 0.45, 0.4)):
+           limb_length: float = 1.0, body=(1.0, 0.45, 0.4), articulation: float = 0.0):
     """An articulated body: an ellipsoid-ish torso with a head and ``limbs`` two-segment limbs.
 
     ``pose`` in [0, 1] bends every knee/elbow (0 straight, 1 about 90 degrees);
-    ``seed`` jitters joint angles a little, for members of one family.
+    ``seed`` jitters joint angles a little, for members of one family;
+    ``articulation`` (0-1, with a seed) swings each limb and bends each knee on
+    its own, so members of a family differ in pose, not only in detail.
     """
     rng = np.random.default_rng(seed)
     bx, by, bz = body
@@ -231,6 +233,9 @@ def figure(limbs: int = 4, pose: float = 0.0, spacing: float = 0.05, seed: int |
     for k, ang in enumerate(angles):
         jit = rng.normal(0, 0.08, 3) if seed is not None else np.zeros(3)
         root = np.array([bx * 0.8 * np.cos(ang), by * 0.8 * np.sin(ang), -0.1])
+        if articulation and seed is not None:
+            ang = ang + rng.normal(0, 0.35 * articulation)
+            bend = pose * np.pi / 2 * rng.uniform(1 - 0.8 * articulation, 1 + 0.6 * articulation)
         out = np.array([np.cos(ang), np.sin(ang), 0.0])
         knee = root + limb_length * 0.55 * (out + np.array([0, 0, -0.6]) + jit)
         down = np.array([0, 0, -1.0])
