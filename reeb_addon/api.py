@@ -92,11 +92,14 @@ def cached_descriptor(obj, key: str) -> ShapeDescriptor | None:
 
 
 def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
-                  depsgraph=None) -> FieldResult:
+                  depsgraph=None, resolution: int = DEFAULT_RESOLUTION,
+                  prune_threshold: float = DEFAULT_PRUNE_THRESHOLD) -> FieldResult:
     """Write the normalized mixture distance of ``obj`` as attributes of its mesh.
 
     With ``use_modifiers`` the field is computed on the evaluated mesh and
     written to the base mesh, which needs the modifiers to keep the vertices.
+    The skeleton is computed on the way (with ``resolution`` and
+    ``prune_threshold``) so the object's descriptor is cached for matching.
     """
     t0 = time.perf_counter()
     if obj.type != "MESH":
@@ -113,12 +116,20 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
                         "or turn off Use Modifiers")
     if base_count == 0:
         raise ReebError(f"'{obj.name}' has no vertices")
-    from .core import mixture_distance
-
     try:
-        fld = mixture_distance(data.vertices, lam, paper=paper)
-    except ValueError as exc:
-        raise ReebError(f"'{obj.name}': {exc}") from None
+        a = _analyse(obj, data, resolution, prune_threshold, lam, paper)
+    except ReebError:
+        # No usable surface (no faces, too few of them): the field alone is still defined.
+        from .core import mixture_distance
+
+        try:
+            fld = mixture_distance(data.vertices, lam, paper=paper)
+        except ValueError as exc:
+            raise ReebError(f"'{obj.name}': {exc}") from None
+    else:
+        fld = a.field
+        key = data.key(*_parameters(resolution, prune_threshold, lam, paper, use_modifiers))
+        _store(obj, key, a.descriptor, _stats(data, a, time.perf_counter() - t0))
     field_attributes.write_field(obj.data, fld.values)
     return FieldResult(obj, fld.values, fld.lam, time.perf_counter() - t0)
 

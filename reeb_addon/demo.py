@@ -15,7 +15,7 @@ import numpy as np
 from . import api, shapes
 
 
-def _mesh_object(name, vertices, triangles):
+def mesh_object(name, vertices, triangles):
     v = np.asarray(vertices, np.float32)
     t = np.asarray(triangles, np.int32)
     me = bpy.data.meshes.new(name)
@@ -33,7 +33,7 @@ def _mesh_object(name, vertices, triangles):
     return ob
 
 
-def _normalise(v):
+def normalise(v):
     v = np.asarray(v, float)
     c = 0.5 * (v.min(0) + v.max(0))
     return (v - c) / (0.5 * np.linalg.norm(v.max(0) - v.min(0)))
@@ -51,7 +51,7 @@ def build_scene():
     ]
     obs = []
     for name, (v, t), tilt in items:
-        ob = _mesh_object(name, _normalise(v), t)
+        ob = mesh_object(name, normalise(v), t)
         ob.rotation_euler = (np.radians(tilt), 0.0, 0.0)
         obs.append(ob)
     bpy.ops.mesh.primitive_monkey_add()
@@ -68,14 +68,16 @@ def build_scene():
     return obs
 
 
-def render(path: str, width: int = 1800, height: int = 520) -> None:
+def render(path: str, width: int = 1800, height: int = 520, ortho_scale: float = 13.0,
+           target=(0.0, 0.0, 0.0)) -> None:
+    """Workbench render, from the front (-y), of meshes in attribute colours seen through (x-ray)."""
     scene = bpy.context.scene
     cam_data = bpy.data.cameras.new("Demo Camera")
     cam_data.type = "ORTHO"
-    cam_data.ortho_scale = 13.0
+    cam_data.ortho_scale = ortho_scale
     cam = bpy.data.objects.new("Demo Camera", cam_data)
     scene.collection.objects.link(cam)
-    cam.location = (0.0, -12.0, 1.5)
+    cam.location = (target[0], target[1] - 12.0, target[2] + 1.5)
     cam.rotation_euler = (np.radians(83), 0.0, 0.0)
     scene.camera = cam
     scene.render.engine = "BLENDER_WORKBENCH"

@@ -42,6 +42,8 @@ def test_field_operator_writes_the_core_field(scene):
     lum = rgba[:, :3] @ [0.2126, 0.7152, 0.0722]
     assert np.corrcoef(lum, got)[0, 1] > 0.95
     assert geometry_bytes(ob) == before
+    # The descriptor is cached on the way, for matching.
+    assert ob["reeb_descriptor_key"] and json.loads(ob["reeb_descriptor"])["resolution"] == 22
 
 
 def test_field_with_given_lambda_and_redo_values(scene):

@@ -192,8 +192,20 @@ def test_collection_library_with_nested_collections(scene, addon):
     # Descriptors are cached on the members and reused while nothing changes.
     ob = bpy.data.objects["hexapod_1"]
     key = ob["reeb_descriptor_key"]
+    keys = {o.name: o["reeb_descriptor_key"] for o in lib.all_objects}
     api.find_similar(q, lib, method="optimal", top_k=4)
     assert ob["reeb_descriptor_key"] == key
+    # A changed member is the only one recomputed; a removed one is gone from the results.
+    moved = bpy.data.objects["quad_0"]
+    co = np.empty(len(moved.data.vertices) * 3, np.float32)
+    moved.data.vertices.foreach_get("co", co)
+    moved.data.vertices.foreach_set("co", co * 1.5)
+    moved.data.update()
+    api.find_similar(q, lib, method="optimal", top_k=4)
+    changed = [o.name for o in lib.all_objects if o["reeb_descriptor_key"] != keys[o.name]]
+    assert changed == ["quad_0"]
+    bpy.data.objects.remove(bpy.data.objects["hexapod_0"])
+    assert "hexapod_0" not in [m.name for m in api.find_similar(q, lib, top_k=30)]
     # The operators and the results list.
     s = scene.reeb
     s.library_kind, s.library_collection, s.top_k, s.method = "COLLECTION", lib, 5, "optimal"

@@ -71,8 +71,12 @@ class REEB_OT_compute_field(_ReebOperator, bpy.types.Operator):
     def execute(self, context):
         self.fill_defaults(context)
         obs = selected_meshables(context)
+        prefs = preferences(context)
+        skeleton_args = {} if prefs is None else {"resolution": prefs.resolution,
+                                                  "prune_threshold": prefs.prune_threshold}
         done, _ = self.run_each(context, obs, lambda ob: api.compute_field(
-            ob, self.lam_value(), self.use_modifiers, depsgraph=context.evaluated_depsgraph_get()))
+            ob, self.lam_value(), self.use_modifiers, depsgraph=context.evaluated_depsgraph_get(),
+            **skeleton_args))
         if not done:
             return {"CANCELLED"}
         field_attributes.show_vertex_colours(context.screen)

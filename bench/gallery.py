@@ -1,0 +1,53 @@
+"""A rendered gallery: real meshes (Debian's libcgal-demo data) and generated ones, coloured by the
+field, with their skeletons and endpoints (Workbench).
+
+    .venv-bench/bin/python bench/gallery.py [--out bench/out]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, ".."))
+
+# name: (x, z) rotation in degrees that stands the model up facing -y
+REAL = {"armadillo": (90, 180), "camel": (90, 90), "cow": (90, 0), "elephant": (90, 0), "man": (0, 0),
+        "hand": (0, 0), "dino": (90, 0), "eight": (0, 0), "knot1": (90, 0), "femur": (0, 0)}
+
+
+def main():
+    import bpy
+
+    import real_meshes
+    from reeb_addon import api, demo, shapes
+
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", default=os.path.join(HERE, "out"))
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    meshes = real_meshes.load(tuple(REAL))
+    items = [(n, meshes[n], REAL[n]) for n in REAL if n in meshes]
+    items += [("figure", shapes.figure(6, 0.6, spacing=0.05, seed=3, articulation=1.0), (0, 0)),
+              ("hidden handle", shapes.handle_in_one_band(0.02), (90, 0))]
+    cols = 6
+    for k, (name, (v, t), (rx, rz)) in enumerate(items):
+        ob = demo.mesh_object(name, demo.normalise(v), t)
+        ob.rotation_euler = (np.radians(rx), 0.0, np.radians(rz))
+        ob.location = (2.3 * (k % cols), 0.0, -2.3 * (k // cols))
+        api.compute_field(ob)
+        api.build_skeleton(ob, marker_size=1.6)
+    rows = (len(items) + cols - 1) // cols
+    demo.render(os.path.join(args.out, "gallery.png"), width=1800, height=330 * rows + 60,
+                ortho_scale=2.3 * cols, target=(2.3 * (cols - 1) / 2, 0.0, -2.3 * (rows - 1) / 2 - 0.2))
+    print(f"wrote {os.path.join(args.out, 'gallery.png')}")
+
+
+if __name__ == "__main__":
+    main()

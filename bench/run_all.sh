@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Every benchmark and picture, in the bench's own environment (.venv-bench: the add-on's stack plus
+# VTK, skeletor and matplotlib). Tables go to bench/out/*.md, pictures to bench/out/*.png and docs/images/.
+#   bash bench/run_all.sh            (about 20 minutes on 2 cores)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source tools/env.sh
+venv_setup .venv-bench requirements-bench.txt
+PY=.venv-bench/bin/python
+mkdir -p bench/out docs/images
+run() { local name=$1; shift; echo "== $name" >&2; "$PY" "$@" | tee "bench/out/$name.md"; }
+run perf_core bench/perf_core.py
+run perf_search bench/perf_search.py
+run perf_blender bench/perf_blender.py
+run peers bench/peers.py
+run retrieval bench/retrieval.py
+run robustness bench/robustness.py
+run gallery bench/gallery.py
+cp bench/out/precision_recall.png bench/out/gallery.png docs/images/
