@@ -436,11 +436,12 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
         labels[mesh.unused] = -1
         n_comp = int(keep.sum())
     vlab = labels[:m]
+    used_lab, used_band = (vlab, band) if len(mesh.unused) == 0 else (vlab[vlab >= 0], band[vlab >= 0])
     comp_band = np.zeros(n_comp, np.int64)
-    comp_band[vlab[vlab >= 0]] = band[vlab >= 0]
+    comp_band[used_lab] = used_band
     if n_pieces:
         comp_band[labels[m:]] = p_band
-    comp_vertices = np.bincount(vlab[vlab >= 0], minlength=n_comp)
+    comp_vertices = np.bincount(used_lab, minlength=n_comp)
     first_corner = np.take(vlab, mesh.t0)
     comp_triangles = np.bincount(first_corner, minlength=n_comp)
     # A triangle inside one band lies in one component; spanning ones give a third per corner.
