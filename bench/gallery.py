@@ -26,6 +26,7 @@ def main():
 
     import real_meshes
     from reeb_addon import api, demo, shapes
+    from reeb_addon.blender.mesh_io import new_mesh_object
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
@@ -38,7 +39,7 @@ def main():
               ("hidden handle", shapes.handle_in_one_band(0.02), (90, 0))]
     cols = 6
     for k, (name, (v, t), (rx, rz)) in enumerate(items):
-        ob = demo.mesh_object(name, demo.normalise(v), t)
+        ob = new_mesh_object(name, demo.normalise(v), t, smooth=True)
         ob.rotation_euler = (np.radians(rx), 0.0, np.radians(rz))
         ob.location = (2.3 * (k % cols), 0.0, -2.3 * (k // cols))
         api.compute_field(ob)

@@ -35,7 +35,7 @@ def main():
     from perf_core import torus_of
     from reeb_addon.api import BEVEL_FRACTION, MARKER_FRACTION
     from reeb_addon.blender import field_attributes, skeleton_objects
-    from reeb_addon.blender.mesh_io import read_object
+    from reeb_addon.blender.mesh_io import new_mesh_object, read_object
     from reeb_addon.core import analyse
 
     ap = argparse.ArgumentParser(description=__doc__)
@@ -46,17 +46,8 @@ def main():
     for n in args.sizes:
         bpy.ops.wm.read_homefile(use_empty=True)
         v, t = torus_of(n)
-        me = bpy.data.meshes.new("torus")
-        me.vertices.add(len(v))
-        me.vertices.foreach_set("co", v.astype(np.float32).ravel())
-        me.loops.add(3 * len(t))
-        me.loops.foreach_set("vertex_index", t.astype(np.int32).ravel())
-        me.polygons.add(len(t))
-        me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
-        me.polygons.foreach_set("loop_total", np.full(len(t), 3, np.int32))
-        me.update(calc_edges=True)
-        ob = bpy.data.objects.new("torus", me)
-        bpy.context.scene.collection.objects.link(ob)
+        ob = new_mesh_object("torus", v, t)
+        me = ob.data
         t_read, data = best_of(lambda: read_object(ob))
         t_core, a = best_of(lambda: analyse(data.vertices, data.triangles))
         t_attr, _ = best_of(lambda: field_attributes.write_field(me, a.field.values))

@@ -13,24 +13,7 @@ import bpy
 import numpy as np
 
 from . import api, shapes
-
-
-def mesh_object(name, vertices, triangles):
-    v = np.asarray(vertices, np.float32)
-    t = np.asarray(triangles, np.int32)
-    me = bpy.data.meshes.new(name)
-    me.vertices.add(len(v))
-    me.vertices.foreach_set("co", v.ravel())
-    me.loops.add(3 * len(t))
-    me.loops.foreach_set("vertex_index", t.ravel())
-    me.polygons.add(len(t))
-    me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(t), 3, np.int32))
-    me.polygons.foreach_set("use_smooth", np.ones(len(t), bool))
-    me.update(calc_edges=True)
-    ob = bpy.data.objects.new(name, me)
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
+from .blender.mesh_io import new_mesh_object
 
 
 def normalise(v):
@@ -51,7 +34,7 @@ def build_scene():
     ]
     obs = []
     for name, (v, t), tilt in items:
-        ob = mesh_object(name, normalise(v), t)
+        ob = new_mesh_object(name, normalise(v), t, smooth=True)
         ob.rotation_euler = (np.radians(tilt), 0.0, 0.0)
         obs.append(ob)
     bpy.ops.mesh.primitive_monkey_add()

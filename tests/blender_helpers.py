@@ -3,23 +3,12 @@
 import bpy
 import numpy as np
 
+from reeb_addon.blender.mesh_io import new_mesh_object
+
 
 def mesh_object(name, vertices, triangles, collection=None):
-    """A new mesh object made with foreach_set, linked into ``collection`` (default: the scene's)."""
-    v = np.asarray(vertices, dtype=np.float32)
-    t = np.asarray(triangles, dtype=np.int32)
-    me = bpy.data.meshes.new(name)
-    me.vertices.add(len(v))
-    me.vertices.foreach_set("co", v.ravel())
-    me.loops.add(len(t) * 3)
-    me.loops.foreach_set("vertex_index", t.ravel())
-    me.polygons.add(len(t))
-    me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(t), 3, np.int32))
-    me.update(calc_edges=True)
-    ob = bpy.data.objects.new(name, me)
-    (collection or bpy.context.scene.collection).objects.link(ob)
-    return ob
+    """A new mesh object linked into ``collection`` (default: the scene's)."""
+    return new_mesh_object(name, vertices, triangles, collection)
 
 
 def select_only(*objects):

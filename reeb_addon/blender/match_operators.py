@@ -121,6 +121,13 @@ def _current(context):
     return s.results[s.result_index]
 
 
+def _chosen(op, context):
+    """The result row the operator names (``index``), made the active row; else the active row."""
+    if op.index >= 0:
+        context.scene.reeb.result_index = op.index
+    return _current(context)
+
+
 class REEB_OT_select_match(bpy.types.Operator):
     """Select the matched object of a collection library (and frame it in the 3D view)"""
 
@@ -138,10 +145,7 @@ class REEB_OT_select_match(bpy.types.Operator):
         return True
 
     def execute(self, context):
-        s = context.scene.reeb
-        if self.index >= 0:
-            s.result_index = self.index
-        row = _current(context)
+        row = _chosen(self, context)
         ob = bpy.data.objects.get(row.object_name) if row and row.object_name else None
         if ob is None or ob.name not in context.view_layer.objects:
             self.report({"ERROR"}, "That result is not an object of this scene (use Link/Append for assets)")
@@ -174,10 +178,7 @@ class REEB_OT_import_match(bpy.types.Operator):
         return True
 
     def execute(self, context):
-        s = context.scene.reeb
-        if self.index >= 0:
-            s.result_index = self.index
-        row = _current(context)
+        row = _chosen(self, context)
         try:
             ob = api.bring_asset(api.Match(row.name, row.dissimilarity, row.source, library_path=row.library_path),
                                  link=self.link, scene=context.scene)

@@ -97,3 +97,26 @@ def writable(obj) -> bool:
     """Whether the object and its data can be changed (not linked from a library, not an override of one)."""
     data = getattr(obj, "data", None)
     return obj.library is None and (data is None or (data.library is None and not getattr(data, "override_library", None)))
+
+
+def new_mesh_object(name: str, vertices, triangles, collection=None, smooth: bool = False):
+    """A new object with a triangle mesh made from (m, 3) vertices and (F, 3) triangles (foreach_set).
+
+    Linked into ``collection`` (default: the scene's collection).
+    """
+    v = np.asarray(vertices, dtype=np.float32)
+    t = np.asarray(triangles, dtype=np.int32)
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", v.ravel())
+    me.loops.add(3 * len(t))
+    me.loops.foreach_set("vertex_index", t.ravel())
+    me.polygons.add(len(t))
+    me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(t), 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(len(t), 3, np.int32))
+    if smooth:
+        me.polygons.foreach_set("use_smooth", np.ones(len(t), bool))
+    me.update(calc_edges=True)
+    ob = bpy.data.objects.new(name, me)
+    (collection or bpy.context.scene.collection).objects.link(ob)
+    return ob

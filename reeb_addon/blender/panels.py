@@ -36,21 +36,33 @@ class VIEW3D_PT_reeb(_ReebPanel, bpy.types.Panel):
             row.label(text=fmt.format(stats[key]))
 
 
+FIELD_SETTINGS = ("lam_auto", "lam", "use_modifiers")
+SKELETON_SETTINGS = ("resolution", "prune_threshold", "marker_size") + FIELD_SETTINGS
+
+
+def _settings_and_button(layout, settings, names, idname, icon):
+    """The scene settings ``names`` as fields, then the operator's button carrying their values."""
+    layout.use_property_split = True
+    for name in names:
+        row = layout.row()
+        row.active = name != "lam" or not settings.lam_auto
+        row.prop(settings, name)
+    return _button(layout, settings, names, idname, icon)
+
+
+def _button(layout, settings, names, idname, icon, **kw):
+    op = layout.operator(idname, icon=icon, **kw)
+    for name in names:
+        setattr(op, name, getattr(settings, name))
+    return op
+
+
 class VIEW3D_PT_reeb_field(_ReebPanel, bpy.types.Panel):
     bl_label = "Field"
     bl_parent_id = "VIEW3D_PT_reeb"
 
     def draw(self, context):
-        s = context.scene.reeb
-        layout = self.layout
-        layout.use_property_split = True
-        layout.prop(s, "lam_auto")
-        row = layout.row()
-        row.active = not s.lam_auto
-        row.prop(s, "lam")
-        layout.prop(s, "use_modifiers")
-        op = layout.operator("reeb.compute_field", icon="COLOR")
-        op.lam_auto, op.lam, op.use_modifiers = s.lam_auto, s.lam, s.use_modifiers
+        _settings_and_button(self.layout, context.scene.reeb, FIELD_SETTINGS, "reeb.compute_field", "COLOR")
 
 
 class VIEW3D_PT_reeb_skeleton(_ReebPanel, bpy.types.Panel):
@@ -58,16 +70,13 @@ class VIEW3D_PT_reeb_skeleton(_ReebPanel, bpy.types.Panel):
     bl_parent_id = "VIEW3D_PT_reeb"
 
     def draw(self, context):
-        s = context.scene.reeb
         layout = self.layout
+        s = context.scene.reeb
         layout.use_property_split = True
-        layout.prop(s, "resolution")
-        layout.prop(s, "prune_threshold")
-        layout.prop(s, "marker_size")
+        for name in SKELETON_SETTINGS[:3]:
+            layout.prop(s, name)
         row = layout.row(align=True)
-        op = row.operator("reeb.build_skeleton", icon="OUTLINER_OB_CURVE")
-        op.resolution, op.prune_threshold, op.marker_size = s.resolution, s.prune_threshold, s.marker_size
-        op.lam_auto, op.lam, op.use_modifiers = s.lam_auto, s.lam, s.use_modifiers
+        _button(row, s, SKELETON_SETTINGS, "reeb.build_skeleton", "OUTLINER_OB_CURVE")
         row.operator("reeb.clear_skeleton", text="", icon="TRASH")
 
 
