@@ -223,7 +223,9 @@ def test_curves_text_and_linked_objects(scene, tmp_path, addon):
     text = bpy.context.active_object
     text.data.body = "Reeb"
     text.data.extrude = 0.1
-    for ob in (circle, text):
+    bpy.ops.object.metaball_add(type="BALL")
+    ball = bpy.context.active_object
+    for ob in (circle, text, ball):
         select_only(ob)
         assert bpy.ops.reeb.build_skeleton() == {"FINISHED"}
         with pytest.raises(RuntimeError, match="mesh objects only"):

@@ -141,3 +141,16 @@ def test_pruning_removes_noise_branches_only():
     a = analyse(noisy, t)
     assert len(a.raw_skeleton.endpoints) > len(a.skeleton.endpoints)
     assert abs(a.descriptor.n_endpoints - clean) <= 1
+
+
+def test_paper_mode_reproduces_the_printed_method():
+    v, t = meshes.hidden_handle()
+    a = analyse(v, t, paper=True)
+    assert a.descriptor.paper and not a.descriptor.refine_loops
+    assert a.raw_skeleton.refinements == 0 and len(a.raw_skeleton.levels) == 23
+    assert a.skeleton.n_loops == 1  # equal bands lose the handle, as the paper's slicing would
+    # The printed field: raw squared distance, λ from Section 5 on it.
+    vc = v - a.field.centroid
+    e = np.einsum("ij,ij->i", vc, vc)
+    q = np.einsum("ij,jk,ik->i", vc, a.field.affine, vc)
+    assert a.field.lam == pytest.approx(np.max(e / (e + q)))
