@@ -144,7 +144,7 @@ def implicit_mesh(sdf, lo, hi, spacing: float):
     corner_vals = np.stack([flat[lin(base + _CUBE[c])] for c in range(8)], 1)
     busy = (corner_vals.min(1) < 0) & (corner_vals.max(1) > 0)
     base = base[busy]
-    tris, edge_keys = [], []
+    edge_keys = []
     for tet in _KUHN:
         corners = np.stack([base + _CUBE[c] for c in tet], 1)           # (C, 4, 3)
         cv = flat[lin(corners)]                                          # (C, 4)

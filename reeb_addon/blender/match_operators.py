@@ -1,7 +1,5 @@
 """Similarity search in the UI: Find Similar, Index Library, and acting on a result."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import BoolProperty, IntProperty
 

@@ -1,7 +1,5 @@
 """Operators: thin wrappers of :mod:`reeb_addon.api` for the UI, F3 search and ``bpy.ops.reeb.*``."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty
 

@@ -1,7 +1,5 @@
 """Add-on preferences (the defaults operators use when a script does not set a value) and scene settings."""
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
