@@ -281,13 +281,19 @@ def _circumsphere(b: np.ndarray) -> tuple[np.ndarray, float]:
     """Smallest sphere with all of the 1-4 points ``b`` on its surface."""
     if len(b) == 1:
         return b[0].copy(), 0.0
+    if len(b) == 2:
+        d = b[1] - b[0]
+        return 0.5 * (b[0] + b[1]), 0.25 * float(d @ d)
     p0 = b[0]
     d = b[1:] - p0
     gram = d @ d.T
-    rhs = 0.5 * np.einsum("ij,ij->i", d, d)
-    # Affinely dependent boundary points (collinear/coplanar): least squares
-    # gives the centre within their affine hull.
-    coef, *_ = np.linalg.lstsq(gram, rhs, rcond=None)
+    rhs = 0.5 * np.diag(gram)
+    if abs(np.linalg.det(gram)) > 1e-10 * np.prod(np.diag(gram)):
+        coef = np.linalg.solve(gram, rhs)
+    else:
+        # Affinely dependent boundary points (collinear/coplanar): least squares
+        # gives the centre within their affine hull.
+        coef = np.linalg.lstsq(gram, rhs, rcond=None)[0]
     centre = p0 + coef @ d
     r2 = float(np.max(np.einsum("ij,ij->i", b - centre, b - centre)))
     return centre, r2

@@ -319,6 +319,7 @@ class _BandGraph:
     curve_level: np.ndarray   # (curves,) index j of the cut level L_j it lies on
     curve_shared: np.ndarray  # (curves,) bool: another curve joins the same two components
     shared_pos: np.ndarray    # (shared curves, 3) centroid of each shared curve
+    parts: tuple | None = None  # (count, part of each component), see _component_parts
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray):
@@ -380,35 +381,32 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     p_owner, p_band = _ranges(elo + 1, inner)
     piece_pos = _crossing_point(v, f, ex[p_owner], ey[p_owner], 0.5 * (levels[p_band] + levels[p_band + 1]))
 
-    def edge_id(a, b):
-        lo_end = np.where(band[a] <= band[b], a, b)
-        hi_end = np.where(band[a] <= band[b], b, a)
-        return np.searchsorted(ekey, lo_end.astype(np.int64) * m + hi_end), lo_end, hi_end
+    # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
+    order = np.argsort(band[tri], axis=1, kind="stable")
+    st = np.take_along_axis(tri, order, axis=1)
+    a, b, c = st[:, 0], st[:, 1], st[:, 2]
+    p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
+    # Index of each triangle edge among the spanning edges (meaningful where its ends' bands differ).
+    last = max(len(ekey) - 1, 0)
+    e_ac, e_ab, e_bc = (np.minimum(np.searchsorted(ekey, x.astype(np.int64) * m + y), last)
+                        for x, y in ((a, c), (a, b), (b, c)))
 
-    def piece_node(a, b, k):
-        """Graph node holding edge a-b's part in band k (a vertex or a piece)."""
-        eid, lo_end, hi_end = edge_id(a, b)
-        eid = np.minimum(eid, max(len(ekey) - 1, 0))
+    def piece_node(eid, lo_end, hi_end, k):
+        """Graph node holding the part in band k of edge ``eid`` (lo_end -> hi_end): a vertex or a piece."""
         node = np.where(band[lo_end] == k, lo_end, hi_end).astype(np.int64)
         inside = (k > band[lo_end]) & (k < band[hi_end])
         if inside.any():
             node[inside] = m + piece_off[eid[inside]] + (k[inside] - band[lo_end][inside] - 1)
         return node
 
-    # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
-    order = np.argsort(band[tri], axis=1, kind="stable")
-    st = np.take_along_axis(tri, order, axis=1)
-    a, b, c = st[:, 0], st[:, 1], st[:, 2]
-    p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
-
-    long_tri = np.flatnonzero(q - p >= 2)
     if n_pieces:
         # Inside one band a triangle's pieces are one convex polygon: join them.
-        for lo_b, hi_b, x, y in ((p, r, a, b), (r, q, b, c)):
+        long_tri = np.flatnonzero(q - p >= 2)
+        for lo_b, hi_b, x, y, e_xy in ((p, r, a, b, e_ab), (r, q, b, c, e_bc)):
             owner, k = _ranges(lo_b[long_tri], (hi_b - lo_b + 1)[long_tri])
             t = long_tri[owner]
-            rows.append(piece_node(a[t], c[t], k))
-            cols.append(piece_node(x[t], y[t], k))
+            rows.append(piece_node(e_ac[t], a[t], c[t], k))
+            cols.append(piece_node(e_xy[t], x[t], y[t], k))
     n_nodes = m + n_pieces
     rows = np.concatenate(rows)
     cols = np.concatenate(cols)
@@ -456,18 +454,13 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     c_off = np.cumsum(ncross) - ncross
     c_owner, c_level = _ranges(elo + 1, ncross)
 
-    def crossing_node(x, y, j):
-        eid, lo_end, _ = edge_id(x, y)
-        return c_off[eid] + (j - band[lo_end]) - 1
-
     # Each triangle crossing L_j meets it on its long edge a-c and on a-b (j <= r) or b-c (j > r).
     owner, j = _ranges(p + 1, q - p)
-    on_ab = j <= r[owner]
-    other_x = np.where(on_ab, a[owner], b[owner])
-    other_y = np.where(on_ab, b[owner], c[owner])
+    other = np.where(j <= r[owner], e_ab[owner], e_bc[owner])
     n_cross = len(c_owner)
     cg = sp.csr_matrix(
-        (np.ones(len(j), np.int8), (crossing_node(a[owner], c[owner], j), crossing_node(other_x, other_y, j))),
+        (np.ones(len(j), np.int8), (c_off[e_ac[owner]] + (j - elo[e_ac[owner]] - 1),
+                                    c_off[other] + (j - elo[other] - 1))),
         shape=(n_cross, n_cross),
     )
     n_curves, curve_of = connected_components(cg, directed=True, connection="weak")
@@ -475,8 +468,8 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     rep[curve_of[::-1]] = np.arange(n_cross)[::-1]   # first crossing of each curve
     re = c_owner[rep]
     rj = c_level[rep]
-    lower = labels[piece_node(ex[re], ey[re], rj - 1)]
-    upper = labels[piece_node(ex[re], ey[re], rj)]
+    lower = labels[piece_node(re, ex[re], ey[re], rj - 1)]
+    upper = labels[piece_node(re, ex[re], ey[re], rj)]
     # Curves that share both components with another curve become joint nodes.
     _, inv, mult = np.unique(lower * n_comp + upper, return_inverse=True, return_counts=True)
     shared = mult[inv] > 1
@@ -508,10 +501,12 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
 
 
 def _component_parts(graph: _BandGraph) -> tuple[int, np.ndarray]:
-    """Loose part of each band component (components joined by level curves)."""
-    n = graph.n_comp
-    g = sp.coo_matrix((np.ones(len(graph.curve_lower)), (graph.curve_lower, graph.curve_upper)), shape=(n, n))
-    return connected_components(g, directed=False)
+    """Loose part of each band component (components joined by level curves); computed once."""
+    if graph.parts is None:
+        n = graph.n_comp
+        g = sp.coo_matrix((np.ones(len(graph.curve_lower)), (graph.curve_lower, graph.curve_upper)), shape=(n, n))
+        graph.parts = connected_components(g, directed=False)
+    return graph.parts
 
 
 def _cuts_for_hidden_loops(mesh: _MeshArrays, graph: _BandGraph, levels: np.ndarray) -> np.ndarray:
