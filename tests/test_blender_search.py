@@ -252,17 +252,21 @@ def test_command_line_on_a_folder_of_mesh_files(scene, tmp_path):
     exporters = [("obj", lambda p: bpy.ops.wm.obj_export(filepath=p, export_selected_objects=True,
                                                          export_materials=False)),
                  ("ply", lambda p: bpy.ops.wm.ply_export(filepath=p, export_selected_objects=True)),
-                 ("stl", lambda p: bpy.ops.wm.stl_export(filepath=p, export_selected_objects=True))]
+                 ("stl", lambda p: bpy.ops.wm.stl_export(filepath=p, export_selected_objects=True)),
+                 ("glb", lambda p: bpy.ops.export_scene.gltf(filepath=p, use_selection=True,
+                                                             export_materials="NONE"))]
     objs = _family_objects()
     for k, (name, fam, v, t) in enumerate(objs[::2]):
         ob = mesh_object(name, v, t)
         select_only(ob)
-        ext, export = exporters[k % 3]
+        ext, export = exporters[k % 4]
         export(str(folder / f"{name}.{ext}"))
     (folder / "junk.obj").write_text("this is not an obj file\nf 1 2 99999\n")
     run = _cli("index", str(folder))
     assert run.returncode == 0, run.stderr[-2000:]
     assert "shapes" in run.stdout and "[1/" in run.stderr
+    assert f"{len(objs[::2])} shapes" in run.stdout and "junk.obj" in run.stderr  # one per file, junk reported
+    assert {p.suffix for p in folder.iterdir()} >= {".obj", ".ply", ".stl", ".glb"}
     query = tmp_path / "query.ply"
     _, _, v, t = objs[2]
     q = mesh_object("q", shapes.random_similarity(v, np.random.default_rng(1), (0.5, 2.0)), t)
