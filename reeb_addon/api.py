@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import json
+import os
 import time
 
 import bpy
@@ -233,13 +234,10 @@ def asset_library_path(name: str) -> str:
 def index_library(library, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                   lam: float | None = None, paper: bool = False, progress=None):
     """Index an asset library (by name) or a folder; returns an :class:`~.library.indexer.IndexReport`."""
-    import os
-
     from .library import indexer
 
-    root = library if os.path.isdir(str(library)) else asset_library_path(str(library))
     try:
-        return indexer.index_library(root, indexer.Settings(resolution, prune_threshold, lam, paper),
+        return indexer.index_library(_root_of(library), indexer.Settings(resolution, prune_threshold, lam, paper),
                                      progress=progress)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
@@ -282,8 +280,7 @@ def find_similar(obj, library, method: str = "paper", top_k: int = 10, index_tol
 
 
 def _root_of(library) -> str:
-    import os
-
+    """A folder given as such, or the folder of the asset library of that name."""
     return library if os.path.isdir(str(library)) else asset_library_path(str(library))
 
 
