@@ -5,6 +5,7 @@ the tests never read or change the machine's Blender preferences.
 """
 
 import os
+import sys
 import tempfile
 
 _USER = tempfile.mkdtemp(prefix="reeb-blender-user-")
@@ -47,3 +48,19 @@ def scene(addon):
 
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene
+
+
+_SESSION = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _SESSION["status"] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    # The bpy module (4.2 LTS seen here) can crash while the interpreter shuts down,
+    # after every test has run and been reported: leave with pytest's own status.
+    if "bpy" in sys.modules and "status" in _SESSION:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_SESSION["status"])
