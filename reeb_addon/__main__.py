@@ -138,4 +138,8 @@ def _run(args):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # The work is done and written; skip interpreter shutdown, where the bpy module has been seen to crash.
+    os._exit(code)

@@ -355,7 +355,8 @@ bpy.ops.wm.read_homefile(use_empty=True)
 bpy.ops.mesh.primitive_monkey_add()
 bpy.ops.reeb.compute_field()
 bpy.ops.reeb.build_skeleton(resolution=22)
-print("OK", len(bpy.data.objects), bpy.context.active_object["reeb_stats"]["endpoints"])
+print("OK", len(bpy.data.objects), bpy.context.active_object["reeb_stats"]["endpoints"], flush=True)
+os._exit(0)  # skip bpy's interpreter shutdown (seen to crash in 4.2)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]

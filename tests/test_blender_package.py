@@ -49,7 +49,8 @@ bpy.ops.mesh.primitive_torus_add(major_segments=64, minor_segments=24)
 assert bpy.ops.reeb.compute_field() == {{"FINISHED"}}
 assert bpy.ops.reeb.build_skeleton() == {{"FINISHED"}}
 ob = bpy.context.active_object
-print("RESULT", ob["reeb_stats"]["loops"], len(bpy.data.objects), "reeb_field" in ob.data.attributes)
+print("RESULT", ob["reeb_stats"]["loops"], len(bpy.data.objects), "reeb_field" in ob.data.attributes, flush=True)
+os._exit(0)  # skip bpy's interpreter shutdown (seen to crash in 4.2)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
