@@ -25,7 +25,7 @@ import numpy as np
 from .features import endpoint_features
 from .field import MixtureField, mixture_distance, validate_vertices
 from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
-from .skeleton import ReebSkeleton, reeb_skeleton, validate_triangles
+from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
@@ -186,7 +186,10 @@ def analyse(
     tri = validate_triangles(triangles, len(v))
     fld = mixture_distance(v, lam, paper=paper)
     t1 = time.perf_counter()
-    raw = reeb_skeleton(v, tri, fld, resolution, refine_loops=refine_loops)
+    resolution = int(resolution)
+    if resolution < 1:
+        raise ValueError(f"resolution must be at least 1, got {resolution}")
+    raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops)
     unused = raw.vertex_node < 0
     if unused.any():
         # Stray vertices must not move the centroid or stretch the range: redo without them.
@@ -195,7 +198,7 @@ def analyse(
             raise ValueError(f"triangles use only {int(used.sum())} distinct vertices; need at least 4")
         fld = mixture_distance(v[used], lam, paper=paper)
         fld = replace(fld, values=fld.evaluate(v))
-        raw = reeb_skeleton(v, tri, fld, resolution, refine_loops=refine_loops)
+        raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops)
     t2 = time.perf_counter()
     pruned = prune(raw, prune_threshold)
     t3 = time.perf_counter()

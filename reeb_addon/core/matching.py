@@ -101,16 +101,8 @@ def _norms(x) -> np.ndarray:
 def dissimilarity(a, b, method: str = "paper") -> float:
     """D(G, G') between two descriptors or feature arrays; see the module docstring."""
     _check_method(method)
-    fa, fb = _features(a), _features(b)
-    if method == "paper":
-        return float(paper_dissimilarities(fa, fb[None])[0])
-    phi = endpoint_dissimilarity(fa, fb)
-    total = float(_norms(fa).sum() + _norms(fb).sum())
-    if phi.size == 0:
-        return total
-    pairs = endpoint_correspondence(fa, fb, "optimal")
-    r, c = pairs[:, 0], pairs[:, 1]
-    return float(total + (phi[r, c] - _norms(fa)[r] - _norms(fb)[c]).sum())
+    batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
+    return float(batch(_features(a), _features(b)[None])[0])
 
 
 def paper_dissimilarities(query, stack) -> np.ndarray:
@@ -165,14 +157,9 @@ def optimal_dissimilarities(query, stack) -> np.ndarray:
 
 def dissimilarity_matrix(descriptors, method: str = "paper") -> np.ndarray:
     """(N, N) matrix of D(descriptors[i], descriptors[j])."""
+    from .index import DescriptorTable
+
     _check_method(method)
     feats = [_features(d) for d in descriptors]
-    n = len(feats)
-    out = np.zeros((n, n))
-    batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
-    counts = np.array([len(f) for f in feats])
-    for i, f in enumerate(feats):
-        for c in np.unique(counts):
-            idx = np.flatnonzero(counts == c)
-            out[i, idx] = batch(f, np.stack([feats[j] for j in idx]) if c else np.zeros((len(idx), 0, 3)))
-    return out
+    table = DescriptorTable(feats)
+    return np.array([table.dissimilarities(f, method) for f in feats]).reshape(len(feats), len(feats))

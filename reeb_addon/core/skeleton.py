@@ -236,7 +236,12 @@ def reeb_skeleton(
     if centroid is None:
         centroid = minimal_enclosing_sphere(v)[0]
     centroid = np.asarray(centroid, dtype=np.float64).reshape(3)
+    return skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops, max_refinements)
 
+
+def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_refinements=6) -> ReebSkeleton:
+    """:func:`reeb_skeleton` on arrays already checked by it (or by :func:`~.descriptor.analyse`):
+    v (m, 3) float64, tri (F, 3) int32 in range, f (m,) in [0, 1], centroid (3,)."""
     mesh = _MeshArrays(v, tri, f)
     levels = np.linspace(0.0, 1.0, resolution + 1)
     rounds = 0
@@ -312,7 +317,7 @@ class _BandGraph:
     comp_band: np.ndarray     # (n_comp,)
     comp_vertices: np.ndarray  # (n_comp,) vertex count
     comp_triangles: np.ndarray  # (n_comp,) triangles counted at their first corner
-    comp_area: np.ndarray     # (n_comp,) a third of each triangle's area per corner
+    comp_area: np.ndarray     # (n_comp,) surface area (spanning triangles: a third per corner)
     piece_pos: np.ndarray     # (pieces, 3)
     curve_lower: np.ndarray   # (curves,) component below each level curve
     curve_upper: np.ndarray   # (curves,) component above
@@ -605,7 +610,7 @@ def _assemble(mesh, graph: _BandGraph, levels, centroid, resolution, rounds) -> 
     # several curves get a joint node per curve so their loops survive.
     lo, up = graph.curve_lower, graph.curve_upper
     single = ~graph.curve_shared
-    simple_pairs = np.unique(np.stack([lo[single], up[single]], 1), axis=0).reshape(-1, 2)
+    simple_pairs = np.stack([lo[single], up[single]], 1)
     multi = np.flatnonzero(graph.curve_shared)
     joint = n + np.arange(len(multi))
     joint_pairs = np.concatenate([np.stack([lo[multi], joint], 1), np.stack([up[multi], joint], 1)])
