@@ -36,7 +36,7 @@ def _query_descriptor(path, settings, object_name=None):
     if path.lower().endswith(".blend"):
         from .blender.mesh_io import mesh_arrays
 
-        with bpy.data.temp_data() as temp:
+        with indexer.no_script_auto_exec(), bpy.data.temp_data() as temp:
             with temp.libraries.load(path, link=True) as (src, dst):
                 names = [object_name] if object_name else list(src.objects)
                 dst.objects = [n for n in names if n in src.objects]

@@ -99,11 +99,8 @@ def writable(obj) -> bool:
     return obj.library is None and (data is None or (data.library is None and not getattr(data, "override_library", None)))
 
 
-def new_mesh_object(name: str, vertices, triangles, collection=None, smooth: bool = False):
-    """A new object with a triangle mesh made from (m, 3) vertices and (F, 3) triangles (foreach_set).
-
-    Linked into ``collection`` (default: the scene's collection).
-    """
+def new_mesh(name: str, vertices, triangles, smooth: bool = False):
+    """A new triangle mesh from (m, 3) vertices and (F, 3) triangles (foreach_set)."""
     v = np.asarray(vertices, dtype=np.float32)
     t = np.asarray(triangles, dtype=np.int32)
     me = bpy.data.meshes.new(name)
@@ -117,6 +114,11 @@ def new_mesh_object(name: str, vertices, triangles, collection=None, smooth: boo
     if smooth:
         me.polygons.foreach_set("use_smooth", np.ones(len(t), bool))
     me.update(calc_edges=True)
-    ob = bpy.data.objects.new(name, me)
+    return me
+
+
+def new_mesh_object(name: str, vertices, triangles, collection=None, smooth: bool = False):
+    """A new object with :func:`new_mesh`, linked into ``collection`` (default: the scene's collection)."""
+    ob = bpy.data.objects.new(name, new_mesh(name, vertices, triangles, smooth))
     (collection or bpy.context.scene.collection).objects.link(ob)
     return ob

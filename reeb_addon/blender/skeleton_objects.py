@@ -20,6 +20,8 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from .mesh_io import new_mesh
+
 COLLECTION = "Reeb Skeletons"
 MATERIALS = {
     # name: viewport and base colour (linear RGBA)
@@ -133,18 +135,8 @@ def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: 
     nv, nf = len(_ICO_V), len(_ICO_F)
     verts = (pos[nodes][:, None, :] + marker_radius * _ICO_V[None]).reshape(-1, 3)
     faces = (_ICO_F[None] + nv * np.arange(len(nodes))[:, None, None]).reshape(-1, 3)
-    mesh = bpy.data.meshes.new(f"{source.name} Reeb Markers")
-    mesh.vertices.add(len(verts))
-    mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
-    mesh.loops.add(len(faces) * 3)
-    mesh.loops.foreach_set("vertex_index", faces.astype(np.int32).ravel())
-    mesh.polygons.add(len(faces))
-    mesh.polygons.foreach_set("loop_start", (np.arange(len(faces)) * 3).astype(np.int32))
-    mesh.polygons.foreach_set("loop_total", np.full(len(faces), 3, np.int32))
+    mesh = new_mesh(f"{source.name} Reeb Markers", verts, faces, smooth=True)
     mesh.polygons.foreach_set("material_index", np.repeat(kinds, nf).astype(np.int32))
-    mesh.polygons.foreach_set("use_smooth", np.ones(len(faces), bool))
-    mesh.update(calc_edges=True)
-    mesh.validate()
     mesh.attributes.new("reeb_node", "INT", "POINT")
     mesh.attributes["reeb_node"].data.foreach_set("value", np.repeat(nodes, nv).astype(np.int32))
     # The same colours as an attribute, for Solid shading in "Attribute" colour mode.

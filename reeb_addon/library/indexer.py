@@ -64,9 +64,11 @@ class Settings:
 
     @property
     def signature(self) -> tuple:
-        """The same tuple as ShapeDescriptor.parameters."""
-        return (self.resolution, round(self.prune_threshold, 12),
-                "auto" if self.lam is None else round(self.lam, 12), self.paper, not self.paper)
+        """``ShapeDescriptor.parameters`` of the descriptors these settings make."""
+        return ShapeDescriptor(np.zeros((0, 3)), 0, 0, 0, int(self.resolution), float(self.prune_threshold),
+                               lam=float("nan") if self.lam is None else float(self.lam),
+                               lam_auto=self.lam is None, paper=self.paper,
+                               refine_loops=not self.paper).parameters
 
 
 def default_index_path(root: str) -> str:
@@ -98,7 +100,7 @@ def library_files(root: str, suffixes) -> list[str]:
 
 
 @contextmanager
-def _no_auto_exec():
+def no_script_auto_exec():
     fp = bpy.context.preferences.filepaths
     before = fp.use_scripts_auto_execute
     fp.use_scripts_auto_execute = False
@@ -111,7 +113,7 @@ def _no_auto_exec():
 def blend_shapes(path: str, settings: Settings):
     """(asset name, descriptor) of every marked mesh object asset in the .blend at ``path``."""
     out = []
-    with _no_auto_exec(), bpy.data.temp_data() as temp:
+    with no_script_auto_exec(), bpy.data.temp_data() as temp:
         with temp.libraries.load(path, link=True, assets_only=True) as (src, dst):
             dst.objects = list(src.objects)
         for ob in dst.objects:
