@@ -154,3 +154,26 @@ def test_paper_mode_reproduces_the_printed_method():
     e = np.einsum("ij,ij->i", vc, vc)
     q = np.einsum("ij,jk,ik->i", vc, a.field.affine, vc)
     assert a.field.lam == pytest.approx(np.max(e / (e + q)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_weak_components_match_scipy_on_both_paths(seed, monkeypatch):
+    from reeb_addon.core import skeleton
+
+    rng = np.random.default_rng(seed)
+    n = 500
+    e = rng.integers(0, 400)  # sparse enough to leave many components and isolated nodes
+    rows, cols = rng.integers(0, n, e).astype(np.int32), rng.integers(0, n, e).astype(np.int32)
+    g = sp.csr_matrix((np.ones(e), (rows, cols)), shape=(n, n))
+    want_count, want = connected_components(g, directed=False)
+
+    def same_partition(labels):
+        pairs = np.unique(np.stack([labels, want], 1), axis=0)
+        return len(pairs) == want_count == len(np.unique(labels))
+
+    count, labels = skeleton.weak_components(n, rows, cols)
+    assert count == want_count and labels.dtype == np.int32 and same_partition(labels)
+    # The public-API path (used when scipy's private traversal is not importable).
+    monkeypatch.setattr(skeleton, "_connected_components_undirected", None)
+    count, labels = skeleton.weak_components(n, rows, cols)
+    assert count == want_count and same_partition(labels)

@@ -120,40 +120,30 @@ def mixture_distance(vertices, lam: float | None = None, *, paper: bool = False)
     if lam is not None and not (0.0 <= float(lam) <= 1.0):
         raise ValueError(f"lam must lie in [0, 1], got {lam}")
     m = len(v)
-    # One contiguous column per axis: column-wise arithmetic is several times
-    # faster than (m, 3) broadcasting on large meshes.
-    cols = [np.ascontiguousarray(v[:, i]) for i in range(3)]
+    # Coordinates as rows of a (3, m) array: per-axis arithmetic on contiguous
+    # rows is several times faster than (m, 3) broadcasting on large meshes.
+    x = np.ascontiguousarray(v.T)
 
     # Work in a unit box: the same arithmetic at 1e-8 and 1e8 scale.
-    lo = np.array([c.min() for c in cols])
-    hi = np.array([c.max() for c in cols])
+    lo, hi = x.min(axis=1), x.max(axis=1)
     extent = float((hi - lo).max())
     if not extent > 0.0:
         raise ValueError("all vertices coincide: the mixture distance is undefined")
     offset = (lo + hi) * 0.5
-    for c, o in zip(cols, offset):
-        c -= o
-        c *= 1.0 / extent
+    x -= offset[:, None]
+    x *= 1.0 / extent
 
-    centre, r2, e = _enclosing_sphere(cols)
+    centre, r2, e = _enclosing_sphere(x)
     radius = float(np.sqrt(r2))
-    for c, o in zip(cols, centre):
-        c -= o
-    second_moment = np.array([[np.dot(ci, cj) for cj in cols] for ci in cols])
-    affine, rank, whiten = _affine_matrix(second_moment, m)
+    x -= centre[:, None]
+    affine, rank, whiten = _affine_matrix(x @ x.T, m)
     if paper:
         # Raw squared distance in input units (e scales with extent²).
         scale = extent * extent
     else:
         scale = 3.0 / float(e.mean())
     e *= scale
-    a = np.zeros(m)
-    for k in range(3):
-        y = cols[0] * whiten[0, k]
-        y += cols[1] * whiten[1, k]
-        y += cols[2] * whiten[2, k]
-        y *= y
-        a += y
+    a = _squared_row_norms(whiten.T, x)
     if lam is None:
         lam = _data_lambda(e, a)
     lam = float(lam)
@@ -196,11 +186,24 @@ def _affine_matrix(second_moment: np.ndarray, m: int):
     return whiten @ whiten.T, int(keep.sum()), whiten
 
 
+def _squared_row_norms(w: np.ndarray, x: np.ndarray, block: int = 1 << 15) -> np.ndarray:
+    """‖w x_i‖² for the columns x_i of ``x`` (3, m) -> (m,), a cache-sized block at a time."""
+    out = np.empty(x.shape[1])
+    for s in range(0, x.shape[1], block):
+        y = w @ x[:, s:s + block]
+        y *= y
+        o = out[s:s + block]
+        np.add(y[0], y[1], out=o)
+        o += y[2]
+    return out
+
+
 def _data_lambda(e: np.ndarray, a: np.ndarray) -> float:
     """Section 5: λ = max_i e_i / (e_i + a_i), over vertices away from c."""
     total = e + a
-    ok = total > 1e-12 * total.max()
-    return float(np.max(e[ok] / total[ok]))
+    ratio = np.zeros_like(total)
+    np.divide(e, total, out=ratio, where=total > 1e-12 * total.max())
+    return float(ratio.max())
 
 
 # --- Minimal enclosing sphere ------------------------------------------------------------
@@ -219,62 +222,81 @@ def minimal_enclosing_sphere(points, *, tol: float = 1e-12) -> tuple[np.ndarray,
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(p) == 0:
         raise ValueError("minimal enclosing sphere of no points")
-    centre, r2, _ = _enclosing_sphere([np.ascontiguousarray(p[:, i]) for i in range(3)], tol)
+    centre, r2, _ = _enclosing_sphere(np.ascontiguousarray(p.T), tol)
     return centre, float(np.sqrt(r2))
 
 
 # Seed directions: axes, face and body diagonals.
-_SEED_DIRS = [d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)]
+_SEED_DIRS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d > (0, 0, 0)], dtype=np.float64)
+# The solver first runs on about this many evenly spaced points: a cheap, nearly
+# right support set, so the passes over all points are few.
+_SAMPLE = 8192
 
 
 def _enclosing_sphere(cols, tol: float = 1e-12):
-    """Exact sphere of the points with coordinate columns ``cols`` (3 x (m,)).
+    """Exact sphere of the points whose coordinates are the rows of ``cols`` (3, m).
 
     Returns (centre, r², (m,) squared distance of every point to the centre).
     """
-    seed = set()
-    for d in _SEED_DIRS:
-        proj = sum(c * w for c, w in zip(cols, d) if w)
-        seed.update((int(proj.argmin()), int(proj.argmax())))
-    points_at = lambda idx: np.stack([c[idx] for c in cols], 1)
-    support = points_at(np.array(sorted(seed)))
+    m = len(cols[0])
+    step = max(1, m // _SAMPLE)
+    sample = [np.ascontiguousarray(c[::step]) for c in cols]
+    proj = _SEED_DIRS @ np.stack(sample)                    # (13, sample)
+    seed = np.unique(np.concatenate([proj.argmin(axis=1), proj.argmax(axis=1)]))
+    support = np.stack([c[seed] for c in sample], 1)
+    if step > 1:
+        support = _grow_support(sample, support, tol)[0]
+    support, centre, r2, d2 = _grow_support(cols, support, tol)
+    return centre, r2, d2
+
+
+def _grow_support(cols, support, tol):
+    """The outer loop: solve on ``support``, add the points farthest outside, repeat.
+
+    Returns (support, centre, r², (m,) squared distances to the centre).
+    """
     rng = np.random.default_rng(0)
     d2 = np.empty(len(cols[0]))
     tmp = np.empty_like(d2)
     for _ in range(_MAX_ROUNDS):
-        centre, r2 = _welzl(support[rng.permutation(len(support))])
-        d2.fill(0.0)
-        for c, o in zip(cols, centre):
+        centre, r2, basis = _welzl(support[rng.permutation(len(support))])
+        np.subtract(cols[0], centre[0], out=d2)
+        d2 *= d2
+        for c, o in zip(cols[1:], centre[1:]):
             np.subtract(c, o, out=tmp)
             tmp *= tmp
             d2 += tmp
         outside = np.flatnonzero(d2 > r2 * (1.0 + tol) + tol * tol)
         if len(outside) == 0:
-            return centre, r2, d2
+            return support, centre, r2, d2
+        # The basis keeps the sphere; the points farthest out grow it (strictly).
         worst = outside[np.argsort(d2[outside])[-8:]]
-        support = np.concatenate([support, points_at(worst)])
+        support = np.concatenate([basis, np.stack([c[worst] for c in cols], 1)])
     # Only reachable when round-off defeats the exact solver: stay enclosing.
-    return centre, float(d2.max()), d2
+    return support, centre, float(d2.max()), d2
 
 
-def _welzl(points: np.ndarray) -> tuple[np.ndarray, float]:
-    """Welzl's algorithm (iterative move-to-front form) on a small point set."""
-    pts = [row for row in points]
-
-    def sphere_of(boundary):
-        return _circumsphere(np.array(boundary)) if boundary else (pts[0].copy(), 0.0)
+def _welzl(points: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Welzl's recursion on a small point set (k, 3) -> (centre, r², basis (<= 4, 3)),
+    the basis being the points on the sphere that fix it."""
+    pts = list(points)
 
     def mini(n, boundary):
-        centre, r2 = sphere_of(boundary)
+        if boundary:
+            centre, r2 = _circumsphere(np.array(boundary))
+            basis = boundary
+        else:
+            centre, r2, basis = pts[0].copy(), 0.0, pts[:1]
         if len(boundary) == 4:
-            return centre, r2
+            return centre, r2, basis
         for i in range(n):
-            q = pts[i]
-            if np.dot(q - centre, q - centre) > r2 * (1.0 + 1e-12) + 1e-24:
-                centre, r2 = mini(i, boundary + [q])
-        return centre, r2
+            d = pts[i] - centre
+            if d @ d > r2 * (1.0 + 1e-12) + 1e-24:
+                centre, r2, basis = mini(i, boundary + [pts[i]])
+        return centre, r2, basis
 
-    return mini(len(pts), [])
+    centre, r2, basis = mini(len(pts), [])
+    return centre, r2, np.array(basis)
 
 
 def _circumsphere(b: np.ndarray) -> tuple[np.ndarray, float]:

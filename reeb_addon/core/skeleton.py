@@ -59,6 +59,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+try:  # scipy's own traversal, without the float64 copy and transpose of the public wrapper
+    from scipy.sparse._sparsetools import coo_tocsr as _coo_tocsr
+    from scipy.sparse.csgraph._traversal import _connected_components_undirected
+except ImportError:  # pragma: no cover - a scipy that moved them; the public path is used
+    _coo_tocsr = _connected_components_undirected = None
+
 from .field import MixtureField, minimal_enclosing_sphere, validate_vertices
 
 __all__ = ["ReebSkeleton", "reeb_skeleton", "validate_triangles", "NODE_BAND", "NODE_JOINT", "NODE_ROOT"]
@@ -287,25 +293,31 @@ class _MeshArrays:
         return np.stack([self.t1, self.t2, self.t0], 1).ravel()
 
 
-def _triangle_areas(v, t0, t1, t2) -> np.ndarray:
-    """(F,) triangle areas, one coordinate column at a time (no (F, 3) temporaries)."""
-    u, w = [], []
-    for i in range(3):
-        c = np.ascontiguousarray(v[:, i])
-        c0 = np.take(c, t0)
-        u.append(np.take(c, t1) - c0)
-        w.append(np.take(c, t2) - c0)
-    cx = u[1] * w[2] - u[2] * w[1]
-    cy = u[2] * w[0] - u[0] * w[2]
-    cz = u[0] * w[1] - u[1] * w[0]
-    cx *= cx
-    cy *= cy
-    cz *= cz
-    cx += cy
-    cx += cz
-    np.sqrt(cx, out=cx)
-    cx *= 0.5
-    return cx
+def _triangle_areas(v, t0, t1, t2, block: int = 1 << 15) -> np.ndarray:
+    """(F,) triangle areas, a cache-sized block of triangles at a time (few, small temporaries)."""
+    x = np.ascontiguousarray(v.T)
+    out = np.empty(len(t0))
+    for s in range(0, len(t0), block):
+        i0, i1, i2 = t0[s:s + block], t1[s:s + block], t2[s:s + block]
+        u, w = [], []
+        for c in x:
+            c0 = np.take(c, i0)
+            u.append(np.take(c, i1) - c0)
+            w.append(np.take(c, i2) - c0)
+        cx = u[1] * w[2]
+        cx -= u[2] * w[1]
+        cy = u[2] * w[0]
+        cy -= u[0] * w[2]
+        cz = u[0] * w[1]
+        cz -= u[1] * w[0]
+        cx *= cx
+        cy *= cy
+        cz *= cz
+        cx += cy
+        cx += cz
+        np.sqrt(cx, out=out[s:s + block])
+    out *= 0.5
+    return out
 
 
 @dataclass
@@ -325,6 +337,36 @@ class _BandGraph:
     curve_shared: np.ndarray  # (curves,) bool: another curve joins the same two components
     shared_pos: np.ndarray    # (shared curves, 3) centroid of each shared curve
     parts: tuple | None = None  # (count, part of each component), see _component_parts
+
+
+def weak_components(n: int, rows: np.ndarray, cols: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of the undirected graph on ``n`` nodes with edges ``rows[i] - cols[i]``.
+
+    rows, cols : (e,) int32 node indices. Returns (count, (n,) int32 labels),
+    labels numbered in depth-first order, as ``connected_components`` gives them.
+    Builds the two CSR index arrays (edges and reversed edges) with one counting
+    sort each and runs scipy's undirected traversal on them directly: about half
+    the time of ``connected_components(csr_matrix(...))`` on a mesh, which
+    converts the data to float64 and transposes the matrix first.
+    """
+    e = len(rows)
+    if _connected_components_undirected is None or n >= 2**31 - 1 or e >= 2**31 - 1:
+        g = sp.csr_matrix((np.ones(e, np.int8), (rows, cols)), shape=(n, n))
+        count, labels = connected_components(g, directed=True, connection="weak")
+        return int(count), labels.astype(np.int32, copy=False)
+    rows = np.ascontiguousarray(rows, dtype=np.int32)
+    cols = np.ascontiguousarray(cols, dtype=np.int32)
+    ones = np.ones(e, np.int8)
+    scratch = np.empty(e, np.int8)
+    csr = []
+    for a, b in ((rows, cols), (cols, rows)):
+        indptr = np.empty(n + 1, np.int32)
+        indices = np.empty(e, np.int32)
+        _coo_tocsr(n, n, e, a, b, ones, indptr, indices, scratch)
+        csr += [indices, indptr]
+    labels = np.empty(n, np.int32)
+    count = _connected_components_undirected(*csr, labels)
+    return int(count), labels
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray):
@@ -412,11 +454,7 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
             t = long_tri[owner]
             rows.append(piece_node(e_ac[t], a[t], c[t], k))
             cols.append(piece_node(e_xy[t], x[t], y[t], k))
-    n_nodes = m + n_pieces
-    rows = np.concatenate(rows)
-    cols = np.concatenate(cols)
-    g = sp.csr_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(n_nodes, n_nodes))
-    _, raw = connected_components(g, directed=True, connection="weak")
+    _, raw = weak_components(m + n_pieces, np.concatenate(rows), np.concatenate(cols))
 
     if mesh.unused is None:
         # An unused vertex is a singleton of the graph; a used singleton is named by a
@@ -463,12 +501,8 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     owner, j = _ranges(p + 1, q - p)
     other = np.where(j <= r[owner], e_ab[owner], e_bc[owner])
     n_cross = len(c_owner)
-    cg = sp.csr_matrix(
-        (np.ones(len(j), np.int8), (c_off[e_ac[owner]] + (j - elo[e_ac[owner]] - 1),
-                                    c_off[other] + (j - elo[other] - 1))),
-        shape=(n_cross, n_cross),
-    )
-    n_curves, curve_of = connected_components(cg, directed=True, connection="weak")
+    n_curves, curve_of = weak_components(
+        n_cross, c_off[e_ac[owner]] + (j - elo[e_ac[owner]] - 1), c_off[other] + (j - elo[other] - 1))
     rep = np.full(n_curves, -1, np.int64)
     rep[curve_of[::-1]] = np.arange(n_cross)[::-1]   # first crossing of each curve
     re = c_owner[rep]
