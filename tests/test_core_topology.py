@@ -177,3 +177,20 @@ def test_weak_components_match_scipy_on_both_paths(seed, monkeypatch):
     monkeypatch.setattr(skeleton, "_connected_components_undirected", None)
     count, labels = skeleton.weak_components(n, rows, cols)
     assert count == want_count and same_partition(labels)
+
+
+def test_weak_components_with_returns_on_a_triangle_soup():
+    """Triangle cycles plus two-way edges reach symmetrically: one CSR gives the components."""
+    from reeb_addon.core import skeleton
+
+    rng = np.random.default_rng(7)
+    n = 300
+    tri = rng.integers(0, n, (120, 3)).astype(np.int32)
+    pairs = rng.integers(0, n, (40, 2)).astype(np.int32)
+    rows = np.concatenate([tri[:, 0], tri[:, 1], tri[:, 2], pairs[:, 0], pairs[:, 1]])
+    cols = np.concatenate([tri[:, 1], tri[:, 2], tri[:, 0], pairs[:, 1], pairs[:, 0]])
+    want_count, want = connected_components(
+        sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)), directed=False)
+    count, labels = skeleton.weak_components(n, rows, cols, returns=True)
+    assert count == want_count
+    assert len(np.unique(np.stack([labels, want], 1), axis=0)) == want_count

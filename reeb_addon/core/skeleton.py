@@ -339,15 +339,19 @@ class _BandGraph:
     parts: tuple | None = None  # (count, part of each component), see _component_parts
 
 
-def weak_components(n: int, rows: np.ndarray, cols: np.ndarray) -> tuple[int, np.ndarray]:
-    """Connected components of the undirected graph on ``n`` nodes with edges ``rows[i] - cols[i]``.
+def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool = False) -> tuple[int, np.ndarray]:
+    """Connected components of the graph on ``n`` nodes with edges ``rows[i] -> cols[i]``, directions ignored.
 
-    rows, cols : (e,) int32 node indices. Returns (count, (n,) int32 labels),
-    labels numbered in depth-first order, as ``connected_components`` gives them.
-    Builds the two CSR index arrays (edges and reversed edges) with one counting
-    sort each and runs scipy's undirected traversal on them directly: about half
-    the time of ``connected_components(csr_matrix(...))`` on a mesh, which
-    converts the data to float64 and transposes the matrix first.
+    rows, cols : (e,) int node indices. Returns (count, (n,) int32 labels).
+    ``returns=True`` promises that every edge u -> v has a path back from v to
+    u (each edge lies on a directed cycle or comes with its reverse); reaching
+    is then symmetric, so the components are the sets reached along the edges
+    as given, and one CSR index suffices.
+
+    Builds the CSR index arrays with one counting sort each and runs scipy's
+    undirected traversal on them directly: about half the time of
+    ``connected_components(csr_matrix(...))`` on a mesh, which converts the
+    data to float64 and transposes the matrix first.
     """
     e = len(rows)
     if _connected_components_undirected is None or n >= 2**31 - 1 or e >= 2**31 - 1:
@@ -359,11 +363,13 @@ def weak_components(n: int, rows: np.ndarray, cols: np.ndarray) -> tuple[int, np
     ones = np.ones(e, np.int8)
     scratch = np.empty(e, np.int8)
     csr = []
-    for a, b in ((rows, cols), (cols, rows)):
+    for a, b in ((rows, cols),) if returns else ((rows, cols), (cols, rows)):
         indptr = np.empty(n + 1, np.int32)
         indices = np.empty(e, np.int32)
         _coo_tocsr(n, n, e, a, b, ones, indptr, indices, scratch)
         csr += [indices, indptr]
+    if returns:
+        csr += [np.empty(0, np.int32), np.zeros(n + 1, np.int32)]
     labels = np.empty(n, np.int32)
     count = _connected_components_undirected(*csr, labels)
     return int(count), labels
@@ -401,24 +407,41 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     b0, b1, b2 = np.take(band, mesh.t0), np.take(band, mesh.t1), np.take(band, mesh.t2)
     s01 = b0 == b1
     s02 = b0 == b2
-    # Same-band vertices of a triangle, joined by a spanning tree of them (enough for components).
-    s12 = (b1 == b2) & ~s01
-    rows = [mesh.t0[s01], mesh.t0[s02], mesh.t1[s12]]
-    cols = [mesh.t1[s01], mesh.t2[s02], mesh.t2[s12]]
+    s12 = b1 == b2
+    within = s01 & s02
+    # Graph edges, each on a directed cycle or with its reverse (weak_components' `returns`):
+    # the cycle t0 -> t1 -> t2 -> t0 of a triangle inside one band, both directions of the
+    # one same-band side of a triangle that spans bands.
+    c0, c1, c2 = mesh.t0[within], mesh.t1[within], mesh.t2[within]
+    rows, cols = [c0, c1, c2], [c1, c2, c0]
+    for mask, x, y in ((s01 & ~s02, mesh.t0, mesh.t1), (s02 & ~s01, mesh.t0, mesh.t2),
+                       (s12 & ~s01, mesh.t1, mesh.t2)):
+        x, y = x[mask], y[mask]
+        rows += [x, y]
+        cols += [y, x]
+    del c0, c1, c2
     # Everything else concerns the few triangles that span bands.
-    spanning = np.flatnonzero(~(s01 & s02))
+    spanning = np.flatnonzero(~within)
     tri = mesh.tri[spanning]
-    del b0, b1, b2, s01, s02, s12
+    del b0, b1, b2, s01, s02, s12, within
 
-    # Edges that span bands, with the lower-band end first.
-    hu, hv = tri.ravel(), tri[:, [1, 2, 0]].ravel()
-    cross = band[hu] != band[hv]
-    cx, cy = hu[cross], hv[cross]
-    swap = band[cx] > band[cy]
-    cx, cy = np.where(swap, cy, cx), np.where(swap, cx, cy)
-    ekey = cx.astype(np.int64) * m + cy
-    ekey, first = np.unique(ekey, return_index=True)
-    ex, ey = cx[first], cy[first]
+    # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
+    order = np.argsort(band[tri], axis=1, kind="stable")
+    st = np.take_along_axis(tri, order, axis=1)
+    a, b, c = st[:, 0], st[:, 1], st[:, 2]
+    p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
+    # The edges that span bands, each once, lower-band end first (the sort puts it first in
+    # every triangle of the edge), and the id of each triangle side a-c, a-b, b-c among them
+    # (0 where a side lies inside one band: it is never read there).
+    a64 = a.astype(np.int64) * m
+    side_key = np.stack([a64 + c, a64 + b, b.astype(np.int64) * m + c])
+    side_crosses = np.stack([p != q, p != r, r != q])
+    ekey, inverse = np.unique(side_key[side_crosses], return_inverse=True)
+    side_edge = np.zeros(side_key.shape, np.int64)
+    side_edge[side_crosses] = inverse
+    e_ac, e_ab, e_bc = side_edge
+    del a64, side_key, side_crosses, side_edge
+    ex, ey = ekey // m, ekey % m
     elo, ehi = band[ex].astype(np.int64), band[ey].astype(np.int64)
 
     # Pieces: one node per band strictly inside a long edge's span.
@@ -427,16 +450,6 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     n_pieces = int(inner.sum())
     p_owner, p_band = _ranges(elo + 1, inner)
     piece_pos = _crossing_point(v, f, ex[p_owner], ey[p_owner], 0.5 * (levels[p_band] + levels[p_band + 1]))
-
-    # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
-    order = np.argsort(band[tri], axis=1, kind="stable")
-    st = np.take_along_axis(tri, order, axis=1)
-    a, b, c = st[:, 0], st[:, 1], st[:, 2]
-    p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
-    # Index of each triangle edge among the spanning edges (meaningful where its ends' bands differ).
-    last = max(len(ekey) - 1, 0)
-    e_ac, e_ab, e_bc = (np.minimum(np.searchsorted(ekey, x.astype(np.int64) * m + y), last)
-                        for x, y in ((a, c), (a, b), (b, c)))
 
     def piece_node(eid, lo_end, hi_end, k):
         """Graph node holding the part in band k of edge ``eid`` (lo_end -> hi_end): a vertex or a piece."""
@@ -452,9 +465,10 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
         for lo_b, hi_b, x, y, e_xy in ((p, r, a, b, e_ab), (r, q, b, c, e_bc)):
             owner, k = _ranges(lo_b[long_tri], (hi_b - lo_b + 1)[long_tri])
             t = long_tri[owner]
-            rows.append(piece_node(e_ac[t], a[t], c[t], k))
-            cols.append(piece_node(e_xy[t], x[t], y[t], k))
-    _, raw = weak_components(m + n_pieces, np.concatenate(rows), np.concatenate(cols))
+            u, w = piece_node(e_ac[t], a[t], c[t], k), piece_node(e_xy[t], x[t], y[t], k)
+            rows += [u, w]
+            cols += [w, u]
+    _, raw = weak_components(m + n_pieces, np.concatenate(rows), np.concatenate(cols), returns=True)
 
     if mesh.unused is None:
         # An unused vertex is a singleton of the graph; a used singleton is named by a
