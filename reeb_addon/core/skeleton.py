@@ -293,23 +293,23 @@ class _MeshArrays:
         return np.stack([self.t1, self.t2, self.t0], 1).ravel()
 
 
-def _triangle_areas(v, t0, t1, t2, block: int = 1 << 15) -> np.ndarray:
+def _triangle_areas(v, t0, t1, t2, block: int = 1 << 14) -> np.ndarray:
     """(F,) triangle areas, a cache-sized block of triangles at a time (few, small temporaries)."""
-    x = np.ascontiguousarray(v.T)
     out = np.empty(len(t0))
     for s in range(0, len(t0), block):
-        i0, i1, i2 = t0[s:s + block], t1[s:s + block], t2[s:s + block]
-        u, w = [], []
-        for c in x:
-            c0 = np.take(c, i0)
-            u.append(np.take(c, i1) - c0)
-            w.append(np.take(c, i2) - c0)
-        cx = u[1] * w[2]
-        cx -= u[2] * w[1]
-        cy = u[2] * w[0]
-        cy -= u[0] * w[2]
-        cz = u[0] * w[1]
-        cz -= u[1] * w[0]
+        p0 = np.take(v, t0[s:s + block], axis=0)
+        u = np.take(v, t1[s:s + block], axis=0)
+        w = np.take(v, t2[s:s + block], axis=0)
+        u -= p0
+        w -= p0
+        ux, uy, uz = u.T
+        wx, wy, wz = w.T
+        cx = uy * wz
+        cx -= uz * wy
+        cy = uz * wx
+        cy -= ux * wz
+        cz = ux * wy
+        cz -= uy * wx
         cx *= cx
         cy *= cy
         cz *= cz
