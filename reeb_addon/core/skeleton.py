@@ -273,7 +273,10 @@ class _MeshArrays:
         self.v, self.tri, self.f = v, tri, f
         self.m = len(v)
         # Contiguous corner columns: np.take on them is the fastest gather.
-        self.t0, self.t1, self.t2 = (np.ascontiguousarray(tri[:, i]) for i in range(3))
+        # Corner columns twice: intp for gathers (numpy converts any other index type on
+        # every gather), int32 for the graph's edge lists (half the bytes to sort).
+        self.t0, self.t1, self.t2 = (tri[:, i].astype(np.intp) for i in range(3))
+        self.t32 = tuple(np.ascontiguousarray(tri[:, i]) for i in range(3))
         self.tri_area = _triangle_areas(v, self.t0, self.t1, self.t2)
         self.unused = None  # vertices no triangle uses, found by the first slicing
 
@@ -328,7 +331,6 @@ class _BandGraph:
     n_comp: int
     comp_band: np.ndarray     # (n_comp,)
     comp_vertices: np.ndarray  # (n_comp,) vertex count
-    comp_triangles: np.ndarray  # (n_comp,) triangles counted at their first corner
     comp_area: np.ndarray     # (n_comp,) surface area (spanning triangles: a third per corner)
     piece_pos: np.ndarray     # (pieces, 3)
     curve_lower: np.ndarray   # (curves,) component below each level curve
@@ -412,10 +414,10 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     # Graph edges, each on a directed cycle or with its reverse (weak_components' `returns`):
     # the cycle t0 -> t1 -> t2 -> t0 of a triangle inside one band, both directions of the
     # one same-band side of a triangle that spans bands.
-    c0, c1, c2 = mesh.t0[within], mesh.t1[within], mesh.t2[within]
+    t0, t1, t2 = mesh.t32
+    c0, c1, c2 = t0[within], t1[within], t2[within]
     rows, cols = [c0, c1, c2], [c1, c2, c0]
-    for mask, x, y in ((s01 & ~s02, mesh.t0, mesh.t1), (s02 & ~s01, mesh.t0, mesh.t2),
-                       (s12 & ~s01, mesh.t1, mesh.t2)):
+    for mask, x, y in ((s01 & ~s02, t0, t1), (s02 & ~s01, t0, t2), (s12 & ~s01, t1, t2)):
         x, y = x[mask], y[mask]
         rows += [x, y]
         cols += [y, x]
@@ -459,13 +461,16 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
             node[inside] = m + piece_off[eid[inside]] + (k[inside] - band[lo_end][inside] - 1)
         return node
 
+    # Edge lists in the corners' int32 whenever it holds the pieces too (no 64-bit copy of every edge).
+    node_dtype = t0.dtype if m + n_pieces < 2**31 - 1 else np.int64
     if n_pieces:
         # Inside one band a triangle's pieces are one convex polygon: join them.
         long_tri = np.flatnonzero(q - p >= 2)
         for lo_b, hi_b, x, y, e_xy in ((p, r, a, b, e_ab), (r, q, b, c, e_bc)):
             owner, k = _ranges(lo_b[long_tri], (hi_b - lo_b + 1)[long_tri])
             t = long_tri[owner]
-            u, w = piece_node(e_ac[t], a[t], c[t], k), piece_node(e_xy[t], x[t], y[t], k)
+            u = piece_node(e_ac[t], a[t], c[t], k).astype(node_dtype)
+            w = piece_node(e_xy[t], x[t], y[t], k).astype(node_dtype)
             rows += [u, w]
             cols += [w, u]
     _, raw = weak_components(m + n_pieces, np.concatenate(rows), np.concatenate(cols), returns=True)
@@ -498,7 +503,6 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
         comp_band[labels[m:]] = p_band
     comp_vertices = np.bincount(used_lab, minlength=n_comp)
     first_corner = np.take(vlab, mesh.t0)
-    comp_triangles = np.bincount(first_corner, minlength=n_comp)
     # A triangle inside one band lies in one component; spanning ones give a third per corner.
     comp_area = np.bincount(first_corner, weights=mesh.tri_area, minlength=n_comp)
     del first_corner
@@ -542,7 +546,6 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
         n_comp=n_comp,
         comp_band=comp_band,
         comp_vertices=comp_vertices,
-        comp_triangles=comp_triangles,
         comp_area=comp_area,
         piece_pos=piece_pos,
         curve_lower=lower,
@@ -570,14 +573,21 @@ def _cuts_for_hidden_loops(mesh: _MeshArrays, graph: _BandGraph, levels: np.ndar
              - np.bincount(part, minlength=n_parts) + 1)
     # Cheap estimate first: on a closed surface E = 3F/2, so χ = V - F/2.
     nv = np.bincount(part, weights=graph.comp_vertices, minlength=n_parts)
-    nf = np.bincount(part, weights=graph.comp_triangles, minlength=n_parts)
+    if n_parts == 1:
+        vpart = tpart = None
+        nf = np.array([len(mesh.tri)])
+    else:
+        vpart = np.full(mesh.m, -1, np.int64)
+        vpart[mesh.referenced] = part[graph.labels[: mesh.m][mesh.referenced]]
+        tpart = vpart[mesh.t0]
+        nf = np.bincount(tpart, minlength=n_parts)
     genus_bound = 1.0 - (nv - 0.5 * nf) / 2.0
     suspects = np.flatnonzero(genus_bound > loops + 0.25)
     if len(suspects) == 0:
         return np.empty(0)
-    vpart = np.full(mesh.m, -1, np.int64)
-    vpart[mesh.referenced] = part[graph.labels[: mesh.m][mesh.referenced]]
-    tpart = vpart[mesh.t0]
+    if vpart is None:
+        vpart = np.where(mesh.referenced, 0, -1)
+        tpart = np.zeros(len(mesh.tri), np.int64)
     genus, closed = _part_genus(mesh, vpart, tpart, n_parts)
     missing = np.flatnonzero(closed & (genus > loops))
     if len(missing) == 0:
