@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from .features import endpoint_features
-from .field import MixtureField, mixture_distance, validate_vertices
+from .field import MixtureField, field_of_checked, validate_vertices
 from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
 from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 
@@ -184,7 +184,7 @@ def analyse(
     t0 = time.perf_counter()
     v = validate_vertices(vertices)
     tri = validate_triangles(triangles, len(v))
-    fld = mixture_distance(v, lam, paper=paper)
+    fld = field_of_checked(v, lam, paper)
     t1 = time.perf_counter()
     resolution = int(resolution)
     if resolution < 1:
@@ -196,7 +196,7 @@ def analyse(
         used = ~unused
         if used.sum() < 4:
             raise ValueError(f"triangles use only {int(used.sum())} distinct vertices; need at least 4")
-        fld = mixture_distance(v[used], lam, paper=paper)
+        fld = field_of_checked(v[used], lam, paper)
         fld = replace(fld, values=fld.evaluate(v))
         raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops)
     t2 = time.perf_counter()

@@ -51,6 +51,8 @@ _FLAT_FIELD = 1e-9
 _RANK_TOL = 1e-9
 # Rounds of the outer loop of the enclosing-sphere solver (it needs 1-4 in practice).
 _MAX_ROUNDS = 64
+# Vertices per block in the passes that are done a cache-sized block at a time.
+_BLOCK = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,11 @@ def mixture_distance(vertices, lam: float | None = None, *, paper: bool = False)
     Raises ValueError for fewer than 4 vertices, non-finite coordinates, or
     vertices that all coincide.
     """
-    v = validate_vertices(vertices)
+    return field_of_checked(validate_vertices(vertices), lam, paper)
+
+
+def field_of_checked(v: np.ndarray, lam: float | None = None, paper: bool = False) -> MixtureField:
+    """:func:`mixture_distance` of vertices already checked by :func:`validate_vertices`."""
     if lam is not None and not (0.0 <= float(lam) <= 1.0):
         raise ValueError(f"lam must lie in [0, 1], got {lam}")
     m = len(v)
@@ -147,19 +153,9 @@ def mixture_distance(vertices, lam: float | None = None, *, paper: bool = False)
     if lam is None:
         lam = _data_lambda(e, a)
     lam = float(lam)
-    raw = e
-    raw *= lam
-    a *= 1.0 - lam
-    raw += a
-    dmin, dmax = float(raw.min()), float(raw.max())
-    span = dmax - dmin
-    if span <= _FLAT_FIELD * max(abs(dmax), abs(dmin), np.finfo(float).tiny):
+    values, dmin, dmax = _normalized_mix(e, a, lam)
+    if values is None:
         values = np.zeros(m)
-        dmax = dmin
-    else:
-        values = raw
-        values -= dmin
-        values *= 1.0 / span
 
     # Report c, r, A in the caller's units.
     affine_in = affine / (extent * extent)
@@ -186,7 +182,7 @@ def _affine_matrix(second_moment: np.ndarray, m: int):
     return whiten @ whiten.T, int(keep.sum()), whiten
 
 
-def _squared_row_norms(w: np.ndarray, x: np.ndarray, block: int = 1 << 15) -> np.ndarray:
+def _squared_row_norms(w: np.ndarray, x: np.ndarray, block: int = _BLOCK) -> np.ndarray:
     """‖w x_i‖² for the columns x_i of ``x`` (3, m) -> (m,), a cache-sized block at a time."""
     out = np.empty(x.shape[1])
     for s in range(0, x.shape[1], block):
@@ -198,12 +194,39 @@ def _squared_row_norms(w: np.ndarray, x: np.ndarray, block: int = 1 << 15) -> np
     return out
 
 
-def _data_lambda(e: np.ndarray, a: np.ndarray) -> float:
+def _data_lambda(e: np.ndarray, a: np.ndarray, block: int = _BLOCK) -> float:
     """Section 5: λ = max_i e_i / (e_i + a_i), over vertices away from c."""
-    total = e + a
-    ratio = np.zeros_like(total)
-    np.divide(e, total, out=ratio, where=total > 1e-12 * total.max())
-    return float(ratio.max())
+    away = 1e-12 * (float(e.max()) + float(a.max()))
+    best = 0.0
+    ratio = np.empty(min(block, len(e)))
+    for s in range(0, len(e), block):
+        eb = e[s:s + block]
+        total = eb + a[s:s + block]
+        r = ratio[:len(eb)]
+        r.fill(0.0)
+        np.divide(eb, total, out=r, where=total > away)
+        best = max(best, float(r.max()))
+    return best
+
+
+def _normalized_mix(e: np.ndarray, a: np.ndarray, lam: float, block: int = _BLOCK):
+    """Eq. 8 then Eq. 13, in place of ``e`` (``a`` is overwritten): (values, raw min, raw max).
+
+    ``values`` is None when the raw range is below round-off (a constant field).
+    """
+    dmin, dmax = np.inf, -np.inf
+    for s in range(0, len(e), block):
+        raw, ab = e[s:s + block], a[s:s + block]
+        raw *= lam
+        ab *= 1.0 - lam
+        raw += ab
+        dmin, dmax = min(dmin, float(raw.min())), max(dmax, float(raw.max()))
+    span = dmax - dmin
+    if span <= _FLAT_FIELD * max(abs(dmax), abs(dmin), np.finfo(float).tiny):
+        return None, dmin, dmin
+    e -= dmin
+    e *= 1.0 / span
+    return e, dmin, dmax
 
 
 # --- Minimal enclosing sphere ------------------------------------------------------------
