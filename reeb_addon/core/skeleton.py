@@ -125,7 +125,7 @@ class ReebSkeleton:
 
     @property
     def n_components(self) -> int:
-        return connected_components(self.adjacency(), directed=False)[0]
+        return weak_components(self.n_nodes, self.edges[:, 0], self.edges[:, 1])[0]
 
     @property
     def n_loops(self) -> int:
@@ -428,10 +428,15 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     del b0, b1, b2, s01, s02, s12, within
 
     # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
-    order = np.argsort(band[tri], axis=1, kind="stable")
-    st = np.take_along_axis(tri, order, axis=1)
-    a, b, c = st[:, 0], st[:, 1], st[:, 2]
-    p, r, q = band[a].astype(np.int64), band[b].astype(np.int64), band[c].astype(np.int64)
+    corners = [tri[:, i].astype(np.intp) for i in range(3)]
+    bands = [band[t].astype(np.int64) for t in corners]
+    # A three-element sorting network; strict comparisons keep ties in order (stable).
+    for i, j in ((0, 1), (1, 2), (0, 1)):
+        swap = bands[i] > bands[j]
+        for x in (corners, bands):
+            x[i][swap], x[j][swap] = x[j][swap], x[i][swap]
+    a, b, c = corners
+    p, r, q = bands
     # The edges that span bands, each once, lower-band end first (the sort puts it first in
     # every triangle of the edge), and the id of each triangle side a-c, a-b, b-c among them
     # (0 where a side lies inside one band: it is never read there).
@@ -560,8 +565,7 @@ def _component_parts(graph: _BandGraph) -> tuple[int, np.ndarray]:
     """Loose part of each band component (components joined by level curves); computed once."""
     if graph.parts is None:
         n = graph.n_comp
-        g = sp.coo_matrix((np.ones(len(graph.curve_lower)), (graph.curve_lower, graph.curve_upper)), shape=(n, n))
-        graph.parts = connected_components(g, directed=False)
+        graph.parts = weak_components(graph.n_comp, graph.curve_lower, graph.curve_upper)
     return graph.parts
 
 
