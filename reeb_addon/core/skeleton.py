@@ -406,37 +406,35 @@ def _crossing_point(v, f, x, y, level):
 def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGraph:
     v, f, m = mesh.v, mesh.f, mesh.m
     band = _band_of(f, levels, uniform)
-    b0, b1, b2 = np.take(band, mesh.t0), np.take(band, mesh.t1), np.take(band, mesh.t2)
-    s01 = b0 == b1
-    s02 = b0 == b2
-    s12 = b1 == b2
-    within = s01 & s02
+    b0 = np.take(band, mesh.t0)
+    within = b0 == np.take(band, mesh.t1)
+    within &= b0 == np.take(band, mesh.t2)
+    del b0
     # Graph edges, each on a directed cycle or with its reverse (weak_components' `returns`):
-    # the cycle t0 -> t1 -> t2 -> t0 of a triangle inside one band, both directions of the
-    # one same-band side of a triangle that spans bands.
-    t0, t1, t2 = mesh.t32
-    c0, c1, c2 = t0[within], t1[within], t2[within]
-    rows, cols = [c0, c1, c2], [c1, c2, c0]
-    for mask, x, y in ((s01 & ~s02, t0, t1), (s02 & ~s01, t0, t2), (s12 & ~s01, t1, t2)):
-        x, y = x[mask], y[mask]
-        rows += [x, y]
-        cols += [y, x]
-    del c0, c1, c2
+    # the cycle t0 -> t1 -> t2 -> t0 of a triangle inside one band here, both directions of
+    # the one same-band side of a triangle that spans bands below.
+    t0, t1, t2 = (t[within] for t in mesh.t32)
+    rows, cols = [t0, t1, t2], [t1, t2, t0]
+    del t0, t1, t2
     # Everything else concerns the few triangles that span bands.
     spanning = np.flatnonzero(~within)
     tri = mesh.tri[spanning]
-    del b0, b1, b2, s01, s02, s12, within
+    del within
 
     # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
-    corners = [tri[:, i].astype(np.intp) for i in range(3)]
+    corners = [tri[:, i] for i in range(3)]
     bands = [band[t].astype(np.int64) for t in corners]
     # A three-element sorting network; strict comparisons keep ties in order (stable).
     for i, j in ((0, 1), (1, 2), (0, 1)):
         swap = bands[i] > bands[j]
         for x in (corners, bands):
-            x[i][swap], x[j][swap] = x[j][swap], x[i][swap]
+            x[i], x[j] = np.where(swap, x[j], x[i]), np.where(swap, x[i], x[j])
     a, b, c = corners
     p, r, q = bands
+    for same, x, y in ((p == r, a, b), (r == q, b, c)):
+        x, y = x[same], y[same]
+        rows += [x, y]
+        cols += [y, x]
     # The edges that span bands, each once, lower-band end first (the sort puts it first in
     # every triangle of the edge), and the id of each triangle side a-c, a-b, b-c among them
     # (0 where a side lies inside one band: it is never read there).
@@ -467,7 +465,7 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
         return node
 
     # Edge lists in the corners' int32 whenever it holds the pieces too (no 64-bit copy of every edge).
-    node_dtype = t0.dtype if m + n_pieces < 2**31 - 1 else np.int64
+    node_dtype = mesh.tri.dtype if m + n_pieces < 2**31 - 1 else np.int64
     if n_pieces:
         # Inside one band a triangle's pieces are one convex polygon: join them.
         long_tri = np.flatnonzero(q - p >= 2)
