@@ -194,3 +194,24 @@ def test_weak_components_with_returns_on_a_triangle_soup():
     count, labels = skeleton.weak_components(n, rows, cols, returns=True)
     assert count == want_count
     assert len(np.unique(np.stack([labels, want], 1), axis=0)) == want_count
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(seed):
+    """On a mesh where no edge skips a band, a band's components are the components of its
+    same-band mesh edges; flipping random triangles (inconsistent orientation) changes nothing."""
+    rng = np.random.default_rng(seed)
+    v, t = shapes.genus_surface(2, spacing=0.05)
+    flip = rng.random(len(t)) < 0.5
+    t = t.copy()
+    t[flip] = t[flip][:, ::-1]
+    fld = mixture_distance(v)
+    s = reeb_skeleton(v, t, fld, resolution=8, refine_loops=False)
+    band = np.minimum((fld.values * 8).astype(int), 7)
+    edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    assert (np.abs(band[edges[:, 0]] - band[edges[:, 1]]) <= 1).all(), "test mesh must not skip bands"
+    same = band[edges[:, 0]] == band[edges[:, 1]]
+    g = sp.coo_matrix((np.ones(same.sum()), (edges[same, 0], edges[same, 1])), shape=(len(v),) * 2)
+    n_ref, ref = connected_components(g, directed=False)
+    assert len(np.unique(s.vertex_node)) == n_ref
+    assert len(np.unique(np.stack([s.vertex_node, ref], 1), axis=0)) == n_ref

@@ -235,12 +235,16 @@ def _normalized_mix(e: np.ndarray, a: np.ndarray, lam: float, block: int = _BLOC
 def minimal_enclosing_sphere(points, *, tol: float = 1e-12) -> tuple[np.ndarray, float]:
     """Exact minimal enclosing sphere of ``points`` (m, 3) -> (centre (3,), radius).
 
-    Welzl-type with a vectorised outer loop: solve exactly (Welzl's recursion
-    on a small support set) for a set S of extreme points, find the points
-    farthest outside that sphere in one numpy pass over all points, add them
-    to S and repeat. The radius grows strictly at each round, so it ends, and
-    it ends only when every point lies inside (up to ``tol`` relative to the
-    radius): the result is the minimal sphere of all points, not a bound.
+    Welzl-type with a vectorised outer loop: solve exactly (Welzl's recursion)
+    for a small support set S, find the points farthest outside that sphere in
+    one numpy pass over all points, and repeat with S = the sphere's basis (the
+    <= 4 points that fix it) plus those points. The radius grows strictly at
+    each round (the minimal sphere of the basis is unique and misses the new
+    points), so it ends, and it ends only when every point lies inside (up to
+    ``tol`` relative to the radius): the result is the minimal sphere of all
+    points, not a bound. S starts from the extremes of 13 directions and is
+    first grown on about 8k evenly spaced points, so the passes over all the
+    points are few (1-3 on meshes).
     """
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(p) == 0:
