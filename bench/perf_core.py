@@ -73,7 +73,8 @@ def run(name, v, tri, repeat):
     tracemalloc.stop()
     fl = floor_time(v, tri, repeat)
     ms = {k: 1000 * x for k, x in best.items()}
-    target = TARGETS.get(len(v)) or TARGETS.get(int(round(len(v), -4)))
+    # The generated meshes land near the requested sizes (1,013,512 for "1M"): match within 5 %.
+    target = next((t for n, t in TARGETS.items() if abs(len(v) - n) <= 0.05 * n), None)
     verdict = ""
     if target is not None:
         verdict = "ok" if best["total"] <= target else f"over {1000 * target:.0f} ms"
