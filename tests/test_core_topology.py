@@ -196,10 +196,15 @@ def test_weak_components_with_returns_on_a_triangle_soup():
     assert len(np.unique(np.stack([labels, want], 1), axis=0)) == want_count
 
 
+@pytest.mark.parametrize("public_api", [False, True])
 @pytest.mark.parametrize("seed", range(3))
-def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(seed):
+def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(seed, public_api, monkeypatch):
     """On a mesh where no edge skips a band, a band's components are the components of its
     same-band mesh edges; flipping random triangles (inconsistent orientation) changes nothing."""
+    if public_api:
+        from reeb_addon.core import skeleton
+
+        monkeypatch.setattr(skeleton, "_connected_components_undirected", None)
     rng = np.random.default_rng(seed)
     v, t = shapes.genus_surface(2, spacing=0.05)
     flip = rng.random(len(t)) < 0.5

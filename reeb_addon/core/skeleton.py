@@ -287,6 +287,14 @@ class _MeshArrays:
         return mask
 
     @cached_property
+    def tri_next(self) -> np.ndarray:
+        """(F, 3) each triangle's corners rotated by one: the heads of the half-edges t0->t1, t1->t2, t2->t0."""
+        rotated = np.empty_like(self.tri)
+        rotated[:, :2] = self.tri[:, 1:]
+        rotated[:, 2] = self.tri[:, 0]
+        return rotated
+
+    @cached_property
     def hu(self) -> np.ndarray:
         """Tail of every directed half-edge (interior edges appear twice); only the loop check needs them."""
         return self.tri.ravel()
@@ -341,40 +349,56 @@ class _BandGraph:
     parts: tuple | None = None  # (count, part of each component), see _component_parts
 
 
-def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool = False) -> tuple[int, np.ndarray]:
+def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool = False,
+                    also: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[int, np.ndarray]:
     """Connected components of the graph on ``n`` nodes with edges ``rows[i] -> cols[i]``, directions ignored.
 
     rows, cols : (e,) int node indices. Returns (count, (n,) int32 labels).
     ``returns=True`` promises that every edge u -> v has a path back from v to
     u (each edge lies on a directed cycle or comes with its reverse); reaching
     is then symmetric, so the components are the sets reached along the edges
-    as given, and one CSR index suffices.
+    as given, and one CSR index suffices. ``also`` is a second (rows, cols)
+    edge list (under the same promise, which then holds for the union); the
+    traversal walks two CSR indices, so it needs no concatenation.
 
     Builds the CSR index arrays with one counting sort each and runs scipy's
     undirected traversal on them directly: about half the time of
     ``connected_components(csr_matrix(...))`` on a mesh, which converts the
     data to float64 and transposes the matrix first.
     """
+    if also is not None and (not returns or _connected_components_undirected is None):
+        rows, cols, also = np.concatenate([rows, also[0]]), np.concatenate([cols, also[1]]), None
     e = len(rows)
     if _connected_components_undirected is None or n >= 2**31 - 1 or e >= 2**31 - 1:
         g = sp.csr_matrix((np.ones(e, np.int8), (rows, cols)), shape=(n, n))
         count, labels = connected_components(g, directed=True, connection="weak")
         return int(count), labels.astype(np.int32, copy=False)
-    rows = np.ascontiguousarray(rows, dtype=np.int32)
-    cols = np.ascontiguousarray(cols, dtype=np.int32)
-    ones = np.ones(e, np.int8)
-    scratch = np.empty(e, np.int8)
-    csr = []
-    for a, b in ((rows, cols),) if returns else ((rows, cols), (cols, rows)):
-        indptr = np.empty(n + 1, np.int32)
-        indices = np.empty(e, np.int32)
-        _coo_tocsr(n, n, e, a, b, ones, indptr, indices, scratch)
-        csr += [indices, indptr]
     if returns:
-        csr += [np.empty(0, np.int32), np.zeros(n + 1, np.int32)]
+        pairs = [(rows, cols), also if also is not None else (rows[:0], cols[:0])]
+    else:
+        pairs = [(rows, cols), (cols, rows)]
+    csr = []
+    for a, b in pairs:
+        a = np.ascontiguousarray(a, dtype=np.int32)
+        b = np.ascontiguousarray(b, dtype=np.int32)
+        indptr = np.empty(n + 1, np.int32)
+        indices = np.empty(len(a), np.int32)
+        # The data are not needed; int8 keeps the counting sort's traffic small.
+        _coo_tocsr(n, n, len(a), a, b, np.ones(len(a), np.int8), indptr, indices, np.empty(len(a), np.int8))
+        csr += [indices, indptr]
     labels = np.empty(n, np.int32)
     count = _connected_components_undirected(*csr, labels)
     return int(count), labels
+
+
+def _rows_where(a: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``a[mask]`` for a C-contiguous (F, k) array, each row moved as one opaque item.
+
+    Same result as boolean row indexing, several times faster on large arrays
+    (numpy's 2-D boolean indexing copies element by element).
+    """
+    row = np.dtype((np.void, a.itemsize * a.shape[1]))
+    return a.view(row).ravel()[mask].view(a.dtype).reshape(-1, a.shape[1])
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray):
@@ -413,9 +437,10 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     # Graph edges, each on a directed cycle or with its reverse (weak_components' `returns`):
     # the cycle t0 -> t1 -> t2 -> t0 of a triangle inside one band here, both directions of
     # the one same-band side of a triangle that spans bands below.
-    t0, t1, t2 = (t[within] for t in mesh.t32)
-    rows, cols = [t0, t1, t2], [t1, t2, t0]
-    del t0, t1, t2
+    # Row by row (t0, t1, t2 of one triangle side by side): near vertices, so the CSR's
+    # counting sort writes near places; three column streams would scatter.
+    cycle = _rows_where(mesh.tri, within).ravel(), _rows_where(mesh.tri_next, within).ravel()
+    rows, cols = [], []
     # Everything else concerns the few triangles that span bands.
     spanning = np.flatnonzero(~within)
     tri = mesh.tri[spanning]
@@ -476,7 +501,8 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
             w = piece_node(e_xy[t], x[t], y[t], k).astype(node_dtype)
             rows += [u, w]
             cols += [w, u]
-    _, raw = weak_components(m + n_pieces, np.concatenate(rows), np.concatenate(cols), returns=True)
+    _, raw = weak_components(m + n_pieces, *cycle, returns=True, also=(np.concatenate(rows), np.concatenate(cols)))
+    del cycle
 
     if mesh.unused is None:
         # An unused vertex is a singleton of the graph; a used singleton is named by a
