@@ -287,6 +287,11 @@ class _MeshArrays:
         return mask
 
     @cached_property
+    def first_corner_area(self) -> np.ndarray:
+        """(m,) area of the triangles whose first corner each vertex is (0 for unused vertices)."""
+        return np.bincount(self.t0, weights=self.tri_area, minlength=self.m)
+
+    @cached_property
     def tri_next(self) -> np.ndarray:
         """(F, 3) each triangle's corners rotated by one: the heads of the half-edges t0->t1, t1->t2, t2->t0."""
         rotated = np.empty_like(self.tri)
@@ -525,16 +530,16 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
         labels[mesh.unused] = -1
         n_comp = int(keep.sum())
     vlab = labels[:m]
-    used_lab, used_band = (vlab, band) if len(mesh.unused) == 0 else (vlab[vlab >= 0], band[vlab >= 0])
+    used = slice(None) if len(mesh.unused) == 0 else vlab >= 0
+    used_lab = vlab[used]
     comp_band = np.zeros(n_comp, np.int64)
-    comp_band[used_lab] = used_band
+    comp_band[used_lab] = band[used]
     if n_pieces:
         comp_band[labels[m:]] = p_band
     comp_vertices = np.bincount(used_lab, minlength=n_comp)
-    first_corner = np.take(vlab, mesh.t0)
-    # A triangle inside one band lies in one component; spanning ones give a third per corner.
-    comp_area = np.bincount(first_corner, weights=mesh.tri_area, minlength=n_comp)
-    del first_corner
+    # A triangle inside one band lies in one component (its first corner's); spanning ones
+    # give a third per corner.
+    comp_area = np.bincount(used_lab, weights=mesh.first_corner_area[used], minlength=n_comp)
     span_area = mesh.tri_area[spanning]
     comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
     comp_area += np.bincount(vlab[tri].ravel(), weights=np.repeat(span_area / 3.0, 3), minlength=n_comp)
