@@ -273,10 +273,8 @@ class _MeshArrays:
         self.v, self.tri, self.f = v, tri, f
         self.m = len(v)
         # Contiguous corner columns: np.take on them is the fastest gather.
-        # Corner columns twice: intp for gathers (numpy converts any other index type on
-        # every gather), int32 for the graph's edge lists (half the bytes to sort).
+        # Corner columns in intp: numpy converts any other index type on every gather.
         self.t0, self.t1, self.t2 = (tri[:, i].astype(np.intp) for i in range(3))
-        self.t32 = tuple(np.ascontiguousarray(tri[:, i]) for i in range(3))
         self.tri_area = _triangle_areas(v, self.t0, self.t1, self.t2)
         self.unused = None  # vertices no triangle uses, found by the first slicing
 
