@@ -8,7 +8,9 @@ the peak memory of one run (tracemalloc, numpy's allocations included), and
 the ratio of the total to the *floor*: one numpy pass over the vertices and
 the triangle edges plus one ``scipy.sparse.csgraph.connected_components``
 over the whole mesh, which any method that finds connected parts of level
-bands must at least do.
+bands must at least do. The last two columns give the same floor with the
+pipeline's own components call (``weak_components``, twice as fast as the
+public one) and the ratio to that.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon import shapes  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
+from reeb_addon.core.skeleton import weak_components  # noqa: E402
 
 TARGETS = {1_000_000: 0.25, 50_000: 0.020}
 
@@ -59,6 +62,20 @@ def floor_time(v, tri, repeat):
     return best
 
 
+def own_components_floor_time(v, tri, repeat):
+    """The same floor with the pipeline's components call (``weak_components``) instead of
+    scipy's public ``connected_components``: what the floor costs done the way the pipeline does it."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = np.einsum("ij,ij->i", v, v)
+        # On a closed, consistently oriented mesh every half-edge lies on its triangle's cycle.
+        weak_components(len(v), tri.ravel(), np.stack([tri[:, 1], tri[:, 2], tri[:, 0]], 1).ravel(), returns=True)
+        best = min(best, time.perf_counter() - t0)
+        del r
+    return best
+
+
 def run(name, v, tri, repeat):
     tri = tri.astype(np.int32)
     analyse(v, tri)  # warm-up
@@ -72,6 +89,7 @@ def run(name, v, tri, repeat):
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     fl = floor_time(v, tri, repeat)
+    own = own_components_floor_time(v, tri, repeat)
     ms = {k: 1000 * x for k, x in best.items()}
     # The generated meshes land near the requested sizes (1,013,512 for "1M"): match within 5 %.
     target = next((t for n, t in TARGETS.items() if abs(len(v) - n) <= 0.05 * n), None)
@@ -80,7 +98,7 @@ def run(name, v, tri, repeat):
         verdict = "ok" if best["total"] <= target else f"over {1000 * target:.0f} ms"
     print(f"| {name:8s} | {len(v):>9,d} | {ms['field']:7.1f} | {ms['skeleton']:8.1f} | {ms['pruning']:6.2f} | "
           f"{ms['features']:6.2f} | {ms['total']:8.1f} | {1000 * fl:7.1f} | {best['total'] / fl:5.2f} | "
-          f"{peak / 2**20:7.0f} | {a.skeleton.n_loops} | {verdict}")
+          f"{peak / 2**20:7.0f} | {a.skeleton.n_loops} | {verdict} | {1000 * own:7.1f} | {best['total'] / own:5.2f} |")
     sys.stdout.flush()
 
 
@@ -90,8 +108,10 @@ def main():
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     print(f"numpy {np.__version__}, {os.cpu_count()} cpus; times in ms (best of {args.repeat}), peak memory in MiB")
-    print("| shape    |  vertices | field   | skeleton | prune  | feats  | total    | floor   | ratio | peak MiB | loops | target |")
-    print("|----------|----------:|--------:|---------:|-------:|-------:|---------:|--------:|------:|--------:|------:|--------|")
+    print("| shape    |  vertices | field   | skeleton | prune  | feats  | total    | floor   | ratio | peak MiB | loops | target "
+          "| floor, own CC | ratio |")
+    print("|----------|----------:|--------:|---------:|-------:|-------:|---------:|--------:|------:|--------:|------:|--------"
+          "|--------:|------:|")
     for n in args.sizes:
         run("torus", *torus_of(n), args.repeat)
         run("genus-2", *genus2_of(n), args.repeat)
