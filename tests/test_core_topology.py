@@ -220,3 +220,26 @@ def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(s
     n_ref, ref = connected_components(g, directed=False)
     assert len(np.unique(s.vertex_node)) == n_ref
     assert len(np.unique(np.stack([s.vertex_node, ref], 1), axis=0)) == n_ref
+
+
+def test_triangle_order_changes_nothing_but_speed():
+    """A large mesh with its triangles shuffled is put in local order inside (the skeleton has no
+    per-triangle output); the skeleton equals that of the ordered mesh."""
+    from reeb_addon.core import skeleton
+
+    v, t = shapes.torus(1.0, 0.35, 400, 400)
+    assert len(t) >= skeleton._LOCAL_MIN_TRIANGLES
+    shuffled = t[np.random.default_rng(3).permutation(len(t))]
+    assert skeleton._in_local_order(t) is t                    # already local: left alone
+    local = skeleton._in_local_order(shuffled)
+    assert local is not shuffled
+    assert (np.diff(local[:, 0] >> skeleton._LOCAL_BLOCK_BITS) >= 0).all()
+    rows = lambda x: x[np.lexsort(x.T[::-1])]
+    assert np.array_equal(rows(local), rows(shuffled))         # the same triangles, corners untouched
+    a, b = analyse(v, t), analyse(v, shuffled)
+    for x, y in ((a.raw_skeleton, b.raw_skeleton), (a.skeleton, b.skeleton)):
+        assert np.array_equal(x.edges, y.edges)
+        assert np.array_equal(x.vertex_node, y.vertex_node)
+        assert np.allclose(x.positions, y.positions, rtol=0, atol=1e-12)
+        assert np.allclose(x.area, y.area, rtol=1e-12)
+    assert np.allclose(a.descriptor.features, b.descriptor.features, rtol=1e-9)

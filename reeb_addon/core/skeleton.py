@@ -248,7 +248,7 @@ def reeb_skeleton(
 def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_refinements=6) -> ReebSkeleton:
     """:func:`reeb_skeleton` on arrays already checked by it (or by :func:`~.descriptor.analyse`):
     v (m, 3) float64, tri (F, 3) int32 in range, f (m,) in [0, 1], centroid (3,)."""
-    mesh = _MeshArrays(v, tri, f)
+    mesh = _MeshArrays(v, _in_local_order(tri), f)
     levels = np.linspace(0.0, 1.0, resolution + 1)
     rounds = 0
     while True:
@@ -264,6 +264,42 @@ def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_
 
 
 # --- internals -----------------------------------------------------------------------------
+
+
+# Triangle reordering (see _in_local_order): vertices per block, the least triangle count worth it,
+# and the share of consecutive triangles jumping between blocks above which it pays.
+_LOCAL_BLOCK_BITS = 10
+_LOCAL_MIN_TRIANGLES = 1 << 18
+_LOCAL_MAX_JUMPS = 0.01
+
+
+def _in_local_order(tri: np.ndarray) -> np.ndarray:
+    """``tri`` with its rows in order of first corner // 1024 (stable), when its order jumps around.
+
+    Triangles listed in an order unrelated to their vertices' (common in real files: about half of
+    the consecutive triangles of the CGAL demo meshes jump between 1024-vertex blocks) make every
+    per-triangle gather and the CSR's counting sort miss cache; one counting sort by block puts
+    them near each other (measured at 1M: -19 % on a shuffled torus, -5 % on the genus-2 bench
+    mesh). Meshes already in order (under 1 % jumps in three sampled runs) are returned as they are.
+    The skeleton has no per-triangle output, so the order is invisible outside.
+    """
+    n = len(tri)
+    if n < _LOCAL_MIN_TRIANGLES:
+        return tri
+    run = 1 << 15
+    jumps = sum(np.count_nonzero(np.diff(tri[s:s + run, 0] >> _LOCAL_BLOCK_BITS))
+                for s in (0, (n - run) // 2, n - run)) / (3 * run)
+    if jumps < _LOCAL_MAX_JUMPS:
+        return tri
+    key = (tri[:, 0] >> _LOCAL_BLOCK_BITS).astype(np.int32)
+    if _coo_tocsr is None:  # pragma: no cover - see the import
+        order = np.argsort(key, kind="stable")
+    else:  # a counting sort: the block is the "row", the triangle's position the datum
+        n_blocks = int(key.max()) + 1
+        order = np.empty(n, np.int32)
+        _coo_tocsr(n_blocks, 1, n, key, np.zeros(n, np.int32), np.arange(n, dtype=np.int32),
+                   np.empty(n_blocks + 1, np.int32), np.empty(n, np.int32), order)
+    return np.take(tri, order, axis=0)
 
 
 class _MeshArrays:
