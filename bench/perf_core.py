@@ -1,6 +1,6 @@
 """Speed and memory of the core pipeline, against a floor measured in the same run.
 
-    .venv/bin/python bench/perf_core.py [--sizes 10000 50000 100000 1000000] [--repeat 5]
+    .venv/bin/python bench/perf_core.py [--sizes 10000 50000 100000 1000000] [--repeat 5] [--shuffled]
 
 For a torus and a genus-2 surface at each size it prints the warm time of each
 stage (field, skeleton, pruning, features; best of ``--repeat``), the total,
@@ -106,6 +106,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 50_000, 100_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--shuffled", action="store_true",
+                    help="add a torus whose triangles are listed in random order, as in many real files")
     args = ap.parse_args()
     print(f"numpy {np.__version__}, {os.cpu_count()} cpus; times in ms (best of {args.repeat}), peak memory in MiB")
     print("| shape    |  vertices | field   | skeleton | prune  | feats  | total    | floor   | ratio | peak MiB | loops | target "
@@ -115,6 +117,9 @@ def main():
     for n in args.sizes:
         run("torus", *torus_of(n), args.repeat)
         run("genus-2", *genus2_of(n), args.repeat)
+        if args.shuffled:
+            v, t = torus_of(n)
+            run("shuffled", v, t[np.random.default_rng(0).permutation(len(t))], args.repeat)
 
 
 if __name__ == "__main__":

@@ -269,7 +269,7 @@ def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_
 # Triangle reordering (see _in_local_order): vertices per block, the least triangle count worth it,
 # and the share of consecutive triangles jumping between blocks above which it pays.
 _LOCAL_BLOCK_BITS = 10
-_LOCAL_MIN_TRIANGLES = 1 << 18
+_LOCAL_MIN_TRIANGLES = 1 << 17
 _LOCAL_MAX_JUMPS = 0.01
 
 
