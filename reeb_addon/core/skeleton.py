@@ -276,12 +276,13 @@ _LOCAL_MAX_JUMPS = 0.01
 def _in_local_order(tri: np.ndarray) -> np.ndarray:
     """``tri`` with its rows in order of first corner // 1024 (stable), when its order jumps around.
 
-    Triangles listed in an order unrelated to their vertices' (common in real files: about half of
-    the consecutive triangles of the CGAL demo meshes jump between 1024-vertex blocks) make every
-    per-triangle gather and the CSR's counting sort miss cache; one counting sort by block puts
-    them near each other (measured at 1M: -19 % on a shuffled torus, -5 % on the genus-2 bench
-    mesh). Meshes already in order (under 1 % jumps in three sampled runs) are returned as they are.
-    The skeleton has no per-triangle output, so the order is invisible outside.
+    Triangles listed in an order unrelated to their vertices' (common in real files: 20-94 % of the
+    consecutive triangles of the CGAL demo meshes jump between blocks of 1/128 of their vertices)
+    make every per-triangle gather and the CSR's counting sort miss cache; one counting sort by
+    block puts them near each other (measured at 1M: -19 % on a shuffled torus, -5 % on the
+    genus-2 bench mesh). Meshes already in order (under 1 % jumps in three sampled runs of 32k
+    triangles) are returned as they are. The skeleton has no per-triangle output, so the order is
+    invisible outside.
     """
     n = len(tri)
     if n < _LOCAL_MIN_TRIANGLES:
@@ -308,7 +309,6 @@ class _MeshArrays:
     def __init__(self, v: np.ndarray, tri: np.ndarray, f: np.ndarray):
         self.v, self.tri, self.f = v, tri, f
         self.m = len(v)
-        # Contiguous corner columns: np.take on them is the fastest gather.
         # Corner columns in intp: numpy converts any other index type on every gather.
         self.t0, self.t1, self.t2 = (tri[:, i].astype(np.intp) for i in range(3))
         self.tri_area = _triangle_areas(v, self.t0, self.t1, self.t2)
