@@ -47,30 +47,29 @@ def genus2_of(n):
     return shapes.genus_surface(2, spacing=spacing)
 
 
-def floor_time(v, tri, repeat):
+def _public_components(m, u, w):
+    g = sp.csr_matrix((np.ones(len(u), np.int8), (u, w)), shape=(m, m))
+    connected_components(g, directed=True, connection="weak")
+
+
+def _own_components(m, u, w):
+    # On a closed, consistently oriented mesh every half-edge lies on its triangle's cycle.
+    weak_components(m, u, w, returns=True)
+
+
+def floor_time(v, tri, repeat, components=_public_components):
+    """Best time of one pass over the vertices and the half-edges plus one components call.
+
+    ``components=_own_components`` times the same floor done with the pipeline's
+    components call (``weak_components``) instead of scipy's public one.
+    """
     best = np.inf
-    m = len(v)
     for _ in range(repeat):
         t0 = time.perf_counter()
         r = np.einsum("ij,ij->i", v, v)                   # one pass over the vertices
         u = tri.ravel()
         w = np.stack([tri[:, 1], tri[:, 2], tri[:, 0]], 1).ravel()  # and over the edges
-        g = sp.csr_matrix((np.ones(len(u), np.int8), (u, w)), shape=(m, m))
-        connected_components(g, directed=True, connection="weak")
-        best = min(best, time.perf_counter() - t0)
-        del r
-    return best
-
-
-def own_components_floor_time(v, tri, repeat):
-    """The same floor with the pipeline's components call (``weak_components``) instead of
-    scipy's public ``connected_components``: what the floor costs done the way the pipeline does it."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        r = np.einsum("ij,ij->i", v, v)
-        # On a closed, consistently oriented mesh every half-edge lies on its triangle's cycle.
-        weak_components(len(v), tri.ravel(), np.stack([tri[:, 1], tri[:, 2], tri[:, 0]], 1).ravel(), returns=True)
+        components(len(v), u, w)
         best = min(best, time.perf_counter() - t0)
         del r
     return best
@@ -89,7 +88,7 @@ def run(name, v, tri, repeat):
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     fl = floor_time(v, tri, repeat)
-    own = own_components_floor_time(v, tri, repeat)
+    own = floor_time(v, tri, repeat, _own_components)
     ms = {k: 1000 * x for k, x in best.items()}
     # The generated meshes land near the requested sizes (1,013,512 for "1M"): match within 5 %.
     target = next((t for n, t in TARGETS.items() if abs(len(v) - n) <= 0.05 * n), None)

@@ -243,3 +243,18 @@ def test_triangle_order_changes_nothing_but_speed():
         assert np.allclose(x.positions, y.positions, rtol=0, atol=1e-12)
         assert np.allclose(x.area, y.area, rtol=1e-12)
     assert np.allclose(a.descriptor.features, b.descriptor.features, rtol=1e-9)
+
+
+def test_counting_sort_is_stable_on_both_paths(monkeypatch):
+    from reeb_addon.core import skeleton
+
+    rng = np.random.default_rng(5)
+    keys = rng.integers(0, 50, 2000).astype(np.int32)
+    values = rng.integers(0, 10**6, 2000).astype(np.int32)
+    want = values[np.argsort(keys, kind="stable")]
+    want_ptr = np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=60))])
+    for path in ("scipy", "numpy"):
+        if path == "numpy":
+            monkeypatch.setattr(skeleton, "_coo_tocsr", None)
+        indptr, out = skeleton._grouped(keys, 60, values)
+        assert np.array_equal(out, want) and np.array_equal(indptr, want_ptr), path

@@ -260,36 +260,34 @@ _SEED_DIRS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if d >
 _SAMPLE = 8192
 
 
-def _enclosing_sphere(cols, tol: float = 1e-12):
-    """Exact sphere of the points whose coordinates are the rows of ``cols`` (3, m).
+def _enclosing_sphere(x: np.ndarray, tol: float = 1e-12):
+    """Exact sphere of the points whose coordinates are the rows of ``x`` (3, m).
 
     Returns (centre, r², (m,) squared distance of every point to the centre).
     """
-    m = len(cols[0])
-    step = max(1, m // _SAMPLE)
-    sample = [np.ascontiguousarray(c[::step]) for c in cols]
-    proj = _SEED_DIRS @ np.stack(sample)                    # (13, sample)
+    step = max(1, x.shape[1] // _SAMPLE)
+    sample = np.ascontiguousarray(x[:, ::step])
+    proj = _SEED_DIRS @ sample                              # (13, sample)
     seed = np.unique(np.concatenate([proj.argmin(axis=1), proj.argmax(axis=1)]))
-    support = np.stack([c[seed] for c in sample], 1)
+    support = sample[:, seed].T
     if step > 1:
         support = _grow_support(sample, support, tol)[0]
-    support, centre, r2, d2 = _grow_support(cols, support, tol)
+    _, centre, r2, d2 = _grow_support(x, support, tol)
     return centre, r2, d2
 
 
-def _grow_support(cols, support, tol):
-    """The outer loop: solve on ``support``, add the points farthest outside, repeat.
-
-    Returns (support, centre, r², (m,) squared distances to the centre).
+def _grow_support(x: np.ndarray, support: np.ndarray, tol: float):
+    """The outer loop over the points (3, m): solve on ``support`` (k, 3), add the points
+    farthest outside, repeat. Returns (support, centre, r², (m,) squared distances to the centre).
     """
     rng = np.random.default_rng(0)
-    d2 = np.empty(len(cols[0]))
+    d2 = np.empty(x.shape[1])
     tmp = np.empty_like(d2)
     for _ in range(_MAX_ROUNDS):
         centre, r2, basis = _welzl(support[rng.permutation(len(support))])
-        np.subtract(cols[0], centre[0], out=d2)
+        np.subtract(x[0], centre[0], out=d2)
         d2 *= d2
-        for c, o in zip(cols[1:], centre[1:]):
+        for c, o in zip(x[1:], centre[1:]):
             np.subtract(c, o, out=tmp)
             tmp *= tmp
             d2 += tmp
@@ -298,7 +296,7 @@ def _grow_support(cols, support, tol):
             return support, centre, r2, d2
         # The basis keeps the sphere; the points farthest out grow it (strictly).
         worst = outside[np.argsort(d2[outside])[-8:]]
-        support = np.concatenate([basis, np.stack([c[worst] for c in cols], 1)])
+        support = np.concatenate([basis, x[:, worst].T])
     # Only reachable when round-off defeats the exact solver: stay enclosing.
     return support, centre, float(d2.max()), d2
 

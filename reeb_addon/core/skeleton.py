@@ -293,14 +293,26 @@ def _in_local_order(tri: np.ndarray) -> np.ndarray:
     if jumps < _LOCAL_MAX_JUMPS:
         return tri
     key = (tri[:, 0] >> _LOCAL_BLOCK_BITS).astype(np.int32)
-    if _coo_tocsr is None:  # pragma: no cover - see the import
-        order = np.argsort(key, kind="stable")
-    else:  # a counting sort: the block is the "row", the triangle's position the datum
-        n_blocks = int(key.max()) + 1
-        order = np.empty(n, np.int32)
-        _coo_tocsr(n_blocks, 1, n, key, np.zeros(n, np.int32), np.arange(n, dtype=np.int32),
-                   np.empty(n_blocks + 1, np.int32), np.empty(n, np.int32), order)
+    _, order = _grouped(key, int(key.max()) + 1, np.arange(n, dtype=np.int32))
     return np.take(tri, order, axis=0)
+
+
+def _grouped(keys: np.ndarray, n_groups: int, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stable counting sort: (indptr (n_groups + 1,), ``values`` in order of ``keys``), int32.
+
+    keys, values : (e,) int32, keys in [0, n_groups). Group g is
+    ``values[indptr[g]:indptr[g + 1]]`` - a CSR index when the values are column numbers.
+    One O(e + n_groups) pass (scipy's ``coo_tocsr``), no comparison sort.
+    """
+    e = len(keys)
+    if _coo_tocsr is None:  # see the import
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=n_groups))]).astype(np.int32)
+        return indptr, values[np.argsort(keys, kind="stable")].astype(np.int32)
+    indptr = np.empty(n_groups + 1, np.int32)
+    out = np.empty(e, np.int32)
+    # coo_tocsr also moves a data array; int8 keeps that traffic small.
+    _coo_tocsr(n_groups, n_groups, e, keys, values, np.zeros(e, np.int8), indptr, out, np.empty(e, np.int8))
+    return indptr, out
 
 
 class _MeshArrays:
@@ -340,7 +352,8 @@ class _MeshArrays:
 
     @cached_property
     def hv(self) -> np.ndarray:
-        return np.stack([self.t1, self.t2, self.t0], 1).ravel()
+        """Head of every directed half-edge, matching :attr:`hu`."""
+        return self.tri_next.ravel()
 
 
 def _triangle_areas(v, t0, t1, t2, block: int = 1 << 14) -> np.ndarray:
@@ -418,12 +431,7 @@ def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool
         pairs = [(rows, cols), (cols, rows)]
     csr = []
     for a, b in pairs:
-        a = np.ascontiguousarray(a, dtype=np.int32)
-        b = np.ascontiguousarray(b, dtype=np.int32)
-        indptr = np.empty(n + 1, np.int32)
-        indices = np.empty(len(a), np.int32)
-        # The data are not needed; int8 keeps the counting sort's traffic small.
-        _coo_tocsr(n, n, len(a), a, b, np.ones(len(a), np.int8), indptr, indices, np.empty(len(a), np.int8))
+        indptr, indices = _grouped(np.ascontiguousarray(a, dtype=np.int32), n, np.ascontiguousarray(b, dtype=np.int32))
         csr += [indices, indptr]
     labels = np.empty(n, np.int32)
     count = _connected_components_undirected(*csr, labels)
@@ -604,6 +612,7 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     n_shared = int(shared.sum())
     cpos = _crossing_point(v, f, ex[c_owner[on_shared]], ey[c_owner[on_shared]], levels[c_level[on_shared]])
     counts = np.bincount(sid, minlength=n_shared).astype(np.float64)
+    # float: bincount of nothing is an int array even with weights.
     shared_pos = np.stack([np.bincount(sid, weights=cpos[:, i], minlength=n_shared) for i in range(3)], 1).astype(float)
     shared_pos /= np.maximum(counts, 1.0)[:, None]
 
@@ -627,7 +636,6 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
 def _component_parts(graph: _BandGraph) -> tuple[int, np.ndarray]:
     """Loose part of each band component (components joined by level curves); computed once."""
     if graph.parts is None:
-        n = graph.n_comp
         graph.parts = weak_components(graph.n_comp, graph.curve_lower, graph.curve_upper)
     return graph.parts
 
