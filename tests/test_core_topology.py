@@ -230,9 +230,10 @@ def test_triangle_order_changes_nothing_but_speed():
     v, t = shapes.torus(1.0, 0.35, 400, 400)
     assert len(t) >= skeleton._LOCAL_MIN_TRIANGLES
     shuffled = t[np.random.default_rng(3).permutation(len(t))]
-    assert skeleton._in_local_order(t) is t                    # already local: left alone
-    local = skeleton._in_local_order(shuffled)
-    assert local is not shuffled
+    same, order = skeleton._in_local_order(t)
+    assert same is t and order is None                          # already local: left alone
+    local, order = skeleton._in_local_order(shuffled)
+    assert np.array_equal(local, shuffled[order])
     assert (np.diff(local[:, 0] >> skeleton._LOCAL_BLOCK_BITS) >= 0).all()
     rows = lambda x: x[np.lexsort(x.T[::-1])]
     assert np.array_equal(rows(local), rows(shuffled))         # the same triangles, corners untouched

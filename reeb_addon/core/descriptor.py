@@ -25,7 +25,7 @@ import numpy as np
 from .features import endpoint_features
 from .field import MixtureField, field_of_checked, validate_vertices
 from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
-from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
+from .skeleton import MeshArrays, ReebSkeleton, skeleton_of_checked, validate_triangles
 
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
@@ -184,12 +184,14 @@ def analyse(
     t0 = time.perf_counter()
     v = validate_vertices(vertices)
     tri = validate_triangles(triangles, len(v))
-    fld = field_of_checked(v, lam, paper)
-    t1 = time.perf_counter()
     resolution = int(resolution)
     if resolution < 1:
         raise ValueError(f"resolution must be at least 1, got {resolution}")
-    raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops)
+    # The mesh arrays need no field: they are built on two threads, the field on this one.
+    mesh = MeshArrays(v, tri, deferred=True)
+    fld = mesh.build_beside(field_of_checked, v, lam, paper)
+    t1 = time.perf_counter()
+    raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops, mesh=mesh)
     unused = raw.vertex_node < 0
     if unused.any():
         # Stray vertices must not move the centroid or stretch the range: redo without them.
@@ -198,7 +200,7 @@ def analyse(
             raise ValueError(f"triangles use only {int(used.sum())} distinct vertices; need at least 4")
         fld = field_of_checked(v[used], lam, paper)
         fld = replace(fld, values=fld.evaluate(v))
-        raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops)
+        raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops, mesh=mesh)
     t2 = time.perf_counter()
     pruned = prune(raw, prune_threshold)
     t3 = time.perf_counter()

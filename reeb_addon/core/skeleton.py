@@ -66,13 +66,18 @@ except ImportError:  # pragma: no cover - a scipy that moved them; the public pa
     _coo_tocsr = _connected_components_undirected = None
 
 from .field import MixtureField, minimal_enclosing_sphere, validate_vertices
+from .threads import in_background
 
-__all__ = ["ReebSkeleton", "reeb_skeleton", "validate_triangles", "NODE_BAND", "NODE_JOINT", "NODE_ROOT"]
+__all__ = ["MeshArrays", "ReebSkeleton", "reeb_skeleton", "validate_triangles", "NODE_BAND", "NODE_JOINT", "NODE_ROOT"]
 
 NODE_BAND = 0   # a connected component of a level band
 NODE_JOINT = 1  # a level curve shared with another curve between the same two components
 NODE_ROOT = 2   # the centroid c
 
+# Sizes from which work is shared with a second thread (below them the thread's start and its
+# GIL hand-overs cost more than it saves): edges per CSR index, triangles for MeshArrays.
+_PARALLEL_EDGES = 1 << 18
+_PARALLEL_TRIANGLES = 1 << 17
 # Most cut levels one refinement adds inside one band.
 _MAX_CUTS_PER_BAND = 16
 
@@ -245,10 +250,14 @@ def reeb_skeleton(
     return skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops, max_refinements)
 
 
-def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_refinements=6) -> ReebSkeleton:
+def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_refinements=6,
+                        *, mesh: MeshArrays | None = None) -> ReebSkeleton:
     """:func:`reeb_skeleton` on arrays already checked by it (or by :func:`~.descriptor.analyse`):
-    v (m, 3) float64, tri (F, 3) int32 in range, f (m,) in [0, 1], centroid (3,)."""
-    mesh = _MeshArrays(v, _in_local_order(tri), f)
+    v (m, 3) float64, tri (F, 3) int32 in range, f (m,) in [0, 1], centroid (3,).
+    ``mesh`` is ``MeshArrays(v, tri)`` when the caller made it already (it does not depend on f)."""
+    if mesh is None:
+        mesh = MeshArrays(v, tri)
+    mesh.f = f
     levels = np.linspace(0.0, 1.0, resolution + 1)
     rounds = 0
     while True:
@@ -273,8 +282,9 @@ _LOCAL_MIN_TRIANGLES = 1 << 17
 _LOCAL_MAX_JUMPS = 0.01
 
 
-def _in_local_order(tri: np.ndarray) -> np.ndarray:
-    """``tri`` with its rows in order of first corner // 1024 (stable), when its order jumps around.
+def _in_local_order(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """(``tri`` with its rows in order of first corner // 1024 (stable), that order (F,) int32)
+    when its order jumps around; ``(tri, None)`` when it does not.
 
     Triangles listed in an order unrelated to their vertices' (common in real files: 20-94 % of the
     consecutive triangles of the CGAL demo meshes jump between blocks of 1/128 of their vertices)
@@ -286,45 +296,111 @@ def _in_local_order(tri: np.ndarray) -> np.ndarray:
     """
     n = len(tri)
     if n < _LOCAL_MIN_TRIANGLES:
-        return tri
+        return tri, None
     run = 1 << 15
     jumps = sum(np.count_nonzero(np.diff(tri[s:s + run, 0] >> _LOCAL_BLOCK_BITS))
                 for s in (0, (n - run) // 2, n - run)) / (3 * run)
     if jumps < _LOCAL_MAX_JUMPS:
-        return tri
+        return tri, None
     key = (tri[:, 0] >> _LOCAL_BLOCK_BITS).astype(np.int32)
     _, order = _grouped(key, int(key.max()) + 1, np.arange(n, dtype=np.int32))
-    return np.take(tri, order, axis=0)
+    return np.take(tri, order, axis=0), order
 
 
-def _grouped(keys: np.ndarray, n_groups: int, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stable counting sort: (indptr (n_groups + 1,), ``values`` in order of ``keys``), int32.
+def _grouped(keys: np.ndarray, n_groups: int, values: np.ndarray, data: np.ndarray | None = None):
+    """Stable counting sort: (indptr (n_groups + 1,), ``values`` in order of ``keys``[, ``data`` too]), int32.
 
-    keys, values : (e,) int32, keys in [0, n_groups). Group g is
+    keys, values, data : (e,) int32, keys in [0, n_groups). Group g is
     ``values[indptr[g]:indptr[g + 1]]`` - a CSR index when the values are column numbers.
     One O(e + n_groups) pass (scipy's ``coo_tocsr``), no comparison sort.
     """
     e = len(keys)
     if _coo_tocsr is None:  # see the import
         indptr = np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=n_groups))]).astype(np.int32)
-        return indptr, values[np.argsort(keys, kind="stable")].astype(np.int32)
+        order = np.argsort(keys, kind="stable")
+        if data is None:
+            return indptr, values[order].astype(np.int32)
+        return indptr, values[order].astype(np.int32), data[order].astype(np.int32)
     indptr = np.empty(n_groups + 1, np.int32)
     out = np.empty(e, np.int32)
-    # coo_tocsr also moves a data array; int8 keeps that traffic small.
-    _coo_tocsr(n_groups, n_groups, e, keys, values, np.zeros(e, np.int8), indptr, out, np.empty(e, np.int8))
-    return indptr, out
+    if data is None:
+        # coo_tocsr also moves a data array; int8 keeps that traffic small.
+        _coo_tocsr(n_groups, n_groups, e, keys, values, np.zeros(e, np.int8), indptr, out, np.empty(e, np.int8))
+        return indptr, out
+    data_out = np.empty(e, np.int32)
+    _coo_tocsr(n_groups, n_groups, e, keys, values, data, indptr, out, data_out)
+    return indptr, out, data_out
 
 
-class _MeshArrays:
-    """Arrays shared by every slicing of one mesh (computed once)."""
+class MeshArrays:
+    """Arrays of one mesh that every slicing shares, whatever the field: computed once.
 
-    def __init__(self, v: np.ndarray, tri: np.ndarray, f: np.ndarray):
-        self.v, self.tri, self.f = v, tri, f
-        self.m = len(v)
+    ``MeshArrays(v (m, 3) float64, tri (F, 3) int32)`` takes checked arrays and holds the
+    triangles in local order (``tri``), their corner columns ``t0``, ``t1``, ``t2`` (F,), the
+    heads of their half-edges t0->t1, t1->t2, t2->t0 (``tri_next``, (F, 3)), the (F,) triangle
+    areas, the (m,) area of the triangles whose first corner each vertex is, and the vertices no
+    triangle uses. None of it needs the field, so :func:`~.descriptor.analyse` makes it with
+    ``deferred=True`` and runs :meth:`build` on the second core while the field is computed.
+    ``f`` is set to the field of the slicing at hand.
+    """
+
+    def __init__(self, v: np.ndarray, tri: np.ndarray, *, deferred: bool = False):
+        if 3 * len(tri) >= 2**31 - 1 or len(v) >= 2**31 - 1:
+            raise ValueError(f"meshes over 715M triangles or 2^31 vertices are not supported "
+                             f"(got {len(tri)} triangles, {len(v)} vertices)")
+        self.v, self.m, self.f = v, len(v), None
+        self._given = tri
+        if not deferred:
+            self.build_beside(lambda: None)
+
+    def build_beside(self, fn, *args):
+        """Build the arrays on two threads while ``fn(*args)`` runs on this one; return its value.
+
+        The second core puts the triangles in order and computes half of the areas; this thread
+        computes the other half once ``fn`` returns.
+        """
+        given = self._given
+        half = len(given) // 2
+        area = np.empty(len(given))
+
+        def second_core():
+            self._build_topology()
+            _triangle_areas(self.v, given[:half], out=area[:half])
+
+        if len(given) >= _PARALLEL_TRIANGLES:
+            built = in_background(second_core)
+            value = fn(*args)
+            _triangle_areas(self.v, given[half:], out=area[half:])
+            built.result()
+        else:  # a thread's start and its GIL hand-overs cost more than it saves
+            second_core()
+            value = fn(*args)
+            _triangle_areas(self.v, given[half:], out=area[half:])
+        # In the given order: sums do not care, and nothing waits for the new order.
+        self._area = area
+        first = self.t0 if self._order is None else given[:, 0]
+        self.first_corner_area = np.bincount(first, weights=area, minlength=self.m)
+        return value
+
+    def _build_topology(self) -> None:
+        tri, self._order = _in_local_order(self._given)
+        self.tri = tri
         # Corner columns in intp: numpy converts any other index type on every gather.
         self.t0, self.t1, self.t2 = (tri[:, i].astype(np.intp) for i in range(3))
-        self.tri_area = _triangle_areas(v, self.t0, self.t1, self.t2)
-        self.unused = None  # vertices no triangle uses, found by the first slicing
+        # The flat corner array shifted by one, wrapped in each triangle.
+        flat = tri.ravel()
+        nxt = np.empty_like(flat)
+        nxt[:-1] = flat[1:]
+        nxt[2::3] = flat[::3]
+        self.tri_next = nxt.reshape(-1, 3)
+        used = np.zeros(self.m, bool)
+        for t in (self.t0, self.t1, self.t2):
+            used[t] = True
+        self.unused = np.flatnonzero(~used)
+
+    def areas_of(self, triangles: np.ndarray) -> np.ndarray:
+        """Areas of ``triangles`` (k,), indices into ``tri``."""
+        return self._area[triangles if self._order is None else self._order[triangles]]
 
     @cached_property
     def referenced(self) -> np.ndarray:
@@ -332,37 +408,26 @@ class _MeshArrays:
         mask[self.unused] = False
         return mask
 
-    @cached_property
-    def first_corner_area(self) -> np.ndarray:
-        """(m,) area of the triangles whose first corner each vertex is (0 for unused vertices)."""
-        return np.bincount(self.t0, weights=self.tri_area, minlength=self.m)
-
-    @cached_property
-    def tri_next(self) -> np.ndarray:
-        """(F, 3) each triangle's corners rotated by one: the heads of the half-edges t0->t1, t1->t2, t2->t0."""
-        rotated = np.empty_like(self.tri)
-        rotated[:, :2] = self.tri[:, 1:]
-        rotated[:, 2] = self.tri[:, 0]
-        return rotated
-
-    @cached_property
+    @property
     def hu(self) -> np.ndarray:
-        """Tail of every directed half-edge (interior edges appear twice); only the loop check needs them."""
+        """(3F,) tail of every directed half-edge (interior edges appear twice)."""
         return self.tri.ravel()
 
-    @cached_property
+    @property
     def hv(self) -> np.ndarray:
-        """Head of every directed half-edge, matching :attr:`hu`."""
+        """(3F,) head of every directed half-edge, matching :attr:`hu`."""
         return self.tri_next.ravel()
 
 
-def _triangle_areas(v, t0, t1, t2, block: int = 1 << 14) -> np.ndarray:
-    """(F,) triangle areas, a cache-sized block of triangles at a time (few, small temporaries)."""
-    out = np.empty(len(t0))
-    for s in range(0, len(t0), block):
-        p0 = np.take(v, t0[s:s + block], axis=0)
-        u = np.take(v, t1[s:s + block], axis=0)
-        w = np.take(v, t2[s:s + block], axis=0)
+def _triangle_areas(v: np.ndarray, tri: np.ndarray, out: np.ndarray | None = None, block: int = 1 << 14) -> np.ndarray:
+    """(F,) areas of the triangles ``tri`` (F, 3) of ``v`` (m, 3), a cache-sized block at a time."""
+    if out is None:
+        out = np.empty(len(tri))
+    for s in range(0, len(tri), block):
+        corner = tri[s:s + block].T.astype(np.intp)
+        p0 = np.take(v, corner[0], axis=0)
+        u = np.take(v, corner[1], axis=0)
+        w = np.take(v, corner[2], axis=0)
         u -= p0
         w -= p0
         ux, uy, uz = u.T
@@ -429,23 +494,16 @@ def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool
         pairs = [(rows, cols), also if also is not None else (rows[:0], cols[:0])]
     else:
         pairs = [(rows, cols), (cols, rows)]
-    csr = []
-    for a, b in pairs:
-        indptr, indices = _grouped(np.ascontiguousarray(a, dtype=np.int32), n, np.ascontiguousarray(b, dtype=np.int32))
-        csr += [indices, indptr]
+    pairs = [(np.ascontiguousarray(a, dtype=np.int32), np.ascontiguousarray(b, dtype=np.int32)) for a, b in pairs]
+    if min(len(a) for a, _ in pairs) >= _PARALLEL_EDGES:
+        first = in_background(_grouped, pairs[0][0], n, pairs[0][1])  # the counting sort frees the GIL
+        second = _grouped(pairs[1][0], n, pairs[1][1])
+        first = first.result()
+    else:
+        first, second = (_grouped(a, n, b) for a, b in pairs)
     labels = np.empty(n, np.int32)
-    count = _connected_components_undirected(*csr, labels)
+    count = _connected_components_undirected(first[1], first[0], second[1], second[0], labels)
     return int(count), labels
-
-
-def _rows_where(a: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """``a[mask]`` for a C-contiguous (F, k) array, each row moved as one opaque item.
-
-    Same result as boolean row indexing, several times faster on large arrays
-    (numpy's 2-D boolean indexing copies element by element).
-    """
-    row = np.dtype((np.void, a.itemsize * a.shape[1]))
-    return a.view(row).ravel()[mask].view(a.dtype).reshape(-1, a.shape[1])
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray):
@@ -474,28 +532,34 @@ def _crossing_point(v, f, x, y, level):
     return v[x] + t[:, None] * (v[y] - v[x])
 
 
-def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGraph:
+def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGraph:
     v, f, m = mesh.v, mesh.f, mesh.m
     band = _band_of(f, levels, uniform)
     b0 = np.take(band, mesh.t0)
     within = b0 == np.take(band, mesh.t1)
     within &= b0 == np.take(band, mesh.t2)
     del b0
-    # Graph edges, each on a directed cycle or with its reverse (weak_components' `returns`):
-    # the cycle t0 -> t1 -> t2 -> t0 of a triangle inside one band here, both directions of
-    # the one same-band side of a triangle that spans bands below.
-    # Row by row (t0, t1, t2 of one triangle side by side): near vertices, so the CSR's
-    # counting sort writes near places; three column streams would scatter.
-    cycle = _rows_where(mesh.tri, within).ravel(), _rows_where(mesh.tri_next, within).ravel()
-    rows, cols = [], []
-    # Everything else concerns the few triangles that span bands.
+    # Graph edges: in every triangle each corner points to one neighbour, so that every edge
+    # lies on a directed cycle (weak_components' `returns`). Inside one band that is the
+    # triangle's cycle t0 -> t1 -> t2 -> t0, as the mesh-wide half-edge CSR has it; a triangle
+    # that spans bands joins its one same-band side both ways, and a corner with no same-band
+    # neighbour points to itself. Only the few spanning triangles' entries change.
     spanning = np.flatnonzero(~within)
-    tri = mesh.tri[spanning]
     del within
+    tri = mesh.tri[spanning]
+    corners = [tri[:, i] for i in range(3)]
+    bands = [band[t] for t in corners]
+    s01, s12, s20 = bands[0] == bands[1], bands[1] == bands[2], bands[2] == bands[0]
+    x0, x1, x2 = corners
+    heads = mesh.tri_next.copy()
+    heads[spanning, 0] = np.where(s01, x1, np.where(s20, x2, x0))
+    heads[spanning, 1] = np.where(s01, x0, np.where(s12, x2, x1))
+    heads[spanning, 2] = np.where(s12, x1, np.where(s20, x0, x2))
+    del s01, s12, s20
+    rows, cols = [], []
 
     # Triangles spanning bands, vertices sorted by band: a (p) <= b (r) <= c (q).
-    corners = [tri[:, i] for i in range(3)]
-    bands = [band[t].astype(np.int64) for t in corners]
+    bands = [x.astype(np.int64) for x in bands]
     # A three-element sorting network; strict comparisons keep ties in order (stable).
     for i, j in ((0, 1), (1, 2), (0, 1)):
         swap = bands[i] > bands[j]
@@ -503,10 +567,6 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
             x[i], x[j] = np.where(swap, x[j], x[i]), np.where(swap, x[i], x[j])
     a, b, c = corners
     p, r, q = bands
-    for same, x, y in ((p == r, a, b), (r == q, b, c)):
-        x, y = x[same], y[same]
-        rows += [x, y]
-        cols += [y, x]
     # The edges that span bands, each once, lower-band end first (the sort puts it first in
     # every triangle of the edge), and the id of each triangle side a-c, a-b, b-c among them
     # (0 where a side lies inside one band: it is never read there).
@@ -548,18 +608,13 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
             w = piece_node(e_xy[t], x[t], y[t], k).astype(node_dtype)
             rows += [u, w]
             cols += [w, u]
-    _, raw = weak_components(m + n_pieces, *cycle, returns=True, also=(np.concatenate(rows), np.concatenate(cols)))
-    del cycle
+    # Two halves of the triangles, two CSR indices (sorted side by side); pieces with the second.
+    tails, heads = mesh.tri.ravel(), heads.ravel()
+    half = 3 * (len(mesh.tri) // 2)
+    _, raw = weak_components(m + n_pieces, tails[:half], heads[:half], returns=True,
+                             also=(np.concatenate([tails[half:], *rows]), np.concatenate([heads[half:], *cols])))
+    del heads
 
-    if mesh.unused is None:
-        # An unused vertex is a singleton of the graph; a used singleton is named by a
-        # spanning triangle or is all three corners of a degenerate one.
-        size = np.bincount(raw)
-        lonely = np.flatnonzero(size[raw[:m]] == 1)
-        if len(lonely):
-            point_tri = mesh.t0[(mesh.t0 == mesh.t1) & (mesh.t1 == mesh.t2)]
-            lonely = lonely[~np.isin(lonely, np.concatenate([tri.ravel(), point_tri]))]
-        mesh.unused = lonely
     if len(mesh.unused) == 0:
         labels = raw.astype(np.int64)
         n_comp = int(raw.max()) + 1
@@ -582,7 +637,7 @@ def _band_graph(mesh: _MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGr
     # A triangle inside one band lies in one component (its first corner's); spanning ones
     # give a third per corner.
     comp_area = np.bincount(used_lab, weights=mesh.first_corner_area[used], minlength=n_comp)
-    span_area = mesh.tri_area[spanning]
+    span_area = mesh.areas_of(spanning)
     comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
     comp_area += np.bincount(vlab[tri].ravel(), weights=np.repeat(span_area / 3.0, 3), minlength=n_comp)
 
@@ -640,7 +695,7 @@ def _component_parts(graph: _BandGraph) -> tuple[int, np.ndarray]:
     return graph.parts
 
 
-def _cuts_for_hidden_loops(mesh: _MeshArrays, graph: _BandGraph, levels: np.ndarray) -> np.ndarray:
+def _cuts_for_hidden_loops(mesh: MeshArrays, graph: _BandGraph, levels: np.ndarray) -> np.ndarray:
     """New cut levels inside the bands that hide handles of closed parts missing loops; may be empty."""
     n_parts, part = _component_parts(graph)
     # Multigraph cycle rank per part: curves - components + 1.
@@ -695,7 +750,7 @@ def _cuts_for_hidden_loops(mesh: _MeshArrays, graph: _BandGraph, levels: np.ndar
     return np.concatenate(cuts) if cuts else np.empty(0)
 
 
-def _part_genus(mesh: _MeshArrays, vpart, tpart, n_parts):
+def _part_genus(mesh: MeshArrays, vpart, tpart, n_parts):
     """Genus and closedness of each part from V - E + F (exact edge count)."""
     lo = np.minimum(mesh.hu, mesh.hv).astype(np.int64)
     hi = np.maximum(mesh.hu, mesh.hv).astype(np.int64)
@@ -709,7 +764,7 @@ def _part_genus(mesh: _MeshArrays, vpart, tpart, n_parts):
     return (2 - chi) // 2, ~open_or_fin
 
 
-def _lower_star_index(mesh: _MeshArrays, vmask: np.ndarray) -> np.ndarray:
+def _lower_star_index(mesh: MeshArrays, vmask: np.ndarray) -> np.ndarray:
     """PL critical index of each vertex, 1 - (lower edges) + (lower triangles), 0 outside ``vmask``.
 
     Vertices are ordered by (field, index) so that every simplex has one top
