@@ -259,3 +259,58 @@ def test_counting_sort_is_stable_on_both_paths(monkeypatch):
             monkeypatch.setattr(skeleton, "_coo_tocsr", None)
         indptr, out = skeleton._grouped(keys, 60, values)
         assert np.array_equal(out, want) and np.array_equal(indptr, want_ptr), path
+
+
+def test_two_threads_give_the_one_thread_result():
+    """A mesh above every size that shares work with the second thread: identical skeletons."""
+    from reeb_addon.core import skeleton, threads
+
+    v, t = shapes.torus(1.0, 0.35, 400, 400)
+    assert len(t) >= skeleton._PARALLEL_TRIANGLES and 3 * len(t) // 2 >= skeleton._PARALLEL_EDGES
+    shuffled = t[np.random.default_rng(4).permutation(len(t))]    # and the reordering path
+    for tri in (t, shuffled):
+        two = analyse(v, tri)
+        threads.set_threads(1)
+        try:
+            one = analyse(v, tri)
+        finally:
+            threads.set_threads(2)
+        assert np.array_equal(one.raw_skeleton.edges, two.raw_skeleton.edges)
+        assert np.array_equal(one.raw_skeleton.vertex_node, two.raw_skeleton.vertex_node)
+        assert np.array_equal(one.raw_skeleton.area, two.raw_skeleton.area)
+        assert np.array_equal(one.descriptor.features, two.descriptor.features)
+
+
+def test_background_errors_reach_the_caller():
+    from reeb_addon.core import threads
+
+    def fails():
+        raise ValueError("from the worker")
+
+    for n in (2, 1):
+        threads.set_threads(n)
+        try:
+            with pytest.raises(ValueError, match="from the worker"):
+                threads.in_background(fails).result()
+        finally:
+            threads.set_threads(2)
+    with pytest.raises(ValueError, match="1 or 2"):
+        threads.set_threads(3)
+
+
+def test_component_sums_match_a_direct_count():
+    """Vertex counts, areas and positions of the band components against plain numpy on the labels."""
+    v, t = shapes.genus_surface(2, spacing=0.05)                # no edge skips a band at R = 8: no pieces
+    stray = np.array([[9.0, 9.0, 9.0]])
+    v2 = np.concatenate([v, stray])
+    s = reeb_skeleton(v2, t, mixture_distance(v).evaluate(v2), resolution=8, refine_loops=False)
+    lab = s.vertex_node
+    assert lab[-1] == -1
+    band_nodes = np.flatnonzero(s.kind == 0)
+    counts = np.bincount(lab[lab >= 0], minlength=s.n_nodes)
+    assert (counts[band_nodes] > 0).all()                       # fine mesh: every component holds vertices
+    mean = np.stack([np.bincount(lab[lab >= 0], weights=v2[lab >= 0, i], minlength=s.n_nodes)
+                     for i in range(3)], 1)[band_nodes] / counts[band_nodes, None]
+    assert np.allclose(s.positions[band_nodes], mean, rtol=0, atol=1e-12)
+    tri_area = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
+    assert s.area.sum() == pytest.approx(tri_area.sum(), rel=1e-12)

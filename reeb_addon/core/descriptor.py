@@ -190,17 +190,15 @@ def analyse(
     # The mesh arrays need no field: they are built on two threads, the field on this one.
     mesh = MeshArrays(v, tri, deferred=True)
     fld = mesh.build_beside(field_of_checked, v, lam, paper)
+    if len(mesh.unused):
+        # Stray vertices must not move the centroid or stretch the range: the field again without them.
+        n_used = len(v) - len(mesh.unused)
+        if n_used < 4:
+            raise ValueError(f"triangles use only {n_used} distinct vertices; need at least 4")
+        fld = field_of_checked(v[mesh.referenced], lam, paper)
+        fld = replace(fld, values=fld.evaluate(v))
     t1 = time.perf_counter()
     raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops, mesh=mesh)
-    unused = raw.vertex_node < 0
-    if unused.any():
-        # Stray vertices must not move the centroid or stretch the range: redo without them.
-        used = ~unused
-        if used.sum() < 4:
-            raise ValueError(f"triangles use only {int(used.sum())} distinct vertices; need at least 4")
-        fld = field_of_checked(v[used], lam, paper)
-        fld = replace(fld, values=fld.evaluate(v))
-        raw = skeleton_of_checked(v, tri, fld.values, fld.centroid, resolution, refine_loops, mesh=mesh)
     t2 = time.perf_counter()
     pruned = prune(raw, prune_threshold)
     t3 = time.perf_counter()

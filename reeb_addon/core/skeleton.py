@@ -380,6 +380,7 @@ class MeshArrays:
         self._area = area
         first = self.t0 if self._order is None else given[:, 0]
         self.first_corner_area = np.bincount(first, weights=area, minlength=self.m)
+        self.vertex_columns[:, 3] = self.first_corner_area
         return value
 
     def _build_topology(self) -> None:
@@ -393,6 +394,12 @@ class MeshArrays:
         nxt[:-1] = flat[1:]
         nxt[2::3] = flat[::3]
         self.tri_next = nxt.reshape(-1, 3)
+        # (m, 5): x, y, z, first-corner area (filled in with the areas), 1; summed per component.
+        self.vertex_columns = np.empty((self.m, 5))
+        self.vertex_columns[:, :3] = self.v
+        self.vertex_columns[:, 4] = 1.0
+        # The (data, indptr) of a matrix with one entry per vertex row.
+        self.one_per_vertex = np.ones(self.m), np.arange(self.m + 1, dtype=np.int32)
         used = np.zeros(self.m, bool)
         for t in (self.t0, self.t1, self.t2):
             used[t] = True
@@ -456,6 +463,7 @@ class _BandGraph:
     n_comp: int
     comp_band: np.ndarray     # (n_comp,)
     comp_vertices: np.ndarray  # (n_comp,) vertex count
+    comp_vertex_sum: np.ndarray  # (n_comp, 3) sum of the vertex positions
     comp_area: np.ndarray     # (n_comp,) surface area (spanning triangles: a third per corner)
     piece_pos: np.ndarray     # (pieces, 3)
     curve_lower: np.ndarray   # (curves,) component below each level curve
@@ -627,16 +635,21 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
         labels[mesh.unused] = -1
         n_comp = int(keep.sum())
     vlab = labels[:m]
-    used = slice(None) if len(mesh.unused) == 0 else vlab >= 0
-    used_lab = vlab[used]
-    comp_band = np.zeros(n_comp, np.int64)
-    comp_band[used_lab] = band[used]
+    # Unused vertices go to an extra component n_comp, dropped from the sums.
+    key = raw[:m] if len(mesh.unused) == 0 else np.where(vlab >= 0, vlab, n_comp).astype(np.int32)
+    comp_band = np.zeros(n_comp + 1, np.int64)
+    comp_band[key] = band
+    comp_band = comp_band[:n_comp]
     if n_pieces:
         comp_band[labels[m:]] = p_band
-    comp_vertices = np.bincount(used_lab, minlength=n_comp)
+    # Per component, the sums of the vertices' x, y, z, first-corner area and 1, in one pass:
+    # a sparse product scatters the rows of mesh.vertex_columns (bincount would take 5 passes).
+    ones, rows_ptr = mesh.one_per_vertex
+    sums = (sp.csr_matrix((ones, key, rows_ptr), shape=(m, n_comp + 1)).T @ mesh.vertex_columns)[:n_comp]
+    comp_vertices = np.rint(sums[:, 4]).astype(np.int64)
     # A triangle inside one band lies in one component (its first corner's); spanning ones
     # give a third per corner.
-    comp_area = np.bincount(used_lab, weights=mesh.first_corner_area[used], minlength=n_comp)
+    comp_area = sums[:, 3].copy()
     span_area = mesh.areas_of(spanning)
     comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
     comp_area += np.bincount(vlab[tri].ravel(), weights=np.repeat(span_area / 3.0, 3), minlength=n_comp)
@@ -678,6 +691,7 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
         n_comp=n_comp,
         comp_band=comp_band,
         comp_vertices=comp_vertices,
+        comp_vertex_sum=sums[:, :3],
         comp_area=comp_area,
         piece_pos=piece_pos,
         curve_lower=lower,
@@ -787,10 +801,9 @@ def _assemble(mesh, graph: _BandGraph, levels, centroid, resolution, rounds) -> 
     vlab = labels[:m]
 
     # Node position: mean of its vertices and pieces.
-    members, pts = (vlab, mesh.v) if len(mesh.unused) == 0 else (vlab[mesh.referenced], mesh.v[mesh.referenced])
     count = graph.comp_vertices + np.bincount(labels[m:], minlength=n)
-    pos = np.stack([np.bincount(members, weights=np.ascontiguousarray(pts[:, i]), minlength=n)
-                    + np.bincount(labels[m:], weights=graph.piece_pos[:, i], minlength=n) for i in range(3)], 1)
+    pos = graph.comp_vertex_sum + np.stack(
+        [np.bincount(labels[m:], weights=graph.piece_pos[:, i], minlength=n) for i in range(3)], 1)
     pos /= count[:, None]
     area = graph.comp_area
 
