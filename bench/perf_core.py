@@ -1,6 +1,6 @@
 """Speed and memory of the core pipeline, against a floor measured in the same run.
 
-    .venv/bin/python bench/perf_core.py [--sizes 10000 50000 100000 1000000] [--repeat 5] [--shuffled]
+    .venv/bin/python bench/perf_core.py [--sizes 10000 50000 100000 1000000] [--repeat 5] [--shuffled] [--threads 1]
 
 For a torus and a genus-2 surface at each size it prints the warm time of each
 stage (field, skeleton, pruning, features; best of ``--repeat``), the total,
@@ -30,6 +30,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from reeb_addon import shapes  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
 from reeb_addon.core.skeleton import weak_components  # noqa: E402
+from reeb_addon.core.threads import set_threads  # noqa: E402
 
 TARGETS = {1_000_000: 0.25, 50_000: 0.020}
 
@@ -105,10 +106,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 50_000, 100_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--threads", type=int, choices=(1, 2), default=2,
+                    help="1 keeps the pipeline on one thread (default: field and mesh arrays side by side)")
     ap.add_argument("--shuffled", action="store_true",
                     help="add a torus whose triangles are listed in random order, as in many real files")
     args = ap.parse_args()
-    print(f"numpy {np.__version__}, {os.cpu_count()} cpus; times in ms (best of {args.repeat}), peak memory in MiB")
+    set_threads(args.threads)
+    print(f"numpy {np.__version__}, {os.cpu_count()} cpus, {args.threads} thread(s); times in ms (best of {args.repeat}), peak memory in MiB")
     print("| shape    |  vertices | field   | skeleton | prune  | feats  | total    | floor   | ratio | peak MiB | loops | target "
           "| floor, own CC | ratio |")
     print("|----------|----------:|--------:|---------:|-------:|-------:|---------:|--------:|------:|--------:|------:|--------"

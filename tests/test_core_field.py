@@ -38,6 +38,20 @@ def test_enclosing_sphere_is_the_minimal_one(seed):
     assert (np.linalg.norm(p - c, axis=1) <= r * (1 + 1e-9)).all()
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_enclosing_sphere_of_flat_and_repeated_points(seed):
+    """Coplanar, collinear and repeated points reach the solver's degenerate cases."""
+    rng = np.random.default_rng(seed)
+    planar = np.c_[rng.normal(size=(9, 2)), np.zeros(9)] @ np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    square = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0.5, 0.5, 0]], float)  # four cocircular
+    line = np.outer(rng.normal(size=7), rng.normal(size=3))
+    for p in (planar, square, line, np.concatenate([planar, planar[:4]])):
+        c, r = minimal_enclosing_sphere(p)
+        bc, br = _brute_force_sphere(p)
+        assert r == pytest.approx(br, rel=1e-9)
+        assert np.allclose(c, bc, atol=1e-7)
+
+
 def test_enclosing_sphere_of_many_points_touches_them():
     p = np.random.default_rng(1).normal(size=(200_000, 3))
     c, r = minimal_enclosing_sphere(p)
@@ -127,3 +141,14 @@ def test_constant_field_is_zero_not_amplified_rounding():
 def test_bad_vertices_raise_value_error(verts, message):
     with pytest.raises(ValueError, match=message):
         mixture_distance(verts)
+
+
+def test_circumsphere_of_cocircular_points_lies_in_their_plane():
+    """Four points on one circle have a singular Gram matrix: the least-squares fallback picks
+    the sphere centred in their plane, the smallest through all four."""
+    from reeb_addon.core.field import _circumsphere
+
+    centre, r2 = _circumsphere([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0)])
+    assert np.allclose(centre, (0.5, 0.5, 0.0)) and r2 == pytest.approx(0.5)
+    centre, r2 = _circumsphere([(0.0, 0.0, 0.0), (2.0, 0.0, 0.0), (0.0, 2.0, 0.0), (0.0, 0.0, 2.0)])
+    assert np.allclose(centre, (1.0, 1.0, 1.0)) and r2 == pytest.approx(3.0)

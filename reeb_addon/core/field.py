@@ -303,44 +303,75 @@ def _grow_support(x: np.ndarray, support: np.ndarray, tol: float):
 
 def _welzl(points: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
     """Welzl's recursion on a small point set (k, 3) -> (centre, r², basis (<= 4, 3)),
-    the basis being the points on the sphere that fix it."""
-    pts = list(points)
+    the basis being the points on the sphere that fix it.
+
+    On Python floats: the sets are tiny, and numpy's per-call cost on 3-vectors was most of the
+    field's time on a 50k-vertex mesh.
+    """
+    pts = [tuple(p) for p in points.tolist()]
 
     def mini(n, boundary):
         if boundary:
-            centre, r2 = _circumsphere(np.array(boundary))
+            centre, r2 = _circumsphere(boundary)
             basis = boundary
         else:
-            centre, r2, basis = pts[0].copy(), 0.0, pts[:1]
+            centre, r2, basis = pts[0], 0.0, pts[:1]
         if len(boundary) == 4:
             return centre, r2, basis
         for i in range(n):
-            d = pts[i] - centre
-            if d @ d > r2 * (1.0 + 1e-12) + 1e-24:
+            x, y, z = pts[i]
+            dx, dy, dz = x - centre[0], y - centre[1], z - centre[2]
+            if dx * dx + dy * dy + dz * dz > r2 * (1.0 + 1e-12) + 1e-24:
                 centre, r2, basis = mini(i, boundary + [pts[i]])
         return centre, r2, basis
 
     centre, r2, basis = mini(len(pts), [])
-    return centre, r2, np.array(basis)
+    return np.array(centre, dtype=np.float64), r2, np.array(basis, dtype=np.float64)
 
 
-def _circumsphere(b: np.ndarray) -> tuple[np.ndarray, float]:
-    """Smallest sphere with all of the 1-4 points ``b`` on its surface."""
+def _circumsphere(b: list) -> tuple[tuple, float]:
+    """Smallest sphere with all of the 1-4 points ``b`` (tuples) on its surface: (centre, r²).
+
+    The centre is p0 + Σ c_i d_i with d_i = b_i - p0 and G c = diag(G) / 2 for the Gram
+    matrix G = d dᵀ, solved in closed form.
+    """
+    x0, y0, z0 = b[0]
     if len(b) == 1:
-        return b[0].copy(), 0.0
-    if len(b) == 2:
-        d = b[1] - b[0]
-        return 0.5 * (b[0] + b[1]), 0.25 * float(d @ d)
-    p0 = b[0]
-    d = b[1:] - p0
-    gram = d @ d.T
-    rhs = 0.5 * np.diag(gram)
-    if abs(np.linalg.det(gram)) > 1e-10 * np.prod(np.diag(gram)):
-        coef = np.linalg.solve(gram, rhs)
+        return b[0], 0.0
+    d = [(x - x0, y - y0, z - z0) for x, y, z in b[1:]]
+    g = [[u[0] * w[0] + u[1] * w[1] + u[2] * w[2] for w in d] for u in d]
+    coef = None
+    if len(d) == 1:
+        coef = (0.5,)
+    elif len(d) == 2:
+        (a, c), (_, e) = g
+        det = a * e - c * c
+        if abs(det) > 1e-10 * a * e:
+            r0, r1 = 0.5 * a, 0.5 * e
+            coef = ((r0 * e - c * r1) / det, (a * r1 - r0 * c) / det)
     else:
-        # Affinely dependent boundary points (collinear/coplanar): least squares
-        # gives the centre within their affine hull.
-        coef = np.linalg.lstsq(gram, rhs, rcond=None)[0]
-    centre = p0 + coef @ d
-    r2 = float(np.max(np.einsum("ij,ij->i", b - centre, b - centre)))
-    return centre, r2
+        # G is symmetric: its inverse is the cofactor matrix over det.
+        (a, c, f), (_, e, h), (_, _, i) = g
+        c00, c01, c02 = e * i - h * h, f * h - c * i, c * h - f * e
+        c11, c12, c22 = a * i - f * f, c * f - a * h, a * e - c * c
+        det = a * c00 + c * c01 + f * c02
+        if abs(det) > 1e-10 * a * e * i:
+            r0, r1, r2 = 0.5 * a, 0.5 * e, 0.5 * i
+            coef = ((c00 * r0 + c01 * r1 + c02 * r2) / det,
+                    (c01 * r0 + c11 * r1 + c12 * r2) / det,
+                    (c02 * r0 + c12 * r1 + c22 * r2) / det)
+    if coef is None:
+        # Affinely dependent boundary points (collinear/coplanar): least squares gives the
+        # centre within their affine hull.
+        gram = np.array(g)
+        coef = np.linalg.lstsq(gram, 0.5 * np.diag(gram), rcond=None)[0].tolist()
+    cx, cy, cz = x0, y0, z0
+    for c_i, (dx, dy, dz) in zip(coef, d):
+        cx += c_i * dx
+        cy += c_i * dy
+        cz += c_i * dz
+    r2 = 0.0
+    for x, y, z in b:
+        dx, dy, dz = x - cx, y - cy, z - cz
+        r2 = max(r2, dx * dx + dy * dy + dz * dz)
+    return (cx, cy, cz), r2

@@ -380,7 +380,8 @@ class MeshArrays:
         self._area = area
         first = self.t0 if self._order is None else given[:, 0]
         self.first_corner_area = np.bincount(first, weights=area, minlength=self.m)
-        self.vertex_columns[:, 3] = self.first_corner_area
+        # (m, 2): first-corner area and 1, summed per component with the positions.
+        self.area_and_one = np.column_stack([self.first_corner_area, np.ones(self.m)])
         return value
 
     def _build_topology(self) -> None:
@@ -394,11 +395,7 @@ class MeshArrays:
         nxt[:-1] = flat[1:]
         nxt[2::3] = flat[::3]
         self.tri_next = nxt.reshape(-1, 3)
-        # (m, 5): x, y, z, first-corner area (filled in with the areas), 1; summed per component.
-        self.vertex_columns = np.empty((self.m, 5))
-        self.vertex_columns[:, :3] = self.v
-        self.vertex_columns[:, 4] = 1.0
-        # The (data, indptr) of a matrix with one entry per vertex row.
+        # The (data, indptr) of a matrix with one entry per vertex row (see _band_graph's sums).
         self.one_per_vertex = np.ones(self.m), np.arange(self.m + 1, dtype=np.int32)
         used = np.zeros(self.m, bool)
         for t in (self.t0, self.t1, self.t2):
@@ -642,14 +639,16 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
     comp_band = comp_band[:n_comp]
     if n_pieces:
         comp_band[labels[m:]] = p_band
-    # Per component, the sums of the vertices' x, y, z, first-corner area and 1, in one pass:
-    # a sparse product scatters the rows of mesh.vertex_columns (bincount would take 5 passes).
+    # Per component, the sums of the vertices' x, y, z, first-corner area and 1: a sparse
+    # product scatters whole rows in one pass (bincount would take one pass per column).
     ones, rows_ptr = mesh.one_per_vertex
-    sums = (sp.csr_matrix((ones, key, rows_ptr), shape=(m, n_comp + 1)).T @ mesh.vertex_columns)[:n_comp]
-    comp_vertices = np.rint(sums[:, 4]).astype(np.int64)
+    member = sp.csr_matrix((ones, key, rows_ptr), shape=(m, n_comp + 1)).T
+    vertex_sum = (member @ v)[:n_comp]
+    area_and_count = (member @ mesh.area_and_one)[:n_comp]
+    comp_vertices = np.rint(area_and_count[:, 1]).astype(np.int64)
     # A triangle inside one band lies in one component (its first corner's); spanning ones
     # give a third per corner.
-    comp_area = sums[:, 3].copy()
+    comp_area = area_and_count[:, 0].copy()
     span_area = mesh.areas_of(spanning)
     comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
     comp_area += np.bincount(vlab[tri].ravel(), weights=np.repeat(span_area / 3.0, 3), minlength=n_comp)
@@ -691,7 +690,7 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
         n_comp=n_comp,
         comp_band=comp_band,
         comp_vertices=comp_vertices,
-        comp_vertex_sum=sums[:, :3],
+        comp_vertex_sum=vertex_sum,
         comp_area=comp_area,
         piece_pos=piece_pos,
         curve_lower=lower,
