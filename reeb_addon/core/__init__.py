@@ -9,6 +9,8 @@ One module per concept of the paper:
 * :mod:`.matching` - endpoint correspondence and dissimilarity (Algorithm 2, Eqs. 14-15)
 * :mod:`.index` - indexing by endpoint count and ranking (Section 4.1)
 * :mod:`.descriptor` - the pipeline of Algorithm 3 and the descriptor it leaves
+* :mod:`.threads` - the second core, for stages that do not depend on each other
+  (``set_threads(1)`` or ``REEB_ADDON_THREADS=1`` keeps everything on the calling thread)
 
 Nothing here imports bpy.
 """
@@ -26,11 +28,12 @@ from .matching import (
 )
 from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
 from .skeleton import NODE_BAND, NODE_JOINT, NODE_ROOT, ReebSkeleton, reeb_skeleton
+from .threads import set_threads
 
 __all__ = [
     "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_RESOLUTION", "DescriptorTable", "FEATURE_NAMES", "METHODS",
     "MixtureField", "NODE_BAND", "NODE_JOINT", "NODE_ROOT", "ReebSkeleton", "ShapeAnalysis",
     "ShapeDescriptor", "analyse", "describe", "dissimilarity", "dissimilarity_matrix",
     "endpoint_correspondence", "endpoint_dissimilarity", "endpoint_features", "minimal_enclosing_sphere",
-    "mixture_distance", "prune", "rank", "reeb_skeleton",
+    "mixture_distance", "prune", "rank", "reeb_skeleton", "set_threads",
 ]

@@ -20,6 +20,16 @@ the piecewise-linear surface, whatever the mesh resolution. On a fine mesh no
 edge spans two bands and the cost is that of one ``connected_components``
 over the same-band mesh edges.
 
+The graph whose components these are has one out-edge per triangle corner, so
+it is never built edge by edge: inside one band each corner points to the
+next (the triangle's cycle t0 -> t1 -> t2 -> t0, a per-mesh array); in a
+triangle that spans bands the two ends of its one same-band side point to each
+other and any other corner to itself. Every edge then lies on a cycle, so
+scipy's undirected traversal can walk it without a transpose (see
+:func:`weak_components`). Per slicing only the spanning triangles' entries
+change; the two halves of the triangles give two CSR indices, sorted side by
+side on two threads.
+
 Adjacent components are joined through *level curves*: the crossings of a cut
 level, chained through the triangles that cross it. Two components can share
 several level curves (a loop that crosses one level twice); collapsing them to
@@ -39,6 +49,15 @@ saddle values of the field in them (a handle shows once a cut separates its
 two saddles), and the skeleton is rebuilt, until the loops are all there (at
 most ``max_refinements`` rounds).
 ``refine_loops=False`` keeps the paper's R equal bands.
+
+Work per mesh, and the second core
+----------------------------------
+:class:`MeshArrays` holds what every slicing of one mesh shares: the triangles
+in local order, their corner columns and half-edge heads, the triangle areas
+and the per-vertex sums they feed. :func:`~.descriptor.analyse` builds it on a
+worker thread while the field is computed (see :mod:`.threads`; numpy and
+scipy free the GIL in the long loops that dominate both). Results do not
+depend on the number of threads.
 
 Mesh parts and the root
 -----------------------
@@ -483,7 +502,8 @@ def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool
     edge list (under the same promise, which then holds for the union); the
     traversal walks two CSR indices, so it needs no concatenation.
 
-    Builds the CSR index arrays with one counting sort each and runs scipy's
+    Builds the CSR index arrays with one counting sort each (side by side on two
+    threads when both lists are long: the sort frees the GIL) and runs scipy's
     undirected traversal on them directly: about half the time of
     ``connected_components(csr_matrix(...))`` on a mesh, which converts the
     data to float64 and transposes the matrix first.

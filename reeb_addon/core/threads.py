@@ -1,7 +1,12 @@
 """A second core for the stages that do not depend on each other.
 
 numpy's element-wise loops, gathers and sorts and scipy's sparse tools release
-the GIL on large arrays, so two such stages run side by side in threads.
+the GIL on large arrays, so two such stages run side by side in threads. The
+core uses it for two things: the mesh arrays beside the field
+(:meth:`.skeleton.MeshArrays.build_beside`) and the two CSR indices of the band
+graph (:func:`.skeleton.weak_components`); each has a size below which it stays
+on one thread. Python code on the worker would stall the caller (it must wait
+for the GIL on every return from numpy), so only numpy-heavy work goes there.
 ``in_background(fn, *args)`` runs ``fn`` on one shared worker thread and
 returns a :class:`concurrent.futures.Future`; ``.result()`` gives its value
 or raises its exception. With ``REEB_ADDON_THREADS=1`` in the environment
