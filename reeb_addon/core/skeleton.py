@@ -97,6 +97,8 @@ NODE_ROOT = 2   # the centroid c
 # GIL hand-overs cost more than it saves): edges per CSR index, triangles for MeshArrays.
 _PARALLEL_EDGES = 1 << 18
 _PARALLEL_TRIANGLES = 1 << 17
+# Triangles per chunk of the area computation that two threads share.
+_AREA_CHUNK = 1 << 17
 # Most cut levels one refinement adds inside one band.
 _MAX_CUTS_PER_BAND = 16
 
@@ -375,26 +377,34 @@ class MeshArrays:
     def build_beside(self, fn, *args):
         """Build the arrays on two threads while ``fn(*args)`` runs on this one; return its value.
 
-        The second core puts the triangles in order and computes half of the areas; this thread
-        computes the other half once ``fn`` returns.
+        The second core puts the triangles in order; then both threads compute triangle areas,
+        a chunk at a time, until none are left (whichever is free takes the next chunk, so the
+        split follows how long ``fn`` and the reordering take).
         """
         given = self._given
-        half = len(given) // 2
         area = np.empty(len(given))
+        chunks = iter(range(0, len(given), _AREA_CHUNK))  # next() on it is atomic under the GIL
+
+        def areas():
+            for s in chunks:
+                _triangle_areas(self.v, given[s:s + _AREA_CHUNK], out=area[s:s + _AREA_CHUNK])
 
         def second_core():
             self._build_topology()
-            _triangle_areas(self.v, given[:half], out=area[:half])
+            areas()
 
         if len(given) >= _PARALLEL_TRIANGLES:
             built = in_background(second_core)
-            value = fn(*args)
-            _triangle_areas(self.v, given[half:], out=area[half:])
+            try:
+                value = fn(*args)
+                areas()
+            except BaseException:
+                built.exception()  # let the worker finish with these arrays; report fn's error
+                raise
             built.result()
         else:  # a thread's start and its GIL hand-overs cost more than it saves
             second_core()
             value = fn(*args)
-            _triangle_areas(self.v, given[half:], out=area[half:])
         # In the given order: sums do not care, and nothing waits for the new order.
         self._area = area
         first = self.t0 if self._order is None else given[:, 0]
