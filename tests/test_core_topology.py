@@ -314,3 +314,21 @@ def test_component_sums_match_a_direct_count():
     assert np.allclose(s.positions[band_nodes], mean, rtol=0, atol=1e-12)
     tri_area = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
     assert s.area.sum() == pytest.approx(tri_area.sum(), rel=1e-12)
+
+
+def test_a_field_error_beside_the_second_thread_is_the_one_reported():
+    """The field fails while the worker builds the mesh arrays: the field's reason comes out."""
+    from reeb_addon.core import skeleton
+
+    v, t = shapes.torus(1.0, 0.35, 400, 400)
+    assert len(t) >= skeleton._PARALLEL_TRIANGLES
+    with pytest.raises(ValueError, match="all vertices coincide"):
+        analyse(np.zeros_like(v), t)
+
+    def fails():
+        raise RuntimeError("in the field")
+
+    with pytest.raises(RuntimeError, match="in the field"):
+        skeleton.MeshArrays(v, t.astype(np.int32), deferred=True).build_beside(fails)
+    # The worker is free again afterwards.
+    assert analyse(v, t).skeleton.n_loops == 1

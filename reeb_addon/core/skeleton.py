@@ -328,29 +328,22 @@ def _in_local_order(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     return np.take(tri, order, axis=0), order
 
 
-def _grouped(keys: np.ndarray, n_groups: int, values: np.ndarray, data: np.ndarray | None = None):
-    """Stable counting sort: (indptr (n_groups + 1,), ``values`` in order of ``keys``[, ``data`` too]), int32.
+def _grouped(keys: np.ndarray, n_groups: int, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stable counting sort: (indptr (n_groups + 1,), ``values`` in order of ``keys``), int32.
 
-    keys, values, data : (e,) int32, keys in [0, n_groups). Group g is
+    keys, values : (e,) int32, keys in [0, n_groups). Group g is
     ``values[indptr[g]:indptr[g + 1]]`` - a CSR index when the values are column numbers.
-    One O(e + n_groups) pass (scipy's ``coo_tocsr``), no comparison sort.
+    One O(e + n_groups) pass (scipy's ``coo_tocsr``, which frees the GIL), no comparison sort.
     """
     e = len(keys)
     if _coo_tocsr is None:  # see the import
         indptr = np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=n_groups))]).astype(np.int32)
-        order = np.argsort(keys, kind="stable")
-        if data is None:
-            return indptr, values[order].astype(np.int32)
-        return indptr, values[order].astype(np.int32), data[order].astype(np.int32)
+        return indptr, values[np.argsort(keys, kind="stable")].astype(np.int32)
     indptr = np.empty(n_groups + 1, np.int32)
     out = np.empty(e, np.int32)
-    if data is None:
-        # coo_tocsr also moves a data array; int8 keeps that traffic small.
-        _coo_tocsr(n_groups, n_groups, e, keys, values, np.zeros(e, np.int8), indptr, out, np.empty(e, np.int8))
-        return indptr, out
-    data_out = np.empty(e, np.int32)
-    _coo_tocsr(n_groups, n_groups, e, keys, values, data, indptr, out, data_out)
-    return indptr, out, data_out
+    # coo_tocsr also moves a data array; int8 keeps that traffic small.
+    _coo_tocsr(n_groups, n_groups, e, keys, values, np.zeros(e, np.int8), indptr, out, np.empty(e, np.int8))
+    return indptr, out
 
 
 class MeshArrays:
@@ -576,9 +569,9 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
     del b0
     # Graph edges: in every triangle each corner points to one neighbour, so that every edge
     # lies on a directed cycle (weak_components' `returns`). Inside one band that is the
-    # triangle's cycle t0 -> t1 -> t2 -> t0, as the mesh-wide half-edge CSR has it; a triangle
-    # that spans bands joins its one same-band side both ways, and a corner with no same-band
-    # neighbour points to itself. Only the few spanning triangles' entries change.
+    # triangle's cycle t0 -> t1 -> t2 -> t0 (the per-mesh tri_next); a triangle that spans
+    # bands joins its one same-band side both ways, and a corner with no same-band neighbour
+    # points to itself. Only the few spanning triangles' entries change.
     spanning = np.flatnonzero(~within)
     del within
     tri = mesh.tri[spanning]
