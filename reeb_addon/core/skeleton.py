@@ -300,7 +300,7 @@ def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_
 # and the share of consecutive triangles jumping between blocks above which it pays.
 _LOCAL_BLOCK_BITS = 10
 _LOCAL_MIN_TRIANGLES = 1 << 17
-_LOCAL_MAX_JUMPS = 0.01
+_LOCAL_MAX_JUMPS = 0.4
 
 
 def _in_local_order(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
@@ -310,10 +310,11 @@ def _in_local_order(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     Triangles listed in an order unrelated to their vertices' (common in real files: 20-94 % of the
     consecutive triangles of the CGAL demo meshes jump between blocks of 1/128 of their vertices)
     make every per-triangle gather and the CSR's counting sort miss cache; one counting sort by
-    block puts them near each other (measured at 1M: -19 % on a shuffled torus, -5 % on the
-    genus-2 bench mesh). Meshes already in order (under 1 % jumps in three sampled runs of 32k
-    triangles) are returned as they are. The skeleton has no per-triangle output, so the order is
-    invisible outside.
+    block puts them near each other. It pays only on badly ordered meshes: at 1M, with the
+    reordering on the second thread, -7 % on a shuffled torus (100 % jumps), even at 36 % jumps,
+    +5-15 % at 3-10 % (the genus-2 bench mesh, a torus with 5 % of its triangles moved). Meshes
+    under 40 % jumps in three sampled runs of 32k triangles are returned as they are. The
+    skeleton has no per-triangle output, so the order is invisible outside.
     """
     n = len(tri)
     if n < _LOCAL_MIN_TRIANGLES:
