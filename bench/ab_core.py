@@ -1,0 +1,85 @@
+"""The core of another commit against the working tree, in one process, alternating.
+
+    .venv/bin/python bench/ab_core.py REV [--mesh torus|genus-2|shuffled] [--size 1000000] [--repeat 7]
+
+Checks REV out into a temporary git worktree, imports both versions of
+``reeb_addon`` side by side and times ``analyse`` on the same mesh, one
+version after the other, ``--repeat`` times; prints the best stage times of
+each and the ratio. Alternating in one process keeps both under the same
+machine load, which on a shared machine swings far more than most changes.
+Both must give the same skeleton (checked). The worktree is removed after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+
+
+def load(path):
+    for name in [k for k in sys.modules if k == "reeb_addon" or k.startswith("reeb_addon.")]:
+        del sys.modules[name]
+    sys.path.insert(0, path)
+    try:
+        return importlib.import_module("reeb_addon.core"), importlib.import_module("reeb_addon.shapes")
+    finally:
+        sys.path.pop(0)
+
+
+def mesh(shapes, kind, n):
+    if kind == "genus-2":
+        probe = 0.06
+        v, _ = shapes.genus_surface(2, spacing=probe)
+        return shapes.genus_surface(2, spacing=probe * np.sqrt(len(v) / n))
+    k = int(round(np.sqrt(n)))
+    v, t = shapes.torus(1.0, 0.35, k, k)
+    if kind == "shuffled":
+        t = t[np.random.default_rng(0).permutation(len(t))]
+    return v, t
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("rev", help="the commit to compare with (e.g. HEAD~3)")
+    ap.add_argument("--mesh", choices=("torus", "genus-2", "shuffled"), default="torus")
+    ap.add_argument("--size", type=int, default=1_000_000)
+    ap.add_argument("--repeat", type=int, default=7)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = os.path.join(tmp, "tree")
+        subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", "-q", tree, args.rev], check=True)
+        try:
+            old, _ = load(tree)
+            new, shapes = load(ROOT)
+            v, t = mesh(shapes, args.mesh, args.size)
+            t = t.astype(np.int32)
+            best = {"old": None, "new": None}
+            for _ in range(args.repeat):
+                for name, core in (("old", old), ("new", new)):
+                    timings = core.analyse(v, t).timings
+                    if best[name] is None or timings["total"] < best[name]["total"]:
+                        best[name] = timings
+            a, b = old.analyse(v, t), new.analyse(v, t)
+            same = (np.array_equal(a.skeleton.edges, b.skeleton.edges)
+                    and np.allclose(a.descriptor.features, b.descriptor.features, rtol=1e-9, atol=1e-12))
+        finally:
+            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", tree], check=False)
+    print(f"{args.mesh}, {len(v):,} vertices, best of {args.repeat} each (ms):")
+    for name in ("old", "new"):
+        print(f"  {name} ({args.rev if name == 'old' else 'working tree'}): "
+              + ", ".join(f"{k} {1000 * x:.1f}" for k, x in best[name].items()))
+    print(f"  new / old = {best['new']['total'] / best['old']['total']:.3f}; same skeleton: {same}")
+    if not same:
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
