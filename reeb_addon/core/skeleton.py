@@ -403,8 +403,6 @@ class MeshArrays:
         self._area = area
         first = self.t0 if self._order is None else given[:, 0]
         self.first_corner_area = np.bincount(first, weights=area, minlength=self.m)
-        # (m, 2): first-corner area and 1, summed per component with the positions.
-        self.area_and_one = np.column_stack([self.first_corner_area, np.ones(self.m)])
         return value
 
     def _build_topology(self) -> None:
@@ -663,16 +661,15 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
     comp_band = comp_band[:n_comp]
     if n_pieces:
         comp_band[labels[m:]] = p_band
-    # Per component, the sums of the vertices' x, y, z, first-corner area and 1: a sparse
-    # product scatters whole rows in one pass (bincount would take one pass per column).
+    # Per component, the sums of the vertices' x, y, z and first-corner areas: a sparse product
+    # scatters whole rows in one pass (bincount would take one pass per column).
     ones, rows_ptr = mesh.one_per_vertex
     member = sp.csr_matrix((ones, key, rows_ptr), shape=(m, n_comp + 1)).T
     vertex_sum = (member @ v)[:n_comp]
-    area_and_count = (member @ mesh.area_and_one)[:n_comp]
-    comp_vertices = np.rint(area_and_count[:, 1]).astype(np.int64)
+    comp_vertices = np.bincount(key, minlength=n_comp + 1)[:n_comp]
     # A triangle inside one band lies in one component (its first corner's); spanning ones
     # give a third per corner.
-    comp_area = area_and_count[:, 0].copy()
+    comp_area = (member @ mesh.first_corner_area)[:n_comp]
     span_area = mesh.areas_of(spanning)
     comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
     comp_area += np.bincount(vlab[tri].ravel(), weights=np.repeat(span_area / 3.0, 3), minlength=n_comp)
