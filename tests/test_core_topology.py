@@ -332,3 +332,15 @@ def test_a_field_error_beside_the_second_thread_is_the_one_reported():
         skeleton.MeshArrays(v, t.astype(np.int32), deferred=True).build_beside(fails)
     # The worker is free again afterwards.
     assert analyse(v, t).skeleton.n_loops == 1
+
+
+def test_an_error_on_the_worker_while_the_field_runs_is_reported_not_waited_for(monkeypatch):
+    from reeb_addon.core import skeleton
+
+    def broken(tri):
+        raise MemoryError("no room for the reordering")
+
+    monkeypatch.setattr(skeleton, "_in_local_order", broken)
+    v, t = shapes.torus(1.0, 0.35, 400, 400)
+    with pytest.raises(MemoryError, match="no room"):
+        analyse(v, t)

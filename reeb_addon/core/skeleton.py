@@ -55,8 +55,9 @@ Work per mesh, and the second core
 :class:`MeshArrays` holds what every slicing of one mesh shares: the triangles
 in local order, their corner columns and half-edge heads, the triangle areas
 and the per-vertex sums they feed. :func:`~.descriptor.analyse` builds it on a
-worker thread while the field is computed (see :mod:`.threads`; numpy and
-scipy free the GIL in the long loops that dominate both). Results do not
+worker thread while the field is computed, and the areas go on while the first
+slicing starts, until its component sums need them (see :mod:`.threads`; numpy
+and scipy free the GIL in the long loops that dominate both). Results do not
 depend on the number of threads.
 
 Mesh parts and the root
@@ -73,6 +74,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field as dc_field
 from functools import cached_property
+import threading
 
 import numpy as np
 import scipy.sparse as sp
@@ -369,41 +371,57 @@ class MeshArrays:
             self.build_beside(lambda: None)
 
     def build_beside(self, fn, *args):
-        """Build the arrays on two threads while ``fn(*args)`` runs on this one; return its value.
+        """Build the arrays on a second thread while ``fn(*args)`` runs on this one; return its value.
 
-        The second core puts the triangles in order; then both threads compute triangle areas,
-        a chunk at a time, until none are left (whichever is free takes the next chunk, so the
-        split follows how long ``fn`` and the reordering take).
+        The second core puts the triangles in order, then computes triangle areas a chunk at a
+        time. This returns once ``fn`` and the topology are done: the areas are needed only
+        when a slicing sums its components, so they go on beside its first steps, and
+        :meth:`finish_areas` (called then) takes whatever chunks are left on this thread too.
         """
         given = self._given
-        area = np.empty(len(given))
-        chunks = iter(range(0, len(given), _AREA_CHUNK))  # next() on it is atomic under the GIL
-
-        def areas():
-            for s in chunks:
-                _triangle_areas(self.v, given[s:s + _AREA_CHUNK], out=area[s:s + _AREA_CHUNK])
+        self._area = np.empty(len(given))
+        self._chunks = iter(range(0, len(given), _AREA_CHUNK))  # next() on it is atomic under the GIL
+        if len(given) < _PARALLEL_TRIANGLES:  # a thread's start and its GIL hand-offs cost more
+            self._build_topology()
+            self._areas_left = None
+            value = fn(*args)
+            self.finish_areas()
+            return value
+        topology, topology_built = threading.Event(), []
 
         def second_core():
-            self._build_topology()
-            areas()
-
-        if len(given) >= _PARALLEL_TRIANGLES:
-            built = in_background(second_core)
             try:
-                value = fn(*args)
-                areas()
-            except BaseException:
-                built.exception()  # let the worker finish with these arrays; report fn's error
-                raise
-            built.result()
-        else:  # a thread's start and its GIL hand-overs cost more than it saves
-            second_core()
+                self._build_topology()
+                topology_built.append(True)
+            finally:
+                topology.set()
+            self._compute_areas()
+
+        self._areas_left = in_background(second_core)
+        try:
             value = fn(*args)
-        # In the given order: sums do not care, and nothing waits for the new order.
-        self._area = area
-        first = self.t0 if self._order is None else given[:, 0]
-        self.first_corner_area = np.bincount(first, weights=area, minlength=self.m)
+        except BaseException:
+            self._areas_left.exception()  # let the worker finish with these arrays; report fn's error
+            raise
+        topology.wait()
+        if not topology_built:
+            self._areas_left.result()  # raises the worker's error
         return value
+
+    def _compute_areas(self) -> None:
+        for s in self._chunks:
+            _triangle_areas(self.v, self._given[s:s + _AREA_CHUNK], out=self._area[s:s + _AREA_CHUNK])
+
+    def finish_areas(self) -> None:
+        """Compute the areas not done yet (on this thread too), then the per-vertex sums; once."""
+        if hasattr(self, "first_corner_area"):
+            return
+        self._compute_areas()
+        if self._areas_left is not None:
+            self._areas_left.result()
+        # In the given order: sums do not care, and nothing waits for the new order.
+        first = self.t0 if self._order is None else self._given[:, 0]
+        self.first_corner_area = np.bincount(first, weights=self._area, minlength=self.m)
 
     def _build_topology(self) -> None:
         tri, self._order = _in_local_order(self._given)
@@ -425,6 +443,7 @@ class MeshArrays:
 
     def areas_of(self, triangles: np.ndarray) -> np.ndarray:
         """Areas of ``triangles`` (k,), indices into ``tri``."""
+        self.finish_areas()
         return self._area[triangles if self._order is None else self._order[triangles]]
 
     @cached_property
@@ -669,6 +688,7 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
     comp_vertices = np.bincount(key, minlength=n_comp + 1)[:n_comp]
     # A triangle inside one band lies in one component (its first corner's); spanning ones
     # give a third per corner.
+    mesh.finish_areas()
     comp_area = (member @ mesh.first_corner_area)[:n_comp]
     span_area = mesh.areas_of(spanning)
     comp_area -= np.bincount(vlab[tri[:, 0]], weights=span_area, minlength=n_comp)
