@@ -374,9 +374,10 @@ class MeshArrays:
         """Build the arrays on a second thread while ``fn(*args)`` runs on this one; return its value.
 
         The second core puts the triangles in order, then computes triangle areas a chunk at a
-        time. This returns once ``fn`` and the topology are done: the areas are needed only
-        when a slicing sums its components, so they go on beside its first steps, and
-        :meth:`finish_areas` (called then) takes whatever chunks are left on this thread too.
+        time; this thread takes chunks too if ``fn`` ends before the topology. This returns once
+        ``fn`` and the topology are done: the areas are needed only when a slicing sums its
+        components, so they go on beside its first steps, and :meth:`finish_areas` (called
+        then) takes whatever chunks are left on this thread too.
         """
         given = self._given
         self._area = np.empty(len(given))
@@ -403,14 +404,23 @@ class MeshArrays:
         except BaseException:
             self._areas_left.exception()  # let the worker finish with these arrays; report fn's error
             raise
+        # Areas need no topology: take chunks while the worker is still on it (a reordering).
+        while not topology.is_set() and self._compute_areas(one=True):
+            pass
         topology.wait()
         if not topology_built:
             self._areas_left.result()  # raises the worker's error
         return value
 
-    def _compute_areas(self) -> None:
+    def _compute_areas(self, one: bool = False) -> bool:
+        """Areas of the chunks not taken yet (of one chunk with ``one``); False if none was left."""
+        took = False
         for s in self._chunks:
             _triangle_areas(self.v, self._given[s:s + _AREA_CHUNK], out=self._area[s:s + _AREA_CHUNK])
+            took = True
+            if one:
+                break
+        return took
 
     def finish_areas(self) -> None:
         """Compute the areas not done yet (on this thread too), then the per-vertex sums; once."""
