@@ -354,10 +354,11 @@ class MeshArrays:
 
     ``MeshArrays(v (m, 3) float64, tri (F, 3) int32)`` takes checked arrays and holds the
     triangles in local order (``tri``), their corner columns ``t0``, ``t1``, ``t2`` (F,), the
-    heads of their half-edges t0->t1, t1->t2, t2->t0 (``tri_next``, (F, 3)), the (F,) triangle
-    areas, the (m,) area of the triangles whose first corner each vertex is, and the vertices no
-    triangle uses. None of it needs the field, so :func:`~.descriptor.analyse` makes it with
-    ``deferred=True`` and runs :meth:`build` on the second core while the field is computed.
+    heads of their half-edges t0->t1, t1->t2, t2->t0 (``tri_next``, (F, 3)), the vertices no
+    triangle uses (``unused``), the triangle areas (:meth:`areas_of`) and the (m,) area of the
+    triangles whose first corner each vertex is (``first_corner_area``, after
+    :meth:`finish_areas`). None of it needs the field, so :func:`~.descriptor.analyse` makes it
+    with ``deferred=True`` and builds it with :meth:`build_beside` while the field is computed.
     ``f`` is set to the field of the slicing at hand.
     """
 
@@ -367,6 +368,7 @@ class MeshArrays:
                              f"(got {len(tri)} triangles, {len(v)} vertices)")
         self.v, self.m, self.f = v, len(v), None
         self._given = tri
+        self.first_corner_area = None
         if not deferred:
             self.build_beside(lambda: None)
 
@@ -424,7 +426,7 @@ class MeshArrays:
 
     def finish_areas(self) -> None:
         """Compute the areas not done yet (on this thread too), then the per-vertex sums; once."""
-        if hasattr(self, "first_corner_area"):
+        if self.first_corner_area is not None:
             return
         self._compute_areas()
         if self._areas_left is not None:
