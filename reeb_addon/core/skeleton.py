@@ -384,12 +384,7 @@ class MeshArrays:
         given = self._given
         self._area = np.empty(len(given))
         self._chunks = iter(range(0, len(given), _AREA_CHUNK))  # next() on it is atomic under the GIL
-        if len(given) < _PARALLEL_TRIANGLES:  # a thread's start and its GIL hand-offs cost more
-            self._build_topology()
-            self._areas_left = None
-            value = fn(*args)
-            self.finish_areas()
-            return value
+        self._areas_left = None
         topology, topology_built = threading.Event(), []
 
         def second_core():
@@ -400,6 +395,9 @@ class MeshArrays:
                 topology.set()
             self._compute_areas()
 
+        if len(given) < _PARALLEL_TRIANGLES:  # a thread's start and its GIL hand-offs cost more
+            second_core()
+            return fn(*args)
         self._areas_left = in_background(second_core)
         try:
             value = fn(*args)
@@ -669,9 +667,11 @@ def _band_graph(mesh: MeshArrays, levels: np.ndarray, uniform: bool) -> _BandGra
     # Two halves of the triangles, two CSR indices (sorted side by side); pieces with the second.
     tails, heads = mesh.tri.ravel(), heads.ravel()
     half = 3 * (len(mesh.tri) // 2)
-    _, raw = weak_components(m + n_pieces, tails[:half], heads[:half], returns=True,
-                             also=(np.concatenate([tails[half:], *rows]), np.concatenate([heads[half:], *cols])))
-    del heads
+    second = tails[half:], heads[half:]
+    if rows:
+        second = np.concatenate([second[0], *rows]), np.concatenate([second[1], *cols])
+    _, raw = weak_components(m + n_pieces, tails[:half], heads[:half], returns=True, also=second)
+    del heads, second
 
     if len(mesh.unused) == 0:
         labels = raw.astype(np.int64)

@@ -5,13 +5,15 @@ the GIL on large arrays, so two such stages run side by side in threads. The
 core uses it for two things: the mesh arrays beside the field and the first
 steps of the slicing (:meth:`.skeleton.MeshArrays.build_beside`), and the two
 CSR indices of the band graph (:func:`.skeleton.weak_components`); each has a
-size below which it stays on one thread. Python code on the worker would stall the caller (it must wait
-for the GIL on every return from numpy), so only numpy-heavy work goes there.
+size below which it stays on one thread. Python code on a worker would stall
+the caller (it must wait for the GIL on every return from numpy), so only
+numpy-heavy work goes there.
+
 ``in_background(fn, *args)`` runs ``fn`` on a shared pool of two worker
 threads (one can finish the triangle areas while the other sorts half of a
 band graph) and returns a :class:`concurrent.futures.Future`; ``.result()``
-gives its value or raises its exception. With ``REEB_ADDON_THREADS=1`` in the environment
-(or :func:`set_threads(1)`) everything runs in the calling thread instead.
+gives its value or raises its exception. With ``REEB_ADDON_THREADS=1`` in the
+environment (or :func:`set_threads(1)`) everything runs in the calling thread.
 """
 
 from __future__ import annotations
