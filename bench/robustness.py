@@ -83,7 +83,7 @@ def main():
         q = describe(shapes.add_noise(shapes.random_similarity(v, rng, (0.1, 10)), t, 0.1, rng), t)
         ranks = []
         for method in ("paper", "optimal"):
-            order = [names[p] for p, _ in rank(q, [library[n] for n in names], method, top_k=len(names))]
+            order = [names[p] for p, *_ in rank(q, [library[n] for n in names], method, top_k=len(names))]
             ranks.append(order.index(name) + 1)
         g = genus(v, t)
         for k, res in enumerate((rot, noise, dec)):

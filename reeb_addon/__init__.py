@@ -7,12 +7,12 @@ module level.
 
 
 def register():
-    from .blender import registration
+    from .ui import registration
 
     registration.register()
 
 
 def unregister():
-    from .blender import registration
+    from .ui import registration
 
     registration.unregister()

@@ -1,11 +1,14 @@
-"""Command line for batch work (needs the bpy module, runs Blender in background mode).
+"""Command line for batch work.
 
     python -m reeb_addon index LIBRARY-DIR [--resolution 22] [--prune 0.01]
     python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method paper] [--json]
     python -m reeb_addon demo [--output demo_out]
 
-Progress goes to stderr, results to stdout. Exit codes: 0 done; 1 the input
-could not be used (the message says why); 2 bad usage.
+Mesh files (OBJ, PLY, STL, OFF) are read without Blender (numpy, scipy and
+trimesh are enough); the bpy module is imported only for .blend and glTF
+files and for the demo. Progress goes to stderr, results to stdout. Exit
+codes: 0 done; 1 the input could not be used (one line says which file and
+why); 2 bad usage (a parameter out of bounds, say).
 """
 
 from __future__ import annotations
@@ -16,11 +19,35 @@ import json
 import os
 import sys
 
+from .core.matching import METHODS
+from .core.parameters import INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K, DescriptorParameters
+
+
+def _bounded(bound, integer=False):
+    """An argparse type checking ``bound`` (the same bounds as the add-on's panel)."""
+    def parse(text):
+        try:
+            return bound.check(text if not integer else _int(text), integer=integer)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    parse.__name__ = bound.name
+    return parse
+
+
+def _int(text):
+    try:
+        return int(text)
+    except ValueError:
+        return text  # Bound.check names the parameter in its message
+
 
 def _settings_args(p):
-    p.add_argument("--resolution", type=int, default=22, help="level bands R (default 22)")
-    p.add_argument("--prune", type=float, default=0.01, help="pruning threshold (share of area, default 0.01)")
-    p.add_argument("--lam", type=float, default=None, help="mixture weight λ (default: from the data)")
+    p.add_argument("--resolution", type=_bounded(RESOLUTION, True), default=int(RESOLUTION.default),
+                   help=f"level bands R, {int(RESOLUTION.minimum)}-{int(RESOLUTION.maximum)} "
+                        f"(default {int(RESOLUTION.default)})")
+    p.add_argument("--prune", type=_bounded(PRUNE_THRESHOLD), default=PRUNE_THRESHOLD.default,
+                   help=f"pruning threshold, share of the area in [0, 1] (default {PRUNE_THRESHOLD.default})")
+    p.add_argument("--lam", type=_bounded(LAM), default=None, help="mixture weight λ in [0, 1] (default: from the data)")
     p.add_argument("--paper", action="store_true", help="the paper's formulas as printed")
 
 
@@ -28,25 +55,16 @@ def _progress(i, n, path):
     print(f"[{i + 1}/{n}] {os.path.basename(path)}", file=sys.stderr, flush=True)
 
 
-def _query_descriptor(path, settings, object_name=None):
-    import bpy
-
+def _query_descriptor(path, parameters, object_name=None):
+    """(name, descriptor) of the query file: a mesh file, or a .blend's first (or named) mesh object."""
     from .library import indexer
 
-    if path.lower().endswith(".blend"):
-        from .blender.mesh_io import mesh_arrays
-
-        with indexer.no_script_auto_exec(), bpy.data.temp_data() as temp:
-            with temp.libraries.load(path, link=True) as (src, dst):
-                names = [object_name] if object_name else list(src.objects)
-                dst.objects = [n for n in names if n in src.objects]
-            meshes = [ob for ob in dst.objects if ob is not None and ob.type == "MESH"]
-            if not meshes:
-                raise ValueError(f"{path} holds no mesh object" + (f" named {object_name}" if object_name else ""))
-            v, t = mesh_arrays(meshes[0].data)
-            return meshes[0].name, settings.describe(v, t)
-    v, t = indexer.mesh_file_arrays(path)
-    return os.path.basename(path), settings.describe(v, t)
+    if not os.path.isfile(path):
+        raise ValueError(f"{path}: no such file")
+    shapes = indexer.file_shapes(path, parameters, object_name=object_name, assets_only=False)
+    if not shapes:
+        raise ValueError(f"{os.path.basename(path)}: holds no mesh object")
+    return shapes[0]
 
 
 @contextmanager
@@ -75,9 +93,11 @@ def main(argv=None) -> int:
     p_query.add_argument("shape")
     p_query.add_argument("--library", required=True)
     p_query.add_argument("--object", help="object of the .blend to use (default: its first mesh)")
-    p_query.add_argument("--top", type=int, default=10)
-    p_query.add_argument("--method", choices=["paper", "optimal"], default="paper")
-    p_query.add_argument("--tolerance", type=int, default=2, help="endpoint-count index tolerance (-1: none)")
+    p_query.add_argument("--top", type=_bounded(TOP_K, True), default=int(TOP_K.default),
+                         help=f"number of results, {int(TOP_K.minimum)}-{int(TOP_K.maximum)} (default {int(TOP_K.default)})")
+    p_query.add_argument("--method", choices=list(METHODS), default="paper")
+    p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=int(INDEX_TOLERANCE.default),
+                         help="endpoint-count index tolerance (-1: none; default 2)")
     p_query.add_argument("--index", help="index file (default: beside the library, or the user cache)")
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _settings_args(p_query)
@@ -85,7 +105,7 @@ def main(argv=None) -> int:
     p_demo.add_argument("--output", default="demo_out", help="folder for reeb_demo.blend and reeb_demo.png")
     args = ap.parse_args(argv)
     with _stdout_to_stderr():
-        outcome = _run(args)
+        outcome = _run_reporting(args)
     if isinstance(outcome, int):
         return outcome
     for line in outcome:
@@ -93,13 +113,22 @@ def main(argv=None) -> int:
     return 0
 
 
+def _run_reporting(args):
+    """:func:`_run`, with every failure as one line on stderr and exit code 1 (never a traceback)."""
+    try:
+        return _run(args)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+    except ImportError as exc:
+        print(f"error: a module this command needs is missing ({exc}); see the README's Command line section",
+              file=sys.stderr)
+    except Exception as exc:  # the promise is one line and exit 1, whatever happened
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+    return 1
+
+
 def _run(args):
     """Do the work; returns an exit code, or the lines to print on stdout."""
-    try:
-        import bpy  # noqa: F401
-    except ImportError:
-        print("error: this command needs the bpy module (pip install bpy, Python 3.11)", file=sys.stderr)
-        return 1
     if args.command == "demo":
         from . import demo
 
@@ -108,33 +137,67 @@ def _run(args):
 
     from .library import indexer
 
-    settings = indexer.Settings(args.resolution, args.prune, args.lam, args.paper)
-    try:
-        if args.command == "index":
-            report = indexer.index_library(args.library, settings, db_path=args.index, progress=_progress,
-                                           log=lambda m: print(m, file=sys.stderr))
-            for path, reason in sorted(report.failed.items()):
-                print(f"unreadable: {path}: {reason}", file=sys.stderr)
-            return [f"{report.db_path}: {report.summary()}"]
-        if not os.path.exists(args.shape):
-            raise ValueError(f"{args.shape} does not exist")
-        name, query = _query_descriptor(args.shape, settings, args.object)
-        report = indexer.index_library(args.library, settings, db_path=args.index, progress=_progress,
-                                       log=lambda m: print(m, file=sys.stderr))
-        tol = None if args.tolerance < 0 else args.tolerance
-        matches = indexer.query_library(query, args.library, args.method, args.top, tol, settings,
-                                        db_path=report.db_path)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    parameters = DescriptorParameters(args.resolution, args.prune, args.lam, args.paper)
+    log = lambda m: print(m, file=sys.stderr)  # noqa: E731
+    if args.command == "index":
+        report = indexer.index_library(args.library, parameters, db_path=args.index, progress=_progress, log=log)
+        _print_failures(report)
+        if report.shapes == 0:
+            raise ValueError(_nothing_read(args.library, report))
+        return [f"{report.db_path}: {report.summary()}"]
+    name, query = _query_descriptor(args.shape, parameters, args.object)
+    report = indexer.index_library(args.library, parameters, db_path=args.index, progress=_progress, log=log)
+    _print_failures(report)
+    if report.shapes == 0:
+        raise ValueError(_nothing_read(args.library, report))
+    tol = None if args.tolerance < 0 else args.tolerance
+    matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
+                                    db_path=report.db_path)
     if args.json:
         return [json.dumps({"query": name, "endpoints": query.n_endpoints, "method": args.method,
-                            "matches": [{"rank": i + 1, "name": m.name, "file": m.path,
+                            "index_tolerance": tol,
+                            "order": "by tier, then dissimilarity; tier 0: endpoint count within the "
+                                     "tolerance of the query's, tier 1: the others",
+                            "matches": [{"rank": i + 1, "name": m.name, "file": m.path, "tier": m.tier,
                                          "dissimilarity": m.dissimilarity} for i, m in enumerate(matches)]},
                            indent=2)]
-    lines = [f"query {name} ({query.n_endpoints} endpoints), method {args.method}"]
-    lines += [f"{i + 1:3d}  {m.dissimilarity:10.5f}  {m.name}  ({m.path})" for i, m in enumerate(matches)]
+    return _table(name, query, args.method, tol, matches)
+
+
+def _table(name, query, method, tol, matches):
+    lines = [f"query {name} ({query.n_endpoints} endpoints), method {method}"]
+    tier = None
+    for i, m in enumerate(matches):
+        if tol is not None and m.tier != tier:
+            tier = m.tier
+            lines.append(f"-- endpoint count within {tol} of the query's --" if tier == 0 else
+                         "-- other endpoint counts (listed after the index's candidates) --")
+        lines.append(f"{i + 1:3d}  {m.dissimilarity:10.5f}  {m.name}  ({m.path})")
     return lines
+
+
+def _print_failures(report):
+    for path, reason in sorted(report.failed.items()):
+        print(f"unreadable: {reason} [{path}]", file=sys.stderr)
+
+
+def _nothing_read(root, report) -> str:
+    text = f"{root}: no shape could be read"
+    parts = []
+    if report.failed:
+        parts.append(f"{len(report.failed)} unreadable file(s)")
+    if report.skipped:
+        parts.append(f"skipped {report.skipped_text()} (this tool reads "
+                     f"{', '.join(sorted(set(s for s in _suffixes())))})")
+    if not report.failed and not report.skipped:
+        parts.append("the folder holds no files")
+    return text + " (" + "; ".join(parts) + ")"
+
+
+def _suffixes():
+    from .library.indexer import LIBRARY_SUFFIXES
+
+    return LIBRARY_SUFFIXES
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ Functions take objects and return results; they raise :class:`ReebError`
 be used. The operators of the add-on are thin wrappers around them.
 
     import bpy
-    from reeb_addon import api        # or bl_ext.<repo>.reeb_addon.reeb_addon.api when installed
+    from reeb_addon import api        # installed: from bl_ext.user_default.reeb_addon import api
     ob = bpy.data.objects["Suzanne"]
     field = api.compute_field(ob)     # attribute "reeb_field" + colour "reeb_field_color"
     result = api.build_skeleton(ob, resolution=22)
@@ -22,14 +22,17 @@ import time
 
 import bpy
 
-from .blender import field_attributes, skeleton_objects
-from .blender.mesh_io import MeshData, ReebError, is_meshable, read_object, writable
-from .core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse
+from .blender import field_attributes, skeleton_objects, thumbnails
+from .blender.mesh_io import MeshData, is_meshable, read_object, writable
+from .core import ShapeAnalysis, ShapeDescriptor, analyse
+from .core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, INDEX_TOLERANCE, TOP_K, DescriptorParameters
+from .errors import ReebError
 
 __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
-    "object_descriptor", "skeleton_objects_of", "stats_of", "Match", "find_similar", "index_library",
-    "bring_asset",
+    "object_descriptor", "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps",
+    "index_library", "index_library_steps", "bring_asset", "show_field_colours", "parameters", "is_meshable",
+    "match_preview",
 ]
 
 DESCRIPTOR_PROP = "reeb_descriptor"
@@ -58,18 +61,26 @@ class SkeletonResult:
     seconds: float
 
 
-def _analyse(obj, data: MeshData, resolution, prune_threshold, lam, paper) -> ShapeAnalysis:
+def parameters(resolution=DEFAULT_RESOLUTION, prune_threshold=DEFAULT_PRUNE_THRESHOLD, lam=None,
+               paper=False) -> DescriptorParameters:
+    """The checked parameter set (ReebError naming the value out of bounds)."""
+    try:
+        return DescriptorParameters(resolution, prune_threshold, lam, paper)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
+
+
+def _analyse(obj, data: MeshData, p: DescriptorParameters) -> ShapeAnalysis:
     if len(data.triangles) == 0:
         raise ReebError(f"'{obj.name}' has no faces: a skeleton needs a surface")
     try:
-        return analyse(data.vertices, data.triangles, resolution, prune_threshold, lam, paper=paper)
+        return analyse(data.vertices, data.triangles, p.resolution, p.prune_threshold, p.lam, paper=p.paper)
     except ValueError as exc:
         raise ReebError(f"'{obj.name}': {exc}") from None
 
 
-def _parameters(resolution, prune_threshold, lam, paper, use_modifiers):
-    return (int(resolution), float(prune_threshold), None if lam is None else float(lam), bool(paper),
-            bool(use_modifiers))
+def _cache_key(data: MeshData, p: DescriptorParameters, use_modifiers: bool) -> str:
+    return data.key(p.key, bool(use_modifiers))
 
 
 def _store(obj, key: str, desc: ShapeDescriptor, stats: dict, fallback=None) -> None:
@@ -103,6 +114,7 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
     ``prune_threshold``) so the object's descriptor is cached for matching.
     """
     t0 = time.perf_counter()
+    p = parameters(resolution, prune_threshold, lam, paper)
     if obj.type != "MESH":
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object: the field is stored on mesh objects "
                         "only (its skeleton can still be built)")
@@ -118,7 +130,7 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
     if base_count == 0:
         raise ReebError(f"'{obj.name}' has no vertices")
     try:
-        a = _analyse(obj, data, resolution, prune_threshold, lam, paper)
+        a = _analyse(obj, data, p)
     except ReebError:
         # No usable surface (no faces, too few of them): the field alone is still defined.
         from .core import mixture_distance
@@ -129,8 +141,7 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
             raise ReebError(f"'{obj.name}': {exc}") from None
     else:
         fld = a.field
-        key = data.key(*_parameters(resolution, prune_threshold, lam, paper, use_modifiers))
-        _store(obj, key, a.descriptor, _stats(data, a, time.perf_counter() - t0))
+        _store(obj, _cache_key(data, p, use_modifiers), a.descriptor, _stats(data, a, time.perf_counter() - t0))
     field_attributes.write_field(obj.data, fld.values)
     return FieldResult(obj, fld.values, fld.lam, time.perf_counter() - t0)
 
@@ -139,13 +150,14 @@ def object_descriptor(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold
                       lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
                       depsgraph=None) -> ShapeDescriptor:
     """The descriptor of ``obj``, from its cache when geometry and parameters are unchanged."""
+    p = parameters(resolution, prune_threshold, lam, paper)
     data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
-    key = data.key(*_parameters(resolution, prune_threshold, lam, paper, use_modifiers))
+    key = _cache_key(data, p, use_modifiers)
     cached = cached_descriptor(obj, key)
     if cached is not None:
         return cached
     t0 = time.perf_counter()
-    a = _analyse(obj, data, resolution, prune_threshold, lam, paper)
+    a = _analyse(obj, data, p)
     _store(obj, key, a.descriptor, _stats(data, a, time.perf_counter() - t0))
     return a.descriptor
 
@@ -167,18 +179,23 @@ def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: f
     """Build (or rebuild) ``obj``'s skeleton objects; curves, text and metaballs use their evaluated mesh."""
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
+    p = parameters(resolution, prune_threshold, lam, paper)
     scene = scene or bpy.context.scene
     t0 = time.perf_counter()
     data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
-    a = _analyse(obj, data, resolution, prune_threshold, lam, paper)
+    a = _analyse(obj, data, p)
     radius = a.field.radius
     curve, markers = skeleton_objects.build(scene, obj, a.skeleton, a.endpoint_nodes,
                                             bevel=BEVEL_FRACTION * radius,
                                             marker_radius=MARKER_FRACTION * radius * float(marker_size))
     seconds = time.perf_counter() - t0
-    key = data.key(*_parameters(resolution, prune_threshold, lam, paper, use_modifiers))
-    _store(obj, key, a.descriptor, _stats(data, a, seconds), fallback=curve)
+    _store(obj, _cache_key(data, p, use_modifiers), a.descriptor, _stats(data, a, seconds), fallback=curve)
     return SkeletonResult(obj, curve, markers, a, a.descriptor, seconds)
+
+
+def show_field_colours(screen) -> int:
+    """Switch Solid shading of the 3D views of ``screen`` to attribute colours; returns how many."""
+    return field_attributes.show_vertex_colours(screen)
 
 
 def clear_skeleton(obj) -> int:
@@ -207,13 +224,19 @@ def stats_of(obj) -> dict | None:
 
 @dataclass
 class Match:
-    """One ranked library shape: its name, D, and where it comes from."""
+    """One ranked library shape: its name, D, and where it comes from.
+
+    ``tier`` 0: its endpoint count passed the paper's index (within the
+    tolerance of the query's); 1: listed after those, so its D may be smaller
+    than the D of a row above it.
+    """
 
     name: str
     dissimilarity: float
     source: str                       # collection name, or library file path
     object: object = None             # the object, for collection libraries
     library_path: str = ""            # the .blend (or mesh file) for asset/folder libraries
+    tier: int = 0
 
 
 def _collection_shapes(collection, exclude):
@@ -231,64 +254,145 @@ def asset_library_path(name: str) -> str:
     return bpy.path.abspath(lib.path)
 
 
+def index_library_steps(library, resolution: int = DEFAULT_RESOLUTION,
+                        prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
+                        paper: bool = False):
+    """:func:`index_library` a file at a time: yields (i, n, path) before each file, returns the report.
+
+    Closing the generator early leaves the index with every file completed.
+    """
+    from .library import indexer
+
+    p = parameters(resolution, prune_threshold, lam, paper)
+    try:
+        run = indexer.IndexRun(_root_of(library), p)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
+    yield from run.steps()
+    return run.report
+
+
 def index_library(library, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                   lam: float | None = None, paper: bool = False, progress=None):
     """Index an asset library (by name) or a folder; returns an :class:`~.library.indexer.IndexReport`."""
+    return _drain(index_library_steps(library, resolution, prune_threshold, lam, paper), progress)
+
+
+def _drain(steps, progress):
+    while True:
+        try:
+            step = next(steps)
+        except StopIteration as done:
+            return done.value
+        if progress:
+            progress(*step)
+
+
+def find_similar_steps(obj, library, method: str = "paper", top_k: int = int(TOP_K.default),
+                       index_tolerance: int | None = int(INDEX_TOLERANCE.default),
+                       resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                       lam: float | None = None, use_modifiers: bool = False, paper: bool = False):
+    """:func:`find_similar` a shape at a time: yields (i, n, name) as it goes, returns the matches."""
+    from .core import METHODS, rank
     from .library import indexer
 
+    p = parameters(resolution, prune_threshold, lam, paper)
+    if method not in METHODS:
+        raise ReebError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     try:
-        return indexer.index_library(_root_of(library), indexer.Settings(resolution, prune_threshold, lam, paper),
-                                     progress=progress)
+        top_k = int(TOP_K.check(top_k, integer=True))
+        if index_tolerance is not None and index_tolerance < 0:
+            index_tolerance = None
     except ValueError as exc:
         raise ReebError(str(exc)) from None
-
-
-def find_similar(obj, library, method: str = "paper", top_k: int = 10, index_tolerance: int | None = 2,
-                 resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
-                 lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
-                 progress=None) -> list[Match]:
-    """Rank the shapes of ``library`` by their dissimilarity to ``obj``.
-
-    ``library``: a ``bpy.types.Collection`` of this file (nested collections
-    included; descriptors cached on the objects), the name of an asset library
-    from the Preferences, or a folder (indexed incrementally first).
-    """
-    from .core import rank
-    from .library import indexer
-
-    query = object_descriptor(obj, resolution, prune_threshold, lam, use_modifiers, paper)
+    query = object_descriptor(obj, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper)
     if isinstance(library, bpy.types.Collection):
         obs = _collection_shapes(library, exclude=[obj])
         if not obs:
             raise ReebError(f"collection '{library.name}' holds no other mesh objects")
         descs, kept = [], []
         for i, ob in enumerate(obs):
-            if progress:
-                progress(i, len(obs), ob.name)
+            yield i, len(obs), ob.name
             try:
-                descs.append(object_descriptor(ob, resolution, prune_threshold, lam, use_modifiers, paper))
+                descs.append(object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper))
                 kept.append(ob)
             except ReebError:
                 continue  # an unusable member is left out of the ranking
         ranked = rank(query, descs, method=method, top_k=top_k, index_tolerance=index_tolerance)
-        return [Match(kept[i].name, d, library.name, object=kept[i]) for i, d in ranked]
-    report = index_library(library, resolution, prune_threshold, lam, paper, progress=progress)
-    settings = indexer.Settings(resolution, prune_threshold, lam, paper)
-    entries = indexer.query_library(query, _root_of(library),
-                                    method, top_k, index_tolerance, settings, db_path=report.db_path)
-    return [Match(e.name, e.dissimilarity, e.path, library_path=e.path) for e in entries]
+        return [Match(kept[r.position].name, r.dissimilarity, library.name, object=kept[r.position], tier=r.tier)
+                for r in ranked]
+    report = yield from index_library_steps(library, p.resolution, p.prune_threshold, p.lam, p.paper)
+    if report.shapes == 0:
+        raise ReebError(_nothing_indexed(report))
+    try:
+        entries = indexer.query_library(query, _root_of(library), method, top_k, index_tolerance, p,
+                                        db_path=report.db_path)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
+    return [Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries]
+
+
+def _nothing_indexed(report) -> str:
+    text = "the library holds no shape that could be read"
+    if report.failed:
+        text += f" ({len(report.failed)} unreadable file(s), e.g. {next(iter(report.failed.values()))})"
+    if report.skipped:
+        text += f"; skipped files that are not meshes: {report.skipped_text()}"
+    return text
+
+
+def find_similar(obj, library, method: str = "paper", top_k: int = int(TOP_K.default),
+                 index_tolerance: int | None = int(INDEX_TOLERANCE.default),
+                 resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                 lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
+                 progress=None) -> list[Match]:
+    """Rank the shapes of ``library`` by their dissimilarity to ``obj``, best first (by tier, then D).
+
+    ``library``: a ``bpy.types.Collection`` of this file (nested collections
+    included; descriptors cached on the objects), the name of an asset library
+    from the Preferences, or a folder (indexed incrementally first).
+    ``index_tolerance``: the paper's endpoint-count index (None or -1: none).
+    """
+    return _drain(find_similar_steps(obj, library, method, top_k, index_tolerance, resolution, prune_threshold,
+                                     lam, use_modifiers, paper), progress)
+
+
+def match_preview(match: Match, size: int = 96):
+    """A picture (h, w, 4) of a matched shape: its stored preview, else one drawn from its mesh; or None."""
+    if match.object is not None:
+        pixels = thumbnails.object_preview(match.object)
+        if pixels is None:
+            data = read_object(match.object, match.object.type != "MESH")
+            pixels = thumbnails.render_thumbnail(data.vertices, data.triangles, size)
+        return pixels
+    path = match.library_path
+    if path.lower().endswith(".blend"):
+        pixels = thumbnails.asset_preview(path, match.name)
+        if pixels is None:
+            arrays = thumbnails.asset_mesh_arrays(path, match.name)
+            pixels = None if arrays is None else thumbnails.render_thumbnail(*arrays, size)
+        return pixels
+    from .library.mesh_files import MESH_SUFFIXES, read_mesh_file
+
+    if path.lower().endswith(MESH_SUFFIXES):
+        try:
+            return thumbnails.render_thumbnail(*read_mesh_file(path), size)
+        except ValueError:
+            return None
+    return None
 
 
 def _root_of(library) -> str:
     """A folder given as such, or the folder of the asset library of that name."""
-    return library if os.path.isdir(str(library)) else asset_library_path(str(library))
+    path = bpy.path.abspath(str(library))
+    return path if os.path.isdir(path) else asset_library_path(str(library))
 
 
 def bring_asset(match: Match, link: bool = True, scene=None):
     """Link (or append) a matched asset's object into the scene; returns the object."""
     scene = scene or bpy.context.scene
-    if not match.library_path:
-        raise ReebError(f"'{match.name}' is not from an asset library")
+    if not match.library_path or not match.library_path.lower().endswith(".blend"):
+        raise ReebError(f"'{match.name}' is not an asset of a .blend library")
     with bpy.data.libraries.load(match.library_path, link=link, assets_only=True) as (src, dst):
         if match.name not in src.objects:
             raise ReebError(f"'{match.name}' is no longer an asset of {match.library_path}")

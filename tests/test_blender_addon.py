@@ -301,7 +301,7 @@ class _RecordingLayout:
 def test_panels_register_poll_and_draw_known_names(scene, addon):
     from bl_ui import space_view3d  # noqa: F401  (the Object menu exists)
 
-    panels = [c for c in addon.blender.panels.CLASSES]
+    panels = [c for c in addon.ui.panels.CLASSES if issubclass(c, bpy.types.Panel)]
     assert panels
     ob = _figure(scene, faces=3000)
     select_only(ob)
@@ -316,14 +316,15 @@ def test_panels_register_poll_and_draw_known_names(scene, addon):
         fake = type("PanelSelf", (), {"layout": _RecordingLayout(log)})()
         panel_cls.draw(fake, bpy.context)
         assert log, panel_cls.__name__
-    menu = addon.blender.operators.VIEW3D_MT_reeb
+    menu = addon.ui.panels.VIEW3D_MT_reeb
     log = []
     menu.draw(type("MenuSelf", (), {"layout": _RecordingLayout(log)})(), bpy.context)
-    assert ("operator", "reeb.build_skeleton") in log
+    assert {("operator", f"reeb.{name}") for name in ("compute_field", "build_skeleton", "clear_skeleton",
+                                                      "find_similar", "index_library")} <= set(log)
 
 
 def test_preferences_give_operator_defaults(scene, addon):
-    prefs = bpy.context.preferences.addons[addon.blender.preferences.ADDON_ID].preferences
+    prefs = bpy.context.preferences.addons[addon.ui.preferences.ADDON_ID].preferences
     ob = _figure(scene, faces=3000)
     select_only(ob)
     prefs.resolution = 12

@@ -217,7 +217,7 @@ def test_collection_library_with_nested_collections(scene, addon):
     from test_blender_addon import _RecordingLayout
 
     log = []
-    addon.blender.panels.VIEW3D_PT_reeb_match.draw(type("P", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    addon.ui.panels.VIEW3D_PT_reeb_match.draw(type("P", (), {"layout": _RecordingLayout(log)})(), bpy.context)
     assert ("operator", "reeb.select_match") in log
 
 
@@ -277,8 +277,9 @@ def test_command_line_on_a_folder_of_mesh_files(scene, tmp_path):
     out = json.loads(run.stdout)
     assert out["matches"][0]["name"] == objs[2][0] and len(out["matches"]) == 3
     table = _cli("query", str(query), "--library", str(folder), "--method", "optimal")
-    assert table.returncode == 0 and objs[2][0] in table.stdout.splitlines()[1]
+    lines = table.stdout.splitlines()
+    assert table.returncode == 0 and lines[1].startswith("-- endpoint count within 2") and objs[2][0] in lines[2]
     missing = _cli("query", str(tmp_path / "nope.obj"), "--library", str(folder))
-    assert missing.returncode == 1 and "does not exist" in missing.stderr
+    assert missing.returncode == 1 and "no such file" in missing.stderr
     assert _cli("index").returncode == 2
     assert _cli("index", str(tmp_path / "no-such-dir")).returncode == 1

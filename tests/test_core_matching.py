@@ -110,7 +110,7 @@ def test_transformed_copy_ranks_first(method):
         v, t = lib[target]
         query = describe(shapes.random_similarity(v, rng, (1e-2, 1e2)), t)
         ranked = rank(query, descs, method=method, top_k=5)
-        assert ranked[0][0] == target
+        assert ranked[0].position == target
 
 
 def test_optimal_is_symmetric_metric_and_matches_assignment():
@@ -169,8 +169,11 @@ def test_rank_indexing_and_fallback():
     query = feats[1] + 1e-3
     # Only counts 1..5 pass the index (tolerance 2); asking for 6 falls back to the rest.
     r = rank(query, feats, top_k=6, index_tolerance=2)
-    assert [p for p, _ in r[:4]] == sorted([0, 1, 2, 3], key=lambda p: dissimilarity(query, feats[p]))
-    assert {p for p, _ in r[4:]} <= {4, 5, 6} and len(r) == 6
+    assert [p for p, _, _ in r[:4]] == sorted([0, 1, 2, 3], key=lambda p: dissimilarity(query, feats[p]))
+    assert {p for p, _, _ in r[4:]} <= {4, 5, 6} and len(r) == 6
+    # Rows that passed the index are tier 0, the fallback tier 1: the list is sorted by (tier, D).
+    assert [x.tier for x in r] == [0, 0, 0, 0, 1, 1]
+    assert [(x.tier, x.dissimilarity) for x in r] == sorted((x.tier, x.dissimilarity) for x in r)
     assert r[0][0] == 1
     full = rank(query, feats, top_k=10, index_tolerance=None)
     assert len(full) == 7 and full[0][0] == 1

@@ -15,19 +15,16 @@ import hashlib
 import bpy
 import numpy as np
 
+from ..errors import ReebError
+
 # Object types Blender can turn into a mesh (their evaluated mesh is used).
 MESHABLE_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
-
-
-class ReebError(ValueError):
-    """A reason a Reeb operation cannot be done on an object, worded for the user."""
 
 
 @dataclass
 class MeshData:
     vertices: np.ndarray
     triangles: np.ndarray
-    evaluated: bool
 
     def key(self, *parameters) -> str:
         """Hash of the geometry and the parameters: a cached descriptor is valid while it matches."""
@@ -85,12 +82,12 @@ def read_object(obj, use_modifiers: bool = False, depsgraph=None) -> MeshData:
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
     if obj.type == "MESH" and not use_modifiers:
         v, t = mesh_arrays(obj.data)
-        return MeshData(v, t, evaluated=False)
+        return MeshData(v, t)
     with evaluated_mesh(obj, depsgraph) as mesh:
         if mesh is None:
             raise ReebError(f"'{obj.name}' has no surface to read")
         v, t = mesh_arrays(mesh)
-    return MeshData(v, t, evaluated=True)
+    return MeshData(v, t)
 
 
 def writable(obj) -> bool:

@@ -24,12 +24,12 @@ import numpy as np
 
 from .features import endpoint_features
 from .field import MixtureField, field_of_checked, validate_vertices
-from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
+from .parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, PRUNE_THRESHOLD, RESOLUTION, signature
+from .pruning import prune
 from .skeleton import MeshArrays, ReebSkeleton, skeleton_of_checked, validate_triangles
 
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
-DEFAULT_RESOLUTION = 22
 _MAGIC = b"RGPD"
 _VERSION = 1
 _HEADER = struct.Struct("<4sBBHddIIII")
@@ -65,8 +65,8 @@ class ShapeDescriptor:
     @property
     def parameters(self) -> tuple:
         """The settings two descriptors must share to be compared."""
-        return (self.resolution, round(self.prune_threshold, 12),
-                "auto" if self.lam_auto else round(self.lam, 12), self.paper, self.refine_loops)
+        return signature(self.resolution, self.prune_threshold, None if self.lam_auto else self.lam,
+                         self.paper, self.refine_loops)
 
     def to_dict(self) -> dict:
         return {
@@ -184,9 +184,8 @@ def analyse(
     t0 = time.perf_counter()
     v = validate_vertices(vertices)
     tri = validate_triangles(triangles, len(v))
-    resolution = int(resolution)
-    if resolution < 1:
-        raise ValueError(f"resolution must be at least 1, got {resolution}")
+    resolution = RESOLUTION.check(resolution, integer=True)
+    prune_threshold = PRUNE_THRESHOLD.check(prune_threshold)
     # The mesh arrays need no field: they are built on two threads, the field on this one.
     mesh = MeshArrays(v, tri, deferred=True)
     fld = mesh.build_beside(field_of_checked, v, lam, paper)

@@ -5,22 +5,36 @@ A :class:`DescriptorTable` packs N descriptors into flat arrays
 query is scored against a whole group at once with the batch forms of
 :mod:`.matching`.
 
-``rank(query, library, method, top_k, index_tolerance)`` -> ``[(position,
-dissimilarity), ...]``: the paper first narrows the search to shapes whose
-endpoint count is within ``index_tolerance`` of the query's (Section 4.1: "an
-error rate of 2 or 3 nodes"), then ranks them by D. When fewer than
+``rank(query, library, method, top_k, index_tolerance)`` -> ``[Ranked(position,
+dissimilarity, tier), ...]``: the paper first narrows the search to shapes
+whose endpoint count is within ``index_tolerance`` of the query's (Section
+4.1: "an error rate of 2 or 3 nodes"), then ranks them by D. When fewer than
 ``top_k`` shapes pass, the rest follow, ranked by D too, so a query always
-gets ``min(top_k, N)`` answers; candidates that passed the index always come
-before those that did not.
+gets ``min(top_k, N)`` answers. Candidates that passed the index (tier 0)
+always come before those that did not (tier 1), so a larger D can be listed
+above a smaller one; the tier is part of every result, so a list can say why.
+The list is sorted by ``(tier, dissimilarity)``.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
 from .matching import METHODS, optimal_dissimilarities, paper_dissimilarities
 
-__all__ = ["DescriptorTable", "rank"]
+__all__ = ["DescriptorTable", "Ranked", "rank", "TIER_INDEXED", "TIER_OUTSIDE"]
+
+TIER_INDEXED, TIER_OUTSIDE = 0, 1
+
+
+class Ranked(NamedTuple):
+    """One ranked library entry: its position in the library, D, and its tier (0: passed the index)."""
+
+    position: int
+    dissimilarity: float
+    tier: int = TIER_INDEXED
 
 
 class DescriptorTable:
@@ -130,8 +144,8 @@ def _optimal_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
 def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance: int | None = 2):
     """Rank ``library`` (descriptors, feature arrays or a DescriptorTable) against ``query``.
 
-    Returns up to ``top_k`` ``(position, dissimilarity)`` pairs, best first.
-    ``index_tolerance=None`` skips the indexing step (a linear scan).
+    Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
+    ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0).
     """
     if isinstance(library, DescriptorTable):
         table = library
@@ -147,11 +161,12 @@ def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance
         return []
     nq = len(np.asarray(getattr(query, "features", query)).reshape(-1, 3))
     if index_tolerance is None:
-        return table.nearest(query, method, top_k)
+        return [Ranked(p, d) for p, d in table.nearest(query, method, top_k)]
     near = {n for n in table.groups if abs(n - nq) <= index_tolerance}
-    result = table.nearest(query, method, top_k, counts=near)
+    result = [Ranked(p, d, TIER_INDEXED) for p, d in table.nearest(query, method, top_k, counts=near)]
     if len(result) < top_k:
-        result += table.nearest(query, method, top_k - len(result), counts=set(table.groups) - near)
+        result += [Ranked(p, d, TIER_OUTSIDE) for p, d in
+                   table.nearest(query, method, top_k - len(result), counts=set(table.groups) - near)]
     return result
 
 

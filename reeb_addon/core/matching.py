@@ -17,7 +17,12 @@ the Euclidean distance between feature vectors.
   and D(G, G) = 0. Like the algorithm, it is not symmetric, and endpoints
   left without a partner cost nothing, so it favours graphs with few
   endpoints; the indexing of Section 4.1 (similar endpoint counts first)
-  is what keeps that in check.
+  is what keeps that in check. One case the paper leaves undefined: a graph
+  with no endpoints (a torus, say) against one with endpoints has an empty
+  correspondence, and Eq. 15 would give D = 0 against every shape. Here each
+  endpoint of the other graph then costs ‖f‖, its distance to the zero
+  feature vector (the unmatched cost of ``"optimal"``), so two graphs
+  without endpoints are at D = 0 and one with endpoints is not.
 * ``"optimal"``: the minimum-cost one-to-one correspondence
   (``scipy.optimize.linear_sum_assignment``) where an endpoint left without a
   partner costs its distance to the zero feature vector, ‖f_i‖. Since
@@ -111,8 +116,11 @@ def paper_dissimilarities(query, stack) -> np.ndarray:
     s = np.asarray(stack, dtype=np.float64)
     g, n2 = s.shape[0], s.shape[1]
     total = np.zeros(g)
-    if len(q) == 0 or n2 == 0 or g == 0:
+    if g == 0 or (len(q) == 0 and n2 == 0):
         return total
+    if len(q) == 0 or n2 == 0:
+        # Nothing to correspond: every endpoint of the other side stays unmatched (module docstring).
+        return np.linalg.norm(s, axis=2).sum(axis=1) if n2 else np.full(g, np.linalg.norm(q, axis=1).sum())
     phi = np.linalg.norm(q[None, :, None, :] - s[:, None, :, :], axis=3)  # (G, n1, n2)
     taken = np.zeros((g, n2), bool)
     rows = np.arange(g)

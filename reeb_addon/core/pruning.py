@@ -27,11 +27,10 @@ import heapq
 
 import numpy as np
 
+from .parameters import DEFAULT_PRUNE_THRESHOLD
 from .skeleton import ReebSkeleton
 
 __all__ = ["prune", "DEFAULT_PRUNE_THRESHOLD"]
-
-DEFAULT_PRUNE_THRESHOLD = 0.01
 
 
 def prune(skeleton: ReebSkeleton, threshold: float = DEFAULT_PRUNE_THRESHOLD) -> ReebSkeleton:

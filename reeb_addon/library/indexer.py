@@ -1,36 +1,36 @@
 """Indexing and querying libraries on disk: asset libraries (.blend files) and folders of mesh files.
 
-``index_library(root)`` brings the SQLite index of ``root`` up to date:
-files whose size and mtime are unchanged are not opened; files whose content
-hash is unchanged are not read again either (only their mtime is updated);
-changed and new files are re-indexed, each in its own transaction; removed
-files are dropped. A file that cannot be read is recorded with the reason and
-skipped until it changes; the run goes on.
+``index_library(root, parameters)`` brings the SQLite index of ``root`` up to
+date for one parameter set: files whose size and mtime are unchanged and
+that the set has described are not opened; files whose content hash is
+unchanged are not read again either (only their mtime is updated); changed
+and new files are described, each in its own transaction; removed files are
+dropped. A file that cannot be read is recorded with the reason and skipped
+until it changes; the run goes on. :class:`IndexRun` is the same work one
+file at a time, for a caller that wants to stop between files (the panel's
+modal operator): whatever it stopped at, the index holds every file it
+completed.
 
-.blend files are read without touching the open file
-(``bpy.data.temp_data()`` + ``libraries.load(link=True, assets_only=True)``):
-only marked object assets are seen, nothing is written to the library, and
-script auto-execution is forced off while reading. Mesh files (OBJ, PLY, STL,
-glTF) are imported with Blender's own importers into a temporary scene-free
-state and removed again: one shape per file, all its meshes together.
+Mesh files (OBJ, PLY, STL, OFF) are read by :mod:`.mesh_files`, without
+Blender; bpy is imported only when a .blend or glTF file is met
+(:mod:`.blend_files`), so indexing a folder of mesh files needs no Blender.
 """
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 import hashlib
 import os
+import sys
 
-import bpy
-import numpy as np
-
-from ..blender.mesh_io import mesh_arrays
-from ..core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, ShapeDescriptor, describe, rank
+from ..core import ShapeDescriptor, describe, rank
+from ..core.parameters import DescriptorParameters
+from .mesh_files import MESH_SUFFIXES, read_mesh_file
 from .store import INDEX_NAME, Entry, ShapeIndex, content_hash, file_state
 
 BLEND_SUFFIXES = (".blend",)
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".gltf", ".glb")
+GLTF_SUFFIXES = (".gltf", ".glb")
+LIBRARY_SUFFIXES = BLEND_SUFFIXES + MESH_SUFFIXES + GLTF_SUFFIXES
 
 
 @dataclass
@@ -42,33 +42,26 @@ class IndexReport:
     removed: list = field(default_factory=list)
     failed: dict = field(default_factory=dict)      # path -> reason
     shapes: int = 0
+    skipped: dict = field(default_factory=dict)     # extension -> number of files not read
     messages: list = field(default_factory=list)
+    cancelled: bool = False
 
     def summary(self) -> str:
-        return (f"{self.shapes} shapes; {len(self.indexed)} file(s) indexed, {self.unchanged} unchanged, "
+        text = (f"{self.shapes} shapes; {len(self.indexed)} file(s) indexed, {self.unchanged} unchanged, "
                 f"{len(self.verified)} touched but unchanged, {len(self.removed)} removed, "
                 f"{len(self.failed)} unreadable")
+        if self.cancelled:
+            text += " (stopped before the end)"
+        return text
+
+    def skipped_text(self) -> str:
+        """Which files were not mesh files, e.g. ``"12 .fbx, 3 .txt"`` ("" when none)."""
+        return ", ".join(f"{n} {ext or '(no extension)'}" for ext, n in sorted(self.skipped.items()))
 
 
-@dataclass(frozen=True)
-class Settings:
-    """Descriptor parameters of an index (they are part of its key)."""
-
-    resolution: int = DEFAULT_RESOLUTION
-    prune_threshold: float = DEFAULT_PRUNE_THRESHOLD
-    lam: float | None = None
-    paper: bool = False
-
-    def describe(self, v, t) -> ShapeDescriptor:
-        return describe(v, t, self.resolution, self.prune_threshold, self.lam, paper=self.paper)
-
-    @property
-    def signature(self) -> tuple:
-        """``ShapeDescriptor.parameters`` of the descriptors these settings make."""
-        return ShapeDescriptor(np.zeros((0, 3)), 0, 0, 0, int(self.resolution), float(self.prune_threshold),
-                               lam=float("nan") if self.lam is None else float(self.lam),
-                               lam_auto=self.lam is None, paper=self.paper,
-                               refine_loops=not self.paper).parameters
+def describe_with(parameters: DescriptorParameters, vertices, triangles) -> ShapeDescriptor:
+    p = parameters
+    return describe(vertices, triangles, p.resolution, p.prune_threshold, p.lam, paper=p.paper)
 
 
 def default_index_path(root: str) -> str:
@@ -80,153 +73,164 @@ def default_index_path(root: str) -> str:
 
 
 def cache_dir() -> str:
-    package = __package__.rsplit(".", 2)[0]
-    try:
-        path = bpy.utils.extension_path_user(package, path="index_cache", create=True)
-    except (ValueError, AttributeError):
+    path = None
+    if "bpy" in sys.modules:  # inside Blender: the extension's own user folder
+        from .blend_files import user_cache_dir
+
+        path = user_cache_dir(__package__.rsplit(".", 2)[0])
+    if path is None:
         base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         path = os.path.join(base, "reeb_addon")
     os.makedirs(path, exist_ok=True)
     return path
 
 
-def library_files(root: str, suffixes) -> list[str]:
-    out = []
+def library_files(root: str, suffixes=LIBRARY_SUFFIXES) -> tuple[list[str], dict]:
+    """Files of ``root`` (recursively, hidden ones left out) with these suffixes; and {suffix: count} of the rest."""
+    out, skipped = [], {}
     for d, dirs, files in os.walk(root):
         dirs[:] = sorted(x for x in dirs if not x.startswith("."))
-        out += [os.path.join(d, f) for f in sorted(files)
-                if f.lower().endswith(suffixes) and not f.startswith(".")]
-    return out
-
-
-@contextmanager
-def no_script_auto_exec():
-    fp = bpy.context.preferences.filepaths
-    before = fp.use_scripts_auto_execute
-    fp.use_scripts_auto_execute = False
-    try:
-        yield
-    finally:
-        fp.use_scripts_auto_execute = before
-
-
-def blend_shapes(path: str, settings: Settings):
-    """(asset name, descriptor) of every marked mesh object asset in the .blend at ``path``."""
-    out = []
-    with no_script_auto_exec(), bpy.data.temp_data() as temp:
-        with temp.libraries.load(path, link=True, assets_only=True) as (src, dst):
-            dst.objects = list(src.objects)
-        for ob in dst.objects:
-            if ob is None or ob.type != "MESH":
+        for f in sorted(files):
+            if f.startswith("."):
                 continue
-            v, t = mesh_arrays(ob.data)
-            out.append((ob.name, settings.describe(v, t)))
-    return out
+            if f.lower().endswith(suffixes):
+                out.append(os.path.join(d, f))
+            else:
+                ext = os.path.splitext(f)[1].lower()
+                skipped[ext] = skipped.get(ext, 0) + 1
+    return out, skipped
 
 
-_IMPORTERS = {
-    ".obj": lambda p: bpy.ops.wm.obj_import(filepath=p),
-    ".ply": lambda p: bpy.ops.wm.ply_import(filepath=p),
-    ".stl": lambda p: bpy.ops.wm.stl_import(filepath=p),
-    ".gltf": lambda p: bpy.ops.import_scene.gltf(filepath=p),
-    ".glb": lambda p: bpy.ops.import_scene.gltf(filepath=p),
-}
+def file_shapes(path: str, parameters: DescriptorParameters, object_name: str | None = None,
+                assets_only: bool = True):
+    """[(shape name, descriptor)] of one library file; ValueError naming the file when it cannot be read.
 
-
-def mesh_file_arrays(path: str):
-    """Vertices (world space) and triangles of every mesh a mesh file holds, imported then removed."""
+    Mesh files are one shape named after the file. A .blend gives one shape per
+    marked mesh asset (``assets_only``), or per mesh object, or the one named ``object_name``.
+    """
     suffix = os.path.splitext(path)[1].lower()
-    if suffix not in _IMPORTERS:
-        raise ValueError(f"{path}: not a mesh file this tool reads ({', '.join(MESH_SUFFIXES)})")
-    kinds = (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.images)
-    before = [set(coll) for coll in kinds]
+    name = os.path.basename(path)
+    describe_mesh = lambda v, t: describe_with(parameters, v, t)  # noqa: E731
+    if suffix in MESH_SUFFIXES:
+        v, t = read_mesh_file(path)
+        return [(os.path.splitext(name)[0], _described(name, describe_mesh, v, t))]
+    if suffix not in BLEND_SUFFIXES + GLTF_SUFFIXES:
+        raise ValueError(f"{name}: not a file this tool reads ({', '.join(LIBRARY_SUFFIXES)})")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"{name}: cannot be read (permission denied)")
+    if os.path.getsize(path) == 0:
+        raise ValueError(f"{name}: the file is empty")
     try:
-        _IMPORTERS[suffix](path)
-        new = [ob for ob in bpy.data.objects if ob not in before[0]]
-        parts, offset = [], 0
-        for ob in new:
-            if ob.type != "MESH":
-                continue
-            v, t = mesh_arrays(ob.data)
-            m = np.asarray(ob.matrix_world)
-            parts.append((v @ m[:3, :3].T + m[:3, 3], t + offset))
-            offset += len(v)
-        if not parts:
-            raise ValueError(f"{path} holds no mesh")
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-    finally:
-        for coll, old in zip(kinds, before):
-            for item in [x for x in coll if x not in old]:
-                coll.remove(item)
+        from . import blend_files
+    except ImportError:
+        raise ValueError(f"{name}: reading {suffix} files needs Blender (the bpy module)") from None
+    if suffix in GLTF_SUFFIXES:
+        v, t = blend_files.gltf_arrays(path)
+        return [(os.path.splitext(name)[0], _described(name, describe_mesh, v, t))]
+    return blend_files.blend_shapes(path, lambda v, t: _described(name, describe_mesh, v, t),
+                                    assets_only=assets_only and object_name is None, object_name=object_name)
 
 
-def file_shapes(path: str, settings: Settings):
-    if path.lower().endswith(BLEND_SUFFIXES):
-        return blend_shapes(path, settings)
-    v, t = mesh_file_arrays(path)
-    return [(os.path.splitext(os.path.basename(path))[0], settings.describe(v, t))]
+def _described(name, describe_mesh, v, t):
+    try:
+        return describe_mesh(v, t)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from None
 
 
-def index_library(root: str, settings: Settings = Settings(), db_path: str | None = None,
-                  suffixes=BLEND_SUFFIXES + MESH_SUFFIXES, progress=None, log=None) -> IndexReport:
-    """Bring the index of ``root`` up to date; see the module docstring."""
-    root = os.path.abspath(root)
-    if not os.path.isdir(root):
-        raise ValueError(f"library folder {root} does not exist")
-    report = IndexReport(db_path or default_index_path(root))
-    say = log or report.messages.append
-    with ShapeIndex(report.db_path, settings.signature, log=say) as idx:
-        known = idx.known_files()
-        files = library_files(root, suffixes)
-        present = set(files)
-        for path in sorted(set(known) - present):
-            idx.drop_file(path)
-            report.removed.append(path)
-        for i, path in enumerate(files):
-            if progress:
-                progress(i, len(files), path)
+class IndexRun:
+    """Indexing of one library, a file at a time: ``for i, n, path in run.steps(): ...``; then ``run.report``.
+
+    Stopping early (``run.cancel()`` between steps, or closing the generator)
+    leaves the index with every completed file; the next run picks up the rest.
+    """
+
+    def __init__(self, root: str, parameters: DescriptorParameters = DescriptorParameters(),
+                 db_path: str | None = None, suffixes=LIBRARY_SUFFIXES, log=None):
+        self.root = os.path.abspath(root)
+        if not os.path.isdir(self.root):
+            raise ValueError(f"library folder {self.root} does not exist")
+        self.parameters = parameters
+        self.report = IndexReport(db_path or default_index_path(self.root))
+        self.say = log or self.report.messages.append
+        self.files, self.report.skipped = library_files(self.root, suffixes)
+        self._cancel = False
+
+    def cancel(self) -> None:
+        self._cancel = True
+
+    def steps(self):
+        """Yields (i, n, path) before each file; the report is complete when the generator ends."""
+        report = self.report
+        with ShapeIndex(report.db_path, self.parameters.signature, log=self.say) as idx:
             try:
-                state = file_state(path, with_hash=False)
-            except OSError as exc:
-                report.failed[path] = str(exc)
-                continue
-            old = known.get(path)
-            if old is not None and (old.size, old.mtime_ns) == (state.size, state.mtime_ns):
-                report.unchanged += 1
-                continue
-            try:
-                state = type(state)(state.size, state.mtime_ns, content_hash(path))
-            except OSError as exc:
-                report.failed[path] = str(exc)
-                continue
-            if old is not None and old.content_hash == state.content_hash:
-                idx.touch_file(path, state)
-                report.verified.append(path)
-                continue
-            try:
-                shapes = file_shapes(path, settings)
-            except Exception as exc:  # an unreadable library file never stops the run
-                reason = f"{type(exc).__name__}: {exc}"
-                idx.put_file(path, state, [], error=reason)
-                report.failed[path] = reason
-                say(f"skipped {path}: {reason}")
-                continue
-            idx.put_file(path, state, shapes)
+                known, described = idx.known_files(), idx.described_files()
+                for path in sorted(set(known) - set(self.files)):
+                    idx.drop_file(path)
+                    report.removed.append(path)
+                for i, path in enumerate(self.files):
+                    yield i, len(self.files), path
+                    if self._cancel:
+                        report.cancelled = True
+                        break
+                    self._one_file(idx, path, known.get(path), path in described)
+            finally:
+                report.failed.update({p: e for p, e in idx.failures().items() if p not in report.failed})
+                report.shapes = len(idx.entries())
+
+    def _one_file(self, idx: ShapeIndex, path: str, old, described: bool) -> None:
+        report = self.report
+        try:
+            state = file_state(path, with_hash=False)
+        except OSError as exc:
+            report.failed[path] = f"{os.path.basename(path)}: cannot be read ({exc.strerror or exc})"
+            return
+        if old is not None and (old.size, old.mtime_ns) == (state.size, state.mtime_ns) and described:
+            report.unchanged += 1
+            return
+        try:
+            state = type(state)(state.size, state.mtime_ns, content_hash(path))
+        except OSError as exc:
+            report.failed[path] = f"{os.path.basename(path)}: cannot be read ({exc.strerror or exc})"
+            return
+        same_content = old is not None and old.content_hash == state.content_hash
+        if same_content and described:
+            idx.touch_file(path, state)
+            report.verified.append(path)
+            return
+        try:
+            shapes, error = file_shapes(path, self.parameters), None
+        except Exception as exc:  # an unreadable library file never stops the run
+            shapes, error = [], str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
+            report.failed[path] = error
+        if same_content:
+            idx.touch_file(path, state)
+            idx.put_described(path, shapes, error)
+        else:
+            idx.put_file(path, state, shapes, error)
+        if error is None:
             report.indexed.append(path)
-        report.failed.update({p: e for p, e in idx.failures().items() if p not in report.failed})
-        report.shapes = len(idx.entries())
-    return report
+
+
+def index_library(root: str, parameters: DescriptorParameters = DescriptorParameters(), db_path: str | None = None,
+                  suffixes=LIBRARY_SUFFIXES, progress=None, log=None) -> IndexReport:
+    """Bring the index of ``root`` up to date; see the module docstring."""
+    run = IndexRun(root, parameters, db_path, suffixes, log)
+    for i, n, path in run.steps():
+        if progress:
+            progress(i, n, path)
+    return run.report
 
 
 def query_library(query: ShapeDescriptor, root: str, method: str = "paper", top_k: int = 10,
-                  index_tolerance: int | None = 2, settings: Settings = Settings(),
+                  index_tolerance: int | None = 2, parameters: DescriptorParameters = DescriptorParameters(),
                   db_path: str | None = None) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first)."""
     db_path = db_path or default_index_path(root)
     if not os.path.exists(db_path):
         raise ValueError(f"{root} has no index yet: index it first")
-    with ShapeIndex(db_path, settings.signature) as idx:
+    with ShapeIndex(db_path, parameters.signature) as idx:
         table, ids = idx.table()
         ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance)
-        entries = idx.entries_for(ids[[i for i, _ in ranked]])
-    return [Entry(e.path, e.name, d) for e, (_, d) in zip(entries, ranked)]
+        entries = idx.entries_for(ids[[r.position for r in ranked]])
+    return [Entry(e.path, e.name, r.dissimilarity, r.tier) for e, r in zip(entries, ranked)]

@@ -2,9 +2,20 @@
 
 Tables::
 
-    meta(key PRIMARY KEY, value)            schema version and the descriptor parameters
-    files(path PRIMARY KEY, size, mtime_ns, content_hash, error, indexed_at)
-    shapes(path -> files, name, n_endpoints, features BLOB, descriptor BLOB)
+    meta(key PRIMARY KEY, value)              the schema version
+    files(path PRIMARY KEY, size, mtime_ns, content_hash, indexed_at)
+    parameter_sets(id PRIMARY KEY, signature UNIQUE, last_used)
+    described(path -> files, set_id -> parameter_sets, error)   a file described with a set
+    shapes(path, set_id -> described, name, n_endpoints, features BLOB, descriptor BLOB)
+
+**Several parameter sets.** Descriptors are keyed by the parameters that made
+them (:attr:`~reeb_addon.core.parameters.DescriptorParameters.signature`), so
+switching between sets re-reads only what a set has not described yet, and
+switching back costs nothing. Pruning rule: the index keeps the
+:data:`MAX_PARAMETER_SETS` most recently used sets; opening it with another
+set drops the least recently used one with all its descriptors. A file whose
+content changed loses its descriptors under every set (they describe the old
+content) and is described again under each set when that set is next used.
 
 ``features`` is the raw little-endian float64 (n, 3) array, so a query loads
 every shape with one SELECT and one ``np.frombuffer``; ``descriptor`` is
@@ -15,7 +26,9 @@ length-checked.
 Crash safety: WAL journal and one transaction per library file, so a process
 killed mid-indexing leaves the index with every file that was completed. An
 index that fails SQLite's integrity check, or is not ours, is renamed to
-``<name>.corrupt-<time>`` and rebuilt (the caller is told).
+``<name>.corrupt-<time>`` and rebuilt (the caller is told); one written by an
+earlier version of this schema is emptied and indexed again (the caller is
+told too).
 """
 
 from __future__ import annotations
@@ -31,20 +44,29 @@ import numpy as np
 
 from ..core import DescriptorTable, ShapeDescriptor
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 INDEX_NAME = ".reeb_index.sqlite"
+MAX_PARAMETER_SETS = 4
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS files (
     path TEXT PRIMARY KEY, size INTEGER NOT NULL, mtime_ns INTEGER NOT NULL,
-    content_hash TEXT NOT NULL, error TEXT, indexed_at REAL NOT NULL);
+    content_hash TEXT NOT NULL, indexed_at REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS parameter_sets (
+    id INTEGER PRIMARY KEY, signature TEXT NOT NULL UNIQUE, last_used REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS described (
+    path TEXT NOT NULL REFERENCES files(path) ON DELETE CASCADE,
+    set_id INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
+    error TEXT, PRIMARY KEY (path, set_id));
 CREATE TABLE IF NOT EXISTS shapes (
-    id INTEGER PRIMARY KEY, path TEXT NOT NULL REFERENCES files(path) ON DELETE CASCADE,
+    id INTEGER PRIMARY KEY, path TEXT NOT NULL, set_id INTEGER NOT NULL,
     name TEXT NOT NULL, n_endpoints INTEGER NOT NULL, features BLOB NOT NULL, descriptor BLOB NOT NULL,
-    UNIQUE (path, name));
-CREATE INDEX IF NOT EXISTS shapes_by_endpoints ON shapes (n_endpoints);
+    UNIQUE (path, set_id, name),
+    FOREIGN KEY (path, set_id) REFERENCES described(path, set_id) ON DELETE CASCADE);
+CREATE INDEX IF NOT EXISTS shapes_by_set ON shapes (set_id, n_endpoints);
 """
+_TABLES = ("shapes", "described", "parameter_sets", "files", "meta")
 
 
 @dataclass(frozen=True)
@@ -61,6 +83,7 @@ class Entry:
     path: str
     name: str
     dissimilarity: float = float("nan")
+    tier: int = 0          # of a ranked entry: 0 passed the endpoint-count index, 1 listed after those
 
 
 def file_state(path: str, with_hash: bool = True) -> FileState:
@@ -77,15 +100,21 @@ def content_hash(path: str) -> str:
 
 
 class ShapeIndex:
-    """The SQLite index of one library; see the module docstring."""
+    """The SQLite index of one library, seen through one parameter set; see the module docstring.
+
+    ``parameters``: the signature tuple of the descriptors this view reads and
+    writes (``DescriptorParameters.signature`` or ``ShapeDescriptor.parameters``).
+    """
 
     def __init__(self, db_path: str, parameters: tuple, log=None):
         self.db_path = db_path
-        self.parameters = json.dumps(list(parameters))
+        self.parameters = tuple(parameters)
+        self.signature = json.dumps(list(parameters))
         self.log = log or (lambda msg: None)
         self.conn = self._open()
+        self.set_id = self._use_parameter_set()
 
-    # -- opening, and recovering from a broken file -------------------------------------------
+    # -- opening, and recovering from a broken or older file ------------------------------------
 
     def _connect(self):
         conn = sqlite3.connect(self.db_path, timeout=30, isolation_level=None)
@@ -96,11 +125,11 @@ class ShapeIndex:
         try:
             conn = self._connect()
             ok = conn.execute("PRAGMA quick_check").fetchone()[0] == "ok"
+            if not ok:
+                raise sqlite3.DatabaseError("integrity check failed")
             conn.execute("PRAGMA journal_mode = WAL")
+            self._upgrade(conn)
             conn.executescript(_SCHEMA)
-            version = conn.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
-            if not ok or (version is not None and version[0] != str(SCHEMA_VERSION)):
-                raise sqlite3.DatabaseError("integrity check failed" if not ok else "unknown schema version")
         except sqlite3.DatabaseError as exc:
             try:
                 conn.close()
@@ -117,14 +146,51 @@ class ShapeIndex:
         with conn:
             conn.execute("BEGIN")
             conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
-            stored = conn.execute("SELECT value FROM meta WHERE key = 'parameters'").fetchone()
-            if stored is not None and stored[0] != self.parameters:
-                # Other parameters make other descriptors: start again.
-                conn.execute("DELETE FROM shapes")
-                conn.execute("DELETE FROM files")
-                self.log("index parameters changed: every file is indexed again")
-            conn.execute("INSERT OR REPLACE INTO meta VALUES ('parameters', ?)", (self.parameters,))
         return conn
+
+    def _upgrade(self, conn) -> None:
+        """An index of an earlier schema is emptied (its descriptors are re-made); an unknown one refused."""
+        has_meta = conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'meta'").fetchone()
+        if not has_meta:
+            if conn.execute("SELECT count(*) FROM sqlite_master WHERE type = 'table'").fetchone()[0]:
+                raise sqlite3.DatabaseError("not a reeb_addon index")
+            return
+        row = conn.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+        version = row[0] if row else None
+        if version == str(SCHEMA_VERSION):
+            return
+        if version not in ("1",):
+            raise sqlite3.DatabaseError(f"unknown schema version {version!r}")
+        with conn:
+            conn.execute("BEGIN")
+            for table in _TABLES:
+                conn.execute(f"DROP TABLE IF EXISTS {table}")
+        self.log(f"index {self.db_path} was written by an earlier version of reeb_addon: "
+                 "every file is indexed again")
+
+    def _use_parameter_set(self) -> int:
+        """This view's set id; made on first use, dropping the least recently used beyond the limit."""
+        with self.conn:
+            self.conn.execute("BEGIN")
+            self.conn.execute("INSERT OR IGNORE INTO parameter_sets (signature, last_used) VALUES (?, ?)",
+                              (self.signature, time.time()))
+            self.conn.execute("UPDATE parameter_sets SET last_used = ? WHERE signature = ?",
+                              (time.time(), self.signature))
+            set_id = self.conn.execute("SELECT id FROM parameter_sets WHERE signature = ?",
+                                       (self.signature,)).fetchone()[0]
+            stale = self.conn.execute("SELECT id, signature FROM parameter_sets WHERE id != ? "
+                                      "ORDER BY last_used DESC LIMIT -1 OFFSET ?",
+                                      (set_id, MAX_PARAMETER_SETS - 1)).fetchall()
+            for old_id, old_signature in stale:
+                self.conn.execute("DELETE FROM parameter_sets WHERE id = ?", (old_id,))
+                self.log(f"index {self.db_path}: dropped the descriptors of the least recently used "
+                         f"parameters {old_signature} (an index keeps {MAX_PARAMETER_SETS} sets)")
+        return int(set_id)
+
+    def parameter_sets(self) -> list[tuple]:
+        """Signatures of the parameter sets the index holds, most recently used first."""
+        rows = self.conn.execute("SELECT signature FROM parameter_sets ORDER BY last_used DESC")
+        return [tuple(json.loads(r[0])) for r in rows]
 
     def close(self):
         self.conn.close()
@@ -141,17 +207,32 @@ class ShapeIndex:
         rows = self.conn.execute("SELECT path, size, mtime_ns, content_hash FROM files")
         return {p: FileState(s, m, h) for p, s, m, h in rows}
 
+    def described_files(self) -> set[str]:
+        """Paths described (or found unreadable) under this view's parameters."""
+        return {r[0] for r in self.conn.execute("SELECT path FROM described WHERE set_id = ?", (self.set_id,))}
+
     def put_file(self, path: str, state: FileState, shapes, error: str | None = None) -> None:
-        """Replace everything indexed for ``path`` in one transaction."""
+        """A new or changed file: forget its old descriptors (every set), store these, in one transaction."""
         with self.conn:
             self.conn.execute("BEGIN")
             self.conn.execute("DELETE FROM files WHERE path = ?", (path,))
-            self.conn.execute("INSERT INTO files VALUES (?, ?, ?, ?, ?, ?)",
-                              (path, state.size, state.mtime_ns, state.content_hash, error, time.time()))
-            self.conn.executemany(
-                "INSERT INTO shapes (path, name, n_endpoints, features, descriptor) VALUES (?, ?, ?, ?, ?)",
-                [(path, name, d.n_endpoints, np.ascontiguousarray(d.features, "<f8").tobytes(), d.to_bytes())
-                 for name, d in shapes])
+            self.conn.execute("INSERT INTO files VALUES (?, ?, ?, ?, ?)",
+                              (path, state.size, state.mtime_ns, state.content_hash, time.time()))
+            self._insert_described(path, shapes, error)
+
+    def put_described(self, path: str, shapes, error: str | None = None) -> None:
+        """An unchanged file described under this view's parameters for the first time."""
+        with self.conn:
+            self.conn.execute("BEGIN")
+            self.conn.execute("DELETE FROM described WHERE path = ? AND set_id = ?", (path, self.set_id))
+            self._insert_described(path, shapes, error)
+
+    def _insert_described(self, path, shapes, error) -> None:
+        self.conn.execute("INSERT INTO described VALUES (?, ?, ?)", (path, self.set_id, error))
+        self.conn.executemany(
+            "INSERT INTO shapes (path, set_id, name, n_endpoints, features, descriptor) VALUES (?, ?, ?, ?, ?, ?)",
+            [(path, self.set_id, name, d.n_endpoints, np.ascontiguousarray(d.features, "<f8").tobytes(),
+              d.to_bytes()) for name, d in shapes])
 
     def touch_file(self, path: str, state: FileState) -> None:
         """Record a new size/mtime for a file whose content did not change."""
@@ -163,23 +244,27 @@ class ShapeIndex:
         with self.conn:
             self.conn.execute("DELETE FROM files WHERE path = ?", (path,))
 
-    # -- reading --------------------------------------------------------------------------
+    # -- reading (this view's parameters only) ---------------------------------------------
 
     def entries(self) -> list[Entry]:
-        return [Entry(p, n) for p, n in self.conn.execute("SELECT path, name FROM shapes ORDER BY id")]
+        return [Entry(p, n) for p, n in
+                self.conn.execute("SELECT path, name FROM shapes WHERE set_id = ? ORDER BY id", (self.set_id,))]
 
     def failures(self) -> dict[str, str]:
-        return dict(self.conn.execute("SELECT path, error FROM files WHERE error IS NOT NULL"))
+        return dict(self.conn.execute("SELECT path, error FROM described WHERE set_id = ? AND error IS NOT NULL",
+                                      (self.set_id,)))
 
     def descriptor(self, path: str, name: str) -> ShapeDescriptor:
-        row = self.conn.execute("SELECT descriptor FROM shapes WHERE path = ? AND name = ?", (path, name)).fetchone()
+        row = self.conn.execute("SELECT descriptor FROM shapes WHERE path = ? AND name = ? AND set_id = ?",
+                                (path, name, self.set_id)).fetchone()
         if row is None:
             raise KeyError((path, name))
         return ShapeDescriptor.from_bytes(row[0])
 
     def table(self) -> tuple[DescriptorTable, np.ndarray]:
         """Every shape packed for ranking, and the row id of each (names are fetched for results only)."""
-        rows = self.conn.execute("SELECT id, n_endpoints, features FROM shapes ORDER BY id").fetchall()
+        rows = self.conn.execute("SELECT id, n_endpoints, features FROM shapes WHERE set_id = ? ORDER BY id",
+                                 (self.set_id,)).fetchall()
         ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
         counts = np.fromiter((r[1] for r in rows), dtype=np.int64, count=len(rows))
         blob = b"".join([r[2] for r in rows])
@@ -189,8 +274,7 @@ class ShapeIndex:
         feats = np.frombuffer(blob, dtype="<f8").reshape(-1, 3).astype(np.float64)
         if not np.isfinite(feats).all():
             raise ValueError(f"index {self.db_path} holds non-finite features")
-        params = tuple(json.loads(self.parameters))
-        return DescriptorTable.from_packed(counts, feats, parameters=params), ids
+        return DescriptorTable.from_packed(counts, feats, parameters=self.parameters), ids
 
     def entries_for(self, ids) -> list[Entry]:
         """Path and name of the shapes with these row ids, in the same order."""

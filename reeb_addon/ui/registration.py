@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from . import match_operators, operators, panels, preferences
+from . import match_operators, operators, panels, preferences, previews
 
 _REGISTERED: list = []
 
@@ -18,12 +18,12 @@ def register():
         bpy.utils.register_class(cls)
         _REGISTERED.append(cls)
     preferences.register_properties()
-    operators.EXTRA_MENU_ITEMS[:] = match_operators.MENU_ITEMS
-    bpy.types.VIEW3D_MT_object.append(operators.object_menu)
+    bpy.types.VIEW3D_MT_object.append(panels.object_menu)
 
 
 def unregister():
-    bpy.types.VIEW3D_MT_object.remove(operators.object_menu)
+    bpy.types.VIEW3D_MT_object.remove(panels.object_menu)
+    previews.clear()
     preferences.unregister_properties()
     while _REGISTERED:
         bpy.utils.unregister_class(_REGISTERED.pop())

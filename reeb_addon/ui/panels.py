@@ -1,4 +1,5 @@
-"""The "Reeb" tab of the 3D viewport sidebar: Field, Skeleton, Match and the active object's figures."""
+"""The "Reeb" tab of the 3D viewport sidebar (Field, Skeleton, Match, the active object's figures)
+and the *Object ▸ Reeb Skeleton* menu."""
 
 from __future__ import annotations
 
@@ -80,7 +81,7 @@ class VIEW3D_PT_reeb_skeleton(_ReebPanel, bpy.types.Panel):
         row.operator("reeb.clear_skeleton", text="", icon="TRASH")
 
 
-CLASSES = [VIEW3D_PT_reeb, VIEW3D_PT_reeb_field, VIEW3D_PT_reeb_skeleton]
+LIBRARY_PROPERTY = {"COLLECTION": "library_collection", "FOLDER": "library_folder"}
 
 
 class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
@@ -92,25 +93,51 @@ class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(s, "library_kind")
-        if s.library_kind == "COLLECTION":
-            layout.prop(s, "library_collection")
-        else:
+        if s.library_kind == "ASSET_LIBRARY":
             layout.prop_search(s, "asset_library", context.preferences.filepaths, "asset_libraries")
+        else:
+            layout.prop(s, LIBRARY_PROPERTY[s.library_kind])
         layout.prop(s, "method")
         layout.prop(s, "top_k")
         row = layout.row(align=True)
         row.operator("reeb.find_similar", icon="VIEWZOOM")
-        if s.library_kind == "ASSET_LIBRARY":
+        if s.library_kind != "COLLECTION":
             row.operator("reeb.index_library", text="", icon="FILE_REFRESH")
+        if s.status:
+            layout.label(text=s.status, icon="TIME")
         if s.results:
-            layout.label(text=f"Like '{s.query_name}':")
-            layout.template_list("REEB_UL_matches", "", s, "results", s, "result_index", rows=5)
-            row = layout.row(align=True)
-            row.operator("reeb.select_match", icon="RESTRICT_SELECT_OFF")
-            op = row.operator("reeb.import_match", text="Link", icon="LINKED")
-            op.link = True
-            op = row.operator("reeb.import_match", text="Append", icon="APPEND_BLEND")
-            op.link = False
+            _draw_results(layout, s)
 
 
-CLASSES.append(VIEW3D_PT_reeb_match)
+def _draw_results(layout, s):
+    layout.label(text=f"Like '{s.query_name}': {len(s.results)} result(s) in {s.result_seconds:.2f} s")
+    layout.template_list("REEB_UL_matches", "", s, "results", s, "result_index", rows=5)
+    if any(r.tier for r in s.results):
+        layout.label(text="· endpoint count outside the index: listed after the others", icon="INFO")
+    row = layout.row(align=True)
+    row.operator("reeb.select_match", icon="RESTRICT_SELECT_OFF")
+    op = row.operator("reeb.import_match", text="Link", icon="LINKED")
+    op.link = True
+    op = row.operator("reeb.import_match", text="Append", icon="APPEND_BLEND")
+    op.link = False
+
+
+class VIEW3D_MT_reeb(bpy.types.Menu):
+    """Every operator of the add-on (also in F3 search)."""
+
+    bl_label = "Reeb Skeleton"
+    bl_idname = "VIEW3D_MT_reeb"
+
+    def draw(self, context):
+        layout = self.layout
+        for idname in ("reeb.compute_field", "reeb.build_skeleton", "reeb.clear_skeleton", "reeb.find_similar",
+                       "reeb.index_library"):
+            layout.operator(idname)
+
+
+def object_menu(self, context):
+    self.layout.separator()
+    self.layout.menu(VIEW3D_MT_reeb.bl_idname)
+
+
+CLASSES = (VIEW3D_PT_reeb, VIEW3D_PT_reeb_field, VIEW3D_PT_reeb_skeleton, VIEW3D_PT_reeb_match, VIEW3D_MT_reeb)

@@ -1,21 +1,20 @@
 """Operators: thin wrappers of :mod:`reeb_addon.api` for the UI, F3 search and ``bpy.ops.reeb.*``."""
 
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty
 
 from .. import api
-from . import field_attributes
-from .mesh_io import ReebError, is_meshable
+from ..api import ReebError
+from . import properties
 from .preferences import preferences
 
 NO_MESH = "Select a mesh object (or a curve, text or metaball)"
 
 
 def selected_meshables(context):
-    return [ob for ob in context.selected_objects if is_meshable(ob)]
+    return [ob for ob in context.selected_objects if api.is_meshable(ob)]
 
 
-class _ReebOperator:
+class PreferenceDefaults:
     """Defaults from the add-on preferences for every property the caller did not set."""
 
     def fill_defaults(self, context):
@@ -55,16 +54,16 @@ class _ReebOperator:
         return None if self.lam_auto else self.lam
 
 
-class REEB_OT_compute_field(_ReebOperator, bpy.types.Operator):
+class REEB_OT_compute_field(PreferenceDefaults, bpy.types.Operator):
     """Store the normalized mixture distance of each selected mesh as an attribute and a colour"""
 
     bl_idname = "reeb.compute_field"
     bl_label = "Compute Reeb Field"
     bl_options = {"REGISTER", "UNDO"}
 
-    lam_auto: BoolProperty(name="Automatic λ", default=True)
-    lam: FloatProperty(name="λ", default=0.5, min=0.0, max=1.0, subtype="FACTOR")
-    use_modifiers: BoolProperty(name="Use Modifiers", default=False)
+    lam_auto: properties.lam_auto()
+    lam: properties.lam()
+    use_modifiers: properties.use_modifiers()
 
     def execute(self, context):
         self.fill_defaults(context)
@@ -77,25 +76,19 @@ class REEB_OT_compute_field(_ReebOperator, bpy.types.Operator):
             **skeleton_args))
         if not done:
             return {"CANCELLED"}
-        field_attributes.show_vertex_colours(context.screen)
+        api.show_field_colours(context.screen)
         self.report({"INFO"}, f"Reeb field on {len(done)} object(s), λ = {done[-1].lam:.3f}")
         return {"FINISHED"}
 
 
-class REEB_OT_build_skeleton(_ReebOperator, bpy.types.Operator):
+class REEB_OT_build_skeleton(PreferenceDefaults, bpy.types.Operator):
     """Build the Reeb skeleton of each selected object as a curve with endpoint markers"""
 
     bl_idname = "reeb.build_skeleton"
     bl_label = "Build Reeb Skeleton"
     bl_options = {"REGISTER", "UNDO"}
 
-    resolution: IntProperty(name="Resolution", default=22, min=2, max=512, soft_max=64)
-    prune_threshold: FloatProperty(name="Pruning", default=0.01, min=0.0, max=1.0, soft_max=0.1, precision=3,
-                                   subtype="FACTOR")
-    lam_auto: BoolProperty(name="Automatic λ", default=True)
-    lam: FloatProperty(name="λ", default=0.5, min=0.0, max=1.0, subtype="FACTOR")
-    marker_size: FloatProperty(name="Marker Size", default=1.0, min=0.01, soft_max=5.0)
-    use_modifiers: BoolProperty(name="Use Modifiers", default=False)
+    __annotations__ = properties.skeleton_parameters()
 
     def execute(self, context):
         self.fill_defaults(context)
@@ -139,26 +132,4 @@ class REEB_OT_clear_skeleton(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class VIEW3D_MT_reeb(bpy.types.Menu):
-    bl_label = "Reeb Skeleton"
-    bl_idname = "VIEW3D_MT_reeb"
-
-    def draw(self, context):
-        layout = self.layout
-        layout.operator(REEB_OT_compute_field.bl_idname)
-        layout.operator(REEB_OT_build_skeleton.bl_idname)
-        layout.operator(REEB_OT_clear_skeleton.bl_idname)
-        for extra in EXTRA_MENU_ITEMS:
-            layout.operator(extra)
-
-
-# Operators of other modules (matching) add their idnames here so the menu (and F3) lists them.
-EXTRA_MENU_ITEMS: list[str] = []
-
-
-def object_menu(self, context):
-    self.layout.separator()
-    self.layout.menu(VIEW3D_MT_reeb.bl_idname)
-
-
-CLASSES = (REEB_OT_compute_field, REEB_OT_build_skeleton, REEB_OT_clear_skeleton, VIEW3D_MT_reeb)
+CLASSES = (REEB_OT_compute_field, REEB_OT_build_skeleton, REEB_OT_clear_skeleton)

@@ -1,38 +1,18 @@
 """Add-on preferences (the defaults operators use when a script does not set a value) and scene settings."""
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
-from ..core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION
+from .. import api
+from . import properties
 
-# The add-on's module: this file is <addon>.reeb_addon.blender.preferences.
+# The add-on's module: this file is <addon>.reeb_addon.ui.preferences.
 ADDON_ID = __package__.rsplit(".", 2)[0]
 
 
-def _skeleton_props(cls):
-    """The parameters shared by preferences, scene settings and operators."""
-    cls.__annotations__.update({
-        "resolution": IntProperty(name="Resolution", description="Number of level bands R (the paper uses 22)",
-                                  default=DEFAULT_RESOLUTION, min=2, max=512, soft_max=64),
-        "prune_threshold": FloatProperty(
-            name="Pruning", description="Branches carrying less than this share of the surface area are removed",
-            default=DEFAULT_PRUNE_THRESHOLD, min=0.0, max=1.0, soft_max=0.1, precision=3, subtype="FACTOR"),
-        "lam_auto": BoolProperty(name="Automatic λ", description="Choose the mixture weight from the data "
-                                 "(Section 5 of the paper)", default=True),
-        "lam": FloatProperty(name="λ", description="Weight of the Euclidean term in the mixture distance",
-                             default=0.5, min=0.0, max=1.0, subtype="FACTOR"),
-        "use_modifiers": BoolProperty(name="Use Modifiers", description="Use the mesh with modifiers applied",
-                                      default=False),
-        "marker_size": FloatProperty(name="Marker Size", description="Size of the endpoint markers (1 = 2% of "
-                                     "the object's radius)", default=1.0, min=0.01, soft_max=5.0),
-    })
-    return cls
-
-
-@_skeleton_props
 class ReebPreferences(bpy.types.AddonPreferences):
     bl_idname = ADDON_ID
-    __annotations__ = {}
+    __annotations__ = properties.skeleton_parameters()
 
     def draw(self, context):
         layout = self.layout
@@ -53,31 +33,39 @@ class ReebMatchResult(bpy.types.PropertyGroup):
     """One row of the last similarity search (the name is the shape's name)."""
 
     dissimilarity: FloatProperty(name="Dissimilarity")
+    tier: IntProperty(name="Tier", description="0: endpoint count within the tolerance of the query's; "
+                      "1: listed after those")
     source: StringProperty(name="Source", description="Collection, or library file the shape comes from")
     object_name: StringProperty(name="Object")
     library_path: StringProperty(name="Library File", subtype="FILE_PATH")
+    preview_key: StringProperty(name="Preview")
 
 
-@_skeleton_props
 class ReebSceneSettings(bpy.types.PropertyGroup):
     """What the sidebar panel shows and passes to the operators."""
 
     __annotations__ = {
+        **properties.skeleton_parameters(),
         "library_kind": EnumProperty(name="Library", items=[
             ("COLLECTION", "Collection", "Objects of a collection of this file (nested ones included)"),
             ("ASSET_LIBRARY", "Asset Library", "Marked object assets of an asset library from the Preferences"),
+            ("FOLDER", "Folder", "A folder of .blend assets and OBJ, PLY, STL, OFF or glTF files"),
         ], default="COLLECTION"),
         "library_collection": PointerProperty(name="Collection", type=bpy.types.Collection),
         "asset_library": StringProperty(name="Asset Library", description="Name of an asset library "
                                         "(Preferences > File Paths)"),
+        "library_folder": StringProperty(name="Folder", subtype="DIR_PATH",
+                                         description="Folder of shapes (indexed incrementally)"),
         "method": EnumProperty(name="Method", items=[
             ("paper", "Paper", "Greedy endpoint correspondence of the paper (Algorithm 2)"),
             ("optimal", "Optimal", "Minimum-cost correspondence with a cost for unmatched endpoints"),
         ], default="paper"),
-        "top_k": IntProperty(name="Results", default=10, min=1, max=200),
+        "top_k": properties.top_k(),
         "results": bpy.props.CollectionProperty(type=ReebMatchResult),
         "result_index": IntProperty(default=0),
         "query_name": StringProperty(name="Query"),
+        "result_seconds": FloatProperty(name="Search Time"),
+        "status": StringProperty(name="Status", description="What the running search or indexing is doing"),
     }
 
 
@@ -86,6 +74,21 @@ def preferences(context=None):
     context = context or bpy.context
     addon = context.preferences.addons.get(ADDON_ID)
     return addon.preferences if addon is not None else None
+
+
+def library_of(settings):
+    """The library the scene settings name, or ReebError saying what to choose."""
+    if settings.library_kind == "COLLECTION":
+        if settings.library_collection is None:
+            raise api.ReebError("Choose a library collection")
+        return settings.library_collection
+    if settings.library_kind == "FOLDER":
+        if not settings.library_folder:
+            raise api.ReebError("Choose a library folder")
+        return bpy.path.abspath(settings.library_folder)
+    if not settings.asset_library:
+        raise api.ReebError("Choose an asset library")
+    return settings.asset_library
 
 
 CLASSES = (ReebPreferences, ReebMatchResult, ReebSceneSettings)

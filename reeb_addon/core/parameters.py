@@ -1,0 +1,106 @@
+"""The descriptor parameters: one home for their defaults, bounds and key.
+
+Every surface (the core, the descriptor, the index, the Python API, the
+preferences and operators, the command line) takes its defaults and bounds
+from here, so a value the panel refuses is refused by the CLI too.
+
+:class:`DescriptorParameters` is a frozen dataclass holding one parameter set:
+
+* ``resolution`` R, the number of level bands of Algorithm 1 (the paper uses 22);
+* ``prune_threshold``, the share of the surface area under which an endpoint
+  branch is removed (Section 4, see :mod:`.pruning`);
+* ``lam``, the weight λ of the Euclidean term in the mixture distance
+  (Eq. 12), or ``None`` to choose it from the data (Section 5);
+* ``paper``, the paper's formulas as printed (see :mod:`.field`).
+
+:attr:`DescriptorParameters.key` is a stable string naming the set, used as
+the key of descriptors in an index and of descriptors cached on objects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+__all__ = ["Bound", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
+           "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD"]
+
+
+@dataclass(frozen=True)
+class Bound:
+    """Default and allowed range of one numeric parameter (``soft_max``: where a UI slider stops)."""
+
+    name: str
+    default: float
+    minimum: float
+    maximum: float
+    soft_max: float | None = None
+    description: str = ""
+
+    def check(self, value, integer: bool = False):
+        """``value`` as int or float, or ValueError naming the parameter and its range."""
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{self.name} must be a number, got {value!r}") from None
+        if integer and (isinstance(value, bool) or not math.isfinite(number) or number != int(number)):
+            raise ValueError(f"{self.name} must be a whole number, got {value!r}")
+        if not (self.minimum <= number <= self.maximum):
+            raise ValueError(f"{self.name} must be between {_fmt(self.minimum)} and {_fmt(self.maximum)}, "
+                             f"got {value!r}")
+        return int(number) if integer else number
+
+
+def _fmt(x) -> str:
+    return str(int(x)) if float(x).is_integer() else str(x)
+
+
+RESOLUTION = Bound("resolution", 22, 2, 512, 64, "Number of level bands R (the paper uses 22)")
+PRUNE_THRESHOLD = Bound("prune threshold", 0.01, 0.0, 1.0, 0.1,
+                        "Branches carrying less than this share of the surface area are removed")
+LAM = Bound("lambda", 0.5, 0.0, 1.0, None, "Weight of the Euclidean term in the mixture distance")
+TOP_K = Bound("number of results", 10, 1, 10_000, 200, "How many of the most similar shapes to list")
+INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
+                        "Shapes whose endpoint count is within this of the query's come first (-1: no indexing)")
+
+DEFAULT_RESOLUTION = int(RESOLUTION.default)
+DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
+
+
+@dataclass(frozen=True)
+class DescriptorParameters:
+    """One parameter set of the descriptor; checked on creation (ValueError with the reason)."""
+
+    resolution: int = DEFAULT_RESOLUTION
+    prune_threshold: float = DEFAULT_PRUNE_THRESHOLD
+    lam: float | None = None
+    paper: bool = False
+
+    def __post_init__(self):
+        object.__setattr__(self, "resolution", RESOLUTION.check(self.resolution, integer=True))
+        object.__setattr__(self, "prune_threshold", PRUNE_THRESHOLD.check(self.prune_threshold))
+        if self.lam is not None:
+            object.__setattr__(self, "lam", LAM.check(self.lam))
+        object.__setattr__(self, "paper", bool(self.paper))
+
+    @property
+    def refine_loops(self) -> bool:
+        """Hidden-loop refinement is ours, not the paper's: on except in paper mode."""
+        return not self.paper
+
+    @property
+    def signature(self) -> tuple:
+        """``ShapeDescriptor.parameters`` of the descriptors this set makes."""
+        return signature(self.resolution, self.prune_threshold, self.lam, self.paper, self.refine_loops)
+
+    @property
+    def key(self) -> str:
+        """A stable name of this set, e.g. ``"R22-p0.01-lauto"`` (``-paper`` appended in paper mode)."""
+        lam = "auto" if self.lam is None else repr(round(self.lam, 12))
+        return f"R{self.resolution}-p{round(self.prune_threshold, 12)!r}-l{lam}" + ("-paper" if self.paper else "")
+
+
+def signature(resolution, prune_threshold, lam, paper, refine_loops) -> tuple:
+    """The settings two descriptors must share to be compared (``lam`` None: chosen from the data)."""
+    return (int(resolution), round(float(prune_threshold), 12),
+            "auto" if lam is None else round(float(lam), 12), bool(paper), bool(refine_loops))

@@ -1,0 +1,110 @@
+"""Mesh files without Blender: OBJ, PLY, STL and OFF (NOFF, COFF) through trimesh (no bpy here).
+
+``read_mesh_file(path)`` -> ``(vertices (m, 3) float64, triangles (F, 3) int64)``
+or :class:`MeshFileError` (a ``ValueError``) whose message names the file
+and the reason, whatever went wrong: missing, unreadable, empty, truncated,
+random bytes, no faces.
+
+Parsing is trimesh's (``process=False``: nothing repaired or reordered), a
+well-kept numpy-only reader of every ASCII and binary variant of these
+formats; it is bundled with the extension. One step is ours:
+vertices at exactly the same position are **welded**, first occurrence
+first. Formats store shared corners differently (STL never shares them; an
+OBJ read with its texture coordinates gets a copy of a vertex on each side
+of a UV seam), while Blender's importers keep one vertex per position of an
+OBJ's ``v`` lines and weld STL; welding makes the surface the same
+connected one whichever format carried it, so the skeleton and the
+descriptor do not depend on the format. A file without duplicate positions
+keeps its vertices and their order exactly.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["MESH_SUFFIXES", "MeshFileError", "read_mesh_file", "weld_coincident"]
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off")
+
+
+class MeshFileError(ValueError):
+    """A mesh file that cannot be read; the message names the file and says why."""
+
+
+def read_mesh_file(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (m, 3) and triangles (F, 3) of the mesh file at ``path``; see the module docstring."""
+    suffix = os.path.splitext(path)[1].lower()
+    name = os.path.basename(path)
+    if suffix not in MESH_SUFFIXES:
+        raise MeshFileError(f"{name}: not a mesh file this reader knows ({', '.join(MESH_SUFFIXES)})")
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise MeshFileError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+    if not data.strip():
+        raise MeshFileError(f"{name}: the file is empty")
+    try:
+        vertices, triangles = _parse(data, suffix[1:])
+    except MeshFileError as exc:
+        raise MeshFileError(f"{name}: {exc}") from None
+    except Exception as exc:  # a parser meeting bytes it does not expect raises anything
+        raise MeshFileError(f"{name}: not a readable {suffix[1:].upper()} file ({_reason(exc)})") from None
+    if len(triangles) == 0:
+        raise MeshFileError(f"{name}: holds no faces (a skeleton needs a surface)")
+    if not np.isfinite(vertices).all():
+        raise MeshFileError(f"{name}: has vertex coordinates that are not finite numbers")
+    return weld_coincident(vertices, triangles)
+
+
+def _parse(data: bytes, file_type: str):
+    """Vertices and triangles from trimesh's format loader (its mesh kwargs only: no visuals built)."""
+    import io
+    import logging
+
+    logging.getLogger("trimesh").setLevel(logging.ERROR)  # its debug chatter is not the user's business
+    from trimesh.exchange.load import mesh_loaders
+
+    loaded = mesh_loaders[file_type](io.BytesIO(data), file_type=file_type, skip_materials=True)
+    meshes = list(loaded["geometry"].values()) if "geometry" in loaded else [loaded]
+    parts, offset = [], 0
+    for m in meshes:
+        if m.get("faces") is None or m.get("vertices") is None:
+            continue
+        v = np.asarray(m["vertices"], dtype=np.float64).reshape(-1, 3)
+        f = np.asarray(m["faces"], dtype=np.int64)
+        if f.size == 0:
+            continue
+        if f.ndim != 2 or f.shape[1] != 3:
+            raise ValueError("faces that are not triangles after triangulation")
+        if f.min() < 0 or f.max() >= len(v):
+            raise ValueError("a face refers to a vertex the file does not have")
+        parts.append((v, f + offset))
+        offset += len(v)
+    if not parts:
+        raise MeshFileError("holds no faces (a skeleton needs a surface)")
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _reason(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text[:160]
+
+
+def weld_coincident(vertices: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merge vertices (m, 3) at exactly equal positions -> (vertices (k, 3), triangles (F, 3)).
+
+    The kept vertex is the first occurrence and kept vertices stay in file
+    order, so without duplicates the arrays come back unchanged.
+    """
+    v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0   # -0.0 and 0.0 are one position
+    rows = v.view(np.dtype((np.void, 24))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    if len(first) == len(v):
+        return np.asarray(vertices, dtype=np.float64), np.asarray(triangles, dtype=np.int64)
+    order = np.argsort(first, kind="stable")
+    new_id = np.empty(len(first), np.int64)
+    new_id[order] = np.arange(len(first))
+    return v[first[order]], new_id[inverse.ravel()][triangles]

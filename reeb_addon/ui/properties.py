@@ -1,0 +1,50 @@
+"""Blender properties made from the parameters' one home (:mod:`reeb_addon.core.parameters`).
+
+Preferences, scene settings and operators all declare their parameters
+through these functions, so a default or a bound is written once.
+"""
+
+from bpy.props import BoolProperty, FloatProperty, IntProperty
+
+from ..core.parameters import LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K
+
+
+def resolution():
+    return IntProperty(name="Resolution", description=RESOLUTION.description, default=int(RESOLUTION.default),
+                       min=int(RESOLUTION.minimum), max=int(RESOLUTION.maximum), soft_max=int(RESOLUTION.soft_max))
+
+
+def prune_threshold():
+    return FloatProperty(name="Pruning", description=PRUNE_THRESHOLD.description, default=PRUNE_THRESHOLD.default,
+                         min=PRUNE_THRESHOLD.minimum, max=PRUNE_THRESHOLD.maximum, soft_max=PRUNE_THRESHOLD.soft_max,
+                         precision=3, subtype="FACTOR")
+
+
+def lam_auto():
+    return BoolProperty(name="Automatic λ", description="Choose the mixture weight from the data "
+                        "(Section 5 of the paper)", default=True)
+
+
+def lam():
+    return FloatProperty(name="λ", description=LAM.description, default=LAM.default, min=LAM.minimum,
+                         max=LAM.maximum, subtype="FACTOR")
+
+
+def use_modifiers():
+    return BoolProperty(name="Use Modifiers", description="Use the mesh with modifiers applied", default=False)
+
+
+def marker_size():
+    return FloatProperty(name="Marker Size", description="Size of the endpoint markers (1 = 2% of the object's "
+                         "radius)", default=1.0, min=0.01, soft_max=5.0)
+
+
+def top_k():
+    return IntProperty(name="Results", description=TOP_K.description, default=int(TOP_K.default),
+                       min=int(TOP_K.minimum), max=int(TOP_K.soft_max))
+
+
+def skeleton_parameters() -> dict:
+    """The parameters shared by preferences, scene settings and the skeleton operator."""
+    return {"resolution": resolution(), "prune_threshold": prune_threshold(), "lam_auto": lam_auto(), "lam": lam(),
+            "use_modifiers": use_modifiers(), "marker_size": marker_size()}
