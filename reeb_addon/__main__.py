@@ -20,7 +20,8 @@ import os
 import sys
 
 from .core.matching import METHODS
-from .core.parameters import INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K, DescriptorParameters
+from .core.parameters import (DEFAULT_METHOD, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K,
+                              DescriptorParameters)
 
 
 def _bounded(bound, integer=False):
@@ -95,7 +96,8 @@ def main(argv=None) -> int:
     p_query.add_argument("--object", help="object of the .blend to use (default: its first mesh)")
     p_query.add_argument("--top", type=_bounded(TOP_K, True), default=int(TOP_K.default),
                          help=f"number of results, {int(TOP_K.minimum)}-{int(TOP_K.maximum)} (default {int(TOP_K.default)})")
-    p_query.add_argument("--method", choices=list(METHODS), default="paper")
+    p_query.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
+                         help=f"ranking method (default {DEFAULT_METHOD})")
     p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=int(INDEX_TOLERANCE.default),
                          help="endpoint-count index tolerance (-1: none; default 2)")
     p_query.add_argument("--index", help="index file (default: beside the library, or the user cache)")

@@ -25,7 +25,8 @@ import bpy
 from .blender import field_attributes, skeleton_objects, thumbnails
 from .blender.mesh_io import MeshData, is_meshable, read_object, writable
 from .core import ShapeAnalysis, ShapeDescriptor, analyse
-from .core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, INDEX_TOLERANCE, TOP_K, DescriptorParameters
+from .core.parameters import (DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
+                              DEFAULT_TOP_K, TOP_K, DescriptorParameters)
 from .errors import ReebError
 
 __all__ = [
@@ -288,8 +289,8 @@ def _drain(steps, progress):
             progress(*step)
 
 
-def find_similar_steps(obj, library, method: str = "paper", top_k: int = int(TOP_K.default),
-                       index_tolerance: int | None = int(INDEX_TOLERANCE.default),
+def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
+                       index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE,
                        resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                        lam: float | None = None, use_modifiers: bool = False, paper: bool = False):
     """:func:`find_similar` a shape at a time: yields (i, n, name) as it goes, returns the matches."""
@@ -341,8 +342,8 @@ def _nothing_indexed(report) -> str:
     return text
 
 
-def find_similar(obj, library, method: str = "paper", top_k: int = int(TOP_K.default),
-                 index_tolerance: int | None = int(INDEX_TOLERANCE.default),
+def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
+                 index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE,
                  resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                  lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
                  progress=None) -> list[Match]:

@@ -283,3 +283,80 @@ def test_command_line_on_a_folder_of_mesh_files(scene, tmp_path):
     assert missing.returncode == 1 and "no such file" in missing.stderr
     assert _cli("index").returncode == 2
     assert _cli("index", str(tmp_path / "no-such-dir")).returncode == 1
+
+
+def test_a_mesh_file_gives_the_same_descriptor_in_blender_and_without_it(scene, addon, tmp_path):
+    """Blender's importers and the bundled reader see the same surface, so the same descriptor."""
+    from reeb_addon.library import indexer
+    from reeb_addon.core.parameters import DescriptorParameters
+
+    api = addon.api
+    _, _, v, t = _family_objects()[5]
+    src = mesh_object("src", v, t)
+    select_only(src)
+    files = {"obj": tmp_path / "shape.obj", "stl": tmp_path / "shape.stl", "ply": tmp_path / "shape.ply"}
+    bpy.ops.wm.obj_export(filepath=str(files["obj"]), export_selected_objects=True, export_materials=False,
+                          export_uv=True, export_normals=True, forward_axis="Y", up_axis="Z")
+    bpy.ops.wm.stl_export(filepath=str(files["stl"]), export_selected_objects=True, forward_axis="Y", up_axis="Z")
+    bpy.ops.wm.ply_export(filepath=str(files["ply"]), export_selected_objects=True, forward_axis="Y",
+                          up_axis="Z", export_normals=False, export_uv=False, export_colors="NONE")
+    importers = {"obj": lambda p: bpy.ops.wm.obj_import(filepath=p, forward_axis="Y", up_axis="Z"),
+                 "stl": lambda p: bpy.ops.wm.stl_import(filepath=p, forward_axis="Y", up_axis="Z"),
+                 "ply": lambda p: bpy.ops.wm.ply_import(filepath=p, forward_axis="Y", up_axis="Z",
+                                                        merge_verts=False)}
+    for kind, path in files.items():
+        before = set(bpy.data.objects)
+        importers[kind](str(path))
+        (imported,) = [ob for ob in bpy.data.objects if ob not in before]
+        in_blender = api.object_descriptor(imported)
+        ((_, outside),) = indexer.file_shapes(str(path), DescriptorParameters())
+        assert outside.n_endpoints == in_blender.n_endpoints and outside.n_loops == in_blender.n_loops, kind
+        assert outside.n_nodes == in_blender.n_nodes, kind
+        assert np.allclose(outside.features, in_blender.features, atol=1e-5), kind
+
+
+def test_panel_search_of_a_folder_lists_previews_count_and_time(scene, addon, tmp_path):
+    folder = tmp_path / "shapes"
+    folder.mkdir()
+    objs = _family_objects()
+    for name, _, v, t in objs[:8]:
+        ob = mesh_object(name, v, t)
+        select_only(ob)
+        bpy.ops.wm.obj_export(filepath=str(folder / f"{name}.obj"), export_selected_objects=True,
+                              export_materials=False)
+    q = _query_object({m[0]: m for m in objs}, objs[1][0], seed=4)
+    select_only(q)
+    s = scene.reeb
+    s.library_kind, s.library_folder, s.top_k = "FOLDER", str(folder), 5
+    assert bpy.ops.reeb.index_library() == {"FINISHED"}
+    assert bpy.ops.reeb.find_similar() == {"FINISHED"}
+    assert len(s.results) == 5 and s.results[0].name == objs[1][0] and s.result_seconds > 0
+    assert [(r.tier, r.dissimilarity) for r in s.results] == sorted((r.tier, r.dissimilarity) for r in s.results)
+    for row in s.results:
+        px = addon.ui.previews.pixels(row.preview_key)
+        assert px is not None and px.shape == (96, 96, 4)
+        assert px[..., 3].any() and px[..., :3].std() > 0.01          # something drawn, and shaded
+    from test_blender_addon import _RecordingLayout
+
+    log = []
+    addon.ui.panels.VIEW3D_PT_reeb_match.draw(type("P", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    assert ("prop", "library_folder") in log
+    assert any(k == "label" and "5 result(s) in" in str(v) for k, v in log)
+    with pytest.raises(RuntimeError, match="Choose a library folder"):
+        s.library_folder = ""
+        bpy.ops.reeb.find_similar()
+
+
+def test_collection_results_get_a_preview_drawn_from_the_object(scene, addon):
+    lib = bpy.data.collections.new("Lib")
+    scene.collection.children.link(lib)
+    objs = _family_objects()
+    for name, _, v, t in objs[:3]:
+        mesh_object(name, v, t, collection=lib)
+    q = _query_object({m[0]: m for m in objs}, objs[0][0])
+    select_only(q)
+    s = scene.reeb
+    s.library_kind, s.library_collection = "COLLECTION", lib
+    assert bpy.ops.reeb.find_similar() == {"FINISHED"}
+    assert len(s.results) == 3
+    assert all(addon.ui.previews.pixels(r.preview_key)[..., 3].any() for r in s.results)

@@ -27,21 +27,21 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def _write_obj(path, v, t, with_uv_seams=False):
     with open(path, "w") as fh:
         fh.write("# made by a test\nmtllib missing.mtl\no shape\n")
-        fh.writelines(f"v {x!r} {y!r} {z!r}\n" for x, y, z in v)
+        fh.writelines(f"v {x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
         if with_uv_seams:
             fh.writelines(f"vt {i % 2} {i % 3}\n" for i in range(3 * len(t)))
             fh.writelines(f"f {a + 1}/{3 * k + 1} {b + 1}/{3 * k + 2} {c + 1}/{3 * k + 3}\n"
-                          for k, (a, b, c) in enumerate(t))
+                          for k, (a, b, c) in enumerate(np.asarray(t).tolist()))
         else:
-            fh.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in t)
+            fh.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in np.asarray(t).tolist())
 
 
 def _write_off(path, v, t, header="OFF"):
     extra = " 0.5 0.5 0.5" if header == "NOFF" else (" 255 0 0 255" if header == "COFF" else "")
     with open(path, "w") as fh:
         fh.write(f"{header}\n# comment\n{len(v)} {len(t)} 0\n")
-        fh.writelines(f"{x!r} {y!r} {z!r}{extra}\n" for x, y, z in v)
-        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in t)
+        fh.writelines(f"{x!r} {y!r} {z!r}{extra}\n" for x, y, z in np.asarray(v, float).tolist())
+        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
 
 
 def _write_stl(path, v, t):

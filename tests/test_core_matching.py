@@ -83,7 +83,9 @@ def test_self_dissimilarity_is_zero():
         assert dissimilarity(d, d, "optimal") == pytest.approx(0.0, abs=1e-12)
 
 
-def _library():
+@pytest.fixture(scope="module")
+def library():
+    """21 meshes of different structure and their descriptors, made once for the module."""
     lib = []
     for limbs in (2, 3, 4, 5, 6):
         for pose in (0.0, 0.7):
@@ -97,13 +99,12 @@ def _library():
     lib.append(meshes.genus(0))
     lib.append(shapes.uv_sphere(1.0, 32, 16, squash=(2.0, 1.0, 0.5)))
     lib.append(shapes.figure(4, 0.3, spacing=0.08, limb_length=1.6))
-    return lib
+    return lib, [describe(v, t) for v, t in lib]
 
 
 @pytest.mark.parametrize("method", ["paper", "optimal"])
-def test_transformed_copy_ranks_first(method):
-    lib = _library()
-    descs = [describe(v, t) for v, t in lib]
+def test_transformed_copy_ranks_first(method, library):
+    lib, descs = library
     assert len(descs) >= 21
     rng = np.random.default_rng(11)
     for target in (1, 6, 11, 14):
@@ -222,3 +223,21 @@ def test_optimal_branch_and_bound_is_exact():
         got = table.nearest(q, "optimal", 10)
         assert np.allclose([d for _, d in got], full[want])
         assert [p for p, _ in got] == sorted(want.tolist(), key=lambda p: (full[p], p))
+
+
+def test_paper_mode_gives_shapes_without_endpoints_a_place():
+    """Eq. 15 over an empty correspondence would give D = 0 against everything (a torus, say)."""
+    rng = np.random.default_rng(2)
+    none = np.zeros((0, 3))
+    some = [rng.random((n, 3)) for n in (1, 2, 3)]
+    assert dissimilarity(none, none, "paper") == 0.0
+    for f in some:
+        expected = np.linalg.norm(f, axis=1).sum()
+        assert dissimilarity(none, f, "paper") == pytest.approx(expected)
+        assert dissimilarity(f, none, "paper") == pytest.approx(expected)
+        assert dissimilarity(none, f, "paper") == pytest.approx(dissimilarity(none, f, "optimal"))
+    # Ranked by the paper: the shape without endpoints finds its kind first, then the nearest others.
+    library = [some[2], none, some[0], none + 0, some[1]]
+    ranked = rank(none, library, method="paper", top_k=5)
+    assert {r.position for r in ranked[:2]} == {1, 3} and all(r.dissimilarity == 0 for r in ranked[:2])
+    assert all(r.dissimilarity > 0 for r in ranked[2:])

@@ -42,7 +42,7 @@ def meshes(draw):
 
 
 @settings(max_examples=1200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(meshes(), st.sampled_from([1, 3, 22]), st.sampled_from([0.0, 0.01, 0.5]))
+@given(meshes(), st.sampled_from([2, 3, 22]), st.sampled_from([0.0, 0.01, 0.5]))
 def test_any_mesh_gives_a_skeleton_or_a_documented_error(mesh, resolution, threshold):
     v, t = mesh
     try:

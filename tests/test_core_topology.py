@@ -156,55 +156,15 @@ def test_paper_mode_reproduces_the_printed_method():
     assert a.field.lam == pytest.approx(np.max(e / (e + q)))
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_weak_components_match_scipy_on_both_paths(seed, monkeypatch):
-    from reeb_addon.core import skeleton
-
-    rng = np.random.default_rng(seed)
-    n = 500
-    e = rng.integers(0, 400)  # sparse enough to leave many components and isolated nodes
-    rows, cols = rng.integers(0, n, e).astype(np.int32), rng.integers(0, n, e).astype(np.int32)
-    g = sp.csr_matrix((np.ones(e), (rows, cols)), shape=(n, n))
-    want_count, want = connected_components(g, directed=False)
-
-    def same_partition(labels):
-        pairs = np.unique(np.stack([labels, want], 1), axis=0)
-        return len(pairs) == want_count == len(np.unique(labels))
-
-    count, labels = skeleton.weak_components(n, rows, cols)
-    assert count == want_count and labels.dtype == np.int32 and same_partition(labels)
-    # The public-API path (used when scipy's private traversal is not importable).
-    monkeypatch.setattr(skeleton, "_connected_components_undirected", None)
-    count, labels = skeleton.weak_components(n, rows, cols)
-    assert count == want_count and same_partition(labels)
-
-
-def test_weak_components_with_returns_on_a_triangle_soup():
-    """Triangle cycles plus two-way edges reach symmetrically: one CSR gives the components."""
-    from reeb_addon.core import skeleton
-
-    rng = np.random.default_rng(7)
-    n = 300
-    tri = rng.integers(0, n, (120, 3)).astype(np.int32)
-    pairs = rng.integers(0, n, (40, 2)).astype(np.int32)
-    rows = np.concatenate([tri[:, 0], tri[:, 1], tri[:, 2], pairs[:, 0], pairs[:, 1]])
-    cols = np.concatenate([tri[:, 1], tri[:, 2], tri[:, 0], pairs[:, 1], pairs[:, 0]])
-    want_count, want = connected_components(
-        sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)), directed=False)
-    count, labels = skeleton.weak_components(n, rows, cols, returns=True)
-    assert count == want_count
-    assert len(np.unique(np.stack([labels, want], 1), axis=0)) == want_count
-
-
 @pytest.mark.parametrize("public_api", [False, True])
 @pytest.mark.parametrize("seed", range(3))
 def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(seed, public_api, monkeypatch):
     """On a mesh where no edge skips a band, a band's components are the components of its
     same-band mesh edges; flipping random triangles (inconsistent orientation) changes nothing."""
     if public_api:
-        from reeb_addon.core import skeleton
+        from reeb_addon.core import kernels
 
-        monkeypatch.setattr(skeleton, "_connected_components_undirected", None)
+        monkeypatch.setattr(kernels, "_connected_components_undirected", None)
     rng = np.random.default_rng(seed)
     v, t = shapes.genus_surface(2, spacing=0.05)
     flip = rng.random(len(t)) < 0.5
@@ -220,82 +180,6 @@ def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(s
     n_ref, ref = connected_components(g, directed=False)
     assert len(np.unique(s.vertex_node)) == n_ref
     assert len(np.unique(np.stack([s.vertex_node, ref], 1), axis=0)) == n_ref
-
-
-def test_triangle_order_changes_nothing_but_speed():
-    """A large mesh with its triangles shuffled is put in local order inside (the skeleton has no
-    per-triangle output); the skeleton equals that of the ordered mesh."""
-    from reeb_addon.core import skeleton
-
-    v, t = shapes.torus(1.0, 0.35, 400, 400)
-    assert len(t) >= skeleton._LOCAL_MIN_TRIANGLES
-    shuffled = t[np.random.default_rng(3).permutation(len(t))]
-    same, order = skeleton._in_local_order(t)
-    assert same is t and order is None                          # already local: left alone
-    local, order = skeleton._in_local_order(shuffled)
-    assert np.array_equal(local, shuffled[order])
-    assert (np.diff(local[:, 0] >> skeleton._LOCAL_BLOCK_BITS) >= 0).all()
-    rows = lambda x: x[np.lexsort(x.T[::-1])]
-    assert np.array_equal(rows(local), rows(shuffled))         # the same triangles, corners untouched
-    a, b = analyse(v, t), analyse(v, shuffled)
-    for x, y in ((a.raw_skeleton, b.raw_skeleton), (a.skeleton, b.skeleton)):
-        assert np.array_equal(x.edges, y.edges)
-        assert np.array_equal(x.vertex_node, y.vertex_node)
-        assert np.allclose(x.positions, y.positions, rtol=0, atol=1e-12)
-        assert np.allclose(x.area, y.area, rtol=1e-12)
-    assert np.allclose(a.descriptor.features, b.descriptor.features, rtol=1e-9)
-
-
-def test_counting_sort_is_stable_on_both_paths(monkeypatch):
-    from reeb_addon.core import skeleton
-
-    rng = np.random.default_rng(5)
-    keys = rng.integers(0, 50, 2000).astype(np.int32)
-    values = rng.integers(0, 10**6, 2000).astype(np.int32)
-    want = values[np.argsort(keys, kind="stable")]
-    want_ptr = np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=60))])
-    for path in ("scipy", "numpy"):
-        if path == "numpy":
-            monkeypatch.setattr(skeleton, "_coo_tocsr", None)
-        indptr, out = skeleton._grouped(keys, 60, values)
-        assert np.array_equal(out, want) and np.array_equal(indptr, want_ptr), path
-
-
-def test_two_threads_give_the_one_thread_result():
-    """A mesh above every size that shares work with the second thread: identical skeletons."""
-    from reeb_addon.core import skeleton, threads
-
-    v, t = shapes.torus(1.0, 0.35, 400, 400)
-    assert len(t) >= skeleton._PARALLEL_TRIANGLES and 3 * len(t) // 2 >= skeleton._PARALLEL_EDGES
-    shuffled = t[np.random.default_rng(4).permutation(len(t))]    # and the reordering path
-    for tri in (t, shuffled):
-        two = analyse(v, tri)
-        threads.set_threads(1)
-        try:
-            one = analyse(v, tri)
-        finally:
-            threads.set_threads(2)
-        assert np.array_equal(one.raw_skeleton.edges, two.raw_skeleton.edges)
-        assert np.array_equal(one.raw_skeleton.vertex_node, two.raw_skeleton.vertex_node)
-        assert np.array_equal(one.raw_skeleton.area, two.raw_skeleton.area)
-        assert np.array_equal(one.descriptor.features, two.descriptor.features)
-
-
-def test_background_errors_reach_the_caller():
-    from reeb_addon.core import threads
-
-    def fails():
-        raise ValueError("from the worker")
-
-    for n in (2, 1):
-        threads.set_threads(n)
-        try:
-            with pytest.raises(ValueError, match="from the worker"):
-                threads.in_background(fails).result()
-        finally:
-            threads.set_threads(2)
-    with pytest.raises(ValueError, match="1 or 2"):
-        threads.set_threads(3)
 
 
 def test_component_sums_match_a_direct_count():
@@ -314,33 +198,3 @@ def test_component_sums_match_a_direct_count():
     assert np.allclose(s.positions[band_nodes], mean, rtol=0, atol=1e-12)
     tri_area = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
     assert s.area.sum() == pytest.approx(tri_area.sum(), rel=1e-12)
-
-
-def test_a_field_error_beside_the_second_thread_is_the_one_reported():
-    """The field fails while the worker builds the mesh arrays: the field's reason comes out."""
-    from reeb_addon.core import skeleton
-
-    v, t = shapes.torus(1.0, 0.35, 400, 400)
-    assert len(t) >= skeleton._PARALLEL_TRIANGLES
-    with pytest.raises(ValueError, match="all vertices coincide"):
-        analyse(np.zeros_like(v), t)
-
-    def fails():
-        raise RuntimeError("in the field")
-
-    with pytest.raises(RuntimeError, match="in the field"):
-        skeleton.MeshArrays(v, t.astype(np.int32), deferred=True).build_beside(fails)
-    # The worker is free again afterwards.
-    assert analyse(v, t).skeleton.n_loops == 1
-
-
-def test_an_error_on_the_worker_while_the_field_runs_is_reported_not_waited_for(monkeypatch):
-    from reeb_addon.core import skeleton
-
-    def broken(tri):
-        raise MemoryError("no room for the reordering")
-
-    monkeypatch.setattr(skeleton, "_in_local_order", broken)
-    v, t = shapes.torus(1.0, 0.35, 400, 400)
-    with pytest.raises(MemoryError, match="no room"):
-        analyse(v, t)

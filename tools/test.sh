@@ -1,21 +1,50 @@
 #!/usr/bin/env bash
-# Set up everything the tests need on a fresh machine, then run them.
-#   bash tools/test.sh            all tests in bpy 5.0.1, then the Blender tests again in bpy 4.2 LTS,
-#                                 then the core tests with numpy 2 and no bpy
-#   bash tools/test.sh -k field   extra arguments go to pytest (bpy 5.0.1 run only)
+# Set up everything the tests need on a fresh machine, then run them: one stage per supported Blender.
+#   bash tools/test.sh            1. every test in bpy 5.0.1 (Python 3.11, numpy 1.26)
+#                                 2. the Blender tests in bpy 4.2.23 LTS       (Python 3.11)
+#                                 3. the Blender tests in bpy 4.5.17 LTS       (Python 3.11)
+#                                 4. every test in bpy 5.2.3 LTS               (Python 3.13, numpy 2)
+#                                 5. the core and CLI tests with numpy 2 and no bpy at all
+#   bash tools/test.sh -k field   extra arguments go to pytest (stage 1 only)
+# Each Blender stage builds the extension with that Blender's own tool, installs the zip in an isolated
+# user folder and exercises the installed copy (tests/test_blender_package.py). Existing venvs with the
+# same pins are reused. SKIP_BL42=1, SKIP_BL45=1, SKIP_BL52=1, SKIP_NP2=1 leave a stage out.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/env.sh
 
+stage() { echo "== $*" >&2; }
+
+stage "bpy 5.0.1"
 venv_setup .venv requirements-test.txt
 .venv/bin/python -m pytest -q "$@"
+[ $# -eq 0 ] || exit 0
 
-if [ $# -eq 0 ] && [ -z "${SKIP_BL42:-}" ]; then
+if [ -z "${SKIP_BL42:-}" ]; then
+    stage "bpy 4.2.23 LTS: Blender tests"
     venv_setup .venv-bl42 requirements-bl42.txt
     .venv-bl42/bin/python -m pytest -q -m blender
 fi
 
-if [ $# -eq 0 ] && [ -z "${SKIP_NP2:-}" ]; then
+if [ -z "${SKIP_BL45:-}" ]; then
+    stage "bpy 4.5.17 LTS: Blender tests"
+    venv_setup .venv-bl45 requirements-bl45.txt
+    .venv-bl45/bin/python -m pytest -q -m blender
+fi
+
+if [ -z "${SKIP_BL52:-}" ]; then
+    stage "bpy 5.2.3 LTS (Python 3.13): every test"
+    PY313=$(find_python 3.13)
+    if [ -z "$PY313" ]; then
+        echo "Python 3.13 is needed for bpy 5.2 (Blender 5.1 and later)" >&2
+        exit 2
+    fi
+    venv_setup .venv-bl52 requirements-bl52.txt "$PY313"
+    .venv-bl52/bin/python -m pytest -q
+fi
+
+if [ -z "${SKIP_NP2:-}" ]; then
+    stage "numpy 2, no bpy: core and command-line tests"
     venv_setup .venv-np2 requirements-core-np2.txt
     .venv-np2/bin/python -m pytest -q -m "not blender" --ignore-glob="tests/test_blender_*"
 fi

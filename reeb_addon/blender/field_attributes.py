@@ -27,15 +27,27 @@ def _srgb_to_linear(c):
 
 
 _RAMP = _srgb_to_linear(_RAMP_SRGB)
+# The ramp sampled finely: a colour is one table lookup (a million vertices in a few ms, where
+# interpolating per vertex took ~90 ms); neighbouring entries differ by < 0.1 % of the range.
+_TABLE_SIZE = 4096
 
 
-def colour_ramp(values: np.ndarray) -> np.ndarray:
-    """(m,) values in [0, 1] -> (m, 4) linear RGBA on the ramp."""
-    x = np.clip(np.asarray(values, dtype=np.float64), 0.0, 1.0) * (len(_RAMP) - 1)
+def _ramp_table() -> np.ndarray:
+    x = np.linspace(0.0, 1.0, _TABLE_SIZE) * (len(_RAMP) - 1)
     i = np.minimum(x.astype(int), len(_RAMP) - 2)
     w = (x - i)[:, None]
     rgb = _RAMP[i] * (1 - w) + _RAMP[i + 1] * w
-    return np.concatenate([rgb, np.ones((len(rgb), 1))], axis=1)
+    return np.concatenate([rgb, np.ones((_TABLE_SIZE, 1))], axis=1).astype(np.float32)
+
+
+_TABLE = _ramp_table()
+
+
+def colour_ramp(values: np.ndarray) -> np.ndarray:
+    """(m,) values in [0, 1] -> (m, 4) float32 linear RGBA on the ramp (NaN maps to the low end)."""
+    x = np.asarray(values, dtype=np.float32) * np.float32(_TABLE_SIZE - 1) + np.float32(0.5)
+    index = np.nan_to_num(x, nan=0.0).clip(0, _TABLE_SIZE - 1).astype(np.intp)
+    return _TABLE[index]
 
 
 def _fresh_attribute(collection, name, data_type, domain):
@@ -55,21 +67,10 @@ def write_field(mesh, values: np.ndarray) -> None:
     # Re-fetch by name: a reference goes stale after another attribute is added.
     mesh.attributes[FIELD_ATTRIBUTE].data.foreach_set("value", values)
     _fresh_attribute(mesh.color_attributes, COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
-    rgba = colour_ramp(values).astype(np.float32)
-    mesh.color_attributes[COLOR_ATTRIBUTE].data.foreach_set("color", rgba.ravel())
+    mesh.color_attributes[COLOR_ATTRIBUTE].data.foreach_set("color", colour_ramp(values).ravel())
     mesh.color_attributes.active_color_name = COLOR_ATTRIBUTE
     mesh.color_attributes.render_color_index = mesh.color_attributes.find(COLOR_ATTRIBUTE)
     mesh.update()
-
-
-def read_field(mesh) -> np.ndarray | None:
-    """The stored field values (m,), or None."""
-    attr = mesh.attributes.get(FIELD_ATTRIBUTE)
-    if attr is None:
-        return None
-    out = np.empty(len(mesh.vertices), np.float32)
-    attr.data.foreach_get("value", out)
-    return out
 
 
 def show_vertex_colours(screen) -> int:

@@ -127,8 +127,7 @@ def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: 
     coll.objects.link(curve_ob)
     _tag(curve_ob, source, "skeleton")
 
-    deg = skeleton.degree
-    junctions = np.setdiff1d(np.flatnonzero(deg >= 3), [skeleton.root])
+    junctions = np.setdiff1d(skeleton.junctions, [skeleton.root])
     groups = [np.asarray(endpoint_nodes, dtype=np.int64), junctions, np.array([skeleton.root])]
     nodes = np.concatenate(groups)
     kinds = np.concatenate([np.full(len(g), k) for k, g in enumerate(groups)])

@@ -2,14 +2,18 @@
 
 One module per concept of the paper:
 
+* :mod:`.parameters` - the descriptor parameters: defaults, bounds, key (one home for every surface)
 * :mod:`.field` - normalized mixture distance (Eqs. 4-13)
-* :mod:`.skeleton` - Reeb skeleton from level bands (Algorithm 1)
+* :mod:`.skeleton` - Reeb skeleton from level bands (Algorithm 1), in steps:
+  :mod:`.mesh_arrays` (per-mesh arrays), :mod:`.band_graph` (band components and level curves),
+  :mod:`.hidden_loops` (cuts for handles a band hides)
 * :mod:`.pruning` - removal of non-salient branches (Section 4)
 * :mod:`.features` - endpoint features (Section 4.3.1)
 * :mod:`.matching` - endpoint correspondence and dissimilarity (Algorithm 2, Eqs. 14-15)
 * :mod:`.index` - indexing by endpoint count and ranking (Section 4.1)
 * :mod:`.descriptor` - the pipeline of Algorithm 3 and the descriptor it leaves
-* :mod:`.threads` - the second core, for stages that do not depend on each other
+* :mod:`.kernels` - the tuned part: the few kernels whose speed decides the skeleton's
+* :mod:`.threads`, :mod:`.mesh_build` - the second core, for stages that do not depend on each other
   (``set_threads(1)`` or ``REEB_ADDON_THREADS=1`` keeps everything on the calling thread)
 
 Nothing here imports bpy.
@@ -18,20 +22,16 @@ Nothing here imports bpy.
 from .descriptor import DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse, describe
 from .features import FEATURE_NAMES, endpoint_features
 from .field import MixtureField, minimal_enclosing_sphere, mixture_distance
-from .index import DescriptorTable, rank
-from .matching import (
-    METHODS,
-    dissimilarity,
-    dissimilarity_matrix,
-    endpoint_correspondence,
-    endpoint_dissimilarity,
-)
-from .pruning import DEFAULT_PRUNE_THRESHOLD, prune
+from .index import DescriptorTable, Ranked, dissimilarity_matrix, rank
+from .matching import METHODS, dissimilarity, endpoint_correspondence, endpoint_dissimilarity, feature_array
+from .parameters import DEFAULT_PRUNE_THRESHOLD, DescriptorParameters
+from .pruning import prune
 from .skeleton import NODE_BAND, NODE_JOINT, NODE_ROOT, ReebSkeleton, reeb_skeleton
 from .threads import set_threads
 
 __all__ = [
-    "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_RESOLUTION", "DescriptorTable", "FEATURE_NAMES", "METHODS",
+    "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_RESOLUTION", "DescriptorParameters", "DescriptorTable", "FEATURE_NAMES",
+    "METHODS", "Ranked", "feature_array",
     "MixtureField", "NODE_BAND", "NODE_JOINT", "NODE_ROOT", "ReebSkeleton", "ShapeAnalysis",
     "ShapeDescriptor", "analyse", "describe", "dissimilarity", "dissimilarity_matrix",
     "endpoint_correspondence", "endpoint_dissimilarity", "endpoint_features", "minimal_enclosing_sphere",

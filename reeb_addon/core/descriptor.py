@@ -26,7 +26,9 @@ from .features import endpoint_features
 from .field import MixtureField, field_of_checked, validate_vertices
 from .parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, PRUNE_THRESHOLD, RESOLUTION, signature
 from .pruning import prune
-from .skeleton import MeshArrays, ReebSkeleton, skeleton_of_checked, validate_triangles
+from .mesh_arrays import MeshArrays
+from .mesh_build import build_beside
+from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
@@ -187,8 +189,8 @@ def analyse(
     resolution = RESOLUTION.check(resolution, integer=True)
     prune_threshold = PRUNE_THRESHOLD.check(prune_threshold)
     # The mesh arrays need no field: they are built on two threads, the field on this one.
-    mesh = MeshArrays(v, tri, deferred=True)
-    fld = mesh.build_beside(field_of_checked, v, lam, paper)
+    mesh = MeshArrays(v, tri)
+    fld = build_beside(mesh, field_of_checked, v, lam, paper)
     if len(mesh.unused):
         # Stray vertices must not move the centroid or stretch the range: the field again without them.
         n_used = len(v) - len(mesh.unused)

@@ -22,9 +22,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .matching import METHODS, optimal_dissimilarities, paper_dissimilarities
+from .matching import METHODS, feature_array, optimal_dissimilarities, paper_dissimilarities
+from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_TOP_K
 
-__all__ = ["DescriptorTable", "Ranked", "rank", "TIER_INDEXED", "TIER_OUTSIDE"]
+__all__ = ["DescriptorTable", "Ranked", "rank", "dissimilarity_matrix", "TIER_INDEXED", "TIER_OUTSIDE"]
 
 TIER_INDEXED, TIER_OUTSIDE = 0, 1
 
@@ -45,7 +46,7 @@ class DescriptorTable:
     """
 
     def __init__(self, feature_arrays, parameters=None):
-        feats = [np.asarray(getattr(f, "features", f), dtype=np.float64).reshape(-1, 3) for f in feature_arrays]
+        feats = [feature_array(f) for f in feature_arrays]
         self.counts = np.array([len(f) for f in feats], dtype=np.int64)
         self.parameters = parameters
         self.groups = {}
@@ -66,7 +67,7 @@ class DescriptorTable:
     def from_packed(cls, counts, features, parameters=None) -> "DescriptorTable":
         """From ``counts`` (N,) and the rows of all entries stacked, ``features`` (Σ counts, 3)."""
         counts = np.asarray(counts, dtype=np.int64)
-        features = np.asarray(features, dtype=np.float64).reshape(-1, 3)
+        features = feature_array(features)
         if (counts < 0).any() or counts.sum() != len(features):
             raise ValueError("packed descriptor counts do not match the feature rows")
         self = cls.__new__(cls)
@@ -81,7 +82,7 @@ class DescriptorTable:
     def __len__(self) -> int:
         return len(self.counts)
 
-    def nearest(self, query, method: str = "paper", k: int = 10, counts=None):
+    def nearest(self, query, method: str = DEFAULT_METHOD, k: int = DEFAULT_TOP_K, counts=None):
         """The ``k`` entries with the smallest D (among groups of the sizes in ``counts``).
 
         "paper" scores every candidate (one vectorised pass per group).
@@ -93,7 +94,7 @@ class DescriptorTable:
             d = self.dissimilarities(query, method, counts)
             keep = np.isfinite(d)
             return _top(np.flatnonzero(keep), d[keep], k)
-        q = np.asarray(getattr(query, "features", query), dtype=np.float64).reshape(-1, 3)
+        q = feature_array(query)
         groups = [(n, pos, stack) for n, (pos, stack) in self.groups.items() if counts is None or n in counts]
         if not groups or k < 1:
             return []
@@ -114,11 +115,11 @@ class DescriptorTable:
                 best_pos.extend(pos[row[sel]].tolist())
         return _top(np.array(best_pos), np.array(best_d), k)
 
-    def dissimilarities(self, query, method: str = "paper", counts=None) -> np.ndarray:
+    def dissimilarities(self, query, method: str = DEFAULT_METHOD, counts=None) -> np.ndarray:
         """D(query, entry) for every entry -> (N,); with ``counts`` only groups of those sizes (others inf)."""
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-        q = np.asarray(getattr(query, "features", query), dtype=np.float64).reshape(-1, 3)
+        q = feature_array(query)
         batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
         out = np.full(len(self.counts), np.inf)
         for n, (pos, stack) in self.groups.items():
@@ -141,7 +142,8 @@ def _optimal_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
     return np.maximum(lb_q, lb_s)
 
 
-def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance: int | None = 2):
+def rank(query, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
+         index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE):
     """Rank ``library`` (descriptors, feature arrays or a DescriptorTable) against ``query``.
 
     Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
@@ -159,7 +161,7 @@ def rank(query, library, method: str = "paper", top_k: int = 10, index_tolerance
     top_k = int(top_k)
     if top_k < 1 or len(table) == 0:
         return []
-    nq = len(np.asarray(getattr(query, "features", query)).reshape(-1, 3))
+    nq = len(feature_array(query))
     if index_tolerance is None:
         return [Ranked(p, d) for p, d in table.nearest(query, method, top_k)]
     near = {n for n in table.groups if abs(n - nq) <= index_tolerance}
@@ -182,3 +184,12 @@ def _top(positions: np.ndarray, d: np.ndarray, k: int):
     # Ties broken by position, so the order is reproducible.
     order = part[np.lexsort((positions[part], d[part]))][:k]
     return [(int(positions[i]), float(d[i])) for i in order]
+
+
+def dissimilarity_matrix(descriptors, method: str = DEFAULT_METHOD) -> np.ndarray:
+    """(N, N) matrix of D(descriptors[i], descriptors[j]), one vectorised pass per row and group."""
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    feats = [feature_array(d) for d in descriptors]
+    table = DescriptorTable(feats)
+    return np.array([table.dissimilarities(f, method) for f in feats]).reshape(len(feats), len(feats))

@@ -43,12 +43,14 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .parameters import DEFAULT_METHOD
+
 __all__ = [
     "METHODS",
+    "feature_array",
     "endpoint_dissimilarity",
     "endpoint_correspondence",
     "dissimilarity",
-    "dissimilarity_matrix",
     "paper_dissimilarities",
     "optimal_dissimilarities",
 ]
@@ -61,9 +63,12 @@ _ENUMERATE_MAX = 720
 _ENUMERATE_CHUNK = 1 << 22
 
 
-def _features(x) -> np.ndarray:
-    f = getattr(x, "features", x)
-    f = np.asarray(f, dtype=np.float64)
+def feature_array(x) -> np.ndarray:
+    """The (n, 3) float64 endpoint features of ``x``: a descriptor, or an array of that shape
+    (an empty array of any shape is a graph without endpoints)."""
+    f = np.asarray(getattr(x, "features", x), dtype=np.float64)
+    if f.size == 0:
+        return f.reshape(0, 3)
     if f.ndim != 2 or f.shape[1] != 3:
         raise ValueError(f"endpoint features must have shape (n, 3), got {f.shape}")
     return f
@@ -76,11 +81,11 @@ def _check_method(method: str) -> None:
 
 def endpoint_dissimilarity(fa, fb) -> np.ndarray:
     """Φ of Eq. 14 for every pair: (n1, 3), (n2, 3) -> (n1, n2)."""
-    fa, fb = _features(fa), _features(fb)
+    fa, fb = feature_array(fa), feature_array(fb)
     return np.linalg.norm(fa[:, None, :] - fb[None, :, :], axis=2)
 
 
-def endpoint_correspondence(a, b, method: str = "paper") -> np.ndarray:
+def endpoint_correspondence(a, b, method: str = DEFAULT_METHOD) -> np.ndarray:
     """Corresponding endpoint pairs (p, 2) as row indices into a's and b's features."""
     _check_method(method)
     phi = endpoint_dissimilarity(a, b)
@@ -100,19 +105,19 @@ def endpoint_correspondence(a, b, method: str = "paper") -> np.ndarray:
 
 
 def _norms(x) -> np.ndarray:
-    return np.linalg.norm(_features(x), axis=1)
+    return np.linalg.norm(feature_array(x), axis=1)
 
 
-def dissimilarity(a, b, method: str = "paper") -> float:
+def dissimilarity(a, b, method: str = DEFAULT_METHOD) -> float:
     """D(G, G') between two descriptors or feature arrays; see the module docstring."""
     _check_method(method)
     batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
-    return float(batch(_features(a), _features(b)[None])[0])
+    return float(batch(feature_array(a), feature_array(b)[None])[0])
 
 
 def paper_dissimilarities(query, stack) -> np.ndarray:
     """Algorithm 2 + Eq. 15 of one query (n1, 3) against (G, n2, 3) -> (G,)."""
-    q = _features(query)
+    q = feature_array(query)
     s = np.asarray(stack, dtype=np.float64)
     g, n2 = s.shape[0], s.shape[1]
     total = np.zeros(g)
@@ -134,7 +139,7 @@ def paper_dissimilarities(query, stack) -> np.ndarray:
 
 def optimal_dissimilarities(query, stack) -> np.ndarray:
     """The "optimal" D of one query (n1, 3) against (G, n2, 3) -> (G,)."""
-    q = _features(query)
+    q = feature_array(query)
     s = np.asarray(stack, dtype=np.float64)
     g, n2 = s.shape[0], s.shape[1]
     qn = np.linalg.norm(q, axis=1)
@@ -161,13 +166,3 @@ def optimal_dissimilarities(query, stack) -> np.ndarray:
         r, c = linear_sum_assignment(gain[k])
         out[k] = base[k] + gain[k][r, c].sum()
     return out
-
-
-def dissimilarity_matrix(descriptors, method: str = "paper") -> np.ndarray:
-    """(N, N) matrix of D(descriptors[i], descriptors[j])."""
-    from .index import DescriptorTable
-
-    _check_method(method)
-    feats = [_features(d) for d in descriptors]
-    table = DescriptorTable(feats)
-    return np.array([table.dissimilarities(f, method) for f in feats]).reshape(len(feats), len(feats))

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import math
 
 __all__ = ["Bound", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
-           "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD"]
+           "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
+           "DEFAULT_METHOD"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,10 @@ INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
+DEFAULT_TOP_K = int(TOP_K.default)
+DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
+# The ranking method every surface (API, panel, CLI) uses unless told otherwise (see core.matching.METHODS).
+DEFAULT_METHOD = "paper"
 
 
 @dataclass(frozen=True)

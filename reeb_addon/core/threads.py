@@ -3,8 +3,8 @@
 numpy's element-wise loops, gathers and sorts and scipy's sparse tools release
 the GIL on large arrays, so two such stages run side by side in threads. The
 core uses it for two things: the mesh arrays beside the field and the first
-steps of the slicing (:meth:`.skeleton.MeshArrays.build_beside`), and the two
-CSR indices of the band graph (:func:`.skeleton.weak_components`); each has a
+steps of the slicing (:func:`.mesh_build.build_beside`), and the two
+CSR indices of the band graph (:func:`.kernels.weak_components`); each has a
 size below which it stays on one thread. Python code on a worker would stall
 the caller (it must wait for the GIL on every return from numpy), so only
 numpy-heavy work goes there.

@@ -24,7 +24,7 @@ import os
 import sys
 
 from ..core import ShapeDescriptor, describe, rank
-from ..core.parameters import DescriptorParameters
+from ..core.parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
 from .mesh_files import MESH_SUFFIXES, read_mesh_file
 from .store import INDEX_NAME, Entry, ShapeIndex, content_hash, file_state
 
@@ -222,8 +222,9 @@ def index_library(root: str, parameters: DescriptorParameters = DescriptorParame
     return run.report
 
 
-def query_library(query: ShapeDescriptor, root: str, method: str = "paper", top_k: int = 10,
-                  index_tolerance: int | None = 2, parameters: DescriptorParameters = DescriptorParameters(),
+def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
+                  index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE,
+                  parameters: DescriptorParameters = DescriptorParameters(),
                   db_path: str | None = None) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first)."""
     db_path = db_path or default_index_path(root)

@@ -4,6 +4,7 @@ import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from .. import api
+from ..core.parameters import DEFAULT_METHOD
 from . import properties
 
 # The add-on's module: this file is <addon>.reeb_addon.ui.preferences.
@@ -59,7 +60,7 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
         "method": EnumProperty(name="Method", items=[
             ("paper", "Paper", "Greedy endpoint correspondence of the paper (Algorithm 2)"),
             ("optimal", "Optimal", "Minimum-cost correspondence with a cost for unmatched endpoints"),
-        ], default="paper"),
+        ], default=DEFAULT_METHOD),
         "top_k": properties.top_k(),
         "results": bpy.props.CollectionProperty(type=ReebMatchResult),
         "result_index": IntProperty(default=0),

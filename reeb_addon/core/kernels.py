@@ -1,0 +1,167 @@
+"""The tuned part of the core: the few kernels whose speed decides the skeleton's, behind names
+that say what they compute.
+
+Everything here gives the same result as the plain numpy/scipy one-liner its
+docstring names; what differs is memory traffic and the GIL. The private scipy
+entry points (``coo_tocsr``, the undirected traversal) are used only here,
+each with a fallback to the public API should a scipy move them.
+
+* :func:`grouped` - stable counting sort (a CSR index), O(e + groups);
+* :func:`weak_components` - connected components of an edge list, directions ignored;
+* :func:`triangle_areas` - areas of triangles, a cache-sized block at a time;
+* :func:`in_local_order` - triangles reordered by vertex block when their order jumps around;
+* :func:`flat_ranges` - the integer ranges [s, s + c) flattened.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+try:  # scipy's own traversal, without the float64 copy and transpose of the public wrapper
+    from scipy.sparse._sparsetools import coo_tocsr as _coo_tocsr
+    from scipy.sparse.csgraph._traversal import _connected_components_undirected
+except ImportError:  # pragma: no cover - a scipy that moved them; the public path is used
+    _coo_tocsr = _connected_components_undirected = None
+
+from .threads import in_background
+
+__all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges"]
+
+# Edges per CSR index from which the two counting sorts run side by side (below, a thread's
+# start and its GIL hand-overs cost more than it saves).
+_PARALLEL_EDGES = 1 << 18
+# Triangle reordering (see in_local_order): vertices per block, the least triangle count worth it,
+# and the share of consecutive triangles jumping between blocks above which it pays.
+_LOCAL_BLOCK_BITS = 10
+_LOCAL_MIN_TRIANGLES = 1 << 17
+_LOCAL_MAX_JUMPS = 0.4
+
+
+def grouped(keys: np.ndarray, n_groups: int, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stable counting sort: (indptr (n_groups + 1,), ``values`` in order of ``keys``), int32.
+
+    keys, values : (e,) int32, keys in [0, n_groups). Group g is
+    ``values[indptr[g]:indptr[g + 1]]`` - a CSR index when the values are column numbers.
+    One O(e + n_groups) pass (scipy's ``coo_tocsr``, which frees the GIL), no comparison sort;
+    the same as ``values[np.argsort(keys, kind="stable")]``.
+    """
+    e = len(keys)
+    if _coo_tocsr is None:  # see the import
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(keys, minlength=n_groups))]).astype(np.int32)
+        return indptr, values[np.argsort(keys, kind="stable")].astype(np.int32)
+    indptr = np.empty(n_groups + 1, np.int32)
+    out = np.empty(e, np.int32)
+    # coo_tocsr also moves a data array; int8 keeps that traffic small.
+    _coo_tocsr(n_groups, n_groups, e, keys, values, np.zeros(e, np.int8), indptr, out, np.empty(e, np.int8))
+    return indptr, out
+
+
+def weak_components(n: int, rows: np.ndarray, cols: np.ndarray, *, returns: bool = False,
+                    also: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[int, np.ndarray]:
+    """Connected components of the graph on ``n`` nodes with edges ``rows[i] -> cols[i]``, directions ignored.
+
+    rows, cols : (e,) int node indices. Returns (count, (n,) int32 labels), as
+    ``connected_components(csr_matrix(...), connection="weak")`` would.
+    ``returns=True`` promises that every edge u -> v has a path back from v to
+    u (each edge lies on a directed cycle or comes with its reverse); reaching
+    is then symmetric, so the components are the sets reached along the edges
+    as given, and one CSR index suffices. ``also`` is a second (rows, cols)
+    edge list (under the same promise, which then holds for the union); the
+    traversal walks two CSR indices, so it needs no concatenation.
+
+    Builds the CSR index arrays with one counting sort each (side by side on two
+    threads when both lists are long: the sort frees the GIL) and runs scipy's
+    undirected traversal on them directly: about half the time of the public
+    call on a mesh, which converts the data to float64 and transposes the matrix first.
+    """
+    if also is not None and (not returns or _connected_components_undirected is None):
+        rows, cols, also = np.concatenate([rows, also[0]]), np.concatenate([cols, also[1]]), None
+    e = len(rows)
+    if _connected_components_undirected is None or n >= 2**31 - 1 or e >= 2**31 - 1:
+        g = sp.csr_matrix((np.ones(e, np.int8), (rows, cols)), shape=(n, n))
+        count, labels = connected_components(g, directed=True, connection="weak")
+        return int(count), labels.astype(np.int32, copy=False)
+    if returns:
+        pairs = [(rows, cols), also if also is not None else (rows[:0], cols[:0])]
+    else:
+        pairs = [(rows, cols), (cols, rows)]
+    pairs = [(np.ascontiguousarray(a, dtype=np.int32), np.ascontiguousarray(b, dtype=np.int32)) for a, b in pairs]
+    if min(len(a) for a, _ in pairs) >= _PARALLEL_EDGES:
+        first = in_background(grouped, pairs[0][0], n, pairs[0][1])  # the counting sort frees the GIL
+        second = grouped(pairs[1][0], n, pairs[1][1])
+        first = first.result()
+    else:
+        first, second = (grouped(a, n, b) for a, b in pairs)
+    labels = np.empty(n, np.int32)
+    count = _connected_components_undirected(first[1], first[0], second[1], second[0], labels)
+    return int(count), labels
+
+
+def triangle_areas(v: np.ndarray, tri: np.ndarray, out: np.ndarray | None = None, block: int = 1 << 14) -> np.ndarray:
+    """(F,) areas of the triangles ``tri`` (F, 3) of ``v`` (m, 3), a cache-sized block at a time.
+
+    The same as ``0.5 * norm(cross(v[t1] - v[t0], v[t2] - v[t0]))``, with the
+    cross product written out in place so no (F, 3) temporary is made.
+    """
+    if out is None:
+        out = np.empty(len(tri))
+    for s in range(0, len(tri), block):
+        corner = tri[s:s + block].T.astype(np.intp)
+        p0 = np.take(v, corner[0], axis=0)
+        u = np.take(v, corner[1], axis=0)
+        w = np.take(v, corner[2], axis=0)
+        u -= p0
+        w -= p0
+        ux, uy, uz = u.T
+        wx, wy, wz = w.T
+        cx = uy * wz
+        cx -= uz * wy
+        cy = uz * wx
+        cy -= ux * wz
+        cz = ux * wy
+        cz -= uy * wx
+        cx *= cx
+        cy *= cy
+        cz *= cz
+        cx += cy
+        cx += cz
+        np.sqrt(cx, out=out[s:s + block])
+    out *= 0.5
+    return out
+
+
+def in_local_order(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """(``tri`` with its rows in order of first corner // 1024 (stable), that order (F,) int32)
+    when its order jumps around; ``(tri, None)`` when it does not.
+
+    Triangles listed in an order unrelated to their vertices' (common in real files: 20-94 % of the
+    consecutive triangles of the CGAL demo meshes jump between blocks of 1/128 of their vertices)
+    make every per-triangle gather and the CSR's counting sort miss cache; one counting sort by
+    block puts them near each other. It pays only on badly ordered meshes: at 1M, with the
+    reordering on the second thread, -7 % on a shuffled torus (100 % jumps), even at 36 % jumps,
+    +5-15 % at 3-10 % (the genus-2 bench mesh, a torus with 5 % of its triangles moved). Meshes
+    under 40 % jumps in three sampled runs of 32k triangles are returned as they are. The
+    skeleton has no per-triangle output, so the order is invisible outside.
+    """
+    n = len(tri)
+    if n < _LOCAL_MIN_TRIANGLES:
+        return tri, None
+    run = 1 << 15
+    jumps = sum(np.count_nonzero(np.diff(tri[s:s + run, 0] >> _LOCAL_BLOCK_BITS))
+                for s in (0, (n - run) // 2, n - run)) / (3 * run)
+    if jumps < _LOCAL_MAX_JUMPS:
+        return tri, None
+    key = (tri[:, 0] >> _LOCAL_BLOCK_BITS).astype(np.int32)
+    _, order = grouped(key, int(key.max()) + 1, np.arange(n, dtype=np.int32))
+    return np.take(tri, order, axis=0), order
+
+
+def flat_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The integer ranges [s, s + c) flattened: (owner index, value) per element, (Σ counts,) each."""
+    counts = counts.astype(np.int64)
+    owner = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    value = starts.astype(np.int64)[owner] + (np.arange(int(counts.sum())) - first[owner])
+    return owner, value

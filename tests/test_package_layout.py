@@ -1,0 +1,88 @@
+"""The package is a straight stack (UI -> api -> library -> Blender data glue -> core), with no
+import cycle, small modules and short functions: checked on the source, no bpy needed."""
+
+import ast
+import pathlib
+
+PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "reeb_addon"
+# Lower numbers are lower layers; a module may import only from its own layer or below.
+LAYERS = {"core": 0, "errors": 0, "shapes": 0, "blender": 1, "library": 2, "api": 3, "__main__": 4,
+          "ui": 4, "demo": 4, "__init__": 5}
+
+
+def _modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE).with_suffix("").parts
+        yield ".".join(parts), path
+
+
+def _imports(name, path):
+    """Package-internal modules (dotted, below reeb_addon) imported by module ``name``, at any depth."""
+    package = name.split(".")[:-1] if not name.endswith("__init__") else name.split(".")[:-1]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = package[: len(package) - node.level + 1]
+            target = base + (node.module.split(".") if node.module else [])
+            if node.module is None or target[-1] in ("blender", "library", "core", "ui"):
+                for alias in node.names:   # "from . import api" names modules
+                    out.add(".".join(target + [alias.name]))
+            else:
+                out.add(".".join(target))
+    return {t for t in out if t}
+
+
+def _layer(module):
+    return LAYERS[module.split(".")[0]]
+
+
+def _resolve(target, known):
+    for candidate in (target, target + ".__init__"):
+        if candidate in known:
+            return candidate
+    return None
+
+
+def test_no_module_imports_from_a_layer_above_it():
+    known = dict(_modules())
+    bad = []
+    for name, path in known.items():
+        for target in _imports(name, path):
+            resolved = _resolve(target, known)
+            if resolved and _layer(resolved) > _layer(name):
+                bad.append(f"{name} imports {resolved}")
+    assert bad == []
+
+
+def test_no_import_cycle():
+    known = dict(_modules())
+    graph = {n: {_resolve(t, known) for t in _imports(n, p)} - {None, n} for n, p in known.items()}
+    # __init__ of a package imports its children by design; a cycle through it is not one.
+    graph = {n: {t for t in ts if not t.endswith("__init__")} for n, ts in graph.items()}
+    state, cycles = {}, []
+
+    def visit(n, stack):
+        state[n] = "open"
+        for t in graph[n]:
+            if state.get(t) == "open":
+                cycles.append(stack[stack.index(t):] + [t])
+            elif t not in state:
+                visit(t, stack + [t])
+        state[n] = "done"
+
+    for n in graph:
+        if n not in state:
+            visit(n, [n])
+    assert cycles == []
+
+
+def test_modules_and_functions_stay_small():
+    long_modules, long_functions = [], []
+    for name, path in _modules():
+        text = path.read_text()
+        if len(text.splitlines()) > 600:
+            long_modules.append(name)
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 80:
+                long_functions.append(f"{name}.{node.name}")
+    assert long_modules == [] and long_functions == []
