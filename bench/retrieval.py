@@ -1,12 +1,17 @@
-"""Retrieval quality on the generated 12-class set: the paper's method, the optimal one, D2 and SH.
+"""Retrieval quality on the generated sets: the paper's method, the optimal one, the fused one, and
+each channel of the fused descriptor alone (SH and D2 are the classic global descriptors).
 
-    .venv-bench/bin/python bench/retrieval.py [--per-class 20] [--out bench/out]
+    .venv-bench/bin/python bench/retrieval.py [--per-class 20] [--poses 9] [--out bench/out]
 
+Two sets (bench/dataset.py): 21 classes of 20 (articulated, topological and
+rigid man-made shapes), and pose families (9 characters in 9 poses each).
 Every shape queries all others (leave-one-out). Prints nearest neighbour,
 first tier, second tier, E-measure (32 retrieved), normalized DCG and mAP per
-method, and plots the precision-recall curves to ``<out>/precision_recall.png``.
-The Reeb methods rank as Section 4.1 says: shapes within 2 endpoints of the
-query first, then the rest, each by D.
+method and set, in one run, and plots the precision-recall curves of the
+21-class set to ``<out>/precision_recall.png``. The Reeb endpoint methods rank
+as Section 4.1 says: shapes within 2 endpoints of the query first, then the
+rest, each by D; the fused method uses no endpoint index. The SH and D2 rows
+are the core's own channels (reeb_addon/core/extrinsic.py), ranked alone.
 """
 
 from __future__ import annotations
@@ -21,9 +26,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import baselines  # noqa: E402
 import dataset  # noqa: E402
 from reeb_addon.core import describe, dissimilarity_matrix  # noqa: E402
+from reeb_addon.core.fusion import CHANNELS, TYPICAL, WEIGHTS, FusedTable  # noqa: E402
 
 
 def rankings(dist: np.ndarray, first=None) -> np.ndarray:
@@ -63,52 +68,70 @@ def measures(order: np.ndarray, labels: np.ndarray):
                                                                                         np.mean(pr, axis=0))
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--per-class", type=int, default=20)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
-    args = ap.parse_args()
-    os.makedirs(args.out, exist_ok=True)
-    t0 = time.perf_counter()
-    shapes = dataset.make(args.per_class)
+CHANNEL_NAMES = {"paths": "Reeb paths alone", "spectrum": "Laplace-Beltrami spectrum alone",
+                 "sh": "SH energy (Kazhdan 2003) alone", "d2": "D2 (Osada 2002) alone"}
+
+
+def fused_matrix(rows, weights=WEIGHTS):
+    """The fused D from per-channel matrices, as core.fusion.combine does pair by pair."""
+    total = sum(weights.values())
+    part, wsum = np.zeros_like(rows["paths"]), np.zeros_like(rows["paths"])
+    for c in CHANNELS:
+        ok = np.isfinite(rows[c]) & (weights[c] > 0)
+        part[ok] += weights[c] * rows[c][ok] / TYPICAL[c]
+        wsum[ok] += weights[c]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(wsum > 0, total * part / wsum, np.inf)
+
+
+def evaluate(shapes):
+    """{method: (N, N-1) rankings}, seconds per descriptor, and the labels of one set."""
     labels = np.array([c for c, _, _ in shapes])
-    print(f"{len(shapes)} shapes in {len(set(labels))} classes, made in {time.perf_counter() - t0:.0f} s; "
-          f"{np.mean([len(t) for _, _, t in shapes]):.0f} faces on average")
-    rng = np.random.default_rng(1)
     t0 = time.perf_counter()
     descs = [describe(v, t) for _, v, t in shapes]
-    t_reeb = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    d2 = np.array([baselines.d2(v, t, rng) for _, v, t in shapes])
-    t_d2 = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sh = np.array([baselines.spherical_harmonic(v, t, rng) for _, v, t in shapes])
-    t_sh = time.perf_counter() - t0
+    seconds = (time.perf_counter() - t0) / len(shapes)
+    table = FusedTable.from_descriptors(descs)
+    rows = [table.channel_rows(d) for d in descs]
+    mats = {c: np.array([r[c] for r in rows]) for c in CHANNELS}
     counts = np.array([d.n_endpoints for d in descs])
     indexed = np.abs(counts[:, None] - counts[None, :]) <= 2
     methods = {
         "RGPD, paper (Alg. 2)": rankings(dissimilarity_matrix(descs, "paper"), indexed),
         "RGPD, optimal": rankings(dissimilarity_matrix(descs, "optimal"), indexed),
-        "D2 (Osada 2002)": rankings(np.abs(d2[:, None] - d2[None]).sum(axis=2)),
-        "SH (Kazhdan 2003)": rankings(np.linalg.norm(sh[:, None] - sh[None], axis=2)),
+        "fused (default)": rankings(fused_matrix(mats)),
     }
-    times = {"RGPD, paper (Alg. 2)": t_reeb, "RGPD, optimal": t_reeb, "D2 (Osada 2002)": t_d2,
-             "SH (Kazhdan 2003)": t_sh}
-    print("| method | NN | FT | ST | E | DCG | mAP | descriptor s/shape |")
-    print("|---|--:|--:|--:|--:|--:|--:|--:|")
+    for c in CHANNELS:
+        methods[CHANNEL_NAMES[c]] = rankings(np.where(np.isfinite(mats[c]), mats[c], np.inf))
+    return methods, seconds, labels
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--per-class", type=int, default=20)
+    ap.add_argument("--poses", type=int, default=9)
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
     curves = {}
-    for name, order in methods.items():
-        m, curve = measures(order, labels)
-        curves[name] = curve
-        print(f"| {name} | " + " | ".join(f"{m[k]:.3f}" for k in ("NN", "FT", "ST", "E", "DCG", "mAP"))
-              + f" | {times[name] / len(shapes):.3f} |")
-    per_class = {}
-    m_opt = methods["RGPD, optimal"]
-    for c in dict.fromkeys(labels):
-        sel = labels == c
-        per_class[c] = (labels[m_opt[sel, 0]] == c).mean()
-    print("nearest-neighbour rate per class (optimal): " +
-          ", ".join(f"{c} {v:.2f}" for c, v in per_class.items()))
+    for set_name, make in (("21 classes", lambda: dataset.make(args.per_class)),
+                           ("pose families", lambda: dataset.make_poses(args.poses))):
+        t0 = time.perf_counter()
+        shapes = make()
+        print(f"\n{set_name}: {len(shapes)} shapes in {len(set(c for c, _, _ in shapes))} classes, made in "
+              f"{time.perf_counter() - t0:.0f} s; {np.mean([len(t) for _, _, t in shapes]):.0f} faces on average")
+        methods, seconds, labels = evaluate(shapes)
+        print(f"descriptor (every channel): {seconds:.3f} s/shape")
+        print("| method | NN | FT | ST | E | DCG | mAP |")
+        print("|---|--:|--:|--:|--:|--:|--:|")
+        for name, order in methods.items():
+            m, curve = measures(order, labels)
+            if set_name == "21 classes":
+                curves[name] = curve
+            print(f"| {name} | " + " | ".join(f"{m[k]:.3f}" for k in ("NN", "FT", "ST", "E", "DCG", "mAP")) + " |")
+        fused = methods["fused (default)"]
+        print("nearest-neighbour rate per class (fused): " +
+              ", ".join(f"{c} {(labels[fused[labels == c, 0]] == c).mean():.2f}" for c in dict.fromkeys(labels)))
+        sys.stdout.flush()
 
     import matplotlib
 
@@ -117,14 +140,14 @@ def main():
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=120)
     for name, (rec, prec) in curves.items():
-        ax.plot(rec, prec, marker="o", ms=3, label=name)
+        ax.plot(rec, prec, marker="o", ms=3, label=name, lw=2.5 if name.startswith("fused") else 1.2)
     ax.set_xlabel("recall")
     ax.set_ylabel("precision")
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
-    ax.set_title(f"{len(shapes)} generated shapes, {len(set(labels))} classes (leave-one-out)")
-    ax.legend(loc="lower left")
+    ax.set_title("21 generated classes of 20 (leave-one-out)")
+    ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     path = os.path.join(args.out, "precision_recall.png")
     fig.savefig(path)

@@ -19,7 +19,7 @@ import json
 import os
 import sys
 
-from .core.matching import METHODS
+from .core.index import METHODS
 from .core.parameters import (DEFAULT_METHOD, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K,
                               DescriptorParameters)
 
@@ -98,8 +98,9 @@ def main(argv=None) -> int:
                          help=f"number of results, {int(TOP_K.minimum)}-{int(TOP_K.maximum)} (default {int(TOP_K.default)})")
     p_query.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
                          help=f"ranking method (default {DEFAULT_METHOD})")
-    p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=int(INDEX_TOLERANCE.default),
-                         help="endpoint-count index tolerance (-1: none; default 2)")
+    p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=None,
+                         help="endpoint-count index tolerance (-1: none; default: 2 for paper and optimal, "
+                              "none for fused)")
     p_query.add_argument("--index", help="index file (default: beside the library, or the user cache)")
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _settings_args(p_query)
@@ -152,12 +153,12 @@ def _run(args):
     _print_failures(report)
     if report.shapes == 0:
         raise ValueError(_nothing_read(args.library, report))
-    tol = None if args.tolerance < 0 else args.tolerance
+    tol = "auto" if args.tolerance is None else (None if args.tolerance < 0 else args.tolerance)
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
                                     db_path=report.db_path)
     if args.json:
         return [json.dumps({"query": name, "endpoints": query.n_endpoints, "method": args.method,
-                            "index_tolerance": tol,
+                            "index_tolerance": _tolerance_used(tol, args.method),
                             "order": "by tier, then dissimilarity; tier 0: endpoint count within the "
                                      "tolerance of the query's, tier 1: the others",
                             "matches": [{"rank": i + 1, "name": m.name, "file": m.path, "tier": m.tier,
@@ -166,7 +167,14 @@ def _run(args):
     return _table(name, query, args.method, tol, matches)
 
 
+def _tolerance_used(tol, method):
+    if tol == "auto":
+        return None if method == "fused" else int(INDEX_TOLERANCE.default)
+    return tol
+
+
 def _table(name, query, method, tol, matches):
+    tol = _tolerance_used(tol, method)
     lines = [f"query {name} ({query.n_endpoints} endpoints), method {method}"]
     tier = None
     for i, m in enumerate(matches):

@@ -25,7 +25,7 @@ import bpy
 from .blender import field_attributes, skeleton_objects, thumbnails
 from .blender.mesh_io import MeshData, is_meshable, read_object, writable
 from .core import ShapeAnalysis, ShapeDescriptor, analyse
-from .core.parameters import (DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
+from .core.parameters import (DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
                               DEFAULT_TOP_K, TOP_K, DescriptorParameters)
 from .errors import ReebError
 
@@ -71,11 +71,12 @@ def parameters(resolution=DEFAULT_RESOLUTION, prune_threshold=DEFAULT_PRUNE_THRE
         raise ReebError(str(exc)) from None
 
 
-def _analyse(obj, data: MeshData, p: DescriptorParameters) -> ShapeAnalysis:
+def _analyse(obj, data: MeshData, p: DescriptorParameters, channels: bool = False) -> ShapeAnalysis:
     if len(data.triangles) == 0:
         raise ReebError(f"'{obj.name}' has no faces: a skeleton needs a surface")
     try:
-        return analyse(data.vertices, data.triangles, p.resolution, p.prune_threshold, p.lam, paper=p.paper)
+        return analyse(data.vertices, data.triangles, p.resolution, p.prune_threshold, p.lam, paper=p.paper,
+                       channels=channels)
     except ValueError as exc:
         raise ReebError(f"'{obj.name}': {exc}") from None
 
@@ -88,7 +89,8 @@ def _store(obj, key: str, desc: ShapeDescriptor, stats: dict, fallback=None) -> 
     target = obj if writable(obj) else fallback
     if target is None:
         return
-    if target is obj:
+    kept = cached_descriptor(obj, key)
+    if target is obj and not (desc.channels is None and kept is not None and kept.channels is not None):
         obj[DESCRIPTOR_PROP] = json.dumps(desc.to_dict())
         obj[DESCRIPTOR_KEY_PROP] = key
     target[STATS_PROP] = stats
@@ -150,15 +152,15 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
 def object_descriptor(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                       lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
                       depsgraph=None) -> ShapeDescriptor:
-    """The descriptor of ``obj``, from its cache when geometry and parameters are unchanged."""
+    """The descriptor of ``obj`` with every channel, from its cache when geometry and parameters are unchanged."""
     p = parameters(resolution, prune_threshold, lam, paper)
     data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
     key = _cache_key(data, p, use_modifiers)
     cached = cached_descriptor(obj, key)
-    if cached is not None:
+    if cached is not None and cached.channels is not None:
         return cached
     t0 = time.perf_counter()
-    a = _analyse(obj, data, p)
+    a = _analyse(obj, data, p, channels=True)
     _store(obj, key, a.descriptor, _stats(data, a, time.perf_counter() - t0))
     return a.descriptor
 
@@ -290,7 +292,7 @@ def _drain(steps, progress):
 
 
 def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-                       index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE,
+                       index_tolerance: int | None | str = "auto",
                        resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                        lam: float | None = None, use_modifiers: bool = False, paper: bool = False):
     """:func:`find_similar` a shape at a time: yields (i, n, name) as it goes, returns the matches."""
@@ -302,7 +304,7 @@ def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = 
         raise ReebError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     try:
         top_k = int(TOP_K.check(top_k, integer=True))
-        if index_tolerance is not None and index_tolerance < 0:
+        if index_tolerance not in (None, "auto") and index_tolerance < 0:
             index_tolerance = None
     except ValueError as exc:
         raise ReebError(str(exc)) from None
@@ -343,7 +345,7 @@ def _nothing_indexed(report) -> str:
 
 
 def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-                 index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE,
+                 index_tolerance: int | None | str = "auto",
                  resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                  lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
                  progress=None) -> list[Match]:
@@ -352,7 +354,8 @@ def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAUL
     ``library``: a ``bpy.types.Collection`` of this file (nested collections
     included; descriptors cached on the objects), the name of an asset library
     from the Preferences, or a folder (indexed incrementally first).
-    ``index_tolerance``: the paper's endpoint-count index (None or -1: none).
+    ``index_tolerance``: the paper's endpoint-count index (None or -1: none; "auto": 2 for the
+    endpoint methods, none for "fused").
     """
     return _drain(find_similar_steps(obj, library, method, top_k, index_tolerance, resolution, prune_threshold,
                                      lam, use_modifiers, paper), progress)

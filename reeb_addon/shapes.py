@@ -5,7 +5,9 @@
   marching tetrahedra (Kuhn's six tetrahedra per cube, shared edge vertices,
   so the result is a closed manifold wherever the surface is), and the
   families built on it: :func:`genus_surface`, :func:`handle_in_one_band`,
-  :func:`figure` (articulated bodies), :func:`hand`, :func:`tube`;
+  :func:`figure` (articulated bodies), :func:`hand`, :func:`tube`, and rigid,
+  man-made ones: :func:`revolved` (cups, vases, glasses, lamps), :func:`boxes`
+  (tables, chairs), :func:`spring`, :func:`bearing`;
 * perturbations: :func:`add_noise` (Section 5.1's model p + σN),
   :func:`random_similarity` (rotation, translation, scale).
 """
@@ -18,7 +20,7 @@ import numpy as np
 
 __all__ = [
     "torus", "uv_sphere", "implicit_mesh", "genus_surface", "handle_in_one_band", "figure", "hand",
-    "tube", "add_noise", "random_similarity", "random_rotation",
+    "tube", "revolved", "boxes", "spring", "bearing", "add_noise", "random_similarity", "random_rotation",
 ]
 
 
@@ -81,6 +83,24 @@ def sd_torus(p, centre, normal, major, minor):
     h = q @ n
     rad = np.linalg.norm(q - h[..., None] * n, axis=-1)
     return np.hypot(rad - major, h) - minor
+
+
+def sd_box(p, centre, half):
+    """Axis-aligned box of half-extents ``half`` (3,) at ``centre``."""
+    q = np.abs(p - np.asarray(centre, float)) - np.asarray(half, float)
+    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+
+
+def sd_revolved(p, profile, thickness):
+    """A shell of ``thickness`` around the polyline ``profile`` (k, 2) of (radius, z), revolved about z."""
+    q = np.stack([np.hypot(p[..., 0], p[..., 1]), p[..., 2]], -1)
+    prof = np.asarray(profile, float)
+    d = np.full(q.shape[:-1], np.inf)
+    for a, b in zip(prof[:-1], prof[1:]):
+        ab = b - a
+        t = np.clip(((q - a) @ ab) / (ab @ ab), 0.0, 1.0)
+        d = np.minimum(d, np.linalg.norm(q - a - t[..., None] * ab, axis=-1))
+    return d - thickness
 
 
 def smooth_union(ds, k=0.05):
@@ -280,6 +300,53 @@ def hand(fingers: int = 5, spread: float = 0.25, curl: float = 0.0, spacing: flo
 
     pts = np.array([x for s in segs for x in s[:2]] + [[0, -1.1, 0]])
     return implicit_mesh(sdf, pts.min(0) - 0.35, pts.max(0) + 0.35, spacing)
+
+
+def revolved(profile, thickness: float = 0.05, spacing: float = 0.04, extra=()):
+    """A surface of revolution (cup, vase, glass, lamp shade): the shell around ``profile`` (k, 2) of
+    (radius, z), united with the signed distance functions ``extra``."""
+    prof = np.asarray(profile, float)
+    r, z = prof[:, 0].max() + thickness + 0.1, (prof[:, 1].min() - thickness - 0.1, prof[:, 1].max() + thickness + 0.1)
+
+    def sdf(p):
+        return np.minimum.reduce([sd_revolved(p, prof, thickness)] + [f(p) for f in extra])
+
+    return implicit_mesh(sdf, (-r - 0.5, -r - 0.1, z[0] - 0.1), (r + 0.5, r + 0.1, z[1] + 0.1), spacing)
+
+
+def boxes(parts, spacing: float = 0.04):
+    """A union of boxes [(centre (3,), half-extents (3,))]: tables, chairs, shelves."""
+    parts = [(np.asarray(c, float), np.asarray(h, float)) for c, h in parts]
+    lo = np.min([c - h for c, h in parts], axis=0) - 0.1
+    hi = np.max([c + h for c, h in parts], axis=0) + 0.1
+
+    def sdf(p):
+        return np.minimum.reduce([sd_box(p, c, h) for c, h in parts])
+
+    return implicit_mesh(sdf, lo, hi, spacing)
+
+
+def spring(turns: float = 4.0, radius: float = 0.5, pitch: float = 0.35, wire: float = 0.08,
+           spacing: float = 0.03):
+    """A helical coil of ``turns`` turns."""
+    s = np.linspace(0.0, 2 * np.pi * turns, int(12 * turns) + 1)
+    pts = np.stack([radius * np.cos(s), radius * np.sin(s), pitch * s / (2 * np.pi)], 1)
+    return tube(pts, wire, spacing)
+
+
+def bearing(balls: int = 8, radius: float = 1.0, ball: float = 0.16, ring: float = 0.07,
+            spacing: float = 0.03):
+    """Two rings with ``balls`` balls between them, touching both (one surface of high genus)."""
+    centres = [(radius * np.cos(a), radius * np.sin(a), 0.0)
+               for a in np.linspace(0, 2 * np.pi, balls, endpoint=False)]
+
+    def sdf(p):
+        rings = np.minimum(sd_torus(p, (0, 0, 0), (0, 0, 1), radius + ball + 0.5 * ring, ring),
+                           sd_torus(p, (0, 0, 0), (0, 0, 1), radius - ball - 0.5 * ring, ring))
+        return np.minimum(rings, np.minimum.reduce([sd_sphere(p, c, ball * 1.08) for c in centres]))
+
+    ext = radius + ball + 2 * ring + 0.1
+    return implicit_mesh(sdf, (-ext, -ext, -ball - 0.1), (ext, ext, ball + 0.1), spacing)
 
 
 def tube(points, radius: float = 0.15, spacing: float = 0.04):

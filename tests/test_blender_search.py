@@ -360,3 +360,48 @@ def test_collection_results_get_a_preview_drawn_from_the_object(scene, addon):
     assert bpy.ops.reeb.find_similar() == {"FINISHED"}
     assert len(s.results) == 3
     assert all(addon.ui.previews.pixels(r.preview_key)[..., 3].any() for r in s.results)
+
+
+def _star(arms, length, thickness, bend, spacing=0.05):
+    """A flat star of ``arms`` two-segment arms around a ball; ``bend`` folds every arm at its middle."""
+    segs = []
+    for k in range(arms):
+        a = 2 * np.pi * k / arms
+        out = np.array([np.cos(a), np.sin(a), 0.0])
+        mid = 0.3 * out + 0.5 * length * out
+        tip = mid + 0.5 * length * (np.cos(bend) * out + np.sin(bend) * np.array([0.0, 0.0, 1.0]))
+        segs += [(0.3 * out, mid), (mid, tip)]
+
+    def sdf(p):
+        ds = [shapes.sd_sphere(p, (0, 0, 0), 0.35)] + [shapes.sd_capsule(p, a, b, thickness) for a, b in segs]
+        return shapes.smooth_union(ds, 0.05)
+
+    pts = np.array([x for s in segs for x in s])
+    return shapes.implicit_mesh(sdf, pts.min(0) - 0.5, pts.max(0) + 0.5, spacing)
+
+
+def test_star_scene_finds_the_source_and_its_siblings(scene, addon):
+    """Stars of 3-6 arms and rings, 5 of each, randomly rotated and scaled; a re-posed copy of a
+    5-arm star, through api.find_similar with the default method."""
+    rng = np.random.default_rng(12)
+    lib = bpy.data.collections.new("Stars")
+    scene.collection.children.link(lib)
+    members = {}
+    for kind in (3, 4, 5, 6, "ring"):
+        for i in range(5):
+            if kind == "ring":
+                v, t = shapes.genus_surface(1, spacing=0.05, hole=rng.uniform(0.35, 0.6), tube_r=rng.uniform(0.15, 0.25))
+                args = None
+            else:
+                args = (kind, rng.uniform(0.8, 1.3), rng.uniform(0.08, 0.14), rng.uniform(0.0, 0.3))
+                v, t = _star(*args)
+            name = f"star{kind}_{i}"
+            mesh_object(name, shapes.random_similarity(v, rng, (0.3, 3.0)), t, collection=lib)
+            members[name] = args
+    arms, length, thickness, _ = members["star5_2"]
+    v, t = _star(arms, length, thickness, bend=1.2)                 # the same star, arms folded up
+    query = mesh_object("query", shapes.random_similarity(v, rng, (0.3, 3.0)), t)
+    matches = addon.api.find_similar(query, lib, top_k=5)
+    names = [m.name for m in matches]
+    assert names[0] == "star5_2", names
+    assert sum(n.startswith("star5_") for n in names[1:5]) >= 3, names

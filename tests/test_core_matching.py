@@ -1,6 +1,7 @@
 """Features, invariance, robustness, matching and ranking (Sections 4-5)."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ from scipy.optimize import linear_sum_assignment
 
 import meshes
 from reeb_addon import shapes
+from reeb_addon.core.channels import CHANNEL_SIZES
 from reeb_addon.core import (
     DescriptorTable,
     ShapeDescriptor,
@@ -199,8 +201,11 @@ def test_descriptor_round_trips():
     j = json.loads(json.dumps(d.to_dict()))
     assert ShapeDescriptor.from_dict(j) == d
     blob = d.to_bytes()
-    assert len(blob) == 40 + 24 * d.n_endpoints
+    width, k, n_sh, n_d2 = CHANNEL_SIZES
+    assert len(blob) == 40 + 24 * d.n_endpoints + 8 + 8 * (width * d.n_endpoints + k + n_sh + n_d2)
     e = ShapeDescriptor.from_bytes(blob)
+    assert np.array_equal(e.channels.profiles, d.channels.profiles)
+    assert np.array_equal(e.channels.spectrum, d.channels.spectrum, equal_nan=True)
     assert e == d and np.array_equal(e.features, d.features) and e.lam == 0.4 and not e.lam_auto
     for bad in (blob[:-1], b"XXXX" + blob[4:], blob[:10], blob + b"\0" * 24):
         with pytest.raises(ValueError):
@@ -210,6 +215,21 @@ def test_descriptor_round_trips():
         ShapeDescriptor.from_dict(broken)
     with pytest.raises(ValueError):
         ShapeDescriptor.from_dict({"format": "something else"})
+    for bad_channels in (dict(j["channels"], spectrum=[1.0]), dict(j["channels"], sh=[-1.0] * n_sh)):
+        with pytest.raises(ValueError):
+            ShapeDescriptor.from_dict(dict(j, channels=bad_channels))
+
+
+def test_version_1_descriptors_are_still_read():
+    """What the previous release wrote (no channels) reads back as a descriptor without channels."""
+    d = replace(describe(*meshes.articulated("hand", 8000)), channels=None)
+    v1_blob = bytearray(d.to_bytes())
+    v1_blob[4] = 1
+    assert ShapeDescriptor.from_bytes(bytes(v1_blob)) == d
+    v1_json = {k: v for k, v in d.to_dict().items() if k != "channels"}
+    v1_json["version"] = 1
+    back = ShapeDescriptor.from_dict(v1_json)
+    assert back == d and back.channels is None
 
 
 def test_optimal_branch_and_bound_is_exact():

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from reeb_addon.core import analyse
+from reeb_addon.core import ShapeDescriptor, analyse, describe, dissimilarity
 
 # Every ValueError the core may raise for bad input names one of these reasons.
 DOCUMENTED = (
@@ -59,6 +59,27 @@ def test_any_mesh_gives_a_skeleton_or_a_documented_error(mesh, resolution, thres
     assert a.descriptor.n_endpoints == len(s.endpoints)
     used = np.unique(np.asarray(t))
     assert (s.vertex_node[used] >= 0).all()
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(meshes())
+def test_any_mesh_gives_every_channel_or_a_documented_error(mesh):
+    """The fused channels cope with whatever the skeleton copes with, and never change the input."""
+    v, t = mesh
+    before = (np.array(v, copy=True), np.array(t, copy=True))
+    try:
+        d = describe(v, t)
+    except ValueError as exc:
+        assert any(reason in str(exc) for reason in DOCUMENTED), str(exc)
+        return
+    finally:
+        assert np.array_equal(v, before[0], equal_nan=True) and np.array_equal(t, before[1])
+    c = d.channels
+    assert np.isfinite(c.profiles).all() and c.profiles.shape[0] == d.n_endpoints
+    for x in (c.spectrum, c.sh, c.d2):
+        assert not np.isinf(x).any() and (x[np.isfinite(x)] >= 0).all()
+    assert ShapeDescriptor.from_bytes(d.to_bytes()) == d
+    assert dissimilarity(d, d, "fused") == 0.0 or np.isnan(dissimilarity(d, d, "fused"))
 
 
 def test_core_imports_without_bpy():

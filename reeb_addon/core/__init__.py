@@ -10,7 +10,9 @@ One module per concept of the paper:
 * :mod:`.pruning` - removal of non-salient branches (Section 4)
 * :mod:`.features` - endpoint features (Section 4.3.1)
 * :mod:`.matching` - endpoint correspondence and dissimilarity (Algorithm 2, Eqs. 14-15)
-* :mod:`.index` - indexing by endpoint count and ranking (Section 4.1)
+* :mod:`.index` - indexing by endpoint count and ranking (Section 4.1), every method
+* :mod:`.fusion` - the fused dissimilarity over the channels of :mod:`.channels`:
+  :mod:`.path_profiles` (Reeb paths), :mod:`.spectrum` (Laplace–Beltrami), :mod:`.extrinsic` (SH, D2)
 * :mod:`.descriptor` - the pipeline of Algorithm 3 and the descriptor it leaves
 * :mod:`.kernels` - the tuned part: the few kernels whose speed decides the skeleton's
 * :mod:`.threads`, :mod:`.mesh_build` - the second core, for stages that do not depend on each other
@@ -22,16 +24,19 @@ Nothing here imports bpy.
 from .descriptor import DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse, describe
 from .features import FEATURE_NAMES, endpoint_features
 from .field import MixtureField, minimal_enclosing_sphere, mixture_distance
-from .index import DescriptorTable, Ranked, dissimilarity_matrix, rank
-from .matching import METHODS, dissimilarity, endpoint_correspondence, endpoint_dissimilarity, feature_array
+from .channels import ShapeChannels
+from .fusion import FusedTable, fused_dissimilarity
+from .index import METHODS, DescriptorTable, Ranked, dissimilarity, dissimilarity_matrix, rank
+from .matching import endpoint_correspondence, endpoint_dissimilarity, feature_array
 from .parameters import DEFAULT_PRUNE_THRESHOLD, DescriptorParameters
 from .pruning import prune
 from .skeleton import NODE_BAND, NODE_JOINT, NODE_ROOT, ReebSkeleton, reeb_skeleton
+from . import spectrum
 from .threads import set_threads
 
 __all__ = [
     "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_RESOLUTION", "DescriptorParameters", "DescriptorTable", "FEATURE_NAMES",
-    "METHODS", "Ranked", "feature_array",
+    "METHODS", "Ranked", "feature_array", "FusedTable", "ShapeChannels", "fused_dissimilarity",
     "MixtureField", "NODE_BAND", "NODE_JOINT", "NODE_ROOT", "ReebSkeleton", "ShapeAnalysis",
     "ShapeDescriptor", "analyse", "describe", "dissimilarity", "dissimilarity_matrix",
     "endpoint_correspondence", "endpoint_dissimilarity", "endpoint_features", "minimal_enclosing_sphere",

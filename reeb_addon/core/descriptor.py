@@ -3,9 +3,11 @@
 ``analyse(vertices (m, 3), triangles (F, 3), ...)`` -> :class:`ShapeAnalysis`
 (field, raw and pruned skeleton, descriptor, per-stage timings).
 ``describe(...)`` -> :class:`ShapeDescriptor`, what matching needs: the
-endpoint features (n, 3), a few counts, and the parameters used, with JSON
-(``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
-``from_bytes``) round trips. ``from_*`` treat their input as untrusted: they
+endpoint features (n, 3), a few counts, the parameters used and, for the
+``"fused"`` method, the channels of :mod:`.channels` (computed by default),
+with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
+``from_bytes``) round trips. Version 2 of both forms adds the channels;
+version 1 (no channels) is still read. ``from_*`` treat their input as untrusted: they
 check it and raise ValueError, they never evaluate or unpickle.
 
 The field is computed over the vertices that triangles use, so a stray
@@ -22,6 +24,7 @@ import time
 
 import numpy as np
 
+from .channels import CHANNEL_SIZES, ShapeChannels, shape_channels
 from .features import endpoint_features
 from .field import MixtureField, field_of_checked, validate_vertices
 from .parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, PRUNE_THRESHOLD, RESOLUTION, signature
@@ -33,9 +36,11 @@ from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
-_VERSION = 1
+_VERSION = 2
+_READS = (1, 2)
 _HEADER = struct.Struct("<4sBBHddIIII")
-_FLAG_PAPER, _FLAG_LAM_AUTO, _FLAG_REFINE = 1, 2, 4
+_CHANNEL_HEADER = struct.Struct("<HHHH")
+_FLAG_PAPER, _FLAG_LAM_AUTO, _FLAG_REFINE, _FLAG_CHANNELS = 1, 2, 4, 8
 _MAX_ENDPOINTS = 1_000_000
 
 
@@ -47,6 +52,8 @@ class ShapeDescriptor:
     n_nodes, n_edges, n_loops : of the pruned skeleton.
     resolution, prune_threshold, lam, lam_auto, paper, refine_loops : the parameters used
     (``lam`` is the value used, ``lam_auto`` whether it came from the data).
+    channels : the fused descriptor's :class:`~.channels.ShapeChannels`, or None
+    (``describe(..., channels=False)``, or a version-1 descriptor).
     """
 
     features: np.ndarray
@@ -59,6 +66,7 @@ class ShapeDescriptor:
     lam_auto: bool = True
     paper: bool = False
     refine_loops: bool = True
+    channels: ShapeChannels | None = None
 
     @property
     def n_endpoints(self) -> int:
@@ -84,16 +92,23 @@ class ShapeDescriptor:
             "lam_auto": self.lam_auto,
             "paper": self.paper,
             "refine_loops": self.refine_loops,
+            "channels": None if self.channels is None else {
+                name: _json_numbers(getattr(self.channels, name)) for name in ("profiles", "spectrum", "sh", "d2")},
         }
 
     @classmethod
     def from_dict(cls, data) -> "ShapeDescriptor":
         if not isinstance(data, dict) or data.get("format") != "reeb_addon.ShapeDescriptor":
             raise ValueError("not a reeb_addon shape descriptor")
-        if data.get("version") != _VERSION:
+        if data.get("version") not in _READS:
             raise ValueError(f"unsupported descriptor version {data.get('version')!r}")
         try:
             feats = np.asarray(data["features"], dtype=np.float64).reshape(-1, 3)
+            channels = data.get("channels")
+            if channels is not None:
+                channels = ShapeChannels(
+                    profiles=_json_array(channels["profiles"]).reshape(len(feats), CHANNEL_SIZES[0]),
+                    **{k: _json_array(channels[k]) for k in ("spectrum", "sh", "d2")})
             out = cls(
                 features=feats,
                 n_nodes=_count(data["n_nodes"]),
@@ -105,16 +120,23 @@ class ShapeDescriptor:
                 lam_auto=bool(data["lam_auto"]),
                 paper=bool(data["paper"]),
                 refine_loops=bool(data["refine_loops"]),
+                channels=channels,
             )
-        except (KeyError, TypeError) as exc:
+        except (KeyError, TypeError, AttributeError) as exc:
             raise ValueError(f"malformed descriptor: {exc}") from None
         return out._checked()
 
     def to_bytes(self) -> bytes:
         flags = (_FLAG_PAPER * self.paper) | (_FLAG_LAM_AUTO * self.lam_auto) | (_FLAG_REFINE * self.refine_loops)
+        flags |= _FLAG_CHANNELS * (self.channels is not None)
         head = _HEADER.pack(_MAGIC, _VERSION, flags, self.resolution, self.prune_threshold, self.lam,
                             self.n_nodes, self.n_edges, self.n_loops, len(self.features))
-        return head + np.ascontiguousarray(self.features, dtype="<f8").tobytes()
+        out = head + np.ascontiguousarray(self.features, dtype="<f8").tobytes()
+        if self.channels is not None:
+            c = self.channels
+            out += _CHANNEL_HEADER.pack(*CHANNEL_SIZES) + b"".join(
+                np.ascontiguousarray(x, dtype="<f8").tobytes() for x in (c.profiles, c.spectrum, c.sh, c.d2))
+        return out
 
     @classmethod
     def from_bytes(cls, blob) -> "ShapeDescriptor":
@@ -124,18 +146,24 @@ class ShapeDescriptor:
         magic, version, flags, res, thr, lam, nn, ne, nl, n = _HEADER.unpack_from(blob)
         if magic != _MAGIC:
             raise ValueError("not a reeb_addon shape descriptor")
-        if version != _VERSION:
+        if version not in _READS:
             raise ValueError(f"unsupported descriptor version {version}")
-        if n > _MAX_ENDPOINTS or len(blob) != _HEADER.size + 24 * n:
+        end = _HEADER.size + 24 * n
+        if n > _MAX_ENDPOINTS or len(blob) < end:
             raise ValueError("descriptor bytes have the wrong length")
-        feats = np.frombuffer(blob, dtype="<f8", offset=_HEADER.size).reshape(n, 3).astype(np.float64)
+        feats = np.frombuffer(blob, dtype="<f8", offset=_HEADER.size, count=3 * n).reshape(n, 3).astype(np.float64)
+        channels = _channels_from_bytes(blob, end, n) if flags & _FLAG_CHANNELS else None
+        if channels is None and len(blob) != end:
+            raise ValueError("descriptor bytes have the wrong length")
         return cls(features=feats, n_nodes=nn, n_edges=ne, n_loops=nl, resolution=res, prune_threshold=thr,
                    lam=lam, lam_auto=bool(flags & _FLAG_LAM_AUTO), paper=bool(flags & _FLAG_PAPER),
-                   refine_loops=bool(flags & _FLAG_REFINE))._checked()
+                   refine_loops=bool(flags & _FLAG_REFINE), channels=channels)._checked()
 
     def _checked(self) -> "ShapeDescriptor":
         if not np.isfinite(self.features).all():
             raise ValueError("descriptor features must be finite")
+        if self.channels is not None:
+            self.channels.checked(len(self.features))
         if self.resolution < 1 or not math.isfinite(self.prune_threshold) or self.prune_threshold < 0:
             raise ValueError("descriptor parameters are out of range")
         return self
@@ -145,6 +173,34 @@ class ShapeDescriptor:
 
     def __hash__(self):
         return hash(self.to_bytes())
+
+
+def _channels_from_bytes(blob: bytes, offset: int, n: int) -> ShapeChannels:
+    if len(blob) < offset + _CHANNEL_HEADER.size:
+        raise ValueError("descriptor bytes are truncated")
+    sizes = _CHANNEL_HEADER.unpack_from(blob, offset)
+    if sizes != CHANNEL_SIZES:
+        raise ValueError(f"descriptor channels have sizes {sizes}, this version reads {CHANNEL_SIZES}")
+    width, k, s, b = sizes
+    counts = (n * width, k, s, b)
+    offset += _CHANNEL_HEADER.size
+    if len(blob) != offset + 8 * sum(counts):
+        raise ValueError("descriptor bytes have the wrong length")
+    parts = []
+    for count in counts:
+        parts.append(np.frombuffer(blob, dtype="<f8", offset=offset, count=count).astype(np.float64))
+        offset += 8 * count
+    return ShapeChannels(parts[0].reshape(n, width), *parts[1:])
+
+
+def _json_numbers(x: np.ndarray):
+    """A list (of lists) of floats with NaN as None (JSON has no NaN)."""
+    return np.where(np.isnan(x), None, x).tolist() if np.isnan(x).any() else x.tolist()
+
+
+def _json_array(x) -> np.ndarray:
+    return np.array([np.nan if e is None else e for e in np.asarray(x, dtype=object).ravel()],
+                    dtype=np.float64).reshape(np.shape(x))
 
 
 def _count(x) -> int:
@@ -174,8 +230,9 @@ def analyse(
     *,
     paper: bool = False,
     refine_loops: bool | None = None,
+    channels: bool = False,
 ) -> ShapeAnalysis:
-    """Field, skeleton, pruning and endpoint features of one mesh.
+    """Field, skeleton, pruning and endpoint features of one mesh (and the fused channels with ``channels``).
 
     ``paper=True`` reproduces the paper: raw Euclidean term in the field and
     R equal bands without loop refinement (unless ``refine_loops`` says otherwise).
@@ -205,6 +262,8 @@ def analyse(
     t3 = time.perf_counter()
     feats, ends = endpoint_features(pruned, return_nodes=True)
     t4 = time.perf_counter()
+    extra = shape_channels(v, tri, pruned, ends) if channels else None
+    t5 = time.perf_counter()
     desc = ShapeDescriptor(
         features=feats,
         n_nodes=pruned.n_nodes,
@@ -216,14 +275,16 @@ def analyse(
         lam_auto=lam is None,
         paper=bool(paper),
         refine_loops=bool(refine_loops),
+        channels=extra,
     )
-    timings = {"field": t1 - t0, "skeleton": t2 - t1, "pruning": t3 - t2, "features": t4 - t3, "total": t4 - t0}
+    timings = {"field": t1 - t0, "skeleton": t2 - t1, "pruning": t3 - t2, "features": t4 - t3,
+               "channels": t5 - t4, "total": t5 - t0}
     return ShapeAnalysis(fld, raw, pruned, ends, desc, timings)
 
 
 def describe(vertices, triangles, resolution: int = DEFAULT_RESOLUTION,
              prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
-             *, paper: bool = False, refine_loops: bool | None = None) -> ShapeDescriptor:
-    """The :class:`ShapeDescriptor` of one mesh (see :func:`analyse`)."""
+             *, paper: bool = False, refine_loops: bool | None = None, channels: bool = True) -> ShapeDescriptor:
+    """The :class:`ShapeDescriptor` of one mesh, with every channel unless ``channels=False`` (see :func:`analyse`)."""
     return analyse(vertices, triangles, resolution, prune_threshold, lam,
-                   paper=paper, refine_loops=refine_loops).descriptor
+                   paper=paper, refine_loops=refine_loops, channels=channels).descriptor

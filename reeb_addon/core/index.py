@@ -1,4 +1,4 @@
-"""Indexing by endpoint count and ranking (Section 4.1).
+"""Indexing by endpoint count and ranking (Section 4.1), for every method.
 
 A :class:`DescriptorTable` packs N descriptors into flat arrays
 (``counts`` (N,), ``features`` (Σ n_i, 3)) grouped by endpoint count, so one
@@ -14,6 +14,13 @@ gets ``min(top_k, N)`` answers. Candidates that passed the index (tier 0)
 always come before those that did not (tier 1), so a larger D can be listed
 above a smaller one; the tier is part of every result, so a list can say why.
 The list is sorted by ``(tier, dissimilarity)``.
+
+Methods (:data:`METHODS`): ``"paper"`` and ``"optimal"`` compare endpoint
+features (:mod:`.matching`); ``"fused"`` compares the fused descriptor's
+channels (:mod:`.fusion`) and, by default, skips the endpoint-count index (a
+bent arm can change the endpoint count; ``index_tolerance="auto"`` means 2 for
+the endpoint methods and none for ``"fused"``). :func:`dissimilarity` and
+:func:`dissimilarity_matrix` take any of them.
 """
 
 from __future__ import annotations
@@ -22,10 +29,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .matching import METHODS, feature_array, optimal_dissimilarities, paper_dissimilarities
-from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_TOP_K
+from . import matching
+from .fusion import FusedTable, fused_dissimilarity
+from .matching import feature_array, optimal_dissimilarities, paper_dissimilarities
+from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_TOP_K, PAPER_METHOD
 
-__all__ = ["DescriptorTable", "Ranked", "rank", "dissimilarity_matrix", "TIER_INDEXED", "TIER_OUTSIDE"]
+__all__ = ["METHODS", "DescriptorTable", "Ranked", "rank", "dissimilarity", "dissimilarity_matrix", "TIER_INDEXED",
+           "TIER_OUTSIDE"]
+
+METHODS = matching.ENDPOINT_METHODS + ("fused",)
 
 TIER_INDEXED, TIER_OUTSIDE = 0, 1
 
@@ -43,7 +55,10 @@ class DescriptorTable:
 
     counts : (N,) endpoint count of each entry (in the order given).
     groups : {n: (positions (G,), stack (G, n, 3))}.
+    fused : the entries' :class:`~.fusion.FusedTable` when they all have channels, else None.
     """
+
+    fused = None
 
     def __init__(self, feature_arrays, parameters=None):
         feats = [feature_array(f) for f in feature_arrays]
@@ -61,17 +76,21 @@ class DescriptorTable:
         params = {d.parameters for d in descriptors}
         if len(params) > 1:
             raise ValueError(f"library descriptors were made with different parameters: {sorted(map(str, params))}")
-        return cls([d.features for d in descriptors], params.pop() if params else None)
+        table = cls([d.features for d in descriptors], params.pop() if params else None)
+        if descriptors and all(d.channels is not None for d in descriptors):
+            table.fused = FusedTable.from_descriptors(descriptors)
+        return table
 
     @classmethod
-    def from_packed(cls, counts, features, parameters=None) -> "DescriptorTable":
-        """From ``counts`` (N,) and the rows of all entries stacked, ``features`` (Σ counts, 3)."""
+    def from_packed(cls, counts, features, parameters=None, fused: FusedTable | None = None) -> "DescriptorTable":
+        """From ``counts`` (N,) and the rows of all entries stacked, ``features`` (Σ counts, 3)
+        (and their fused channels, when they have them)."""
         counts = np.asarray(counts, dtype=np.int64)
         features = feature_array(features)
         if (counts < 0).any() or counts.sum() != len(features):
             raise ValueError("packed descriptor counts do not match the feature rows")
         self = cls.__new__(cls)
-        self.counts, self.parameters, self.groups = counts, parameters, {}
+        self.counts, self.parameters, self.groups, self.fused = counts, parameters, {}, fused
         starts = np.cumsum(counts) - counts
         for n in np.unique(counts):
             pos = np.flatnonzero(counts == n)
@@ -82,7 +101,7 @@ class DescriptorTable:
     def __len__(self) -> int:
         return len(self.counts)
 
-    def nearest(self, query, method: str = DEFAULT_METHOD, k: int = DEFAULT_TOP_K, counts=None):
+    def nearest(self, query, method: str = PAPER_METHOD, k: int = DEFAULT_TOP_K, counts=None):
         """The ``k`` entries with the smallest D (among groups of the sizes in ``counts``).
 
         "paper" scores every candidate (one vectorised pass per group).
@@ -90,6 +109,10 @@ class DescriptorTable:
         for every candidate, then exact assignments in order of the bound
         until no remaining bound can beat the k-th best.
         """
+        if method == "fused":
+            pool = None if counts is None else np.concatenate(
+                [self.groups[n][0] for n in self.groups if n in counts] or [np.zeros(0, np.int64)])
+            return self._fused_table().nearest(query, k, candidates=pool)
         if method != "optimal":
             d = self.dissimilarities(query, method, counts)
             keep = np.isfinite(d)
@@ -115,10 +138,14 @@ class DescriptorTable:
                 best_pos.extend(pos[row[sel]].tolist())
         return _top(np.array(best_pos), np.array(best_d), k)
 
-    def dissimilarities(self, query, method: str = DEFAULT_METHOD, counts=None) -> np.ndarray:
+    def dissimilarities(self, query, method: str = PAPER_METHOD, counts=None) -> np.ndarray:
         """D(query, entry) for every entry -> (N,); with ``counts`` only groups of those sizes (others inf)."""
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+        _check_method(method)
+        if method == "fused":
+            out = self._fused_table().dissimilarities(query)
+            if counts is not None:
+                out[~np.isin(self.counts, list(counts))] = np.inf
+            return out
         q = feature_array(query)
         batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
         out = np.full(len(self.counts), np.inf)
@@ -126,6 +153,17 @@ class DescriptorTable:
             if counts is None or n in counts:
                 out[pos] = batch(q, stack)
         return out
+
+
+    def _fused_table(self) -> FusedTable:
+        if self.fused is None:
+            raise ValueError("the fused method needs library descriptors with channels (describe(..., channels=True))")
+        return self.fused
+
+
+def _check_method(method):
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
 
 
 def _optimal_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
@@ -142,13 +180,17 @@ def _optimal_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
     return np.maximum(lb_q, lb_s)
 
 
-def rank(query, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-         index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE):
+def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
+         index_tolerance: int | None | str = "auto"):
     """Rank ``library`` (descriptors, feature arrays or a DescriptorTable) against ``query``.
 
     Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
-    ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0).
+    ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0);
+    ``"auto"``: 2 for the endpoint methods, none for ``"fused"``.
     """
+    _check_method(method)
+    if index_tolerance == "auto":
+        index_tolerance = None if method == "fused" else DEFAULT_INDEX_TOLERANCE
     if isinstance(library, DescriptorTable):
         table = library
     else:
@@ -186,10 +228,21 @@ def _top(positions: np.ndarray, d: np.ndarray, k: int):
     return [(int(positions[i]), float(d[i])) for i in order]
 
 
-def dissimilarity_matrix(descriptors, method: str = DEFAULT_METHOD) -> np.ndarray:
+def dissimilarity(a, b, method: str = PAPER_METHOD) -> float:
+    """D(G, G') between two descriptors (or, for the endpoint methods, feature arrays) by ``method``."""
+    _check_method(method)
+    if method == "fused":
+        return fused_dissimilarity(a, b)
+    return matching.dissimilarity(a, b, method)
+
+
+def dissimilarity_matrix(descriptors, method: str = PAPER_METHOD) -> np.ndarray:
     """(N, N) matrix of D(descriptors[i], descriptors[j]), one vectorised pass per row and group."""
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    _check_method(method)
+    descriptors = list(descriptors)
+    if method == "fused":
+        table = FusedTable.from_descriptors(descriptors)
+        return np.array([table.dissimilarities(d) for d in descriptors]).reshape(len(descriptors), -1)
     feats = [feature_array(d) for d in descriptors]
     table = DescriptorTable(feats)
     return np.array([table.dissimilarities(f, method) for f in feats]).reshape(len(feats), len(feats))

@@ -43,10 +43,10 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .parameters import DEFAULT_METHOD
+from .parameters import PAPER_METHOD
 
 __all__ = [
-    "METHODS",
+    "ENDPOINT_METHODS",
     "feature_array",
     "endpoint_dissimilarity",
     "endpoint_correspondence",
@@ -55,7 +55,8 @@ __all__ = [
     "optimal_dissimilarities",
 ]
 
-METHODS = ("paper", "optimal")
+# The methods that compare endpoint features; core.index.METHODS adds "fused".
+ENDPOINT_METHODS = ("paper", "optimal")
 
 # Up to this many injections, the optimal batch form enumerates them all.
 _ENUMERATE_MAX = 720
@@ -75,8 +76,8 @@ def feature_array(x) -> np.ndarray:
 
 
 def _check_method(method: str) -> None:
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
+    if method not in ENDPOINT_METHODS:
+        raise ValueError(f"unknown method {method!r}; use one of {', '.join(ENDPOINT_METHODS)}")
 
 
 def endpoint_dissimilarity(fa, fb) -> np.ndarray:
@@ -85,7 +86,7 @@ def endpoint_dissimilarity(fa, fb) -> np.ndarray:
     return np.linalg.norm(fa[:, None, :] - fb[None, :, :], axis=2)
 
 
-def endpoint_correspondence(a, b, method: str = DEFAULT_METHOD) -> np.ndarray:
+def endpoint_correspondence(a, b, method: str = PAPER_METHOD) -> np.ndarray:
     """Corresponding endpoint pairs (p, 2) as row indices into a's and b's features."""
     _check_method(method)
     phi = endpoint_dissimilarity(a, b)
@@ -108,7 +109,7 @@ def _norms(x) -> np.ndarray:
     return np.linalg.norm(feature_array(x), axis=1)
 
 
-def dissimilarity(a, b, method: str = DEFAULT_METHOD) -> float:
+def dissimilarity(a, b, method: str = PAPER_METHOD) -> float:
     """D(G, G') between two descriptors or feature arrays; see the module docstring."""
     _check_method(method)
     batch = paper_dissimilarities if method == "paper" else optimal_dissimilarities
@@ -138,9 +139,12 @@ def paper_dissimilarities(query, stack) -> np.ndarray:
 
 
 def optimal_dissimilarities(query, stack) -> np.ndarray:
-    """The "optimal" D of one query (n1, 3) against (G, n2, 3) -> (G,)."""
-    q = feature_array(query)
+    """The "optimal" D of one query (n1, d) against (G, n2, d) -> (G,).
+
+    Any row width d: the fused descriptor's path profiles are matched the same way.
+    """
     s = np.asarray(stack, dtype=np.float64)
+    q = np.asarray(getattr(query, "features", query), dtype=np.float64).reshape(-1, s.shape[2])
     g, n2 = s.shape[0], s.shape[1]
     qn = np.linalg.norm(q, axis=1)
     sn = np.linalg.norm(s, axis=2) if n2 else np.zeros((g, 0))

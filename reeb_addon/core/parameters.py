@@ -24,7 +24,7 @@ import math
 
 __all__ = ["Bound", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
-           "DEFAULT_METHOD"]
+           "DEFAULT_METHOD", "PAPER_METHOD"]
 
 
 @dataclass(frozen=True)
@@ -68,8 +68,10 @@ DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
 DEFAULT_TOP_K = int(TOP_K.default)
 DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
-# The ranking method every surface (API, panel, CLI) uses unless told otherwise (see core.matching.METHODS).
-DEFAULT_METHOD = "paper"
+# The ranking method every user-facing surface (API, panel, CLI) uses unless told otherwise
+# (see core.index.METHODS); the core's own functions default to the paper's, which they reproduce.
+DEFAULT_METHOD = "fused"
+PAPER_METHOD = "paper"
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ import os
 import sys
 
 from ..core import ShapeDescriptor, describe, rank
-from ..core.parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
+from ..core.parameters import DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
 from .mesh_files import MESH_SUFFIXES, read_mesh_file
 from .store import INDEX_NAME, Entry, ShapeIndex, content_hash, file_state
 
@@ -223,7 +223,7 @@ def index_library(root: str, parameters: DescriptorParameters = DescriptorParame
 
 
 def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-                  index_tolerance: int | None = DEFAULT_INDEX_TOLERANCE,
+                  index_tolerance: int | None | str = "auto",
                   parameters: DescriptorParameters = DescriptorParameters(),
                   db_path: str | None = None) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first)."""

@@ -6,7 +6,8 @@ Tables::
     files(path PRIMARY KEY, size, mtime_ns, content_hash, indexed_at)
     parameter_sets(id PRIMARY KEY, signature UNIQUE, last_used)
     described(path -> files, set_id -> parameter_sets, error)   a file described with a set
-    shapes(path, set_id -> described, name, n_endpoints, features BLOB, descriptor BLOB)
+    shapes(path, set_id -> described, name, n_endpoints, n_loops, features BLOB, channels BLOB,
+           profiles BLOB, descriptor BLOB)
 
 **Several parameter sets.** Descriptors are keyed by the parameters that made
 them (:attr:`~reeb_addon.core.parameters.DescriptorParameters.signature`), so
@@ -17,8 +18,10 @@ set drops the least recently used one with all its descriptors. A file whose
 content changed loses its descriptors under every set (they describe the old
 content) and is described again under each set when that set is next used.
 
-``features`` is the raw little-endian float64 (n, 3) array, so a query loads
-every shape with one SELECT and one ``np.frombuffer``; ``descriptor`` is
+``features`` is the raw little-endian float64 (n, 3) array, ``channels`` the
+fused descriptor's (spectrum | sh | d2) row and ``profiles`` its (n, P) path
+profiles (empty without channels), so a query loads every shape with one
+SELECT and one ``np.frombuffer`` per column; ``descriptor`` is
 :meth:`ShapeDescriptor.to_bytes`. Nothing read back is ever unpickled or
 evaluated: blobs are parsed by :meth:`ShapeDescriptor.from_bytes` and
 length-checked.
@@ -42,7 +45,8 @@ import time
 
 import numpy as np
 
-from ..core import DescriptorTable, ShapeDescriptor
+from ..core import DescriptorTable, FusedTable, ShapeDescriptor
+from ..core.channels import CHANNEL_SIZES
 
 SCHEMA_VERSION = 2
 INDEX_NAME = ".reeb_index.sqlite"
@@ -61,7 +65,8 @@ CREATE TABLE IF NOT EXISTS described (
     error TEXT, PRIMARY KEY (path, set_id));
 CREATE TABLE IF NOT EXISTS shapes (
     id INTEGER PRIMARY KEY, path TEXT NOT NULL, set_id INTEGER NOT NULL,
-    name TEXT NOT NULL, n_endpoints INTEGER NOT NULL, features BLOB NOT NULL, descriptor BLOB NOT NULL,
+    name TEXT NOT NULL, n_endpoints INTEGER NOT NULL, n_loops INTEGER NOT NULL, features BLOB NOT NULL,
+    channels BLOB NOT NULL, profiles BLOB NOT NULL, descriptor BLOB NOT NULL,
     UNIQUE (path, set_id, name),
     FOREIGN KEY (path, set_id) REFERENCES described(path, set_id) ON DELETE CASCADE);
 CREATE INDEX IF NOT EXISTS shapes_by_set ON shapes (set_id, n_endpoints);
@@ -84,6 +89,14 @@ class Entry:
     name: str
     dissimilarity: float = float("nan")
     tier: int = 0          # of a ranked entry: 0 passed the endpoint-count index, 1 listed after those
+
+
+def _columns(d: ShapeDescriptor) -> tuple:
+    """(n_endpoints, n_loops, features, channels, profiles, descriptor) of one shape's row."""
+    c = d.channels
+    return (d.n_endpoints, d.n_loops, np.ascontiguousarray(d.features, "<f8").tobytes(),
+            b"" if c is None else np.ascontiguousarray(c.vector(), "<f8").tobytes(),
+            b"" if c is None else np.ascontiguousarray(c.profiles, "<f8").tobytes(), d.to_bytes())
 
 
 def file_state(path: str, with_hash: bool = True) -> FileState:
@@ -230,9 +243,8 @@ class ShapeIndex:
     def _insert_described(self, path, shapes, error) -> None:
         self.conn.execute("INSERT INTO described VALUES (?, ?, ?)", (path, self.set_id, error))
         self.conn.executemany(
-            "INSERT INTO shapes (path, set_id, name, n_endpoints, features, descriptor) VALUES (?, ?, ?, ?, ?, ?)",
-            [(path, self.set_id, name, d.n_endpoints, np.ascontiguousarray(d.features, "<f8").tobytes(),
-              d.to_bytes()) for name, d in shapes])
+            "INSERT INTO shapes (path, set_id, name, n_endpoints, n_loops, features, channels, profiles, descriptor)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", [(path, self.set_id, name, *_columns(d)) for name, d in shapes])
 
     def touch_file(self, path: str, state: FileState) -> None:
         """Record a new size/mtime for a file whose content did not change."""
@@ -262,19 +274,36 @@ class ShapeIndex:
         return ShapeDescriptor.from_bytes(row[0])
 
     def table(self) -> tuple[DescriptorTable, np.ndarray]:
-        """Every shape packed for ranking, and the row id of each (names are fetched for results only)."""
-        rows = self.conn.execute("SELECT id, n_endpoints, features FROM shapes WHERE set_id = ? ORDER BY id",
-                                 (self.set_id,)).fetchall()
-        ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
-        counts = np.fromiter((r[1] for r in rows), dtype=np.int64, count=len(rows))
-        blob = b"".join([r[2] for r in rows])
+        """Every shape packed for ranking, and the row id of each (names are fetched for results only).
+
+        The fused channels are part of the table when every shape has them.
+        """
+        rows = self.conn.execute("SELECT id, n_endpoints, n_loops, features, channels, profiles FROM shapes "
+                                 "WHERE set_id = ? ORDER BY id", (self.set_id,)).fetchall()
+        n = len(rows)
+        ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=n)
+        counts = np.fromiter((r[1] for r in rows), dtype=np.int64, count=n)
+        loops = np.fromiter((r[2] for r in rows), dtype=np.int64, count=n)
+        feats = self._packed([r[3] for r in rows], 3 * int(counts.sum()), "feature").reshape(-1, 3)
+        fused = None
+        if n and all(len(r[4]) for r in rows):
+            width, k, s, b = CHANNEL_SIZES
+            vectors = self._packed([r[4] for r in rows], n * (k + s + b), "channel", finite=False)
+            profiles = self._packed([r[5] for r in rows], width * int(counts.sum()), "profile")
+            if (vectors[np.isfinite(vectors)] < 0).any():
+                raise ValueError(f"index {self.db_path} holds malformed channel rows")
+            fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width))
         del rows
-        if len(blob) != 24 * int(counts.sum()):
-            raise ValueError(f"index {self.db_path} holds malformed feature rows")
-        feats = np.frombuffer(blob, dtype="<f8").reshape(-1, 3).astype(np.float64)
-        if not np.isfinite(feats).all():
-            raise ValueError(f"index {self.db_path} holds non-finite features")
-        return DescriptorTable.from_packed(counts, feats, parameters=self.parameters), ids
+        return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
+
+    def _packed(self, blobs, count: int, what: str, finite: bool = True) -> np.ndarray:
+        blob = b"".join(blobs)
+        if len(blob) != 8 * count:
+            raise ValueError(f"index {self.db_path} holds malformed {what} rows")
+        out = np.frombuffer(blob, dtype="<f8").astype(np.float64)
+        if finite and not np.isfinite(out).all():
+            raise ValueError(f"index {self.db_path} holds non-finite {what}s")
+        return out
 
     def entries_for(self, ids) -> list[Entry]:
         """Path and name of the shapes with these row ids, in the same order."""

@@ -58,6 +58,8 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
         "library_folder": StringProperty(name="Folder", subtype="DIR_PATH",
                                          description="Folder of shapes (indexed incrementally)"),
         "method": EnumProperty(name="Method", items=[
+            ("fused", "Fused", "Reeb-path profiles, Laplace-Beltrami spectrum and surface distribution together: "
+             "ranks whole classes best, and posed characters close to themselves"),
             ("paper", "Paper", "Greedy endpoint correspondence of the paper (Algorithm 2)"),
             ("optimal", "Optimal", "Minimum-cost correspondence with a cost for unmatched endpoints"),
         ], default=DEFAULT_METHOD),

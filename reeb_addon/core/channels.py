@@ -1,0 +1,65 @@
+"""The channels of the fused descriptor, computed for one mesh (see :mod:`.fusion` for their distances).
+
+``shape_channels(vertices (m, 3), triangles (F, 3), skeleton, endpoint_nodes (n,))``
+-> :class:`ShapeChannels`:
+
+* ``profiles`` (n, PROFILE_SIZE): the Reeb-path profile of each endpoint, in
+  the descriptor's endpoint order (:mod:`.path_profiles`);
+* ``spectrum`` (SPECTRUM_SIZE,): the normalized Laplace–Beltrami eigenvalues
+  (:mod:`.spectrum`); NaN where the surface has none;
+* ``sh`` (SHELLS * (LMAX + 1),) and ``d2`` (D2_BINS,): the extrinsic
+  distribution of the surface (:mod:`.extrinsic`).
+
+Every array is float64 and checked finite where it must be (profiles); the
+spectrum and the extrinsic ones may be NaN for a surface without area.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_energy
+from .path_profiles import PROFILE_SIZE, path_profiles
+from .spectrum import SPECTRUM_SIZE, laplace_spectrum
+
+__all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES"]
+
+# (profile width, spectrum, sh, d2): the layout of the binary form.
+CHANNEL_SIZES = (PROFILE_SIZE, SPECTRUM_SIZE, SHELLS * (LMAX + 1), D2_BINS)
+
+
+@dataclass(frozen=True)
+class ShapeChannels:
+    profiles: np.ndarray
+    spectrum: np.ndarray
+    sh: np.ndarray
+    d2: np.ndarray
+
+    def checked(self, n_endpoints: int) -> "ShapeChannels":
+        sizes = (self.profiles.shape, len(self.spectrum), len(self.sh), len(self.d2))
+        want = ((n_endpoints, CHANNEL_SIZES[0]),) + CHANNEL_SIZES[1:]
+        if sizes != want:
+            raise ValueError(f"descriptor channels have sizes {sizes}, expected {want}")
+        if not np.isfinite(self.profiles).all():
+            raise ValueError("descriptor path profiles must be finite")
+        for name in ("spectrum", "sh", "d2"):
+            x = getattr(self, name)
+            if np.isinf(x).any() or (x[np.isfinite(x)] < 0).any():
+                raise ValueError(f"descriptor channel {name} holds values out of range")
+        return self
+
+    def vector(self) -> np.ndarray:
+        """spectrum | sh | d2 as one (k + S + B,) row (what the index stores per shape)."""
+        return np.concatenate([self.spectrum, self.sh, self.d2])
+
+
+def shape_channels(vertices, triangles, skeleton, endpoint_nodes) -> ShapeChannels:
+    """The channels of one mesh and its pruned skeleton; see the module docstring."""
+    return ShapeChannels(
+        profiles=path_profiles(skeleton, endpoint_nodes),
+        spectrum=laplace_spectrum(vertices, triangles),
+        sh=spherical_harmonic_energy(vertices, triangles),
+        d2=d2_histogram(vertices, triangles),
+    )

@@ -1,0 +1,191 @@
+"""The fused dissimilarity: Reeb-path profiles + Laplace–Beltrami spectrum + extrinsic distribution.
+
+Each channel of :mod:`.channels` has its own distance:
+
+* ``paths`` - :func:`~.path_profiles.profile_distance`: the optimal assignment
+  of endpoint profiles (an unmatched one costs its norm) plus the loop-count
+  difference; the paper's idea with more than three numbers per endpoint;
+* ``spectrum`` - :func:`~.spectrum.spectrum_distance`, mean |log ratio| of
+  normalized eigenvalues: intrinsic, so nearly blind to pose;
+* ``sh`` - L2 between spherical-harmonic energies, and ``d2`` - L1 between D2
+  histograms: extrinsic, for rigid shapes.
+
+``D = W · Σ_c w_c d_c / τ_c / Σ_c w_c`` over the channels both shapes have
+(a NaN channel, e.g. the spectrum of a surface without area, is left out and
+the weights of the others renormalized; W = Σ of all weights). ``τ_c``
+(:data:`TYPICAL`) puts the channels on one scale: the median of the channel's
+distance over all pairs of the bench's generated set, fixed in code, never
+re-tuned per query. The weights (:data:`WEIGHTS`) are fixed in code too,
+chosen by leave-one-out retrieval on the bench's sets (``bench/fusion_weights.py``
+says how; README "Methods" gives the figures). D is symmetric, zero for equal
+descriptors, and each channel is invariant to rotation, translation and scale.
+
+:class:`FusedTable` holds N descriptors as arrays; :meth:`FusedTable.nearest`
+is the exact top-k by branch and bound: every channel but ``paths`` is one
+vectorised pass, ``paths`` has a cheap lower bound (|Σ‖p‖ − Σ‖q‖| by the
+triangle inequality, plus the loop term) and exact assignments are computed
+in order of the bound until no bound can beat the k-th best.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .channels import CHANNEL_SIZES
+from .matching import optimal_dissimilarities
+from .path_profiles import LOOP_COST, profile_distance
+from .spectrum import spectrum_distance
+
+__all__ = ["CHANNELS", "TYPICAL", "WEIGHTS", "channel_distances", "fused_dissimilarity", "FusedTable"]
+
+CHANNELS = ("paths", "spectrum", "sh", "d2")
+# Median distance per channel over the pairs of the bench's 21-class set (bench/fusion_weights.py).
+TYPICAL = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637}
+# Leave-one-out on the bench's two sets (bench/fusion_weights.py, weights on the grid 0, 0.5, 1, 2, 3):
+# the best vector was (0, 2, 3, 0) (mean of NN, FT, mAP over both sets 0.9845); this one scores 0.9841
+# and keeps every channel in the sum: the generated classes differ in global shape, where the spectrum
+# and SH suffice, while real libraries hold classes alike in outline and different in structure.
+WEIGHTS = {"paths": 0.5, "spectrum": 2.0, "sh": 3.0, "d2": 0.5}
+
+
+def _channels_of(d):
+    c = getattr(d, "channels", None)
+    if c is None:
+        raise ValueError("the fused method needs descriptors with channels (describe(..., channels=True))")
+    return c
+
+
+def channel_distances(a, b) -> dict:
+    """{channel: distance} between two descriptors (NaN where one of them lacks the channel)."""
+    ca, cb = _channels_of(a), _channels_of(b)
+    return {
+        "paths": profile_distance(ca.profiles, cb.profiles, a.n_loops, b.n_loops),
+        "spectrum": spectrum_distance(ca.spectrum, cb.spectrum),
+        "sh": float(np.linalg.norm(ca.sh - cb.sh)),
+        "d2": float(np.abs(ca.d2 - cb.d2).sum()),
+    }
+
+
+def combine(distances: dict, weights: dict = WEIGHTS, typical: dict = TYPICAL) -> float:
+    """The fused D of per-channel distances (NaN ones left out, weights renormalized)."""
+    total = sum(weights.values())
+    valid = [c for c in CHANNELS if np.isfinite(distances[c]) and weights[c] > 0]
+    if not valid:
+        return float("nan")
+    w = sum(weights[c] for c in valid)
+    return total * sum(weights[c] * distances[c] / typical[c] for c in valid) / w
+
+
+def fused_dissimilarity(a, b, weights: dict = WEIGHTS) -> float:
+    """The fused D between two descriptors with channels; see the module docstring."""
+    return combine(channel_distances(a, b), weights)
+
+
+class FusedTable:
+    """N descriptors with channels packed for ranking by the fused D.
+
+    spectrum (N, k), sh (N, S), d2 (N, B), loops (N,), profile_norm (N,) Σ‖row‖ of each
+    shape's profiles, and the profiles grouped by endpoint count {n: (positions (G,), (G, n, P))}.
+    """
+
+    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS):
+        """From ``vectors`` (N, k + S + B) (spectrum | sh | d2, as :meth:`ShapeChannels.vector`),
+        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P)."""
+        width, k, s, b = CHANNEL_SIZES
+        vectors = np.asarray(vectors, dtype=np.float64).reshape(-1, k + s + b)
+        profiles = np.asarray(profiles, dtype=np.float64).reshape(-1, width)
+        self.counts = np.asarray(counts, dtype=np.int64)
+        if (self.counts < 0).any() or self.counts.sum() != len(profiles) or len(self.counts) != len(vectors):
+            raise ValueError("packed fused channels do not match their counts")
+        self.weights = weights
+        self.spectrum, self.sh, self.d2 = vectors[:, :k], vectors[:, k:k + s], vectors[:, k + s:]
+        self.loops = np.asarray(loops, dtype=np.int64)
+        starts = np.cumsum(self.counts) - self.counts
+        owner = np.repeat(np.arange(len(self.counts)), self.counts)
+        self.profile_norm = np.bincount(owner, weights=np.linalg.norm(profiles, axis=1), minlength=len(self.counts))
+        self.row_in_group = np.zeros(len(self.counts), np.int64)
+        self.groups = {}
+        for n in np.unique(self.counts):
+            pos = np.flatnonzero(self.counts == n)
+            self.row_in_group[pos] = np.arange(len(pos))
+            self.groups[int(n)] = (pos, profiles[starts[pos][:, None] + np.arange(n)[None, :]])
+
+    @classmethod
+    def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":
+        channels = [_channels_of(d) for d in descriptors]
+        width = CHANNEL_SIZES[0]
+        return cls(np.array([c.vector() for c in channels]).reshape(len(channels), -1),
+                   [d.n_loops for d in descriptors], [len(c.profiles) for c in channels],
+                   np.concatenate([c.profiles for c in channels]) if channels else np.zeros((0, width)), weights)
+
+    def __len__(self) -> int:
+        return len(self.loops)
+
+    def _fixed_rows(self, query) -> dict:
+        """{channel: (N,) distance} for every channel but ``paths``, one vectorised pass each."""
+        c = _channels_of(query)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            spectrum = (np.nanmean(np.abs(np.log(self.spectrum / c.spectrum[None])), axis=1)
+                        if np.isfinite(c.spectrum).any() else np.full(len(self), np.nan))
+        return {"spectrum": spectrum, "sh": np.linalg.norm(self.sh - c.sh[None], axis=1),
+                "d2": np.abs(self.d2 - c.d2[None]).sum(axis=1)}
+
+    def _fixed_part(self, query):
+        """(N,) Σ w_c d_c / τ_c over the non-path channels that are valid, and (N,) the sum of the valid weights."""
+        w = self.weights
+        part, weight = np.zeros(len(self)), np.full(len(self), w["paths"])
+        for name, dist in self._fixed_rows(query).items():
+            ok = np.isfinite(dist) & (w[name] > 0)
+            part[ok] += w[name] * dist[ok] / TYPICAL[name]
+            weight[ok] += w[name]
+        return part, weight
+
+    def _path_distances(self, query, positions) -> np.ndarray:
+        """Exact path-channel distances of the entries at ``positions`` (in that order)."""
+        c = _channels_of(query)
+        positions = np.asarray(positions, dtype=np.int64)
+        out = np.empty(len(positions))
+        counts = self.counts[positions]
+        for n in np.unique(counts):
+            idx = np.flatnonzero(counts == n)
+            rows = self.row_in_group[positions[idx]]
+            out[idx] = optimal_dissimilarities(c.profiles, self.groups[int(n)][1][rows])
+        return out + LOOP_COST * np.abs(self.loops[positions] - query.n_loops)
+
+    def channel_rows(self, query) -> dict:
+        """{channel: (N,) distance of ``query`` to every entry}, every channel exact."""
+        rows = self._fixed_rows(query)
+        rows["paths"] = self._path_distances(query, np.arange(len(self)))
+        return rows
+
+    def dissimilarities(self, query) -> np.ndarray:
+        """(N,) fused D of ``query`` against every entry."""
+        part, weight = self._fixed_part(query)
+        paths = self._path_distances(query, np.arange(len(self)))
+        total = sum(self.weights.values())
+        return total * (part + self.weights["paths"] * paths / TYPICAL["paths"]) / weight
+
+    def nearest(self, query, k: int, candidates=None):
+        """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first."""
+        c = _channels_of(query)
+        part, weight = self._fixed_part(query)
+        total, wp = sum(self.weights.values()), self.weights["paths"]
+        lower = np.abs(self.profile_norm - np.linalg.norm(c.profiles, axis=1).sum())
+        lower += LOOP_COST * np.abs(self.loops - query.n_loops)
+        bound = total * (part + wp * lower / TYPICAL["paths"]) / weight
+        pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
+        if len(pool) == 0 or k < 1:
+            return []
+        order = pool[np.argsort(bound[pool], kind="stable")]
+        best_pos, best_d = [], []
+        step = max(4 * k, 64)
+        for lo in range(0, len(order), step):
+            if len(best_d) >= k and bound[order[lo]] > np.partition(best_d, k - 1)[k - 1]:
+                break
+            chunk = order[lo:lo + step]
+            paths = self._path_distances(query, chunk)
+            best_d.extend((total * (part[chunk] + wp * paths / TYPICAL["paths"]) / weight[chunk]).tolist())
+            best_pos.extend(chunk.tolist())
+        best_pos, best_d = np.array(best_pos), np.array(best_d)
+        top = np.lexsort((best_pos, best_d))[:k]
+        return [(int(best_pos[i]), float(best_d[i])) for i in top]

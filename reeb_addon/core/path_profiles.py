@@ -1,0 +1,79 @@
+"""Reeb-path channel of the fused descriptor: a profile of each endpoint's path to the root.
+
+The paper's three numbers per endpoint (Section 4.3.1) say where a limb ends,
+not how long or how thick it is, or where it branches. Here every endpoint of
+the pruned skeleton gets the shortest path to the root (Dijkstra, Euclidean
+edge lengths, as in Section 4.3.1) and, along it, sampled at the arc-length
+fractions 0, 1/K, ..., (K-1)/K from the endpoint:
+
+* the area carried so far: the area of the path's nodes from the endpoint up
+  to that point, over the surface area (a limb's thickness is its slope);
+* the distance to the centroid c, in units of √(surface area);
+
+plus the whole path's length in units of √(surface area): 1 + 2K numbers
+(:data:`PROFILE_SIZE`), all ratios of areas and lengths, so invariant to
+rotation, translation and scale.
+
+``path_profiles(skeleton, endpoint_nodes)`` -> (n, PROFILE_SIZE), one row per
+endpoint in the order given (the canonical order of
+:func:`~.features.endpoint_features`). Two shapes are compared as the
+``"optimal"`` method compares endpoint features: the minimum-cost assignment
+of rows, an unmatched row costing its norm (:func:`profile_distance`), plus
+the difference in loop count (:data:`LOOP_COST` each).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from .matching import optimal_dissimilarities
+from .skeleton import ReebSkeleton
+
+__all__ = ["path_profiles", "profile_distance", "PROFILE_SAMPLES", "PROFILE_SIZE", "LOOP_COST"]
+
+PROFILE_SAMPLES = 8
+PROFILE_SIZE = 1 + 2 * PROFILE_SAMPLES
+# What one loop more or less adds to the profile distance (about one unmatched short limb).
+LOOP_COST = 0.5
+
+
+def path_profiles(skeleton: ReebSkeleton, endpoint_nodes) -> np.ndarray:
+    """(n, PROFILE_SIZE) profiles of the endpoints' paths to the root; see the module docstring."""
+    ends = np.asarray(endpoint_nodes, dtype=np.int64)
+    out = np.zeros((len(ends), PROFILE_SIZE))
+    total = float(skeleton.area.sum())
+    if len(ends) == 0 or not total > 0:
+        return out
+    unit = np.sqrt(total)
+    _, pred = dijkstra(skeleton.adjacency(weighted=True), directed=False, indices=skeleton.root,
+                       return_predecessors=True)
+    centroid = skeleton.positions[skeleton.root]
+    fractions = np.arange(PROFILE_SAMPLES) / PROFILE_SAMPLES
+    for row, end in enumerate(ends):
+        path = _path_to_root(pred, int(end), skeleton.root)
+        pos = skeleton.positions[path]
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))])
+        length = arc[-1]
+        carried = np.cumsum(skeleton.area[path]) / total
+        to_centre = np.linalg.norm(pos - centroid, axis=1) / unit
+        at = fractions * length
+        out[row, 0] = length / unit
+        out[row, 1:1 + PROFILE_SAMPLES] = np.interp(at, arc, carried)
+        out[row, 1 + PROFILE_SAMPLES:] = np.interp(at, arc, to_centre)
+    return out
+
+
+def _path_to_root(pred: np.ndarray, node: int, root: int) -> np.ndarray:
+    path = [node]
+    while node != root and pred[node] >= 0:
+        node = int(pred[node])
+        path.append(node)
+    return np.array(path, dtype=np.int64)
+
+
+def profile_distance(a, b, loops_a: int = 0, loops_b: int = 0) -> float:
+    """Minimum-cost assignment of the profile rows (n1, P) and (n2, P), plus the loop difference."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, PROFILE_SIZE)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, PROFILE_SIZE)
+    return float(optimal_dissimilarities(a, b[None])[0]) + LOOP_COST * abs(int(loops_a) - int(loops_b))

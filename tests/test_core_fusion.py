@@ -1,0 +1,157 @@
+"""The fused descriptor: its channels (Reeb paths, Laplace–Beltrami spectrum, SH, D2), their
+invariances, real-file troubles, and the exact top-k search."""
+
+import numpy as np
+import pytest
+from scipy.sparse.linalg import ArpackNoConvergence
+
+from reeb_addon import shapes
+from reeb_addon.core import FusedTable, describe, dissimilarity, rank, spectrum as spectrum_module
+from reeb_addon.core.channels import CHANNEL_SIZES
+from reeb_addon.core.spectrum import laplace_spectrum, spectrum_distance, surface_proxy
+
+
+def _cup(seed=0):
+    r = np.random.default_rng(seed)
+    top, h = r.uniform(0.45, 0.55), r.uniform(0.8, 1.0)
+    handle = [lambda p: shapes.sd_torus(p, (top + 0.12, 0, 0.5 * h), (0, 1, 0), 0.2, 0.05)]
+    return shapes.revolved([(0.0, 0.0), (0.35, 0.0), (top, h)], 0.05, 0.05, extra=handle)
+
+
+def _table(seed=0):
+    r = np.random.default_rng(seed)
+    w, d, h = r.uniform(0.9, 1.2), r.uniform(0.5, 0.7), r.uniform(0.7, 0.9)
+    legs = [((sx * (w - 0.07), sy * (d - 0.07), h / 2), (0.07, 0.07, h / 2)) for sx in (-1, 1) for sy in (-1, 1)]
+    return shapes.boxes([((0, 0, h), (w, d, 0.05))] + legs, 0.05)
+
+
+@pytest.fixture(scope="module")
+def classes():
+    """Two members of each of six classes that differ in kind: {class: [descriptor, descriptor]}."""
+    makers = {
+        "biped": lambda i: shapes.figure(2, 0.2 * i, spacing=0.07, seed=i),
+        "quadruped": lambda i: shapes.figure(4, 0.2 * i, spacing=0.07, seed=10 + i),
+        "hand": lambda i: shapes.hand(5, 0.28, 0.2 * i, spacing=0.045, seed=i),
+        "double torus": lambda i: shapes.genus_surface(2, spacing=0.06, hole=0.4 + 0.05 * i),
+        "cup": _cup,
+        "table": _table,
+    }
+    return {name: [make(i) for i in range(2)] for name, make in makers.items()}
+
+
+def test_every_channel_has_its_size_and_survives_both_forms(classes):
+    v, t = classes["hand"][0]
+    d = describe(v, t)
+    width, k, n_sh, n_d2 = CHANNEL_SIZES
+    c = d.channels
+    assert c.profiles.shape == (d.n_endpoints, width) and (len(c.spectrum), len(c.sh), len(c.d2)) == (k, n_sh, n_d2)
+    assert np.isfinite(c.spectrum).all() and (c.spectrum > 0).all()
+    assert describe(v, t) == d                                       # the same mesh, the same bytes
+
+
+def test_fused_distance_ignores_rotation_translation_and_scale(classes):
+    rng = np.random.default_rng(3)
+    originals = {name: describe(*meshes[0]) for name, meshes in classes.items()}
+    for name, (v, t) in ((n, m[0]) for n, m in classes.items()):
+        for scale in ((1e-3, 1e-3), (1e3, 1e3), (0.5, 2.0)):
+            copy = describe(shapes.random_similarity(v, rng, scale), t)
+            own = dissimilarity(copy, originals[name], "fused")
+            others = min(dissimilarity(copy, d, "fused") for n, d in originals.items() if n != name)
+            assert own < 0.25 * others, (name, scale, own, others)
+
+
+def test_a_posed_copy_is_closer_to_its_original_than_to_any_other_class(classes):
+    for name, (first, second) in classes.items():
+        if name not in ("biped", "quadruped", "hand"):
+            continue
+        a, b = describe(*first), describe(*second)
+        others = [describe(*m[0]) for n, m in classes.items() if n != name]
+        assert dissimilarity(a, b, "fused") < min(dissimilarity(a, o, "fused") for o in others), name
+
+
+def test_the_proxy_spectrum_stays_close_to_the_full_one():
+    v, t = shapes.torus(1.0, 0.35, 100, 100)                      # 10k vertices: both are affordable
+    full = laplace_spectrum(v, t, proxy_vertices=10**9)
+    proxy = laplace_spectrum(v, t)
+    assert len(surface_proxy(v, t)[0]) < 0.3 * len(v)
+    assert spectrum_distance(full, proxy) < 0.02
+
+
+def test_the_proxy_keeps_touching_sheets_apart():
+    """Two parallel plates closer than a proxy cell stay two parts: contact does not glue the surface."""
+    plate = shapes.boxes([((0, 0, 0), (1.0, 1.0, 0.03))], 0.02)
+    v, t = plate
+    two_v = np.concatenate([v, v + [0, 0, 0.061]])                  # 1 mm gaps, far below the cell size
+    two_t = np.concatenate([t, t + len(v)])
+    pv, pt = surface_proxy(two_v, two_t, 800)
+    from reeb_addon.core.kernels import weak_components
+
+    n_parts, _ = weak_components(len(pv), pt.ravel(), pt[:, [1, 2, 0]].ravel())
+    assert n_parts == 2
+
+
+def test_loose_parts_and_specks():
+    v, t = shapes.torus(1.0, 0.35, 80, 60)
+    alone = laplace_spectrum(v, t)
+    speck_v, speck_t = shapes.uv_sphere(0.01, 8, 6)
+    with_speck = laplace_spectrum(np.concatenate([v, speck_v + 3.0]), np.concatenate([t, speck_t + len(v)]))
+    assert spectrum_distance(alone, with_speck) < 0.02             # a speck carries no shape
+    twice = laplace_spectrum(np.concatenate([v, v + 5.0]), np.concatenate([t, t + len(v)]))
+    assert np.isfinite(twice).all() and twice.min() > 0.05          # one zero eigenvalue per part skipped
+    d = describe(np.concatenate([v, v + 5.0]), np.concatenate([t, t + len(v)]))
+    assert np.isfinite(d.channels.sh).all() and np.isfinite(d.channels.d2).all()
+
+
+def test_a_triangle_soup_has_the_spectrum_of_its_surface():
+    v, t = shapes.uv_sphere(1.0, 48, 24)
+    soup_v = v[t].reshape(-1, 3)
+    soup_t = np.arange(len(soup_v)).reshape(-1, 3)
+    assert spectrum_distance(laplace_spectrum(v, t), laplace_spectrum(soup_v, soup_t)) < 0.01
+
+
+def test_a_solver_that_does_not_converge_falls_back(monkeypatch):
+    v, t = shapes.torus(1.0, 0.35, 80, 60)
+    expected = laplace_spectrum(v, t)
+
+    def no_convergence(*args, **kwargs):
+        raise ArpackNoConvergence("no convergence", np.zeros(0), np.zeros((0, 0)))
+
+    monkeypatch.setattr(spectrum_module, "eigsh", no_convergence)
+    fallback = laplace_spectrum(v, t)
+    assert np.isfinite(fallback).all() and spectrum_distance(expected, fallback) < 0.1
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1e8])
+def test_channels_at_extreme_scales(scale):
+    v, t = shapes.figure(3, 0.2, spacing=0.08, seed=2)
+    unit, scaled = describe(v, t), describe(v * scale, t)
+    assert dissimilarity(unit, scaled, "fused") < 0.05 * dissimilarity(unit, describe(*shapes.hand(5)), "fused")
+
+
+def test_surfaces_without_area_give_nan_channels_not_errors():
+    line = np.c_[np.linspace(0, 1, 8), np.zeros(8), np.zeros(8)]
+    flat_t = np.array([[0, 1, 2], [2, 3, 4], [4, 5, 6], [5, 6, 7]])
+    d = describe(line, flat_t)                                       # collinear: no area at all
+    assert np.isnan(d.channels.spectrum).all() and np.isnan(d.channels.sh).all() and np.isnan(d.channels.d2).all()
+    assert np.isfinite(dissimilarity(d, describe(*shapes.hand(5)), "fused"))   # the path channel still speaks
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0]], float)
+    fan = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    d = describe(square, fan)                                        # planar: a sensible descriptor
+    assert np.isfinite(d.channels.sh).all() and d.channels.spectrum.shape == (CHANNEL_SIZES[1],)
+
+
+def test_fused_top_k_is_exact(classes):
+    rng = np.random.default_rng(5)
+    descs = []
+    for meshes in classes.values():
+        for v, t in meshes:
+            for _ in range(3):
+                descs.append(describe(shapes.add_noise(shapes.random_similarity(v, rng, (0.5, 2)), t, 0.2, rng), t))
+    table = FusedTable.from_descriptors(descs)
+    for q in descs[::7]:
+        full = table.dissimilarities(q)
+        want = np.argsort(full, kind="stable")[:5]
+        got = table.nearest(q, 5)
+        assert np.allclose([d for _, d in got], full[want])
+        assert [r.position for r in rank(q, descs, method="fused", top_k=5)] == [p for p, _ in got]
+        assert all(r.tier == 0 for r in rank(q, descs, method="fused", top_k=5))   # no endpoint index by default
