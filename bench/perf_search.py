@@ -2,11 +2,14 @@
 
     .venv/bin/python bench/perf_search.py [--sizes 10000 1000000] [--files 1000]
 
-* query: ``rank`` (endpoint-count indexing +-2, then D, top 10) of one query
-  against N descriptors with 2-12 endpoints, for both methods, best of 5;
+* query: ``rank`` (top 10) of one query against N descriptors with 2-12
+  endpoints, for every method, best of 5: the endpoint methods with the
+  endpoint-count index +-2, the fused one exact over all N (branch and bound);
   the ratio is to one vectorised pass over the same feature rows (a norm),
-  measured in the same run;
-* load: reading the N descriptors back from a SQLite index (one SELECT);
+  measured in the same run; the fused query is checked against a full scan;
+* load: reading the N descriptors back from a SQLite index: the first query
+  after indexing (gathering a row per shape, then packing) and every later one
+  (the packed columns);
 * re-index: ``index_library`` on a folder of ``--files`` .blend assets that
   did not change (a second run: nothing is opened), against ``os.stat`` of
   every file.
@@ -24,7 +27,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from reeb_addon.core import DescriptorTable, ShapeDescriptor, rank  # noqa: E402
+from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
+from reeb_addon.core.channels import CHANNEL_SIZES  # noqa: E402
 
 TARGETS = {10_000: 0.050, 1_000_000: 2.0}
 
@@ -44,23 +48,52 @@ def synthetic(n, rng):
     return counts, feats
 
 
+def synthetic_channels(counts, rng):
+    """Channel arrays shaped like real ones: spectra near 1, unit SH vectors, histograms, profiles."""
+    width, k, s, b = CHANNEL_SIZES
+    n = len(counts)
+    spectrum = np.exp(rng.normal(0, 0.3, (n, k))).astype(np.float32)
+    sh = rng.random((n, s)).astype(np.float32)
+    sh /= np.linalg.norm(sh, axis=1, keepdims=True)
+    d2 = rng.random((n, b)).astype(np.float32)
+    d2 /= d2.sum(axis=1, keepdims=True)
+    profiles = rng.random((int(counts.sum()), width), dtype=np.float32)
+    loops = rng.integers(0, 3, n)
+    return np.concatenate([spectrum, sh, d2], axis=1), loops, profiles
+
+
+def _query_descriptor(rng, table_fused):
+    width = CHANNEL_SIZES[0]
+    vec = table_fused.vectors[7].astype(np.float64) * np.exp(rng.normal(0, 0.05, table_fused.vectors.shape[1]))
+    k, s = CHANNEL_SIZES[1], CHANNEL_SIZES[2]
+    ch = ShapeChannels(rng.random((6, width)), vec[:k], vec[k:k + s], vec[k + s:])
+    return ShapeDescriptor(rng.random((6, 3)), 10, 10, 0, channels=ch)
+
+
 def bench_query(n, rng):
     counts, feats = synthetic(n, rng)
-    table = DescriptorTable.from_packed(counts, feats)
-    query = rng.random((6, 3))
+    vectors, loops, profiles = synthetic_channels(counts, rng)
+    fused = FusedTable(vectors, loops, counts, profiles)
+    table = DescriptorTable.from_packed(counts, feats, fused=fused)
+    query = _query_descriptor(rng, fused)
     floor = best_of(lambda: np.linalg.norm(feats, axis=1))
-    for method in ("paper", "optimal"):
-        t = best_of(lambda: rank(query, table, method=method, top_k=10, index_tolerance=2))
+    got = [r.position for r in rank(query, table, method="fused", top_k=10)]
+    full = fused.dissimilarities(query)
+    assert got == sorted(np.argsort(full, kind="stable")[:10].tolist(), key=lambda p: (full[p], p)), "not exact"
+    for method in ("paper", "optimal", "fused"):
+        tol = None if method == "fused" else 2
+        t = best_of(lambda: rank(query, table, method=method, top_k=10, index_tolerance=tol))
         target = TARGETS.get(n)
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
-    return counts, feats
+    return counts, feats, vectors, loops, profiles
 
 
-def bench_load(n, counts, feats):
+def bench_load(n, counts, feats, vectors, loops, profiles):
     from reeb_addon.library.store import FileState, ShapeIndex
 
     params = (22, 0.01, "auto", False, True)
+    width, k, s, _ = CHANNEL_SIZES
     with tempfile.TemporaryDirectory() as d:
         db = os.path.join(d, "index.sqlite")
         starts = np.cumsum(counts) - counts
@@ -69,12 +102,21 @@ def bench_load(n, counts, feats):
             for f in range(0, n, per_file):
                 shapes = []
                 for i in range(f, min(n, f + per_file)):
-                    desc = ShapeDescriptor(feats[starts[i]:starts[i] + counts[i]], 10, 10, 0)
+                    vec = vectors[i].astype(np.float64)
+                    ch = ShapeChannels(profiles[starts[i]:starts[i] + counts[i]].astype(np.float64),
+                                       vec[:k], vec[k:k + s], vec[k + s:])
+                    desc = ShapeDescriptor(feats[starts[i]:starts[i] + counts[i]], 10, 10, int(loops[i]), channels=ch)
                     shapes.append((f"shape{i}", desc))
                 idx.put_file(f"/lib/file{f}.blend", FileState(1, 1, "x"), shapes)
         with ShapeIndex(db, params) as idx:
+            t0 = time.perf_counter()
+            idx.table()
+            t_first = time.perf_counter() - t0
             t = best_of(lambda: idx.table(), repeat=3)
-        print(f"| load index    | {n:>9,d} | {1000 * t:9.1f} |         |         |")
+        target = 1.0 if n >= 1_000_000 else None
+        verdict = "" if target is None else ("ok" if t <= target else "over 1000 ms")
+        print(f"| load (first)  | {n:>9,d} | {1000 * t_first:9.1f} |         |         |")
+        print(f"| load index    | {n:>9,d} | {1000 * t:9.1f} |         |         | {verdict}")
 
 
 def bench_reindex(n_files):
@@ -115,8 +157,7 @@ def main():
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
     for n in args.sizes:
-        counts, feats = bench_query(n, rng)
-        bench_load(n, counts, feats)
+        bench_load(n, *bench_query(n, rng))
     if args.files:
         bench_reindex(args.files)
 

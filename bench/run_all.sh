@@ -11,9 +11,11 @@ mkdir -p bench/out docs/images
 run() { local name=$1; shift; echo "== $name" >&2; "$PY" "$@" | tee "bench/out/$name.md"; }
 run perf_core bench/perf_core.py
 run perf_search bench/perf_search.py
+run perf_fused bench/perf_fused.py
 run perf_blender bench/perf_blender.py
 run peers bench/peers.py
 run retrieval bench/retrieval.py
+run fusion_weights bench/fusion_weights.py --fresh
 run robustness bench/robustness.py
 run gallery bench/gallery.py
 cp bench/out/precision_recall.png bench/out/gallery.png docs/images/

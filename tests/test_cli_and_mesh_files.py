@@ -134,12 +134,18 @@ def _reason_lines(stderr):
     return [ln for ln in stderr.splitlines() if ln and not ln.startswith(("[", "BPY"))]
 
 
-def test_cli_query_on_mesh_files_needs_no_blender(tmp_path, figure):
+def _quad_and_torus(tmp_path, figure):
+    """A library folder with the figure (quad.off) and a torus (torus.obj)."""
     lib = tmp_path / "lib"
     lib.mkdir()
+    _write_off(lib / "quad.off", *figure)
+    _write_obj(lib / "torus.obj", *shapes.torus(nu=48, nv=16))
+    return lib
+
+
+def test_cli_query_on_mesh_files_needs_no_blender(tmp_path, figure):
+    lib = _quad_and_torus(tmp_path, figure)
     v, t = figure
-    _write_off(lib / "quad.off", v, t)
-    _write_obj(lib / "torus.obj", *shapes.torus(nu=64, nv=24))
     _write_stl(lib / "biped.stl", *shapes.figure(2, 0.1, spacing=0.08, seed=1))
     rng = np.random.default_rng(3)
     query = tmp_path / "query.obj"
@@ -223,10 +229,7 @@ def test_cli_bad_blend_files_exit_1(tmp_path, figure):
 
 
 def test_index_keeps_several_parameter_sets(tmp_path, figure):
-    lib = tmp_path / "lib"
-    lib.mkdir()
-    _write_off(lib / "quad.off", *figure)
-    _write_obj(lib / "torus.obj", *shapes.torus(nu=48, nv=16))
+    lib = _quad_and_torus(tmp_path, figure)
     sets = [DescriptorParameters(), DescriptorParameters(resolution=16), DescriptorParameters(prune_threshold=0.05)]
     for p in sets:
         assert len(indexer.index_library(str(lib), p).indexed) == 2
@@ -282,3 +285,23 @@ def test_index_run_stopped_early_keeps_completed_files(tmp_path, figure):
     assert len(run.report.indexed) == 2
     again = indexer.index_library(str(lib))
     assert again.unchanged == 2 and len(again.indexed) == 2 and again.shapes == 4
+
+
+def test_packed_columns_follow_every_change(tmp_path, figure):
+    """Queries read the packed row; indexing a change drops it, so the next query sees the change."""
+    lib = _quad_and_torus(tmp_path, figure)
+    query = describe(*figure)
+    indexer.index_library(str(lib))
+    first = indexer.query_library(query, str(lib), method="fused", top_k=2)
+    assert first[0].name == "quad" and first[0].dissimilarity == pytest.approx(0.0, abs=1e-4)
+    db = str(lib / ".reeb_index.sqlite")
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("SELECT count(DISTINCT set_id) FROM packed").fetchone()[0] == 1
+    _write_off(lib / "quad.off", *shapes.figure(6, 0.3, spacing=0.08, seed=9))
+    indexer.index_library(str(lib))
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("SELECT count(*) FROM packed").fetchone()[0] == 0
+    again = indexer.query_library(query, str(lib), method="fused", top_k=2)
+    assert [m.name for m in again] and min(m.dissimilarity for m in again) > 0.1
+    for method in ("paper", "optimal"):
+        assert len(indexer.query_library(query, str(lib), method=method, top_k=2)) == 2

@@ -35,6 +35,7 @@ from .channels import CHANNEL_SIZES
 from .matching import optimal_dissimilarities
 from .path_profiles import LOOP_COST, profile_distance
 from .spectrum import spectrum_distance
+from .topk import top_k_by_bound
 
 __all__ = ["CHANNELS", "TYPICAL", "WEIGHTS", "channel_distances", "fused_dissimilarity", "FusedTable"]
 
@@ -86,14 +87,16 @@ class FusedTable:
 
     spectrum (N, k), sh (N, S), d2 (N, B), loops (N,), profile_norm (N,) Σ‖row‖ of each
     shape's profiles, and the profiles grouped by endpoint count {n: (positions (G,), (G, n, P))}.
+    The arrays are float32 (a million shapes then take about 1 GB, not 2); distances agree with
+    :func:`fused_dissimilarity` (float64) to about 1e-6 relative.
     """
 
     def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS):
         """From ``vectors`` (N, k + S + B) (spectrum | sh | d2, as :meth:`ShapeChannels.vector`),
         ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P)."""
         width, k, s, b = CHANNEL_SIZES
-        vectors = np.asarray(vectors, dtype=np.float64).reshape(-1, k + s + b)
-        profiles = np.asarray(profiles, dtype=np.float64).reshape(-1, width)
+        vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, k + s + b)
+        profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
         self.counts = np.asarray(counts, dtype=np.int64)
         if (self.counts < 0).any() or self.counts.sum() != len(profiles) or len(self.counts) != len(vectors):
             raise ValueError("packed fused channels do not match their counts")
@@ -103,6 +106,7 @@ class FusedTable:
         starts = np.cumsum(self.counts) - self.counts
         owner = np.repeat(np.arange(len(self.counts)), self.counts)
         self.profile_norm = np.bincount(owner, weights=np.linalg.norm(profiles, axis=1), minlength=len(self.counts))
+        self.vectors, self.profiles = vectors, profiles
         self.row_in_group = np.zeros(len(self.counts), np.int64)
         self.groups = {}
         for n in np.unique(self.counts):
@@ -124,11 +128,15 @@ class FusedTable:
     def _fixed_rows(self, query) -> dict:
         """{channel: (N,) distance} for every channel but ``paths``, one vectorised pass each."""
         c = _channels_of(query)
+        f32 = np.float32
         with np.errstate(invalid="ignore", divide="ignore"):
-            spectrum = (np.nanmean(np.abs(np.log(self.spectrum / c.spectrum[None])), axis=1)
-                        if np.isfinite(c.spectrum).any() else np.full(len(self), np.nan))
-        return {"spectrum": spectrum, "sh": np.linalg.norm(self.sh - c.sh[None], axis=1),
-                "d2": np.abs(self.d2 - c.d2[None]).sum(axis=1)}
+            logs = np.abs(np.log(self.spectrum / c.spectrum.astype(f32)[None]))
+            ok = np.isfinite(logs)
+            n_ok = ok.sum(axis=1)
+            spectrum = np.where(n_ok > 0, np.where(ok, logs, 0).sum(axis=1) / np.maximum(n_ok, 1), np.nan)
+        return {"spectrum": spectrum.astype(np.float64),
+                "sh": np.linalg.norm(self.sh - c.sh.astype(f32)[None], axis=1).astype(np.float64),
+                "d2": np.abs(self.d2 - c.d2.astype(f32)[None]).sum(axis=1).astype(np.float64)}
 
     def _fixed_part(self, query):
         """(N,) Σ w_c d_c / τ_c over the non-path channels that are valid, and (N,) the sum of the valid weights."""
@@ -176,16 +184,12 @@ class FusedTable:
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
-        order = pool[np.argsort(bound[pool], kind="stable")]
-        best_pos, best_d = [], []
-        step = max(4 * k, 64)
-        for lo in range(0, len(order), step):
-            if len(best_d) >= k and bound[order[lo]] > np.partition(best_d, k - 1)[k - 1]:
-                break
-            chunk = order[lo:lo + step]
-            paths = self._path_distances(query, chunk)
-            best_d.extend((total * (part[chunk] + wp * paths / TYPICAL["paths"]) / weight[chunk]).tolist())
-            best_pos.extend(chunk.tolist())
-        best_pos, best_d = np.array(best_pos), np.array(best_d)
+
+        def exact(chunk):
+            at = pool[chunk]
+            return total * (part[at] + wp * self._path_distances(query, at) / TYPICAL["paths"]) / weight[at]
+
+        found, dist = top_k_by_bound(bound[pool], exact, k)
+        best_pos, best_d = pool[found], dist
         top = np.lexsort((best_pos, best_d))[:k]
         return [(int(best_pos[i]), float(best_d[i])) for i in top]

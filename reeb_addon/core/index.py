@@ -33,6 +33,7 @@ from . import matching
 from .fusion import FusedTable, fused_dissimilarity
 from .matching import feature_array, optimal_dissimilarities, paper_dissimilarities
 from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_TOP_K, PAPER_METHOD
+from .topk import top_k_by_bound
 
 __all__ = ["METHODS", "DescriptorTable", "Ranked", "rank", "dissimilarity", "dissimilarity_matrix", "TIER_INDEXED",
            "TIER_OUTSIDE"]
@@ -124,19 +125,17 @@ class DescriptorTable:
         bounds = np.concatenate([_optimal_lower_bounds(q, stack) for _, _, stack in groups])
         gid = np.concatenate([np.full(len(pos), i) for i, (_, pos, _) in enumerate(groups)])
         row = np.concatenate([np.arange(len(pos)) for _, pos, _ in groups])
-        order = np.argsort(bounds, kind="stable")
-        best_pos, best_d = [], []
-        step = max(4 * k, 64)
-        for lo in range(0, len(order), step):
-            if len(best_d) >= k and bounds[order[lo]] > np.partition(best_d, k - 1)[k - 1]:
-                break
-            chunk = order[lo:lo + step]
+        position = np.concatenate([pos for _, pos, _ in groups])
+
+        def exact(chunk):
+            out = np.empty(len(chunk))
             for i in np.unique(gid[chunk]):
-                sel = chunk[gid[chunk] == i]
-                _, pos, stack = groups[i]
-                best_d.extend(optimal_dissimilarities(q, stack[row[sel]]).tolist())
-                best_pos.extend(pos[row[sel]].tolist())
-        return _top(np.array(best_pos), np.array(best_d), k)
+                sel = gid[chunk] == i
+                out[sel] = optimal_dissimilarities(q, groups[i][2][row[chunk[sel]]])
+            return out
+
+        found, dist = top_k_by_bound(bounds, exact, k)
+        return _top(position[found], dist, k)
 
     def dissimilarities(self, query, method: str = PAPER_METHOD, counts=None) -> np.ndarray:
         """D(query, entry) for every entry -> (N,); with ``counts`` only groups of those sizes (others inf)."""

@@ -8,6 +8,7 @@ Tables::
     described(path -> files, set_id -> parameter_sets, error)   a file described with a set
     shapes(path, set_id -> described, name, n_endpoints, n_loops, features BLOB, channels BLOB,
            profiles BLOB, descriptor BLOB)
+    packed(set_id -> parameter_sets, name, part, data)   every shape of a set, a few blobs per column
 
 **Several parameter sets.** Descriptors are keyed by the parameters that made
 them (:attr:`~reeb_addon.core.parameters.DescriptorParameters.signature`), so
@@ -22,7 +23,13 @@ content) and is described again under each set when that set is next used.
 fused descriptor's (spectrum | sh | d2) row and ``profiles`` its (n, P) path
 profiles (empty without channels), so a query loads every shape with one
 SELECT and one ``np.frombuffer`` per column; ``descriptor`` is
-:meth:`ShapeDescriptor.to_bytes`. Nothing read back is ever unpickled or
+:meth:`ShapeDescriptor.to_bytes`. **Packed columns:** the first query after a
+change gathers every shape of its parameter set into one row of ``packed``
+(little-endian blobs per column, in parts of at most 64 MiB, as SQLite
+limits a blob to 1 GB; channels and profiles in float32) and later queries
+read those alone (a million shapes in well under a second,
+where a row per shape takes seconds); any write to a set's shapes drops its
+packed row in the same transaction. Nothing read back is ever unpickled or
 evaluated: blobs are parsed by :meth:`ShapeDescriptor.from_bytes` and
 length-checked.
 
@@ -70,8 +77,13 @@ CREATE TABLE IF NOT EXISTS shapes (
     UNIQUE (path, set_id, name),
     FOREIGN KEY (path, set_id) REFERENCES described(path, set_id) ON DELETE CASCADE);
 CREATE INDEX IF NOT EXISTS shapes_by_set ON shapes (set_id, n_endpoints);
+CREATE TABLE IF NOT EXISTS packed (
+    set_id INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
+    name TEXT NOT NULL, part INTEGER NOT NULL, data BLOB NOT NULL, PRIMARY KEY (set_id, name, part));
 """
-_TABLES = ("shapes", "described", "parameter_sets", "files", "meta")
+_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles")  # in this order
+_PACKED_PART = 64 << 20
+_TABLES = ("packed", "shapes", "described", "parameter_sets", "files", "meta")
 
 
 @dataclass(frozen=True)
@@ -229,6 +241,7 @@ class ShapeIndex:
         with self.conn:
             self.conn.execute("BEGIN")
             self.conn.execute("DELETE FROM files WHERE path = ?", (path,))
+            self.conn.execute("DELETE FROM packed")  # the file's old shapes were in every set's
             self.conn.execute("INSERT INTO files VALUES (?, ?, ?, ?, ?)",
                               (path, state.size, state.mtime_ns, state.content_hash, time.time()))
             self._insert_described(path, shapes, error)
@@ -238,6 +251,7 @@ class ShapeIndex:
         with self.conn:
             self.conn.execute("BEGIN")
             self.conn.execute("DELETE FROM described WHERE path = ? AND set_id = ?", (path, self.set_id))
+            self.conn.execute("DELETE FROM packed WHERE set_id = ?", (self.set_id,))
             self._insert_described(path, shapes, error)
 
     def _insert_described(self, path, shapes, error) -> None:
@@ -254,7 +268,9 @@ class ShapeIndex:
 
     def drop_file(self, path: str) -> None:
         with self.conn:
+            self.conn.execute("BEGIN")
             self.conn.execute("DELETE FROM files WHERE path = ?", (path,))
+            self.conn.execute("DELETE FROM packed")
 
     # -- reading (this view's parameters only) ---------------------------------------------
 
@@ -276,34 +292,68 @@ class ShapeIndex:
     def table(self) -> tuple[DescriptorTable, np.ndarray]:
         """Every shape packed for ranking, and the row id of each (names are fetched for results only).
 
-        The fused channels are part of the table when every shape has them.
+        Read from the packed row when there is one, else gathered from the shapes and packed for
+        the next query. The fused channels are part of the table when every shape has them.
         """
+        parts = self.conn.execute("SELECT name, data FROM packed WHERE set_id = ? ORDER BY name, part",
+                                  (self.set_id,)).fetchall()
+        if parts:
+            joined = {}
+            for name, data in parts:
+                joined.setdefault(name, []).append(data)
+            del parts
+            row = tuple(b"".join(joined.pop(name, [b""])) for name in _PACKED)
+        else:
+            row = self._pack()
+        return self._unpacked(row)
+
+    def _pack(self) -> tuple:
         rows = self.conn.execute("SELECT id, n_endpoints, n_loops, features, channels, profiles FROM shapes "
                                  "WHERE set_id = ? ORDER BY id", (self.set_id,)).fetchall()
         n = len(rows)
-        ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=n)
-        counts = np.fromiter((r[1] for r in rows), dtype=np.int64, count=n)
-        loops = np.fromiter((r[2] for r in rows), dtype=np.int64, count=n)
-        feats = self._packed([r[3] for r in rows], 3 * int(counts.sum()), "feature").reshape(-1, 3)
+        ints = [np.fromiter((r[c] for r in rows), dtype="<i8", count=n).tobytes() for c in range(3)]
+        fused = n > 0 and all(len(r[4]) for r in rows)
+        floats = [b"".join(r[3] for r in rows)]
+        for c in (4, 5):
+            blob = b"".join(r[c] for r in rows) if fused else b""
+            floats.append(np.frombuffer(blob, dtype="<f8").astype("<f4").tobytes())
+        del rows
+        packed = (*ints, *floats)
+        with self.conn:
+            self.conn.execute("BEGIN")
+            self.conn.execute("DELETE FROM packed WHERE set_id = ?", (self.set_id,))
+            self.conn.executemany("INSERT INTO packed VALUES (?, ?, ?, ?)", [
+                (self.set_id, name, part, blob[lo:lo + _PACKED_PART])
+                for name, blob in zip(_PACKED, packed)
+                for part, lo in enumerate(range(0, max(len(blob), 1), _PACKED_PART))])
+        return packed
+
+    def _unpacked(self, row) -> tuple[DescriptorTable, np.ndarray]:
+        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b = row
+        if not (len(ids_b) == len(counts_b) == len(loops_b)) or len(ids_b) % 8:
+            raise ValueError(f"index {self.db_path} holds malformed packed rows")
+        ids, counts, loops = (np.frombuffer(b, dtype="<i8").astype(np.int64) for b in (ids_b, counts_b, loops_b))
+        n, total = len(ids), int(counts.sum()) if len(counts) else 0
+        if (counts < 0).any() or (loops < 0).any():
+            raise ValueError(f"index {self.db_path} holds malformed packed rows")
+        feats = self._checked(feats_b, "<f8", 3 * total, "feature").reshape(-1, 3)
         fused = None
-        if n and all(len(r[4]) for r in rows):
+        if len(vectors_b):
             width, k, s, b = CHANNEL_SIZES
-            vectors = self._packed([r[4] for r in rows], n * (k + s + b), "channel", finite=False)
-            profiles = self._packed([r[5] for r in rows], width * int(counts.sum()), "profile")
-            if (vectors[np.isfinite(vectors)] < 0).any():
+            vectors = self._checked(vectors_b, "<f4", n * (k + s + b), "channel", finite=False)
+            profiles = self._checked(profiles_b, "<f4", width * total, "profile")
+            if np.isinf(vectors).any() or (vectors[np.isfinite(vectors)] < 0).any():
                 raise ValueError(f"index {self.db_path} holds malformed channel rows")
             fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width))
-        del rows
         return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
 
-    def _packed(self, blobs, count: int, what: str, finite: bool = True) -> np.ndarray:
-        blob = b"".join(blobs)
-        if len(blob) != 8 * count:
+    def _checked(self, blob, dtype, count: int, what: str, finite: bool = True) -> np.ndarray:
+        if len(blob) != np.dtype(dtype).itemsize * count:
             raise ValueError(f"index {self.db_path} holds malformed {what} rows")
-        out = np.frombuffer(blob, dtype="<f8").astype(np.float64)
+        out = np.frombuffer(blob, dtype=dtype)
         if finite and not np.isfinite(out).all():
             raise ValueError(f"index {self.db_path} holds non-finite {what}s")
-        return out
+        return out.astype(np.float64) if dtype == "<f8" else out
 
     def entries_for(self, ids) -> list[Entry]:
         """Path and name of the shapes with these row ids, in the same order."""

@@ -1,0 +1,63 @@
+"""Cost of the fused descriptor per shape, next to ``analyse`` on the same mesh, in the same run.
+
+    .venv/bin/python bench/perf_fused.py [--sizes 50000 1000000] [--repeat 3]
+
+For each mesh (the torus and genus-2 surface of bench/perf_core.py): the best
+time of ``analyse`` (field, skeleton, pruning, the paper's features) and of
+``describe`` with every channel (the fused descriptor), each channel's share,
+their ratio, and the peak memory of one ``describe`` (tracemalloc, numpy's
+allocations included). Targets: fused <= 15x analyse at 50k vertices and
+<= 6x at 1M; peak memory at 1M <= 1.5 GB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tracemalloc
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from perf_core import genus2_of, torus_of  # noqa: E402
+from perf_search import best_of  # noqa: E402
+from reeb_addon.core import analyse  # noqa: E402
+from reeb_addon.core.extrinsic import d2_histogram, spherical_harmonic_energy  # noqa: E402
+from reeb_addon.core.spectrum import laplace_spectrum  # noqa: E402
+
+TARGET_RATIO = {50_000: 15.0, 1_000_000: 6.0}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[50_000, 1_000_000])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    print("| mesh | vertices | analyse ms | fused ms | spectrum ms | SH + D2 ms | ratio | target | peak MiB |")
+    print("|---|--:|--:|--:|--:|--:|--:|---|--:|")
+    for n in args.sizes:
+        for name, make in (("torus", torus_of), ("genus-2", genus2_of)):
+            v, t = make(n)
+            t_analyse = best_of(lambda: analyse(v, t), args.repeat)
+            t_fused = best_of(lambda: analyse(v, t, channels=True), args.repeat)
+            t_spec = best_of(lambda: laplace_spectrum(v, t), args.repeat)
+            t_ext = best_of(lambda: (spherical_harmonic_energy(v, t), d2_histogram(v, t)), args.repeat)
+            tracemalloc.start()
+            analyse(v, t, channels=True)
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+            ratio = t_fused / t_analyse
+            target = TARGET_RATIO.get(min(TARGET_RATIO, key=lambda k: abs(k - n)))
+            verdict = "ok" if ratio <= target else f"over {target:.0f}x"
+            if n >= 1_000_000 and peak > 1.5 * 2**30:
+                verdict += ", over 1.5 GB"
+            print(f"| {name} | {len(v):,} | {1000 * t_analyse:.1f} | {1000 * t_fused:.1f} | {1000 * t_spec:.1f} | "
+                  f"{1000 * t_ext:.1f} | {ratio:.2f} | {verdict} | {peak / 2**20:.0f} |")
+            sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
