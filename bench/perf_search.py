@@ -9,7 +9,7 @@
   measured in the same run; the fused query is checked against a full scan;
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
-  (the packed columns);
+  (the packed columns), against the floor of reading and joining the same bytes;
 * re-index: ``index_library`` on a folder of ``--files`` .blend assets that
   did not change (a second run: nothing is opened), against ``os.stat`` of
   every file.
@@ -113,10 +113,21 @@ def bench_load(n, counts, feats, vectors, loops, profiles):
             idx.table()
             t_first = time.perf_counter() - t0
             t = best_of(lambda: idx.table(), repeat=3)
+            floor = best_of(lambda: _read_packed_bytes(idx), repeat=3)
         target = 1.0 if n >= 1_000_000 else None
         verdict = "" if target is None else ("ok" if t <= target else "over 1000 ms")
         print(f"| load (first)  | {n:>9,d} | {1000 * t_first:9.1f} |         |         |")
-        print(f"| load index    | {n:>9,d} | {1000 * t:9.1f} |         |         | {verdict}")
+        print(f"| load index    | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.1f} | {t / floor:7.2f} | {verdict}")
+
+
+def _read_packed_bytes(idx):
+    """The floor of loading: read the packed rows' bytes and join them, nothing else."""
+    parts = idx.conn.execute("SELECT name, data FROM packed WHERE set_id = ? ORDER BY name, part",
+                             (idx.set_id,)).fetchall()
+    joined = {}
+    for name, data in parts:
+        joined.setdefault(name, []).append(data)
+    return [b"".join(v) for v in joined.values()]
 
 
 def bench_reindex(n_files):

@@ -33,6 +33,7 @@ from . import matching
 from .fusion import FusedTable, fused_dissimilarity
 from .matching import feature_array, optimal_dissimilarities, paper_dissimilarities
 from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_TOP_K, PAPER_METHOD
+from .kernels import rows_by_count
 from .topk import top_k_by_bound
 
 __all__ = ["METHODS", "DescriptorTable", "Ranked", "rank", "dissimilarity", "dissimilarity_matrix", "TIER_INDEXED",
@@ -91,12 +92,8 @@ class DescriptorTable:
         if (counts < 0).any() or counts.sum() != len(features):
             raise ValueError("packed descriptor counts do not match the feature rows")
         self = cls.__new__(cls)
-        self.counts, self.parameters, self.groups, self.fused = counts, parameters, {}, fused
-        starts = np.cumsum(counts) - counts
-        for n in np.unique(counts):
-            pos = np.flatnonzero(counts == n)
-            rows = starts[pos][:, None] + np.arange(n)[None, :]
-            self.groups[int(n)] = (pos, features[rows])
+        self.counts, self.parameters, self.fused = counts, parameters, fused
+        self.groups = rows_by_count(counts, features)
         return self
 
     def __len__(self) -> int:

@@ -10,7 +10,8 @@ each with a fallback to the public API should a scipy move them.
 * :func:`weak_components` - connected components of an edge list, directions ignored;
 * :func:`triangle_areas` - areas of triangles, a cache-sized block at a time;
 * :func:`in_local_order` - triangles reordered by vertex block when their order jumps around;
-* :func:`flat_ranges` - the integer ranges [s, s + c) flattened.
+* :func:`flat_ranges` - the integer ranges [s, s + c) flattened;
+* :func:`rows_by_count` - per-entry row blocks grouped by their count, as views where the layout allows.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ except ImportError:  # pragma: no cover - a scipy that moved them; the public pa
 
 from .threads import in_background
 
-__all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges"]
+__all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges", "rows_by_count"]
 
 # Edges per CSR index from which the two counting sorts run side by side (below, a thread's
 # start and its GIL hand-overs cost more than it saves).
@@ -165,3 +166,23 @@ def flat_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.
     first = np.cumsum(counts) - counts
     value = starts.astype(np.int64)[owner] + (np.arange(int(counts.sum())) - first[owner])
     return owner, value
+
+
+def rows_by_count(counts: np.ndarray, rows: np.ndarray) -> dict:
+    """{n: (positions (G,), (G, n, d))} of entries with ``counts`` (N,) rows each, stacked in ``rows``.
+
+    Entries sorted by count (as an index packs them) give views of ``rows``, not copies.
+    """
+    starts = np.cumsum(counts) - counts
+    width = rows.shape[1]
+    out = {}
+    if len(counts) and (np.diff(counts) >= 0).all():
+        edges = np.flatnonzero(np.r_[True, counts[1:] != counts[:-1], True])
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            n = int(counts[lo])
+            out[n] = (np.arange(lo, hi), rows[starts[lo]:starts[lo] + n * (hi - lo)].reshape(hi - lo, n, width))
+        return out
+    for n in np.unique(counts):
+        pos = np.flatnonzero(counts == n)
+        out[int(n)] = (pos, rows[starts[pos][:, None] + np.arange(n)[None, :]].reshape(len(pos), n, width))
+    return out

@@ -26,7 +26,8 @@ SELECT and one ``np.frombuffer`` per column; ``descriptor`` is
 :meth:`ShapeDescriptor.to_bytes`. **Packed columns:** the first query after a
 change gathers every shape of its parameter set into one row of ``packed``
 (little-endian blobs per column, in parts of at most 64 MiB, as SQLite
-limits a blob to 1 GB; channels and profiles in float32) and later queries
+limits a blob to 1 GB; channels and profiles in float32, as the ranking uses them,
+with each shape's profile norm) and later queries
 read those alone (a million shapes in well under a second,
 where a row per shape takes seconds); any write to a set's shapes drops its
 packed row in the same transaction. Nothing read back is ever unpickled or
@@ -309,8 +310,9 @@ class ShapeIndex:
 
     def _pack(self) -> tuple:
         rows = self.conn.execute("SELECT id, n_endpoints, n_loops, features, channels, profiles FROM shapes "
-                                 "WHERE set_id = ? ORDER BY id", (self.set_id,)).fetchall()
+                                 "WHERE set_id = ? ORDER BY n_endpoints, id", (self.set_id,)).fetchall()
         n = len(rows)
+        # Sorted by endpoint count, each count's rows are one block: the table's groups are views.
         ints = [np.fromiter((r[c] for r in rows), dtype="<i8", count=n).tobytes() for c in range(3)]
         fused = n > 0 and all(len(r[4]) for r in rows)
         floats = [b"".join(r[3] for r in rows)]
@@ -342,7 +344,7 @@ class ShapeIndex:
             width, k, s, b = CHANNEL_SIZES
             vectors = self._checked(vectors_b, "<f4", n * (k + s + b), "channel", finite=False)
             profiles = self._checked(profiles_b, "<f4", width * total, "profile")
-            if np.isinf(vectors).any() or (vectors[np.isfinite(vectors)] < 0).any():
+            if (vectors < 0).any() or (vectors == np.inf).any():   # NaN (no information) is allowed
                 raise ValueError(f"index {self.db_path} holds malformed channel rows")
             fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width))
         return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
@@ -353,7 +355,7 @@ class ShapeIndex:
         out = np.frombuffer(blob, dtype=dtype)
         if finite and not np.isfinite(out).all():
             raise ValueError(f"index {self.db_path} holds non-finite {what}s")
-        return out.astype(np.float64) if dtype == "<f8" else out
+        return out if out.dtype.isnative else out.astype(out.dtype.newbyteorder("="))
 
     def entries_for(self, ids) -> list[Entry]:
         """Path and name of the shapes with these row ids, in the same order."""
