@@ -2,8 +2,8 @@
 
 ``load(names)`` fetches the package with ``apt-get download`` into
 ``bench/data/`` (never committed), unpacks its ``data.tar.gz`` and reads the
-OFF files with the reader below (vertices (m, 3), triangles (F, 3); polygons
-are fanned into triangles).
+OFF files with the add-on's own mesh-file reader (vertices (m, 3), triangles
+(F, 3); polygons are fanned into triangles, coincident vertices welded).
 """
 
 from __future__ import annotations
@@ -11,9 +11,12 @@ from __future__ import annotations
 import glob
 import os
 import subprocess
+import sys
 import tarfile
 
-import numpy as np
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from reeb_addon.library.mesh_files import read_mesh_file  # noqa: E402
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 NAMES = ("armadillo", "camel", "cow", "elephant", "hand", "man", "bear", "dino", "elk", "pig", "eight",
@@ -39,26 +42,6 @@ def _fetch() -> str:
     return meshes
 
 
-def read_off(path: str):
-    """(vertices, triangles) of an OFF file; extra per-vertex or per-face values (colours) are ignored."""
-    with open(path, "r", errors="replace") as fh:
-        lines = [ln.split("#", 1)[0].split() for ln in fh]
-    lines = [ln for ln in lines if ln]
-    head = lines[0]
-    if not head[0].upper().endswith("OFF"):
-        raise ValueError(f"{path} is not an OFF file")
-    counts = head[1:] if len(head) > 1 else lines[1]
-    body = lines[1:] if len(head) > 1 else lines[2:]
-    nv, nf = int(counts[0]), int(counts[1])
-    v = np.array([ln[:3] for ln in body[:nv]], dtype=np.float64)
-    tris = []
-    for ln in body[nv:nv + nf]:
-        k = int(ln[0])
-        idx = [int(x) for x in ln[1:1 + k]]
-        tris += [(idx[0], idx[i], idx[i + 1]) for i in range(1, k - 1)]
-    return v, np.array(tris, dtype=np.int64)
-
-
 def load(names=NAMES):
     """{name: (vertices, triangles)} of the real meshes that exist in the package."""
     meshes = _fetch()
@@ -66,5 +49,5 @@ def load(names=NAMES):
     for name in names:
         path = os.path.join(meshes, f"{name}.off")
         if os.path.exists(path):
-            out[name] = read_off(path)
+            out[name] = read_mesh_file(path)
     return out

@@ -1,6 +1,6 @@
 """Command line for batch work.
 
-    python -m reeb_addon index LIBRARY-DIR [--resolution 22] [--prune 0.01]
+    python -m reeb_addon index LIBRARY-DIR [--jobs N | --dask ADDRESS] [--resolution 22] [--prune 0.01]
     python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method paper] [--json]
     python -m reeb_addon demo [--output demo_out]
 
@@ -52,17 +52,53 @@ def _settings_args(p):
     p.add_argument("--paper", action="store_true", help="the paper's formulas as printed")
 
 
-def _progress(i, n, path):
-    print(f"[{i + 1}/{n}] {os.path.basename(path)}", file=sys.stderr, flush=True)
+def _index_args(p):
+    p.add_argument("--index", help="index file (default: beside the library, or the user cache)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=int, default=None,
+                       help="worker processes that describe files (default: one per core)")
+    where.add_argument("--dask", metavar="ADDRESS",
+                       help="describe files on the workers of this Dask scheduler (tcp://host:8786); "
+                            "needs dask.distributed, and the library on storage the workers see")
+
+
+class _Progress:
+    """Files done / to do, rate and time left on stderr, with the number of workers."""
+
+    def __init__(self, workers: int):
+        self.workers, self.start = workers, None
+
+    def __call__(self, i, n, path):
+        import time
+
+        now = time.perf_counter()
+        if self.start is None:
+            self.start = now
+            print(f"describing {n} file(s) on {self.workers} worker(s)", file=sys.stderr, flush=True)
+        rate = (i + 1) / max(now - self.start, 1e-9)
+        left = (n - i - 1) / rate if rate > 0 else 0.0
+        print(f"[{i + 1}/{n}] {os.path.basename(path)}  {rate:.1f} files/s, {left:.0f} s left",
+              file=sys.stderr, flush=True)
+
+
+def _describer(args):
+    from .library import describers
+
+    if getattr(args, "dask", None):
+        return describers.DaskDescriber(args.dask)
+    jobs = args.jobs if args.jobs is not None else describers.default_jobs()
+    if jobs < 1:
+        raise ValueError(f"--jobs must be at least 1, got {jobs}")
+    return describers.SerialDescriber() if jobs == 1 else describers.ProcessDescriber(jobs)
 
 
 def _query_descriptor(path, parameters, object_name=None):
     """(name, descriptor) of the query file: a mesh file, or a .blend's first (or named) mesh object."""
-    from .library import indexer
+    from .library import reading
 
     if not os.path.isfile(path):
         raise ValueError(f"{path}: no such file")
-    shapes = indexer.file_shapes(path, parameters, object_name=object_name, assets_only=False)
+    shapes = reading.file_shapes(path, parameters, object_name=object_name, assets_only=False)
     if not shapes:
         raise ValueError(f"{os.path.basename(path)}: holds no mesh object")
     return shapes[0]
@@ -88,7 +124,7 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="command", required=True)
     p_index = sub.add_parser("index", help="index (incrementally) a folder of .blend assets and mesh files")
     p_index.add_argument("library")
-    p_index.add_argument("--index", help="index file (default: beside the library, or the user cache)")
+    _index_args(p_index)
     _settings_args(p_index)
     p_query = sub.add_parser("query", help="rank a library's shapes against a mesh file or .blend")
     p_query.add_argument("shape")
@@ -101,7 +137,7 @@ def main(argv=None) -> int:
     p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=None,
                          help="endpoint-count index tolerance (-1: none; default: 2 for paper and optimal, "
                               "none for fused)")
-    p_query.add_argument("--index", help="index file (default: beside the library, or the user cache)")
+    _index_args(p_query)
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _settings_args(p_query)
     p_demo = sub.add_parser("demo", help="build, save and render a demo scene")
@@ -141,15 +177,28 @@ def _run(args):
     from .library import indexer
 
     parameters = DescriptorParameters(args.resolution, args.prune, args.lam, args.paper)
+    describer = _describer(args)
+    try:
+        return _index_or_query(args, parameters, describer)
+    finally:
+        getattr(describer, "close", lambda: None)()
+
+
+def _index_or_query(args, parameters, describer):
+    from .library import indexer
+
     log = lambda m: print(m, file=sys.stderr)  # noqa: E731
+    progress = _Progress(describer.workers)
     if args.command == "index":
-        report = indexer.index_library(args.library, parameters, db_path=args.index, progress=_progress, log=log)
+        report = indexer.index_library(args.library, parameters, db_path=args.index, progress=progress, log=log,
+                                       describer=describer)
         _print_failures(report)
         if report.shapes == 0:
             raise ValueError(_nothing_read(args.library, report))
         return [f"{report.db_path}: {report.summary()}"]
     name, query = _query_descriptor(args.shape, parameters, args.object)
-    report = indexer.index_library(args.library, parameters, db_path=args.index, progress=_progress, log=log)
+    report = indexer.index_library(args.library, parameters, db_path=args.index, progress=progress, log=log,
+                                   describer=describer)
     _print_failures(report)
     if report.shapes == 0:
         raise ValueError(_nothing_read(args.library, report))
@@ -205,7 +254,7 @@ def _nothing_read(root, report) -> str:
 
 
 def _suffixes():
-    from .library.indexer import LIBRARY_SUFFIXES
+    from .library.reading import LIBRARY_SUFFIXES
 
     return LIBRARY_SUFFIXES
 

@@ -46,14 +46,38 @@ def build_scene():
     obs.insert(2, monkey)
     for i, ob in enumerate(obs):
         ob.location = (2.5 * (i - (len(obs) - 1) / 2), 0.0, 0.0)
-        api.compute_field(ob)
-        api.build_skeleton(ob, marker_size=1.5)
+        show(ob)
     return obs
+
+
+def show(ob, label_drop: float = 1.25):
+    """Field, a skeleton drawn to read at thumbnail size, and a label with the name and counts under ``ob``."""
+    api.compute_field(ob)
+    result = api.build_skeleton(ob, marker_size=2.4)
+    result.curve.data.bevel_depth *= 2.5          # a tube that reads at 600 px, through the x-ray surface
+    stats = ob["reeb_stats"]
+    label(f"{ob.name}\n{stats['endpoints']} endpoints, {stats['loops']} loops",
+          (ob.location[0], ob.location[1] - 1.2, ob.location[2] - label_drop))
+
+
+def label(text: str, location, size: float = 0.2):
+    """A text object facing the camera (-y), centred at ``location``."""
+    curve = bpy.data.curves.new(f"Label {text.splitlines()[0]}", "FONT")
+    curve.body = text
+    curve.size = size
+    curve.align_x = "CENTER"
+    curve.align_y = "TOP"
+    ob = bpy.data.objects.new(curve.name, curve)
+    bpy.context.scene.collection.objects.link(ob)
+    ob.location = location
+    ob.rotation_euler = (np.radians(90), 0.0, 0.0)
+    return ob
 
 
 def render(path: str, width: int = 1800, height: int = 520, ortho_scale: float = 13.0,
            target=(0.0, 0.0, 0.0)) -> None:
-    """Workbench render, from the front (-y), of meshes in attribute colours seen through (x-ray)."""
+    """Workbench render, from the front (-y), of meshes in attribute colours seen through (x-ray), on a dark
+    background so the light skeleton tubes, the markers and the labels stand out."""
     scene = bpy.context.scene
     cam_data = bpy.data.cameras.new("Demo Camera")
     cam_data.type = "ORTHO"
@@ -71,11 +95,12 @@ def render(path: str, width: int = 1800, height: int = 520, ortho_scale: float =
     shading.light = "STUDIO"
     shading.color_type = "VERTEX"
     shading.show_xray = True
-    shading.xray_alpha = 0.8
+    shading.xray_alpha = 0.55
     shading.show_cavity = False
+    shading.show_object_outline = True
     scene.display.render_aa = "8"
     world = bpy.data.worlds.new("Demo World")
-    world.color = (0.55, 0.55, 0.58)
+    world.color = (0.025, 0.027, 0.035)
     scene.world = world
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)

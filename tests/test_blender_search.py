@@ -287,7 +287,7 @@ def test_command_line_on_a_folder_of_mesh_files(scene, tmp_path):
 
 def test_a_mesh_file_gives_the_same_descriptor_in_blender_and_without_it(scene, addon, tmp_path):
     """Blender's importers and the bundled reader see the same surface, so the same descriptor."""
-    from reeb_addon.library import indexer
+    from reeb_addon.library import reading
     from reeb_addon.core.parameters import DescriptorParameters
 
     api = addon.api
@@ -309,7 +309,7 @@ def test_a_mesh_file_gives_the_same_descriptor_in_blender_and_without_it(scene, 
         importers[kind](str(path))
         (imported,) = [ob for ob in bpy.data.objects if ob not in before]
         in_blender = api.object_descriptor(imported)
-        ((_, outside),) = indexer.file_shapes(str(path), DescriptorParameters())
+        ((_, outside),) = reading.file_shapes(str(path), DescriptorParameters())
         assert outside.n_endpoints == in_blender.n_endpoints and outside.n_loops == in_blender.n_loops, kind
         assert outside.n_nodes == in_blender.n_nodes, kind
         assert np.allclose(outside.features, in_blender.features, atol=1e-5), kind

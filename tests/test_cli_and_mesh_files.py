@@ -279,7 +279,7 @@ def test_index_run_stopped_early_keeps_completed_files(tmp_path, figure):
         _write_off(lib / f"s{i}.off", *shapes.figure(3 + i, 0.1, spacing=0.1, seed=i))
     run = indexer.IndexRun(str(lib))
     steps = run.steps()
-    for _ in range(3):                  # two files done, the third about to start
+    for _ in range(2):                  # a step is yielded after each file: two files done
         next(steps)
     steps.close()                       # what the panel's Esc does
     assert len(run.report.indexed) == 2

@@ -6,14 +6,15 @@ that the set has described are not opened; files whose content hash is
 unchanged are not read again either (only their mtime is updated); changed
 and new files are described, each in its own transaction; removed files are
 dropped. A file that cannot be read is recorded with the reason and skipped
-until it changes; the run goes on. :class:`IndexRun` is the same work one
-file at a time, for a caller that wants to stop between files (the panel's
-modal operator): whatever it stopped at, the index holds every file it
-completed.
+until it changes; the run goes on. :class:`IndexRun` is the same work step
+by step, for a caller that wants to stop between files (the panel's modal
+operator): whatever it stopped at, the index holds every file it completed.
+The describing can run on several processes or a Dask cluster
+(:mod:`.describers`); this process stays the index's one writer.
 
-Mesh files (OBJ, PLY, STL, OFF) are read by :mod:`.mesh_files`, without
-Blender; bpy is imported only when a .blend or glTF file is met
-(:mod:`.blend_files`), so indexing a folder of mesh files needs no Blender.
+What a file holds is read by :mod:`.reading`: mesh files (OBJ, PLY, STL,
+OFF) without Blender; bpy is imported only when a .blend or glTF file is met,
+so indexing a folder of mesh files needs no Blender.
 """
 
 from __future__ import annotations
@@ -23,14 +24,11 @@ import hashlib
 import os
 import sys
 
-from ..core import ShapeDescriptor, describe, rank
+from ..core import ShapeDescriptor, rank
 from ..core.parameters import DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
-from .mesh_files import MESH_SUFFIXES, read_mesh_file
+from .describers import SerialDescriber
+from .reading import LIBRARY_SUFFIXES, file_shapes  # noqa: F401  (file_shapes: part of this module's API)
 from .store import INDEX_NAME, Entry, ShapeIndex, content_hash, file_state
-
-BLEND_SUFFIXES = (".blend",)
-GLTF_SUFFIXES = (".gltf", ".glb")
-LIBRARY_SUFFIXES = BLEND_SUFFIXES + MESH_SUFFIXES + GLTF_SUFFIXES
 
 
 @dataclass
@@ -57,11 +55,6 @@ class IndexReport:
     def skipped_text(self) -> str:
         """Which files were not mesh files, e.g. ``"12 .fbx, 3 .txt"`` ("" when none)."""
         return ", ".join(f"{n} {ext or '(no extension)'}" for ext, n in sorted(self.skipped.items()))
-
-
-def describe_with(parameters: DescriptorParameters, vertices, triangles) -> ShapeDescriptor:
-    p = parameters
-    return describe(vertices, triangles, p.resolution, p.prune_threshold, p.lam, paper=p.paper)
 
 
 def default_index_path(root: str) -> str:
@@ -101,56 +94,35 @@ def library_files(root: str, suffixes=LIBRARY_SUFFIXES) -> tuple[list[str], dict
     return out, skipped
 
 
-def file_shapes(path: str, parameters: DescriptorParameters, object_name: str | None = None,
-                assets_only: bool = True):
-    """[(shape name, descriptor)] of one library file; ValueError naming the file when it cannot be read.
+@dataclass
+class _Job:
+    """A file to describe: its new state, and whether its content is the one already indexed."""
 
-    Mesh files are one shape named after the file. A .blend gives one shape per
-    marked mesh asset (``assets_only``), or per mesh object, or the one named ``object_name``.
-    """
-    suffix = os.path.splitext(path)[1].lower()
-    name = os.path.basename(path)
-    describe_mesh = lambda v, t: describe_with(parameters, v, t)  # noqa: E731
-    if suffix in MESH_SUFFIXES:
-        v, t = read_mesh_file(path)
-        return [(os.path.splitext(name)[0], _described(name, describe_mesh, v, t))]
-    if suffix not in BLEND_SUFFIXES + GLTF_SUFFIXES:
-        raise ValueError(f"{name}: not a file this tool reads ({', '.join(LIBRARY_SUFFIXES)})")
-    if not os.access(path, os.R_OK):
-        raise ValueError(f"{name}: cannot be read (permission denied)")
-    if os.path.getsize(path) == 0:
-        raise ValueError(f"{name}: the file is empty")
-    try:
-        from . import blend_files
-    except ImportError:
-        raise ValueError(f"{name}: reading {suffix} files needs Blender (the bpy module)") from None
-    if suffix in GLTF_SUFFIXES:
-        v, t = blend_files.gltf_arrays(path)
-        return [(os.path.splitext(name)[0], _described(name, describe_mesh, v, t))]
-    return blend_files.blend_shapes(path, lambda v, t: _described(name, describe_mesh, v, t),
-                                    assets_only=assets_only and object_name is None, object_name=object_name)
-
-
-def _described(name, describe_mesh, v, t):
-    try:
-        return describe_mesh(v, t)
-    except ValueError as exc:
-        raise ValueError(f"{name}: {exc}") from None
+    path: str
+    state: object
+    same_content: bool
 
 
 class IndexRun:
-    """Indexing of one library, a file at a time: ``for i, n, path in run.steps(): ...``; then ``run.report``.
+    """Indexing of one library: ``for i, n, path in run.steps(): ...``; then ``run.report``.
 
-    Stopping early (``run.cancel()`` between steps, or closing the generator)
-    leaves the index with every completed file; the next run picks up the rest.
+    First, in this process, every file's size and mtime (and, where they
+    changed, its content hash) are compared with the index, which leaves the
+    files to describe; those go to the ``describer`` (this process by
+    default, or worker processes, or a Dask cluster: :mod:`.describers`), and
+    each result is written as it arrives, one transaction per file. ``steps``
+    yields (i, n, path) after each described file. Stopping early
+    (``run.cancel()``, or closing the generator) leaves the index with every
+    completed file; the next run picks up the rest.
     """
 
     def __init__(self, root: str, parameters: DescriptorParameters = DescriptorParameters(),
-                 db_path: str | None = None, suffixes=LIBRARY_SUFFIXES, log=None):
+                 db_path: str | None = None, suffixes=LIBRARY_SUFFIXES, log=None, describer=None):
         self.root = os.path.abspath(root)
         if not os.path.isdir(self.root):
             raise ValueError(f"library folder {self.root} does not exist")
         self.parameters = parameters
+        self.describer = describer or SerialDescriber()
         self.report = IndexReport(db_path or default_index_path(self.root))
         self.say = log or self.report.messages.append
         self.files, self.report.skipped = library_files(self.root, suffixes)
@@ -160,7 +132,7 @@ class IndexRun:
         self._cancel = True
 
     def steps(self):
-        """Yields (i, n, path) before each file; the report is complete when the generator ends."""
+        """Yields (i, n, path) after each described file; the report is complete when the generator ends."""
         report = self.report
         with ShapeIndex(report.db_path, self.parameters.signature, log=self.say) as idx:
             try:
@@ -168,54 +140,67 @@ class IndexRun:
                 for path in sorted(set(known) - set(self.files)):
                     idx.drop_file(path)
                     report.removed.append(path)
-                for i, path in enumerate(self.files):
-                    yield i, len(self.files), path
-                    if self._cancel:
-                        report.cancelled = True
-                        break
-                    self._one_file(idx, path, known.get(path), path in described)
+                jobs = [job for job in (self._plan(idx, path, known.get(path), path in described)
+                                        for path in self.files) if job is not None]
+                yield from self._describe(idx, {job.path: job for job in jobs})
             finally:
                 report.failed.update({p: e for p, e in idx.failures().items() if p not in report.failed})
                 report.shapes = len(idx.entries())
 
-    def _one_file(self, idx: ShapeIndex, path: str, old, described: bool) -> None:
+    def _plan(self, idx: ShapeIndex, path: str, old, described: bool) -> _Job | None:
+        """The job for ``path``, or None when the index is up to date for it (recorded in the report)."""
         report = self.report
         try:
             state = file_state(path, with_hash=False)
-        except OSError as exc:
-            report.failed[path] = f"{os.path.basename(path)}: cannot be read ({exc.strerror or exc})"
-            return
-        if old is not None and (old.size, old.mtime_ns) == (state.size, state.mtime_ns) and described:
-            report.unchanged += 1
-            return
-        try:
+            if old is not None and (old.size, old.mtime_ns) == (state.size, state.mtime_ns) and described:
+                report.unchanged += 1
+                return None
             state = type(state)(state.size, state.mtime_ns, content_hash(path))
         except OSError as exc:
             report.failed[path] = f"{os.path.basename(path)}: cannot be read ({exc.strerror or exc})"
-            return
+            return None
         same_content = old is not None and old.content_hash == state.content_hash
         if same_content and described:
             idx.touch_file(path, state)
             report.verified.append(path)
-            return
+            return None
+        return _Job(path, state, same_content)
+
+    def _describe(self, idx: ShapeIndex, jobs: dict):
+        results = self.describer.run(list(jobs), self.parameters)
         try:
-            shapes, error = file_shapes(path, self.parameters), None
-        except Exception as exc:  # an unreadable library file never stops the run
-            shapes, error = [], str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
-            report.failed[path] = error
-        if same_content:
-            idx.touch_file(path, state)
-            idx.put_described(path, shapes, error)
-        else:
-            idx.put_file(path, state, shapes, error)
+            for i, result in enumerate(results):
+                self._write(idx, jobs[result.path], result)
+                yield i, len(jobs), result.path
+                if self._cancel:
+                    self.report.cancelled = True
+                    break
+        finally:
+            results.close()
+
+    def _write(self, idx: ShapeIndex, job: _Job, result) -> None:
+        error = result.error
+        shapes = []
         if error is None:
-            report.indexed.append(path)
+            try:
+                shapes = [(name, ShapeDescriptor.from_bytes(blob)) for name, blob in result.shapes]
+            except ValueError as exc:
+                error = f"{os.path.basename(job.path)}: {exc}"
+        if error is not None:
+            self.report.failed[job.path] = error
+        if job.same_content:
+            idx.touch_file(job.path, job.state)
+            idx.put_described(job.path, shapes, error)
+        else:
+            idx.put_file(job.path, job.state, shapes, error)
+        if error is None:
+            self.report.indexed.append(job.path)
 
 
 def index_library(root: str, parameters: DescriptorParameters = DescriptorParameters(), db_path: str | None = None,
-                  suffixes=LIBRARY_SUFFIXES, progress=None, log=None) -> IndexReport:
-    """Bring the index of ``root`` up to date; see the module docstring."""
-    run = IndexRun(root, parameters, db_path, suffixes, log)
+                  suffixes=LIBRARY_SUFFIXES, progress=None, log=None, describer=None) -> IndexReport:
+    """Bring the index of ``root`` up to date; see the module docstring and :class:`IndexRun`."""
+    run = IndexRun(root, parameters, db_path, suffixes, log, describer)
     for i, n, path in run.steps():
         if progress:
             progress(i, n, path)

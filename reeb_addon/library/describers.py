@@ -1,0 +1,192 @@
+"""Where library files are described: in this process, in a pool of worker processes, or on a
+Dask cluster. The index has one writer, the process that asked (:class:`~.indexer.IndexRun`).
+
+A describer's ``run(paths, parameters)`` is a generator of :class:`FileResult`,
+one per path, in the order they complete; closing it early cancels what has
+not started. Every worker runs :func:`describe_file`: it reads one file and
+returns its descriptors as bytes (:meth:`ShapeDescriptor.to_bytes`), which
+the writer parses and checks like any untrusted input; a file that cannot be
+read comes back as its one-line reason, never as an exception that stops the
+run. Descriptors do not depend on where they were made (fixed sampling
+seeds and solver start vectors, one thread per worker): the same file gives
+the same bytes serially, on a pool and on a cluster (tested).
+
+* :class:`SerialDescriber` - this process, one file at a time.
+* :class:`ProcessDescriber` ``(jobs)`` - a pool of ``jobs`` processes (started
+  with "spawn": each imports only what it needs, bpy only when a .blend or
+  glTF file comes its way). A worker that dies (killed, out of memory, a
+  crash in a reader) breaks the pool; a new one is started and the files that
+  were in flight are tried again, once; a second death reports them failed.
+* :class:`DaskDescriber` ``(address)`` - the tasks of a running
+  ``dask.distributed`` scheduler (``pip install "dask[distributed]"``; not part
+  of the extension). Workers read the files from the paths they are given
+  (shared storage) and need ``reeb_addon`` importable. When a worker dies
+  mid-file, the scheduler runs the file again elsewhere; a file whose task
+  kills workers more often than the scheduler's ``allowed-failures`` allows
+  (set it to 1 for "retried once") is reported failed. The run completes
+  either way, and a rerun picks up only what is missing.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+import multiprocessing
+import os
+import sys
+
+from ..core.parameters import DescriptorParameters
+from .reading import file_shapes
+
+__all__ = ["FileResult", "describe_file", "SerialDescriber", "ProcessDescriber", "DaskDescriber", "default_jobs"]
+
+# Files handed to each worker ahead of time: enough to keep it busy, few enough to stop quickly.
+_AHEAD = 4
+
+
+@dataclass
+class FileResult:
+    path: str
+    shapes: list | None          # [(name, descriptor bytes)], or None when the file could not be read
+    error: str | None = None
+
+
+def describe_file(path: str, parameters: tuple) -> FileResult:
+    """Read and describe one library file (the work of a worker); never raises for a bad file."""
+    from ..core import threads
+
+    threads.set_threads(1)      # one process per core: the second core is another worker's
+    _without_blender_script_folders()
+    try:
+        shapes = file_shapes(path, DescriptorParameters(*parameters))
+    except Exception as exc:  # an unreadable library file never stops the run
+        return FileResult(path, None, str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}")
+    return FileResult(path, [(name, d.to_bytes()) for name, d in shapes])
+
+
+def _without_blender_script_folders() -> None:
+    """A process started by one that had imported bpy inherits its path, Blender's script folders
+    included; ``import bpy`` there finds Blender's own ``bpy`` package first, which needs a running
+    Blender (``No module named '_bpy'``). A worker that has not imported bpy drops those folders."""
+    if "bpy" in sys.modules:
+        return
+    marker = os.sep + "bpy" + os.sep
+    sys.path[:] = [p for p in sys.path if not (marker in p and os.sep + "scripts" in p)]
+
+
+def _fields(parameters: DescriptorParameters) -> tuple:
+    p = parameters
+    return (p.resolution, p.prune_threshold, p.lam, p.paper)
+
+
+def default_jobs() -> int:
+    """One worker per core, or 1 on a machine with one."""
+    return max(1, os.cpu_count() or 1)
+
+
+class SerialDescriber:
+    """Every file in this process, one at a time (and between two of them a run can stop)."""
+
+    workers = 1
+
+    def run(self, paths, parameters: DescriptorParameters):
+        fields = _fields(parameters)
+        for path in paths:
+            yield describe_file(path, fields)
+
+
+class ProcessDescriber:
+    """A pool of ``jobs`` worker processes; see the module docstring."""
+
+    def __init__(self, jobs: int):
+        if jobs < 1:
+            raise ValueError(f"jobs must be at least 1, got {jobs}")
+        self.workers = jobs
+
+    def _pool(self):
+        return ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def run(self, paths, parameters: DescriptorParameters):
+        paths = list(paths)
+        if len(paths) < 2 * self.workers:   # starting the workers would cost more than it saves
+            yield from SerialDescriber().run(paths, parameters)
+            return
+        fields = _fields(parameters)
+        waiting = paths[::-1]
+        attempts: dict[str, int] = {}
+        pool = self._pool()
+        running = {}
+        try:
+            while waiting or running:
+                while waiting and len(running) < _AHEAD * self.workers:
+                    path = waiting.pop()
+                    running[pool.submit(describe_file, path, fields)] = path
+                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                broken = []
+                for future in done:
+                    path = running.pop(future)
+                    try:
+                        yield future.result()
+                    except BrokenProcessPool:
+                        broken.append(path)
+                if broken:
+                    # Every file still in the dead pool comes back; each gets one more try.
+                    broken += list(running.values())
+                    running.clear()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    pool = self._pool()
+                    for path in broken:
+                        attempts[path] = attempts.get(path, 0) + 1
+                        if attempts[path] > 1:
+                            yield FileResult(path, None, f"{os.path.basename(path)}: a worker died twice while "
+                                                         "describing it")
+                        else:
+                            waiting.append(path)
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+class DaskDescriber:
+    """The workers of a Dask distributed scheduler at ``address`` (or an existing ``client``)."""
+
+    def __init__(self, address: str | None = None, client=None):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ValueError('indexing on a Dask cluster needs dask.distributed: pip install "dask[distributed]"') \
+                from None
+        if client is None:
+            try:
+                client = Client(address, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ValueError(f"no Dask scheduler answers at {address} ({exc})") from None
+            self._own = True
+        else:
+            self._own = False
+        self.client = client
+        self.workers = max(1, len(client.scheduler_info().get("workers", {})))
+
+    def run(self, paths, parameters: DescriptorParameters):
+        from distributed import as_completed
+
+        fields = _fields(parameters)
+        paths = list(paths)
+        futures = {self.client.submit(describe_file, path, fields, pure=False): path for path in paths}
+        pending = set(futures)
+        try:
+            for future in as_completed(list(futures)):
+                pending.discard(future)
+                path = futures[future]
+                try:
+                    yield future.result()
+                except Exception as exc:  # KilledWorker, a lost connection: the file failed, the run goes on
+                    yield FileResult(path, None, f"{os.path.basename(path)}: failed on the cluster "
+                                                 f"({type(exc).__name__}: {exc})")
+        finally:
+            if pending:
+                self.client.cancel(list(pending))
+
+    def close(self):
+        if self._own:
+            self.client.close()

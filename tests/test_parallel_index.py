@@ -1,0 +1,161 @@
+"""Indexing on worker processes and on a Dask cluster: the same bytes as serially, one writer,
+a dead worker loses no completed file, a corrupt file is reported with its name."""
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from reeb_addon import shapes
+from reeb_addon.library import describers, indexer
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _write_off(path, v, t):
+    with open(path, "w") as fh:
+        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
+        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
+        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    """Twelve mesh files of different shapes and one corrupt file."""
+    root = tmp_path_factory.mktemp("parallel-lib")
+    for i in range(12):
+        make = (lambda i: shapes.figure(2 + i % 5, 0.1 * (i % 3), spacing=0.09, seed=i)) if i % 4 else \
+            (lambda i: shapes.genus_surface(1 + i % 3, spacing=0.09))
+        _write_off(root / f"shape{i:02d}.off", *make(i))
+    (root / "corrupt.off").write_bytes(b"OFF\n3 1 0\n0 0 0\n1 0 \x00\x00 garbage")
+    return root
+
+
+def _index_rows(db):
+    with sqlite3.connect(db) as conn:
+        return sorted(conn.execute("SELECT path, name, descriptor FROM shapes").fetchall())
+
+
+def _fresh_copy(library, tmp_path, name):
+    out = tmp_path / name
+    out.mkdir()
+    for f in library.iterdir():
+        if not f.name.startswith("."):
+            (out / f.name).write_bytes(f.read_bytes())
+    return out
+
+
+def _relative(rows, root):
+    return [(os.path.relpath(p, root), n, d) for p, n, d in rows]
+
+
+def test_process_pool_gives_the_serial_index(library, tmp_path):
+    serial_root = _fresh_copy(library, tmp_path, "serial")
+    pool_root = _fresh_copy(library, tmp_path, "pool")
+    serial = indexer.index_library(str(serial_root))
+    pooled = indexer.index_library(str(pool_root), describer=describers.ProcessDescriber(2))
+    assert len(serial.indexed) == len(pooled.indexed) == 12
+    for report in (serial, pooled):
+        assert list(report.failed) == [os.path.join(os.path.dirname(report.db_path), "corrupt.off")]
+        assert next(iter(report.failed.values())).startswith("corrupt.off: ")
+    assert _relative(_index_rows(serial.db_path), serial_root) == _relative(_index_rows(pooled.db_path), pool_root)
+    again = indexer.index_library(str(pool_root), describer=describers.ProcessDescriber(2))
+    assert again.indexed == [] and again.unchanged == 13          # the corrupt file too: read until it changes
+
+
+def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path):
+    root = _fresh_copy(library, tmp_path, "killed")
+    run = indexer.IndexRun(str(root), describer=describers.ProcessDescriber(2))
+    steps = run.steps()
+    next(steps)                                   # one file written; workers are busy with others
+    import multiprocessing
+
+    children = multiprocessing.active_children()
+    assert children
+    os.kill(children[-1].pid, signal.SIGKILL)
+    for _ in steps:
+        pass
+    report = run.report
+    assert report.shapes == 12 and len(report.indexed) == 12, report.failed
+    assert list(report.failed) == [str(root / "corrupt.off")]
+
+
+dask_distributed = pytest.importorskip("distributed", reason="dask.distributed is installed by tools/test.sh")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        local = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                             dashboard_address=None)
+        client = Client(local)
+        yield local, client
+        client.close()
+        local.close()
+
+
+def test_dask_cluster_gives_the_serial_index(library, tmp_path, cluster):
+    _, client = cluster
+    serial_root = _fresh_copy(library, tmp_path, "serial")
+    dask_root = _fresh_copy(library, tmp_path, "dask")
+    serial = indexer.index_library(str(serial_root))
+    on_dask = indexer.index_library(str(dask_root), describer=describers.DaskDescriber(client=client))
+    assert len(on_dask.indexed) == 12
+    assert list(on_dask.failed) == [str(dask_root / "corrupt.off")]
+    assert next(iter(on_dask.failed.values())).startswith("corrupt.off: ")
+    assert _relative(_index_rows(serial.db_path), serial_root) == _relative(_index_rows(on_dask.db_path), dask_root)
+
+
+def test_a_dead_dask_worker_loses_no_completed_file(library, tmp_path, cluster):
+    local, client = cluster
+    root = _fresh_copy(library, tmp_path, "dask-killed")
+    run = indexer.IndexRun(str(root), describer=describers.DaskDescriber(client=client))
+    steps = run.steps()
+    next(steps)
+    pids = client.run(os.getpid)                  # {worker address: pid}
+    os.kill(next(iter(pids.values())), signal.SIGKILL)
+    for _ in steps:
+        pass
+    report = run.report
+    assert report.shapes == 12 and len(report.indexed) == 12, report.failed
+    client.wait_for_workers(2, timeout=60)        # the nanny restarts the worker for the next test
+
+
+def test_cli_jobs_and_dask_options(library, tmp_path, cluster):
+    local, _ = cluster
+    root = _fresh_copy(library, tmp_path, "cli")
+    env = {**os.environ, "PYTHONPATH": ROOT}
+    run = subprocess.run([sys.executable, "-m", "reeb_addon", "index", str(root), "--jobs", "2"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600, env=env)
+    assert run.returncode == 0, run.stderr
+    assert "on 2 worker(s)" in run.stderr and "files/s" in run.stderr and "12 shapes" in run.stdout
+    (root / "extra.off").write_bytes((root / "shape01.off").read_bytes())
+    run = subprocess.run([sys.executable, "-m", "reeb_addon", "index", str(root), "--dask", local.scheduler_address],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600, env=env)
+    assert run.returncode == 0, run.stderr
+    assert "13 shapes" in run.stdout and "1 file(s) indexed" in run.stdout
+    bad = subprocess.run([sys.executable, "-m", "reeb_addon", "index", str(root), "--dask", "tcp://127.0.0.1:1"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120, env=env)
+    assert bad.returncode == 1 and "no Dask scheduler answers" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_workers_of_a_process_that_imported_bpy_read_blend_files(tmp_path):
+    """Spawned workers inherit the parent's path, Blender's script folders included: they still read .blend."""
+    bpy = pytest.importorskip("bpy")
+    from reeb_addon.blender.mesh_io import new_mesh_object
+
+    for i in range(4):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        ob = new_mesh_object(f"asset{i}", *shapes.figure(3 + i, 0.2, spacing=0.1, seed=i))
+        ob.asset_mark()
+        bpy.data.libraries.write(str(tmp_path / f"a{i}.blend"), {ob}, fake_user=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    report = indexer.index_library(str(tmp_path), describer=describers.ProcessDescriber(2))
+    assert not report.failed and report.shapes == 4
