@@ -25,7 +25,7 @@ def main():
     import bpy
 
     import real_meshes
-    from reeb_addon import api, demo, shapes
+    from reeb_addon import demo, shapes
     from reeb_addon.blender.mesh_io import new_mesh_object
 
     ap = argparse.ArgumentParser(description=__doc__)
@@ -41,12 +41,11 @@ def main():
     for k, (name, (v, t), (rx, rz)) in enumerate(items):
         ob = new_mesh_object(name, demo.normalise(v), t, smooth=True)
         ob.rotation_euler = (np.radians(rx), 0.0, np.radians(rz))
-        ob.location = (2.3 * (k % cols), 0.0, -2.3 * (k // cols))
-        api.compute_field(ob)
-        api.build_skeleton(ob, marker_size=1.6)
+        ob.location = (2.5 * (k % cols), 0.0, -2.6 * (k // cols))
+        demo.show(ob, label_drop=1.05)
     rows = (len(items) + cols - 1) // cols
-    demo.render(os.path.join(args.out, "gallery.png"), width=1800, height=330 * rows + 60,
-                ortho_scale=2.3 * cols, target=(2.3 * (cols - 1) / 2, 0.0, -2.3 * (rows - 1) / 2 - 0.2))
+    demo.render(os.path.join(args.out, "gallery.png"), width=1600, height=310 * rows,
+                ortho_scale=2.5 * cols, target=(2.5 * (cols - 1) / 2, 0.0, -2.6 * (rows - 1) / 2 - 1.35))
     print(f"wrote {os.path.join(args.out, 'gallery.png')}")
 
 

@@ -49,5 +49,8 @@ def load(names=NAMES):
     for name in names:
         path = os.path.join(meshes, f"{name}.off")
         if os.path.exists(path):
-            out[name] = read_mesh_file(path)
+            try:
+                out[name] = read_mesh_file(path)
+            except ValueError as exc:
+                print(f"left out: {exc}", file=sys.stderr)
     return out

@@ -18,4 +18,7 @@ run retrieval bench/retrieval.py
 run fusion_weights bench/fusion_weights.py --fresh
 run robustness bench/robustness.py
 run gallery bench/gallery.py
-cp bench/out/precision_recall.png bench/out/gallery.png docs/images/
+run search_picture bench/search_picture.py
+"$PY" -m reeb_addon demo --output bench/out/demo
+cp bench/out/demo/reeb_demo.png docs/images/demo.png
+cp bench/out/precision_recall.png bench/out/gallery.png bench/out/search.png bench/out/scene.png docs/images/

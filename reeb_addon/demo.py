@@ -54,10 +54,16 @@ def show(ob, label_drop: float = 1.25):
     """Field, a skeleton drawn to read at thumbnail size, and a label with the name and counts under ``ob``."""
     api.compute_field(ob)
     result = api.build_skeleton(ob, marker_size=2.4)
-    result.curve.data.bevel_depth *= 2.5          # a tube that reads at 600 px, through the x-ray surface
+    result.curve.data.bevel_depth *= 2.5          # a tube that reads at 600 px
+    for part in (result.curve, result.markers):
+        part.show_in_front = True                 # drawn over the surface, which stays opaque and bright
     stats = ob["reeb_stats"]
-    label(f"{ob.name}\n{stats['endpoints']} endpoints, {stats['loops']} loops",
+    label(f"{ob.name}\n{_count(stats['endpoints'], 'endpoint')}, {_count(stats['loops'], 'loop')}",
           (ob.location[0], ob.location[1] - 1.2, ob.location[2] - label_drop))
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
 
 
 def label(text: str, location, size: float = 0.2):
@@ -74,10 +80,10 @@ def label(text: str, location, size: float = 0.2):
     return ob
 
 
-def render(path: str, width: int = 1800, height: int = 520, ortho_scale: float = 13.0,
-           target=(0.0, 0.0, 0.0)) -> None:
-    """Workbench render, from the front (-y), of meshes in attribute colours seen through (x-ray), on a dark
-    background so the light skeleton tubes, the markers and the labels stand out."""
+def render(path: str, width: int = 1600, height: int = 480, ortho_scale: float = 12.5,
+           target=(0.0, 0.0, 0.0), color_type: str = "VERTEX") -> None:
+    """Workbench render, from the front (-y), of meshes in attribute colours with their skeletons drawn in
+    front, on a dark background so the light skeleton tubes, the markers and the labels stand out."""
     scene = bpy.context.scene
     cam_data = bpy.data.cameras.new("Demo Camera")
     cam_data.type = "ORTHO"
@@ -93,15 +99,17 @@ def render(path: str, width: int = 1800, height: int = 520, ortho_scale: float =
     scene.render.film_transparent = False
     shading = scene.display.shading
     shading.light = "STUDIO"
-    shading.color_type = "VERTEX"
-    shading.show_xray = True
-    shading.xray_alpha = 0.55
+    shading.color_type = color_type
+    shading.show_xray = False
     shading.show_cavity = False
     shading.show_object_outline = True
     scene.display.render_aa = "8"
     world = bpy.data.worlds.new("Demo World")
     world.color = (0.025, 0.027, 0.035)
     scene.world = world
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGB"
+    scene.render.image_settings.compression = 100    # the README's pictures stay under 1 MB
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)
 

@@ -23,7 +23,7 @@ def test_demo_saves_a_blend_and_renders_a_png(tmp_path):
     with open(png, "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     img = bpy.data.images.load(str(png))
-    assert tuple(img.size) == (1800, 520)
+    assert tuple(img.size) == (1600, 480)
     px = np.empty(len(img.pixels), np.float32)
     img.pixels.foreach_get(px)
     rgb = px.reshape(-1, 4)[:, :3]

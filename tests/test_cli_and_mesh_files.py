@@ -305,3 +305,17 @@ def test_packed_columns_follow_every_change(tmp_path, figure):
     assert [m.name for m in again] and min(m.dissimilarity for m in again) > 0.1
     for method in ("paper", "optimal"):
         assert len(indexer.query_library(query, str(lib), method=method, top_k=2)) == 2
+
+
+def test_off_with_mixed_polygons_comments_and_a_one_line_header(tmp_path):
+    """The OFF variants of real collections (CGAL's demo data mixes quads, pentagons, colours)."""
+    text = ("OFF 6 3 0\n# a comment\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n\n2 0.5 0\n2 1.5 0.5\n"
+            "4 0 1 2 3 255 0 0\n3 1 4 2\n5 1 4 5 2 3\n")
+    (tmp_path / "mixed.off").write_text(text)
+    v, t = read_mesh_file(str(tmp_path / "mixed.off"))
+    assert v.shape == (6, 3) and len(t) == 2 + 1 + 3                  # quad 2, triangle 1, pentagon 3
+    got = {tuple(sorted(tri)) for tri in t.tolist()}
+    assert {(0, 1, 2), (0, 2, 3), (1, 2, 4), (1, 4, 5), (1, 2, 5), (1, 2, 3)} == got  # fans from each first corner
+    (tmp_path / "short.off").write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n")
+    with pytest.raises(MeshFileError, match="short.off: .*truncated"):
+        read_mesh_file(str(tmp_path / "short.off"))

@@ -86,3 +86,15 @@ def test_modules_and_functions_stay_small():
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 80:
                 long_functions.append(f"{name}.{node.name}")
     assert long_modules == [] and long_functions == []
+
+
+def test_readme_pictures_exist_and_stay_under_a_megabyte():
+    root = PACKAGE.parent
+    readme = (root / "README.md").read_text()
+    import re
+
+    pictures = re.findall(r"\]\((docs/images/[^)]+\.png)\)", readme)
+    assert pictures[:3] == ["docs/images/search.png", "docs/images/demo.png", "docs/images/gallery.png"]
+    for rel in pictures:
+        size = (root / rel).stat().st_size
+        assert 10_000 < size < 1_000_000, (rel, size)

@@ -25,7 +25,7 @@ from .mesh_io import new_mesh
 COLLECTION = "Reeb Skeletons"
 MATERIALS = {
     # name: viewport and base colour (linear RGBA)
-    "Reeb Skeleton": (0.05, 0.05, 0.05, 1.0),
+    "Reeb Skeleton": (1.00, 0.20, 0.75, 1.0),   # a pink no part of the field's colour map (viridis) has
     "Reeb Endpoint": (0.95, 0.12, 0.10, 1.0),
     "Reeb Junction": (0.10, 0.45, 0.95, 1.0),
     "Reeb Root": (1.00, 0.85, 0.10, 1.0),

@@ -5,9 +5,13 @@ or :class:`MeshFileError` (a ``ValueError``) whose message names the file
 and the reason, whatever went wrong: missing, unreadable, empty, truncated,
 random bytes, no faces.
 
-Parsing is trimesh's (``process=False``: nothing repaired or reordered), a
-well-kept numpy-only reader of every ASCII and binary variant of these
-formats; it is bundled with the extension. One step is ours:
+Parsing of OBJ, PLY and STL is trimesh's (``process=False``: nothing repaired
+or reordered), a well-kept numpy-only reader of every ASCII and binary
+variant of these formats; it is bundled with the extension. OFF is parsed
+here (:func:`_parse_off`): trimesh's OFF reader fails on files that mix
+polygon sizes (5 of the 60 OFF files of CGAL's demo data, a standard source
+of such meshes), and the format is a header, two counts and plain rows.
+One more step is ours:
 vertices at exactly the same position are **welded**, first occurrence
 first. Formats store shared corners differently (STL never shares them; an
 OBJ read with its texture coordinates gets a copy of a vertex on each side
@@ -61,6 +65,8 @@ def read_mesh_file(path: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _parse(data: bytes, file_type: str):
     """Vertices and triangles from trimesh's format loader (its mesh kwargs only: no visuals built)."""
+    if file_type == "off":
+        return _parse_off(data)
     import io
     import logging
 
@@ -86,6 +92,41 @@ def _parse(data: bytes, file_type: str):
     if not parts:
         raise MeshFileError("holds no faces (a skeleton needs a surface)")
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _parse_off(data: bytes):
+    """OFF, NOFF, COFF (and other ``*OFF`` headers): (vertices (m, 3), triangles (F, 3)).
+
+    Comments (#) and blank lines are skipped, values after a vertex's x y z or a
+    face's indices (normals, colours) ignored, polygons fanned into triangles.
+    """
+    rows = [ln.split(b"#", 1)[0].split() for ln in data.splitlines()]
+    rows = [r for r in rows if r]
+    head = rows[0]
+    if not head[0].upper().endswith(b"OFF"):
+        raise MeshFileError("no OFF header")
+    counts, body = (head[1:], rows[1:]) if len(head) > 1 else (rows[1], rows[2:])
+    n_vertices, n_faces = int(counts[0]), int(counts[1])
+    if len(body) < n_vertices + n_faces:
+        raise MeshFileError(f"truncated: {n_vertices} vertices and {n_faces} faces announced, "
+                            f"{len(body)} rows found")
+    vertices = np.array([r[:3] for r in body[:n_vertices]], dtype=np.float64).reshape(-1, 3)
+    faces = body[n_vertices:n_vertices + n_faces]
+    sizes = np.array([int(r[0]) for r in faces], dtype=np.int64)
+    parts = []
+    for k in np.unique(sizes):
+        if k < 3:
+            continue                  # points and edges carry no surface
+        polygons = np.array([r[1:1 + k] for r, n in zip(faces, sizes) if n == k], dtype=np.int64)
+        if polygons.shape[1] != k:
+            raise MeshFileError(f"a face of {k} corners lists fewer indices")
+        parts.append(np.stack([polygons[:, [0, i, i + 1]] for i in range(1, k - 1)], 1).reshape(-1, 3))
+    triangles = np.concatenate(parts) if parts else np.zeros((0, 3), np.int64)
+    if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+        raise MeshFileError("a face refers to a vertex the file does not have")
+    if len(triangles) == 0:
+        raise MeshFileError("holds no faces (a skeleton needs a surface)")
+    return vertices, triangles
 
 
 def _reason(exc: Exception) -> str:
