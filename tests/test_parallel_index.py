@@ -84,11 +84,9 @@ def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path):
     assert list(report.failed) == [str(root / "corrupt.off")]
 
 
-dask_distributed = pytest.importorskip("distributed", reason="dask.distributed is installed by tools/test.sh")
-
-
 @pytest.fixture(scope="module")
 def cluster():
+    pytest.importorskip("distributed", reason="dask.distributed is installed by tools/test.sh (stages 1, 4, 5)")
     import dask
     from distributed import Client, LocalCluster
 
