@@ -43,7 +43,7 @@ class SteppedWork:
         self.started = time.perf_counter()
         try:
             steps = self.steps(context)
-            with _progress_cursor(context) as step:
+            with ProgressCursor(context) as step:
                 while True:
                     try:
                         step(*next(steps))
@@ -115,7 +115,7 @@ class SteppedWork:
             context.workspace.status_text_set(None)
 
 
-class _progress_cursor:
+class ProgressCursor:
     """The progress cursor for work run in one go (harmless in background mode)."""
 
     def __init__(self, context):
