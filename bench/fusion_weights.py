@@ -30,7 +30,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import dataset  # noqa: E402
 from reeb_addon.core import describe  # noqa: E402
-from reeb_addon.core.fusion import CHANNELS, FusedTable  # noqa: E402
+from reeb_addon.core.fusion import CHANNELS, FusedTable, combine_rows  # noqa: E402
 from retrieval import measures, rankings  # noqa: E402
 
 WEIGHT_GRID = (0.0, 0.5, 1.0, 2.0, 3.0)
@@ -65,17 +65,8 @@ def score(dist, labels):
 
 
 def fused(mats, prefix, weights, typical):
-    total = sum(weights.values())
-    part = np.zeros_like(mats[f"{prefix}_paths"])
-    wsum = np.zeros_like(part)
-    for c in CHANNELS:
-        d = mats[f"{prefix}_{c}"]
-        ok = np.isfinite(d) & (weights[c] > 0)
-        part[ok] += weights[c] * d[ok] / typical[c]
-        wsum[ok] += weights[c]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = total * part / wsum
-    return np.where(np.isfinite(out), out, np.inf)
+    d = combine_rows({c: mats[f"{prefix}_{c}"] for c in CHANNELS}, weights, typical)
+    return np.where(np.isfinite(d), d, np.inf)
 
 
 def main():

@@ -28,7 +28,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import dataset  # noqa: E402
 from reeb_addon.core import describe, dissimilarity_matrix  # noqa: E402
-from reeb_addon.core.fusion import CHANNELS, TYPICAL, WEIGHTS, FusedTable  # noqa: E402
+from reeb_addon.core.fusion import CHANNELS, FusedTable, combine_rows  # noqa: E402
 
 
 def rankings(dist: np.ndarray, first=None) -> np.ndarray:
@@ -72,16 +72,9 @@ CHANNEL_NAMES = {"paths": "Reeb paths alone", "spectrum": "Laplace-Beltrami spec
                  "sh": "SH energy (Kazhdan 2003) alone", "d2": "D2 (Osada 2002) alone"}
 
 
-def fused_matrix(rows, weights=WEIGHTS):
-    """The fused D from per-channel matrices, as core.fusion.combine does pair by pair."""
-    total = sum(weights.values())
-    part, wsum = np.zeros_like(rows["paths"]), np.zeros_like(rows["paths"])
-    for c in CHANNELS:
-        ok = np.isfinite(rows[c]) & (weights[c] > 0)
-        part[ok] += weights[c] * rows[c][ok] / TYPICAL[c]
-        wsum[ok] += weights[c]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(wsum > 0, total * part / wsum, np.inf)
+def _nan_last(dist):
+    """A shape with no information for a channel ranks after every other."""
+    return np.where(np.isfinite(dist), dist, np.inf)
 
 
 def evaluate(shapes):
@@ -98,10 +91,10 @@ def evaluate(shapes):
     methods = {
         "RGPD, paper (Alg. 2)": rankings(dissimilarity_matrix(descs, "paper"), indexed),
         "RGPD, optimal": rankings(dissimilarity_matrix(descs, "optimal"), indexed),
-        "fused (default)": rankings(fused_matrix(mats)),
+        "fused (default)": rankings(_nan_last(combine_rows(mats))),
     }
     for c in CHANNELS:
-        methods[CHANNEL_NAMES[c]] = rankings(np.where(np.isfinite(mats[c]), mats[c], np.inf))
+        methods[CHANNEL_NAMES[c]] = rankings(_nan_last(mats[c]))
     return methods, seconds, labels
 
 

@@ -28,18 +28,11 @@ def _bounded(bound, integer=False):
     """An argparse type checking ``bound`` (the same bounds as the add-on's panel)."""
     def parse(text):
         try:
-            return bound.check(text if not integer else _int(text), integer=integer)
+            return bound.check(text, integer=integer)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
     parse.__name__ = bound.name
     return parse
-
-
-def _int(text):
-    try:
-        return int(text)
-    except ValueError:
-        return text  # Bound.check names the parameter in its message
 
 
 def _settings_args(p):
@@ -174,8 +167,6 @@ def _run(args):
         blend, png = demo.run(args.output)
         return [f"wrote {blend}", f"wrote {png}"]
 
-    from .library import indexer
-
     parameters = DescriptorParameters(args.resolution, args.prune, args.lam, args.paper)
     describer = _describer(args)
     try:
@@ -194,14 +185,14 @@ def _index_or_query(args, parameters, describer):
                                        describer=describer)
         _print_failures(report)
         if report.shapes == 0:
-            raise ValueError(_nothing_read(args.library, report))
+            raise ValueError(report.nothing_read(args.library))
         return [f"{report.db_path}: {report.summary()}"]
     name, query = _query_descriptor(args.shape, parameters, args.object)
     report = indexer.index_library(args.library, parameters, db_path=args.index, progress=progress, log=log,
                                    describer=describer)
     _print_failures(report)
     if report.shapes == 0:
-        raise ValueError(_nothing_read(args.library, report))
+        raise ValueError(report.nothing_read(args.library))
     tol = "auto" if args.tolerance is None else (None if args.tolerance < 0 else args.tolerance)
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
                                     db_path=report.db_path)
@@ -238,25 +229,6 @@ def _table(name, query, method, tol, matches):
 def _print_failures(report):
     for path, reason in sorted(report.failed.items()):
         print(f"unreadable: {reason} [{path}]", file=sys.stderr)
-
-
-def _nothing_read(root, report) -> str:
-    text = f"{root}: no shape could be read"
-    parts = []
-    if report.failed:
-        parts.append(f"{len(report.failed)} unreadable file(s)")
-    if report.skipped:
-        parts.append(f"skipped {report.skipped_text()} (this tool reads "
-                     f"{', '.join(sorted(set(s for s in _suffixes())))})")
-    if not report.failed and not report.skipped:
-        parts.append("the folder holds no files")
-    return text + " (" + "; ".join(parts) + ")"
-
-
-def _suffixes():
-    from .library.reading import LIBRARY_SUFFIXES
-
-    return LIBRARY_SUFFIXES
 
 
 if __name__ == "__main__":

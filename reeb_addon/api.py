@@ -89,11 +89,15 @@ def _store(obj, key: str, desc: ShapeDescriptor, stats: dict, fallback=None) -> 
     target = obj if writable(obj) else fallback
     if target is None:
         return
-    kept = cached_descriptor(obj, key)
-    if target is obj and not (desc.channels is None and kept is not None and kept.channels is not None):
+    if target is obj and not (desc.channels is None and _has_channels(cached_descriptor(obj, key))):
         obj[DESCRIPTOR_PROP] = json.dumps(desc.to_dict())
         obj[DESCRIPTOR_KEY_PROP] = key
     target[STATS_PROP] = stats
+
+
+def _has_channels(desc) -> bool:
+    """A skeleton-only descriptor must not overwrite a cached one with every channel."""
+    return desc is not None and desc.channels is not None
 
 
 def cached_descriptor(obj, key: str) -> ShapeDescriptor | None:
@@ -260,7 +264,7 @@ def asset_library_path(name: str) -> str:
 def index_library_steps(library, resolution: int = DEFAULT_RESOLUTION,
                         prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
                         paper: bool = False):
-    """:func:`index_library` a file at a time: yields (i, n, path) before each file, returns the report.
+    """:func:`index_library` a file at a time: yields (i, n, path) after each described file, returns the report.
 
     Closing the generator early leaves the index with every file completed.
     """
@@ -326,22 +330,13 @@ def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = 
                 for r in ranked]
     report = yield from index_library_steps(library, p.resolution, p.prune_threshold, p.lam, p.paper)
     if report.shapes == 0:
-        raise ReebError(_nothing_indexed(report))
+        raise ReebError(report.nothing_read(_root_of(library)))
     try:
         entries = indexer.query_library(query, _root_of(library), method, top_k, index_tolerance, p,
                                         db_path=report.db_path)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     return [Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries]
-
-
-def _nothing_indexed(report) -> str:
-    text = "the library holds no shape that could be read"
-    if report.failed:
-        text += f" ({len(report.failed)} unreadable file(s), e.g. {next(iter(report.failed.values()))})"
-    if report.skipped:
-        text += f"; skipped files that are not meshes: {report.skipped_text()}"
-    return text
 
 
 def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
@@ -371,11 +366,7 @@ def match_preview(match: Match, size: int = 96):
         return pixels
     path = match.library_path
     if path.lower().endswith(".blend"):
-        pixels = thumbnails.asset_preview(path, match.name)
-        if pixels is None:
-            arrays = thumbnails.asset_mesh_arrays(path, match.name)
-            pixels = None if arrays is None else thumbnails.render_thumbnail(*arrays, size)
-        return pixels
+        return thumbnails.asset_picture(path, match.name, size)
     from .library.mesh_files import MESH_SUFFIXES, read_mesh_file
 
     if path.lower().endswith(MESH_SUFFIXES):

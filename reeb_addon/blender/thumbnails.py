@@ -6,8 +6,9 @@ seen from a fixed three-quarter view, shaded by its normals, on a transparent
 background. It is plain numpy (area-weighted surface samples splatted with a
 depth test), so it works headless, where Blender renders no previews.
 
-``asset_preview(path, name)`` -> the stored preview of an object asset of a
-.blend (read without touching the open file), or None when it has none.
+``asset_picture(path, name, size)`` -> the stored preview of an object asset
+of a .blend, else one drawn from its mesh, with one read of the file (which
+the open file never sees); None when the asset is gone.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from .mesh_io import mesh_arrays
 
-__all__ = ["render_thumbnail", "asset_preview", "asset_mesh_arrays", "object_preview"]
+__all__ = ["render_thumbnail", "asset_picture", "object_preview"]
 
 _SAMPLES_PER_PIXEL = 6
 _COLOUR = np.array([0.55, 0.62, 0.72], np.float32)
@@ -91,11 +92,12 @@ def _linked_asset(path: str, name: str, read):
         return None
 
 
-def asset_preview(path: str, name: str):
-    """The stored preview (h, w, 4) of object asset ``name`` of the .blend at ``path``, or None."""
-    return _linked_asset(path, name, lambda ob: _pixels_of(ob.preview))
+def asset_picture(path: str, name: str, size: int = 96):
+    """The picture (h, w, 4) of object asset ``name`` of the .blend at ``path`` (see the module docstring)."""
+    def picture(ob):
+        pixels = _pixels_of(ob.preview)
+        if pixels is None and ob.type == "MESH":
+            pixels = render_thumbnail(*mesh_arrays(ob.data), size)
+        return pixels
 
-
-def asset_mesh_arrays(path: str, name: str):
-    """(vertices, triangles) of mesh asset ``name`` of the .blend at ``path``, or None."""
-    return _linked_asset(path, name, lambda ob: mesh_arrays(ob.data) if ob.type == "MESH" else None)
+    return _linked_asset(path, name, picture)

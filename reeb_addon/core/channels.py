@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_energy
+from .kernels import triangle_areas
 from .path_profiles import PROFILE_SIZE, path_profiles
 from .spectrum import SPECTRUM_SIZE, laplace_spectrum
 
@@ -55,11 +56,17 @@ class ShapeChannels:
         return np.concatenate([self.spectrum, self.sh, self.d2])
 
 
-def shape_channels(vertices, triangles, skeleton, endpoint_nodes) -> ShapeChannels:
-    """The channels of one mesh and its pruned skeleton; see the module docstring."""
+def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) -> ShapeChannels:
+    """The channels of one mesh and its pruned skeleton; see the module docstring.
+
+    ``areas``: the (F,) triangle areas, when the caller has them (``analyse`` does, from its mesh
+    arrays): the three surface channels then share them instead of computing them three times.
+    """
+    if areas is None:
+        areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
     return ShapeChannels(
         profiles=path_profiles(skeleton, endpoint_nodes),
-        spectrum=laplace_spectrum(vertices, triangles),
-        sh=spherical_harmonic_energy(vertices, triangles),
-        d2=d2_histogram(vertices, triangles),
+        spectrum=laplace_spectrum(vertices, triangles, area=float(areas.sum())),
+        sh=spherical_harmonic_energy(vertices, triangles, area=areas),
+        d2=d2_histogram(vertices, triangles, area=areas),
     )

@@ -262,7 +262,7 @@ def analyse(
     t3 = time.perf_counter()
     feats, ends = endpoint_features(pruned, return_nodes=True)
     t4 = time.perf_counter()
-    extra = shape_channels(v, tri, pruned, ends) if channels else None
+    extra = shape_channels(v, tri, pruned, ends, areas=mesh.areas.finish()) if channels else None
     t5 = time.perf_counter()
     desc = ShapeDescriptor(
         features=feats,

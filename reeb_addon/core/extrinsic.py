@@ -38,11 +38,14 @@ _D2_MAX_RATIO = 3.0
 _SEED = 20120101
 
 
-def surface_samples(v, t, n: int, seed: int = _SEED) -> np.ndarray:
-    """(n, 3) points uniformly distributed over the surface (area-weighted), or None without area."""
+def surface_samples(v, t, n: int, seed: int = _SEED, area=None) -> np.ndarray:
+    """(n, 3) points uniformly distributed over the surface (area-weighted), or None without area.
+
+    ``area``: the (F,) triangle areas when the caller has them already.
+    """
     v = np.asarray(v, dtype=np.float64)
     t = np.asarray(t, dtype=np.int64).reshape(-1, 3)
-    area = triangle_areas(v, t)
+    area = triangle_areas(v, t) if area is None else area
     total = area.sum()
     if not (total > 0 and np.isfinite(total)):
         return None
@@ -64,9 +67,9 @@ def _basis():
             for l in range(LMAX + 1)]
 
 
-def spherical_harmonic_energy(v, t, samples: int = _SAMPLES) -> np.ndarray:
+def spherical_harmonic_energy(v, t, samples: int = _SAMPLES, area=None) -> np.ndarray:
     """(SHELLS * (LMAX + 1),) energies per shell and degree; see the module docstring."""
-    p = surface_samples(v, t, samples)
+    p = surface_samples(v, t, samples, area=area)
     if p is None:
         return np.full(SHELLS * (LMAX + 1), np.nan)
     p = p - p.mean(axis=0)
@@ -92,9 +95,9 @@ def spherical_harmonic_energy(v, t, samples: int = _SAMPLES) -> np.ndarray:
     return feats.ravel() / np.linalg.norm(feats)
 
 
-def d2_histogram(v, t, pairs: int = _SAMPLES // 2) -> np.ndarray:
+def d2_histogram(v, t, pairs: int = _SAMPLES // 2, area=None) -> np.ndarray:
     """(D2_BINS,) histogram of pair distances over their mean; see the module docstring."""
-    p = surface_samples(v, t, 2 * pairs, seed=_SEED + 1)
+    p = surface_samples(v, t, 2 * pairs, seed=_SEED + 1, area=area)
     if p is None:
         return np.full(D2_BINS, np.nan)
     d = np.linalg.norm(p[:pairs] - p[pairs:], axis=1)

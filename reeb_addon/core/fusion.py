@@ -2,10 +2,10 @@
 
 Each channel of :mod:`.channels` has its own distance:
 
-* ``paths`` - :func:`~.path_profiles.profile_distance`: the optimal assignment
+* ``paths`` - :func:`~.path_profiles.profile_distances`: the optimal assignment
   of endpoint profiles (an unmatched one costs its norm) plus the loop-count
   difference; the paper's idea with more than three numbers per endpoint;
-* ``spectrum`` - :func:`~.spectrum.spectrum_distance`, mean |log ratio| of
+* ``spectrum`` - :func:`~.spectrum.spectrum_distances`, mean |log ratio| of
   normalized eigenvalues: intrinsic, so nearly blind to pose;
 * ``sh`` - L2 between spherical-harmonic energies, and ``d2`` - L1 between D2
   histograms: extrinsic, for rigid shapes.
@@ -33,12 +33,12 @@ import numpy as np
 
 from .channels import CHANNEL_SIZES
 from .kernels import rows_by_count
-from .matching import optimal_dissimilarities
-from .path_profiles import LOOP_COST, profile_distance
-from .spectrum import spectrum_distance
+from .path_profiles import LOOP_COST, profile_distances
+from .spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
-__all__ = ["CHANNELS", "TYPICAL", "WEIGHTS", "channel_distances", "fused_dissimilarity", "FusedTable"]
+__all__ = ["CHANNELS", "TYPICAL", "WEIGHTS", "combine_rows", "channel_distances", "fused_dissimilarity",
+           "FusedTable"]
 
 CHANNELS = ("paths", "spectrum", "sh", "d2")
 # Median distance per channel over the pairs of the bench's 21-class set (bench/fusion_weights.py).
@@ -57,30 +57,31 @@ def _channels_of(d):
     return c
 
 
-def channel_distances(a, b) -> dict:
-    """{channel: distance} between two descriptors (NaN where one of them lacks the channel)."""
-    ca, cb = _channels_of(a), _channels_of(b)
-    return {
-        "paths": profile_distance(ca.profiles, cb.profiles, a.n_loops, b.n_loops),
-        "spectrum": spectrum_distance(ca.spectrum, cb.spectrum),
-        "sh": float(np.linalg.norm(ca.sh - cb.sh)),
-        "d2": float(np.abs(ca.d2 - cb.d2).sum()),
-    }
+def combine_rows(distances: dict, weights: dict = WEIGHTS, typical: dict = TYPICAL) -> np.ndarray:
+    """The fused D of per-channel distances, any shape: ``{channel: array}`` -> array.
 
-
-def combine(distances: dict, weights: dict = WEIGHTS, typical: dict = TYPICAL) -> float:
-    """The fused D of per-channel distances (NaN ones left out, weights renormalized)."""
+    NaN channels are left out and the other weights renormalized; NaN where no channel is left.
+    The one place the channels are combined (the search, its bound, the benches).
+    """
     total = sum(weights.values())
-    valid = [c for c in CHANNELS if np.isfinite(distances[c]) and weights[c] > 0]
-    if not valid:
-        return float("nan")
-    w = sum(weights[c] for c in valid)
-    return total * sum(weights[c] * distances[c] / typical[c] for c in valid) / w
+    part = wsum = 0.0
+    for c in CHANNELS:
+        d = np.asarray(distances[c], dtype=np.float64)
+        ok = np.isfinite(d) & (weights[c] > 0)
+        part = part + np.where(ok, weights[c] * np.where(ok, d, 0.0) / typical[c], 0.0)
+        wsum = wsum + np.where(ok, weights[c], 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(wsum > 0, total * part / wsum, np.nan)
+
+
+def channel_distances(a, b) -> dict:
+    """{channel: distance} between two descriptors, as the search computes them (NaN: a channel missing)."""
+    return {c: float(d[0]) for c, d in FusedTable.from_descriptors([b]).channel_rows(a).items()}
 
 
 def fused_dissimilarity(a, b, weights: dict = WEIGHTS) -> float:
-    """The fused D between two descriptors with channels; see the module docstring."""
-    return combine(channel_distances(a, b), weights)
+    """The fused D between two descriptors with channels, as the search computes it; see the module docstring."""
+    return float(FusedTable.from_descriptors([b], weights).dissimilarities(a)[0])
 
 
 class FusedTable:
@@ -88,8 +89,7 @@ class FusedTable:
 
     spectrum (N, k), sh (N, S), d2 (N, B), loops (N,), profile_norm (N,) Σ‖row‖ of each
     shape's profiles, and the profiles grouped by endpoint count {n: (positions (G,), (G, n, P))}.
-    The arrays are float32 (a million shapes then take about 1 GB, not 2); distances agree with
-    :func:`fused_dissimilarity` (float64) to about 1e-6 relative.
+    The arrays are float32 (a million shapes then take about 1 GB, not 2).
     """
 
     def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS):
@@ -124,28 +124,13 @@ class FusedTable:
     def __len__(self) -> int:
         return len(self.loops)
 
-    def _fixed_rows(self, query) -> dict:
-        """{channel: (N,) distance} for every channel but ``paths``, one vectorised pass each."""
+    def _fixed_rows(self, query, at=slice(None)) -> dict:
+        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
         c = _channels_of(query)
         f32 = np.float32
-        with np.errstate(invalid="ignore", divide="ignore"):
-            logs = np.abs(np.log(self.spectrum / c.spectrum.astype(f32)[None]))
-            ok = np.isfinite(logs)
-            n_ok = ok.sum(axis=1)
-            spectrum = np.where(n_ok > 0, np.where(ok, logs, 0).sum(axis=1) / np.maximum(n_ok, 1), np.nan)
-        return {"spectrum": spectrum.astype(np.float64),
-                "sh": np.linalg.norm(self.sh - c.sh.astype(f32)[None], axis=1).astype(np.float64),
-                "d2": np.abs(self.d2 - c.d2.astype(f32)[None]).sum(axis=1).astype(np.float64)}
-
-    def _fixed_part(self, query):
-        """(N,) Σ w_c d_c / τ_c over the non-path channels that are valid, and (N,) the sum of the valid weights."""
-        w = self.weights
-        part, weight = np.zeros(len(self)), np.full(len(self), w["paths"])
-        for name, dist in self._fixed_rows(query).items():
-            ok = np.isfinite(dist) & (w[name] > 0)
-            part[ok] += w[name] * dist[ok] / TYPICAL[name]
-            weight[ok] += w[name]
-        return part, weight
+        return {"spectrum": spectrum_distances(self.spectrum[at], c.spectrum),
+                "sh": np.linalg.norm(self.sh[at] - c.sh.astype(f32)[None], axis=1).astype(np.float64),
+                "d2": np.abs(self.d2[at] - c.d2.astype(f32)[None]).sum(axis=1).astype(np.float64)}
 
     def _path_distances(self, query, positions) -> np.ndarray:
         """Exact path-channel distances of the entries at ``positions`` (in that order)."""
@@ -155,9 +140,11 @@ class FusedTable:
         counts = self.counts[positions]
         for n in np.unique(counts):
             idx = np.flatnonzero(counts == n)
-            rows = self.row_in_group[positions[idx]]
-            out[idx] = optimal_dissimilarities(c.profiles, self.groups[int(n)][1][rows])
-        return out + LOOP_COST * np.abs(self.loops[positions] - query.n_loops)
+            at = positions[idx]
+            stack = self.groups[int(n)][1][self.row_in_group[at]]
+            # The query in the table's float32 too, so a shape is at distance 0 from itself.
+            out[idx] = profile_distances(c.profiles.astype(np.float32), stack, query.n_loops, self.loops[at])
+        return out
 
     def channel_rows(self, query) -> dict:
         """{channel: (N,) distance of ``query`` to every entry}, every channel exact."""
@@ -167,28 +154,29 @@ class FusedTable:
 
     def dissimilarities(self, query) -> np.ndarray:
         """(N,) fused D of ``query`` against every entry."""
-        part, weight = self._fixed_part(query)
-        paths = self._path_distances(query, np.arange(len(self)))
-        total = sum(self.weights.values())
-        return total * (part + self.weights["paths"] * paths / TYPICAL["paths"]) / weight
+        return combine_rows(self.channel_rows(query), self.weights)
 
     def nearest(self, query, k: int, candidates=None):
-        """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first."""
+        """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
+
+        The bound is the fused D with the paths channel at its lower bound (D grows with each channel).
+        """
         c = _channels_of(query)
-        part, weight = self._fixed_part(query)
-        total, wp = sum(self.weights.values()), self.weights["paths"]
-        lower = np.abs(self.profile_norm - np.linalg.norm(c.profiles, axis=1).sum())
-        lower += LOOP_COST * np.abs(self.loops - query.n_loops)
-        bound = total * (part + wp * lower / TYPICAL["paths"]) / weight
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
+        fixed = self._fixed_rows(query, pool)
+        q = c.profiles.astype(np.float32)
+        lower = np.abs(self.profile_norm[pool] - np.sqrt(np.einsum("ij,ij->i", q, q)).sum())
+        lower += LOOP_COST * np.abs(self.loops[pool] - query.n_loops)
+        bound = combine_rows({**fixed, "paths": lower}, self.weights)
 
         def exact(chunk):
-            at = pool[chunk]
-            return total * (part[at] + wp * self._path_distances(query, at) / TYPICAL["paths"]) / weight[at]
+            rows = {name: d[chunk] for name, d in fixed.items()}
+            rows["paths"] = self._path_distances(query, pool[chunk])
+            return combine_rows(rows, self.weights)
 
-        found, dist = top_k_by_bound(bound[pool], exact, k)
-        best_pos, best_d = pool[found], dist
-        top = np.lexsort((best_pos, best_d))[:k]
-        return [(int(best_pos[i]), float(best_d[i])) for i in top]
+        found, dist = top_k_by_bound(bound, exact, k)
+        best_pos = pool[found]
+        top = np.lexsort((best_pos, dist))[:k]
+        return [(int(best_pos[i]), float(dist[i])) for i in top]

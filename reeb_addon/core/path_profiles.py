@@ -18,8 +18,8 @@ rotation, translation and scale.
 endpoint in the order given (the canonical order of
 :func:`~.features.endpoint_features`). Two shapes are compared as the
 ``"optimal"`` method compares endpoint features: the minimum-cost assignment
-of rows, an unmatched row costing its norm (:func:`profile_distance`), plus
-the difference in loop count (:data:`LOOP_COST` each).
+of rows, an unmatched row costing its norm, plus the difference in loop count
+(:data:`LOOP_COST` each): :func:`profile_distances`, for one shape against many.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import dijkstra
 from .matching import optimal_dissimilarities
 from .skeleton import ReebSkeleton
 
-__all__ = ["path_profiles", "profile_distance", "PROFILE_SAMPLES", "PROFILE_SIZE", "LOOP_COST"]
+__all__ = ["path_profiles", "profile_distances", "PROFILE_SAMPLES", "PROFILE_SIZE", "LOOP_COST"]
 
 PROFILE_SAMPLES = 8
 PROFILE_SIZE = 1 + 2 * PROFILE_SAMPLES
@@ -72,8 +72,8 @@ def _path_to_root(pred: np.ndarray, node: int, root: int) -> np.ndarray:
     return np.array(path, dtype=np.int64)
 
 
-def profile_distance(a, b, loops_a: int = 0, loops_b: int = 0) -> float:
-    """Minimum-cost assignment of the profile rows (n1, P) and (n2, P), plus the loop difference."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, PROFILE_SIZE)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, PROFILE_SIZE)
-    return float(optimal_dissimilarities(a, b[None])[0]) + LOOP_COST * abs(int(loops_a) - int(loops_b))
+def profile_distances(query, stack, query_loops: int, loops) -> np.ndarray:
+    """Distances of one shape's profiles ``query`` (n1, P) to G shapes with n2 endpoints each,
+    ``stack`` (G, n2, P): the minimum-cost assignment of rows (an unmatched row costs its norm),
+    plus LOOP_COST per loop of difference (``loops`` (G,)) -> (G,)."""
+    return optimal_dissimilarities(query, stack) + LOOP_COST * np.abs(np.asarray(loops) - int(query_loops))

@@ -48,7 +48,7 @@ from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
 from .kernels import triangle_areas, weak_components
 
-__all__ = ["laplace_spectrum", "spectrum_distance", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE",
+__all__ = ["laplace_spectrum", "spectrum_distance", "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE",
            "PROXY_VERTICES"]
 
 SPECTRUM_SIZE = 24
@@ -59,11 +59,15 @@ _DENSE_VERTICES = 700
 _SHIFT = -1e-2          # in units of the unit-area surface's eigenvalues (the first non-zero is ~10-40)
 
 
-def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices: int = PROXY_VERTICES) -> np.ndarray:
-    """(k,) normalized eigenvalues λ_i / (4π i) of the unit-area surface; see the module docstring."""
+def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices: int = PROXY_VERTICES,
+                     area: float | None = None) -> np.ndarray:
+    """(k,) normalized eigenvalues λ_i / (4π i) of the unit-area surface; see the module docstring.
+
+    ``area``: the surface area when the caller knows it already (it sets the proxy's cell size).
+    """
     v = np.asarray(vertices, dtype=np.float64)
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    pv, pt = surface_proxy(v, t, proxy_vertices)
+    pv, pt = surface_proxy(v, t, proxy_vertices, area)
     pv, pt, n_parts = _main_parts(pv, pt)
     if len(pt) == 0:
         return np.full(k, np.nan)
@@ -73,7 +77,7 @@ def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices
     if values is None:                      # ARPACK did not converge: a dense solve, smaller
         sv, st = surface_proxy(pv, pt, _DENSE_VERTICES)
         sv, st, n_parts = _main_parts(sv, st)
-        values = _dense_eigenvalues(sv, st, k + n_parts) if len(st) else None
+        values = _dense_eigenvalues(*cotangent_operator(sv, st), k + n_parts) if len(st) else None
         if values is None:
             return np.full(k, np.nan)
     out = np.full(k, np.nan)
@@ -82,16 +86,24 @@ def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices
     return out
 
 
+def spectrum_distances(rows, query) -> np.ndarray:
+    """Mean |log(row_i / query_i)| of every row of ``rows`` (N, k) against ``query`` (k,), over the
+    eigenvalues both have -> (N,) (NaN for a row that shares none). Computed in the rows' dtype."""
+    rows = np.asarray(rows)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        logs = np.abs(np.log(rows / np.asarray(query, dtype=rows.dtype)[None]))
+    ok = np.isfinite(logs)
+    n_ok = ok.sum(axis=1)
+    return np.where(n_ok > 0, np.where(ok, logs, 0).sum(axis=1) / np.maximum(n_ok, 1), np.nan).astype(np.float64)
+
+
 def spectrum_distance(a, b) -> float:
-    """Mean |log(a_i / b_i)| over the eigenvalues both have (NaN when they share none)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    ok = np.isfinite(a) & np.isfinite(b)
-    if not ok.any():
-        return float("nan")
-    return float(np.abs(np.log(a[ok] / b[ok])).mean())
+    """:func:`spectrum_distances` of two spectra (k,)."""
+    return float(spectrum_distances(np.asarray(a, dtype=np.float64)[None], b)[0])
 
 
-def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES) -> tuple[np.ndarray, np.ndarray]:
+def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
+                  area: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """About ``target`` vertices (p, 3) and their triangles (q, 3): see "The proxy" in the module docstring.
 
     Meshes at or under ``target`` vertices only get their coincident vertices joined.
@@ -108,7 +120,9 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES) ->
     n_used = int(used.sum())
     if n_used <= target:
         return _collapse(v, t, _clusters(len(v), t, None, same_position)[1])
-    cell = np.sqrt(2.0 * triangle_areas(v, t).sum() / target)  # a surface meets ~A / cell² cells, ~2 vertices each
+    if area is None:
+        area = triangle_areas(v, t).sum()
+    cell = np.sqrt(2.0 * area / target)         # a surface meets ~A / cell² cells, ~2 vertices each
     for _ in range(3):
         count, cluster = _clusters(len(v), t, _cell_keys(v, lo, cell), same_position)
         n = count - (len(v) - n_used)         # unused vertices are clusters of their own
@@ -212,7 +226,7 @@ def _smallest_eigenvalues(v, t, count):
     stiffness, mass = cotangent_operator(v, t)
     n = len(v)
     if count >= n - 1:
-        return _dense_eigenvalues(v, t, count)
+        return _dense_eigenvalues(stiffness, mass, count)
     try:
         # A fixed start vector: ARPACK's default is random, and the same mesh must give the same bytes.
         start = np.random.default_rng(0).random(n)
@@ -223,9 +237,8 @@ def _smallest_eigenvalues(v, t, count):
     return np.asarray(values, dtype=np.float64)
 
 
-def _dense_eigenvalues(v, t, count):
-    stiffness, mass = cotangent_operator(v, t)
-    n = len(v)
+def _dense_eigenvalues(stiffness, mass, count):
+    n = stiffness.shape[0]
     if n < 2:
         return None
     try:

@@ -52,6 +52,15 @@ class IndexReport:
             text += " (stopped before the end)"
         return text
 
+    def nothing_read(self, root: str) -> str:
+        """Why a library gave no shape: its unreadable files and the extensions it skipped."""
+        parts = []
+        if self.failed:
+            parts.append(f"{len(self.failed)} unreadable file(s), e.g. {next(iter(self.failed.values()))}")
+        if self.skipped:
+            parts.append(f"skipped {self.skipped_text()} (this tool reads {', '.join(sorted(LIBRARY_SUFFIXES))})")
+        return f"{root}: no shape could be read (" + ("; ".join(parts) or "the folder holds no files") + ")"
+
     def skipped_text(self) -> str:
         """Which files were not mesh files, e.g. ``"12 .fbx, 3 .txt"`` ("" when none)."""
         return ", ".join(f"{n} {ext or '(no extension)'}" for ext, n in sorted(self.skipped.items()))
