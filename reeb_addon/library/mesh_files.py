@@ -11,15 +11,11 @@ variant of these formats; it is bundled with the extension. OFF is parsed
 here (:func:`_parse_off`): trimesh's OFF reader fails on files that mix
 polygon sizes (5 of the 60 OFF files of CGAL's demo data, a standard source
 of such meshes), and the format is a header, two counts and plain rows.
-One more step is ours:
-vertices at exactly the same position are **welded**, first occurrence
-first. Formats store shared corners differently (STL never shares them; an
-OBJ read with its texture coordinates gets a copy of a vertex on each side
-of a UV seam), while Blender's importers keep one vertex per position of an
-OBJ's ``v`` lines and weld STL; welding makes the surface the same
-connected one whichever format carried it, so the skeleton and the
-descriptor do not depend on the format. A file without duplicate positions
-keeps its vertices and their order exactly.
+One more step is the
+project's weld rule (:mod:`reeb_addon.core.weld`): vertices at exactly the
+same position are one vertex, so the descriptor does not depend on the
+format. A file without duplicate positions keeps its vertices and their
+order exactly.
 """
 
 from __future__ import annotations
@@ -28,7 +24,9 @@ import os
 
 import numpy as np
 
-__all__ = ["MESH_SUFFIXES", "MeshFileError", "read_mesh_file", "weld_coincident"]
+from ..core.weld import weld_coincident
+
+__all__ = ["MESH_SUFFIXES", "MeshFileError", "read_mesh_file"]
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off")
 
@@ -132,20 +130,3 @@ def _parse_off(data: bytes):
 def _reason(exc: Exception) -> str:
     text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     return text[:160]
-
-
-def weld_coincident(vertices: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merge vertices (m, 3) at exactly equal positions -> (vertices (k, 3), triangles (F, 3)).
-
-    The kept vertex is the first occurrence and kept vertices stay in file
-    order, so without duplicates the arrays come back unchanged.
-    """
-    v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0   # -0.0 and 0.0 are one position
-    rows = v.view(np.dtype((np.void, 24))).ravel()
-    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    if len(first) == len(v):
-        return np.asarray(vertices, dtype=np.float64), np.asarray(triangles, dtype=np.int64)
-    order = np.argsort(first, kind="stable")
-    new_id = np.empty(len(first), np.int64)
-    new_id[order] = np.arange(len(first))
-    return v[first[order]], new_id[inverse.ravel()][triangles]
