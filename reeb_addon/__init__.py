@@ -5,6 +5,8 @@ any Python with numpy and scipy, so nothing Blender-specific is imported at
 module level.
 """
 
+__version__ = "0.1.0"  # the one home of the version: pyproject.toml reads it, the manifest is checked against it
+
 
 def register():
     from .ui import registration

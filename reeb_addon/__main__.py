@@ -19,6 +19,7 @@ import json
 import os
 import sys
 
+from . import __version__
 from .core.index import METHODS
 from .core.parameters import (DEFAULT_METHOD, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K,
                               DescriptorParameters)
@@ -114,6 +115,7 @@ def _stdout_to_stderr():
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m reeb_addon", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"reeb-addon {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     p_index = sub.add_parser("index", help="index (incrementally) a folder of .blend assets and mesh files")
     p_index.add_argument("library")
