@@ -1,14 +1,18 @@
-"""The built extension: Blender's validator, per-platform zips, and the installed copy at work.
+"""The built extension: Blender's validator, one zip per platform and Python, and the installed copy at work.
 
 Runs in every Blender of the test matrix (tools/test.sh): each builds the zips
-with its own extension tool, installs the linux zip through
-``package_install_files`` into an isolated user folder, and exercises that
-installed copy in a fresh process that cannot see this source tree.
+with its own extension tool, installs the linux zip made for its own Python
+through ``package_install_files`` into an isolated user folder, and exercises
+that installed copy in a fresh process that sees neither this source tree nor
+the test environment's scipy, trimesh and fast_simplification: those must come
+from the wheels the zip bundles.
 """
 
 import os
+import re
 import subprocess
 import sys
+import sysconfig
 import zipfile
 
 import pytest
@@ -17,8 +21,17 @@ bpy = pytest.importorskip("bpy")
 
 pytestmark = pytest.mark.blender
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PLATFORM_WHEEL_TAG = {"linux_x64": "manylinux_2_27_x86_64", "windows_x64": "win_amd64",
-                      "macos_arm64": "macosx_14_0_arm64", "macos_x64": "macosx_14_0_x86_64"}
+# Blender 4.2-5.0 run Python 3.11, 5.1 and later 3.13: (zip's Blender range, wheel tag, manifest bounds)
+RANGES = {"blender4.2-5.0": ("cp311", {"blender_version_min": "4.2.0", "blender_version_max": "5.1.0"}),
+          "blender5.1+": ("cp313", {"blender_version_min": "5.1.0"})}
+PLATFORM_WHEEL_TAG = {"linux_x64": r"manylinux_\d+_\d+_x86_64(\.manylinux_\d+_\d+_x86_64)?", "windows_x64": "win_amd64",
+                      "macos_arm64": r"macosx_\d+_\d+_arm64", "macos_x64": r"macosx_\d+_\d+_x86_64"}
+BUNDLED = ("scipy", "trimesh", "fast_simplification")
+LINUX_ZIP_LIMIT = 45 * 2**20
+
+
+def _this_blenders_range():
+    return "blender5.1+" if bpy.app.version >= (5, 1, 0) else "blender4.2-5.0"
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +40,11 @@ def build(tmp_path_factory):
     run = subprocess.run(["bash", os.path.join(ROOT, "tools", "build.sh"), sys.executable, str(out)],
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
-    zips = {p.split("-")[-1][:-4]: os.path.join(out, p) for p in os.listdir(out)}
+    zips = {}
+    for name in os.listdir(out):
+        found = re.fullmatch(r"reeb_addon-\d+\.\d+\.\d+-(blender[^-]+(?:-[\d.]+)?)-(\w+)\.zip", name)
+        assert found, name
+        zips[found.group(1), found.group(2)] = os.path.join(out, name)
     return zips, run.stdout
 
 
@@ -37,41 +54,73 @@ def test_build_prints_every_zip(build):
     assert sorted(ln.split()[1] for ln in built) == sorted(zips.values())
 
 
-def test_each_zip_holds_the_extension_and_its_platforms_wheels_only(build):
+def _manifest_fields(text):
+    return dict(re.findall(r'^(blender_version_m(?:in|ax)) = "([^"]+)"', text, re.M))
+
+
+def test_each_zip_holds_the_extension_and_one_pythons_wheels_for_its_platform(build):
     zips, _ = build
-    assert set(zips) == set(PLATFORM_WHEEL_TAG)
-    for plat, path in zips.items():
-        names = zipfile.ZipFile(path).namelist()
-        wheels = sorted(n for n in names if n.startswith("wheels/"))
-        tag = PLATFORM_WHEEL_TAG[plat]
-        assert wheels == sorted([f"wheels/scipy-1.17.1-cp311-cp311-{tag}" + _suffix(tag),
-                                 f"wheels/scipy-1.17.1-cp313-cp313-{tag}" + _suffix(tag),
-                                 "wheels/trimesh-5.2.5-py3-none-any.whl"]), (plat, wheels)
-        assert "blender_manifest.toml" in names and "reeb_addon/core/skeleton.py" in names
+    assert set(zips) == {(r, p) for r in RANGES for p in PLATFORM_WHEEL_TAG}
+    for (blenders, plat), path in zips.items():
+        pytag, bounds = RANGES[blenders]
+        z = zipfile.ZipFile(path)
+        names = z.namelist()
+        wheels = sorted(n[len("wheels/"):] for n in names if n.startswith("wheels/"))
+        assert len(wheels) == 3, (path, wheels)
+        for module, wheel in zip(("fast_simplification", "scipy", "trimesh"), wheels):
+            if module == "trimesh":
+                assert re.fullmatch(r"trimesh-[\d.]+-py3-none-any\.whl", wheel), (path, wheel)
+            else:
+                pattern = rf"{module}-[\d.]+-{pytag}-{pytag}-{PLATFORM_WHEEL_TAG[plat]}\.whl"
+                assert re.fullmatch(pattern, wheel), (path, wheel)
+        assert _manifest_fields(z.read("blender_manifest.toml").decode()) == bounds, path
+        assert "reeb_addon/core/skeleton.py" in names
         # Only the extension: no demo output, benches, tests, docs, caches or environments.
         stray = [n for n in names if not (n in ("__init__.py", "blender_manifest.toml")
                                           or n.startswith(("reeb_addon/", "wheels/")))]
         assert stray == [], stray
         assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+        if plat == "linux_x64":
+            assert os.path.getsize(path) <= LINUX_ZIP_LIMIT, (path, os.path.getsize(path))
 
 
-def _suffix(tag):
-    return ".manylinux_2_28_x86_64.whl" if tag.startswith("manylinux") else ".whl"
+def test_the_repository_keeps_one_manifest_for_every_blender():
+    with open(os.path.join(ROOT, "blender_manifest.toml"), encoding="utf-8") as fh:
+        assert _manifest_fields(fh.read()) == {"blender_version_min": "4.2.0"}
+
+
+def _site_without_bundled_modules(folder):
+    """A folder of links to this environment's site-packages entries, less scipy, trimesh and
+    fast_simplification (packages, their .libs and .dist-info): what bpy and numpy need, nothing the zip brings."""
+    os.makedirs(folder)
+    for site in sorted({sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}):
+        for name in os.listdir(site):
+            if re.split(r"[-.]", name)[0].lower() not in BUNDLED and not os.path.exists(os.path.join(folder, name)):
+                os.symlink(os.path.join(site, name), os.path.join(folder, name))
+    return str(folder)
 
 
 _INSTALLED = r"""
-import os, sys
+import os, site, sys
+site.addsitedir(SITE)          # python -S: this site folder only (bpy, numpy; not what the zip bundles)
+import importlib.util
+missing = [m for m in BUNDLED if importlib.util.find_spec(m) is None]
+assert missing == list(BUNDLED), f"the test environment's {set(BUNDLED) - set(missing)} is visible"
 os.environ["BLENDER_USER_RESOURCES"] = USER
 import bpy, importlib
 import numpy as np
 assert not any(os.path.exists(os.path.join(p, "reeb_addon", "api.py")) for p in sys.path if p), "source tree visible"
+try:                           # the zip for the other Python is refused by this Blender (it says why)
+    bpy.ops.extensions.package_install_files(filepath=OTHER_ZIP, repo="user_default", enable_on_install=True)
+except RuntimeError:
+    pass
+installed = os.path.join(bpy.utils.user_resource("EXTENSIONS"), "user_default", "reeb_addon")
+assert not os.path.exists(installed), "the other Python's zip was installed"
+assert "bl_ext.user_default.reeb_addon" not in bpy.context.preferences.addons.keys()
 bpy.ops.extensions.package_install_files(filepath=ZIP, repo="user_default", enable_on_install=True)
-assert "bl_ext.user_default.reeb_addon" in bpy.context.preferences.addons.keys()
+assert "bl_ext.user_default.reeb_addon" in bpy.context.preferences.addons.keys() and os.path.isdir(installed)
 from bl_ext.user_default.reeb_addon import api          # the short import path the README gives
 assert api.__file__.startswith(USER), api.__file__
-site = os.path.join(USER, "extensions", ".local", "lib", f"python{sys.version_info[0]}.{sys.version_info[1]}",
-                    "site-packages")
-bundled = sorted(n for n in os.listdir(site) if n in ("scipy", "trimesh"))
 
 bpy.ops.wm.read_homefile(use_empty=True)
 bpy.ops.mesh.primitive_torus_add(major_segments=64, minor_segments=24)
@@ -98,20 +147,34 @@ os.makedirs(folder)
 with open(os.path.join(folder, "tri.obj"), "w") as fh:
     fh.write("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n")
 folder_matches = api.find_similar(torus, folder)
+import fast_simplification     # bundled for the search's decimation
 print("RESULT", loops, len(bpy.data.objects), "reeb_field" in torus.data.attributes,
-      [m.name for m in matches][-1], len(folder_matches), " ".join(bundled), flush=True)
+      [m.name for m in matches][-1], len(folder_matches), flush=True)
+for name in BUNDLED:
+    print("FROM", name, os.path.realpath(sys.modules[name].__file__), flush=True)
+print("SITE", os.path.realpath(os.path.join(USER, "extensions", ".local", "lib",
+                                            f"python{sys.version_info[0]}.{sys.version_info[1]}", "site-packages")))
 os._exit(0)  # skip bpy's interpreter shutdown (seen to crash in 4.2)
 """
 
 
-def test_installed_zip_works_from_the_user_folder(build, tmp_path):
+def test_installed_zip_works_from_the_user_folder_with_its_own_wheels(build, tmp_path):
     zips, _ = build
-    code = f"USER = {str(tmp_path / 'user')!r}\nZIP = {zips['linux_x64']!r}\n" + _INSTALLED
+    ours = _this_blenders_range()
+    (other,) = set(RANGES) - {ours}
+    code = (f"USER = {str(tmp_path / 'user')!r}\nZIP = {zips[ours, 'linux_x64']!r}\n"
+            f"OTHER_ZIP = {zips[other, 'linux_x64']!r}\nBUNDLED = {BUNDLED!r}\n"
+            f"SITE = {_site_without_bundled_modules(tmp_path / 'site')!r}\n" + _INSTALLED)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "BLENDER_USER_RESOURCES")}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True, timeout=600,
                          cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT")][0]
-    # One loop, torus + skeleton + markers + 3 library objects, the sphere ranked last,
-    # one folder shape, and both wheels installed for this Blender's Python.
-    assert line.split()[1:] == ["1", "6", "True", "Sphere", "1", "scipy", "trimesh"]
+    lines = out.stdout.splitlines()
+    result = [ln for ln in lines if ln.startswith("RESULT")][0]
+    # One loop, torus + skeleton + markers + 3 library objects, the sphere ranked last, one folder shape.
+    assert result.split()[1:] == ["1", "6", "True", "Sphere", "1"]
+    (site,) = [ln.split(None, 1)[1] for ln in lines if ln.startswith("SITE ")]
+    origins = {ln.split()[1]: ln.split(None, 2)[2] for ln in lines if ln.startswith("FROM ")}
+    assert set(origins) == set(BUNDLED)
+    for name, path in origins.items():
+        assert path.startswith(site + os.sep), (name, path, site)
