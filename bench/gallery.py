@@ -1,5 +1,5 @@
 """A rendered gallery: real meshes (Debian's libcgal-demo data) and generated ones, coloured by the
-field, with their skeletons and endpoints (Workbench).
+field, with their skeletons and endpoints (Workbench), every row framed.
 
     .venv-bench/bin/python bench/gallery.py [--out bench/out]
 """
@@ -19,6 +19,24 @@ sys.path.insert(0, os.path.join(HERE, ".."))
 # name: (x, z) rotation in degrees that stands the model up facing -y
 REAL = {"armadillo": (90, 180), "camel": (90, 90), "cow": (90, 0), "elephant": (90, 0), "man": (0, 0),
         "hand": (0, 0), "dino": (90, 0), "eight": (0, 0), "knot1": (90, 0), "femur": (0, 0)}
+COLUMNS = 6
+CELL_X, CELL_Z = 2.5, 2.9     # a normalised mesh spans at most 2 (half-diagonal 1); its label hangs below
+
+
+def lay_out(items, columns: int = COLUMNS):
+    """Each (name, (vertices, triangles), (x, z) rotation in degrees) as a mesh with its field, skeleton
+    and label, ``columns`` to a row; returns the mesh objects."""
+    from reeb_addon import demo
+    from reeb_addon.blender.mesh_io import new_mesh_object
+
+    obs = []
+    for k, (name, (v, t), (rx, rz)) in enumerate(items):
+        ob = new_mesh_object(name, demo.normalise(v), t, smooth=True)
+        ob.rotation_euler = (np.radians(rx), 0.0, np.radians(rz))
+        ob.location = (CELL_X * (k % columns), 0.0, -CELL_Z * (k // columns))
+        demo.show(ob, label_drop=1.05)
+        obs.append(ob)
+    return obs
 
 
 def main():
@@ -26,7 +44,6 @@ def main():
 
     import real_meshes
     from reeb_addon import demo, shapes
-    from reeb_addon.blender.mesh_io import new_mesh_object
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default=os.path.join(HERE, "out"))
@@ -37,16 +54,10 @@ def main():
     items = [(n, meshes[n], REAL[n]) for n in REAL if n in meshes]
     items += [("figure", shapes.figure(6, 0.6, spacing=0.05, seed=3, articulation=1.0), (0, 0)),
               ("hidden handle", shapes.handle_in_one_band(0.02), (90, 0))]
-    cols = 6
-    for k, (name, (v, t), (rx, rz)) in enumerate(items):
-        ob = new_mesh_object(name, demo.normalise(v), t, smooth=True)
-        ob.rotation_euler = (np.radians(rx), 0.0, np.radians(rz))
-        ob.location = (2.5 * (k % cols), 0.0, -2.6 * (k // cols))
-        demo.show(ob, label_drop=1.05)
-    rows = (len(items) + cols - 1) // cols
-    demo.render(os.path.join(args.out, "gallery.png"), width=1600, height=310 * rows,
-                ortho_scale=2.5 * cols, target=(2.5 * (cols - 1) / 2, 0.0, -2.6 * (rows - 1) / 2 - 1.35))
-    print(f"wrote {os.path.join(args.out, 'gallery.png')}")
+    lay_out(items)
+    path = os.path.join(args.out, "gallery.png")
+    demo.render(path, width=1600)
+    print(f"wrote {path} ({bpy.context.scene.render.resolution_x} x {bpy.context.scene.render.resolution_y})")
 
 
 if __name__ == "__main__":

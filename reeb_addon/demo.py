@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 
 import bpy
+from mathutils import Vector
 import numpy as np
 
 from . import api, shapes
@@ -57,6 +58,7 @@ def show(ob, label_drop: float = 1.25):
     result.curve.data.bevel_depth *= 2.5          # a tube that reads at 600 px
     for part in (result.curve, result.markers):
         part.show_in_front = True                 # drawn over the surface, which stays opaque and bright
+        part.hide_render = False                  # the pictures show it, whatever the add-on's render setting
     stats = ob["reeb_stats"]
     label(f"{ob.name}\n{_count(stats['endpoints'], 'endpoint')}, {_count(stats['loops'], 'loop')}",
           (ob.location[0], ob.location[1] - 1.2, ob.location[2] - label_drop))
@@ -80,22 +82,76 @@ def label(text: str, location, size: float = 0.2):
     return ob
 
 
-def render(path: str, width: int = 1600, height: int = 480, ortho_scale: float = 12.5,
-           target=(0.0, 0.0, 0.0), color_type: str = "VERTEX") -> None:
-    """Workbench render, from the front (-y), of meshes in attribute colours with their skeletons drawn in
-    front, on a dark background so the light skeleton tubes, the markers and the labels stand out."""
+# Every picture's camera: orthographic, from the front (-y), looking slightly down.
+CAMERA_TILT = 83.0          # degrees about x (90: level)
+FRAME_MARGIN = 0.03         # space left around the content, as a share of the picture's width
+
+
+def rendered_objects(scene) -> list:
+    """The scene's objects that show in a render (meshes, curves, text)."""
+    return [ob for ob in scene.objects if ob.type in ("MESH", "CURVE", "FONT") and not ob.hide_render]
+
+
+def _camera_space_corners(camera, objects) -> np.ndarray:
+    """(8 n, 3) corners of the objects' bounding boxes in the camera's own coordinates."""
+    bpy.context.view_layer.update()                      # bounding boxes of new objects and text
+    to_camera = np.array(camera.matrix_world.inverted()) @ np.stack(
+        [np.array(ob.matrix_world) for ob in objects])   # (n, 4, 4)
+    corners = np.array([ob.bound_box[:] for ob in objects], float)       # (n, 8, 3)
+    corners = np.concatenate([corners, np.ones(corners.shape[:2] + (1,))], axis=2)
+    return np.einsum("nij,nkj->nki", to_camera, corners)[..., :3].reshape(-1, 3)
+
+
+def place_camera(width: int = 1600, height: int | None = None, margin: float = FRAME_MARGIN):
+    """An orthographic camera that frames every rendered object with ``margin`` on each side; the
+    picture is ``width`` px wide and, unless ``height`` is given, as high as the content needs.
+    Sets the scene's camera and resolution; returns the camera."""
     scene = bpy.context.scene
     cam_data = bpy.data.cameras.new("Demo Camera")
     cam_data.type = "ORTHO"
-    cam_data.ortho_scale = ortho_scale
+    cam_data.sensor_fit = "HORIZONTAL"                   # ortho_scale is the frame's width
     cam = bpy.data.objects.new("Demo Camera", cam_data)
     scene.collection.objects.link(cam)
-    cam.location = (target[0], target[1] - 12.0, target[2] + 1.5)
-    cam.rotation_euler = (np.radians(83), 0.0, 0.0)
+    cam.rotation_euler = (np.radians(CAMERA_TILT), 0.0, 0.0)
+    cam.location = (0.0, -30.0, 0.0)
+    bpy.context.view_layer.update()
+    xyz = _camera_space_corners(cam, rendered_objects(scene))
+    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    cam.location = cam.matrix_world @ Vector((centre[0], centre[1], hi[2] + 20.0))   # 20 in front of it all
+    pad = margin * (hi[0] - lo[0])
+    frame_w, frame_h = hi[0] - lo[0] + 2 * pad, hi[1] - lo[1] + 2 * pad
+    if height is None:
+        height = max(1, int(round(width * frame_h / frame_w)))
+    cam_data.ortho_scale = max(frame_w, frame_h * width / height)
+    cam_data.clip_end = (hi[2] - lo[2]) + 40.0
     scene.camera = cam
-    scene.render.engine = "BLENDER_WORKBENCH"
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
+    return cam
+
+
+def objects_outside_frame(scene, camera, margin: float = 0.01) -> list[str]:
+    """Names of the rendered objects whose bounding box reaches within ``margin`` (share of the
+    frame) of the camera frame's edge, or beyond it: what a picture would cut off."""
+    from bpy_extras.object_utils import world_to_camera_view
+
+    bpy.context.view_layer.update()
+    out = []
+    for ob in rendered_objects(scene):
+        uv = np.array([world_to_camera_view(scene, camera, ob.matrix_world @ Vector(c))[:2] for c in ob.bound_box])
+        if uv.min() < margin or uv.max() > 1.0 - margin:
+            out.append(ob.name)
+    return out
+
+
+def render(path: str, width: int = 1600, height: int | None = None, color_type: str = "VERTEX") -> None:
+    """Workbench render, from the front, of meshes in attribute colours with their skeletons drawn in
+    front, on a dark background so the light skeleton tubes, the markers and the labels stand out;
+    every rendered object framed (:func:`place_camera`)."""
+    scene = bpy.context.scene
+    place_camera(width, height)
+    scene.render.engine = "BLENDER_WORKBENCH"
     scene.render.film_transparent = False
     shading = scene.display.shading
     shading.light = "STUDIO"
@@ -119,6 +175,6 @@ def run(output: str) -> tuple[str, str]:
     build_scene()
     blend = os.path.abspath(os.path.join(output, "reeb_demo.blend"))
     png = os.path.abspath(os.path.join(output, "reeb_demo.png"))
-    render(png)
+    render(png, 1600, 480)
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     return blend, png
