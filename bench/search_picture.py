@@ -9,7 +9,8 @@ queries: a re-posed generated quadruped not in the library, and the real
 camel (left out of the library). Each row shows the query (blue), then its
 top 5 by ``paper``, ``optimal`` and ``fused`` (the default), each labelled with
 its rank and D; matches of the query's own class are green, others grey.
-Writes ``<out>/search.png``; a second picture, ``<out>/scene.png``, shows the
+Prints, per row, how many of the top 5 are of the query's class (the README's
+caption is written from those numbers). Writes ``<out>/search.png``; a second picture, ``<out>/scene.png``, shows the
 scene as an artist sees it after the three operators: the query with its
 field and skeleton beside its best match, highlighted the same way, and the
 rest of the library in grey.
@@ -71,22 +72,34 @@ def place(name, v, t, location, rgba):
     return ob
 
 
-def search_rows(items, descs, queries):
-    """Objects and labels of the picture; returns its size in cells (columns, rows)."""
+def search_rows(items, descs, queries, k=5):
+    """Objects and labels of the picture, one row per query and method; returns the rows as
+    (query, method, names of the top ``k``, how many of them are of the query's class)."""
     from reeb_addon import demo
 
-    row = 0
+    rows = []
     for q_name, q_class, (qv, qt), q_desc in queries:
         for method in METHODS:
-            z = -CELL * row
+            z = -CELL * len(rows)
             place(f"query {q_name} {method}", qv, qt, (0.0, 0.0, z), QUERY_RGBA)
             demo.label(f"{method}\nquery: {q_name}", (0.0, -1.2, z - 1.0), size=0.17)
-            for col, r in enumerate(ranked(q_desc, descs, method), start=1):
+            names, same = [], 0
+            for col, r in enumerate(ranked(q_desc, descs, method, k), start=1):
                 name, cls, v, t = items[r.position]
+                same += cls == q_class
+                names.append(name if cls == q_class else f"*{name}*")
                 place(f"{method} {col} {name}", v, t, (CELL * col, 0.0, z), SAME_RGBA if cls == q_class else OTHER_RGBA)
                 demo.label(f"{col}. {name}\nD = {r.dissimilarity:.3g}", (CELL * col, -1.2, z - 1.0), size=0.17)
-            row += 1
-    return 6, row
+            rows.append((q_name, method, names, same))
+    return rows
+
+
+def print_rows(rows, k=5):
+    """The picture's rows as a table: what its caption may say (class members among the top k)."""
+    print(f"| query | method | in the query's class, of the top {k} | top {k} (*other classes*) |")
+    print("|---|---|--:|---|")
+    for q_name, method, names, same in rows:
+        print(f"| {q_name} | {method} | {same} | {', '.join(names)} |")
 
 
 def main():
@@ -114,17 +127,15 @@ def main():
     from reeb_addon import demo
 
     bpy.ops.wm.read_homefile(use_empty=True)
-    columns, rows = search_rows(items, descs, queries)
+    print_rows(search_rows(items, descs, queries))
     path = os.path.join(args.out, "search.png")
-    width = 1100
-    demo.render(path, width=width, height=int(width / columns * (rows + 0.15)), ortho_scale=CELL * columns,
-                target=(CELL * (columns - 1) / 2, 0.0, -CELL * (rows - 1) / 2 - 0.25), color_type="OBJECT")
+    demo.render(path, width=1100, color_type="OBJECT")
     print(f"wrote {path}")
 
     bpy.ops.wm.read_homefile(use_empty=True)
     _artist_scene(items, descs, queries[0])
     path = os.path.join(args.out, "scene.png")
-    demo.render(path, width=1400, height=int(1400 / 7 * 1.3), ortho_scale=CELL * 7, target=(CELL * 3, 0.0, -0.4))
+    demo.render(path, width=1400)
     print(f"wrote {path}")
 
 
