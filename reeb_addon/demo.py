@@ -84,7 +84,7 @@ def label(text: str, location, size: float = 0.2):
 
 # Every picture's camera: orthographic, from the front (-y), looking slightly down.
 CAMERA_TILT = 83.0          # degrees about x (90: level)
-FRAME_MARGIN = 0.03         # space left around the content, as a share of the picture's width
+FRAME_MARGIN = 0.03         # space left around the content on every side, as a share of its width
 
 
 def rendered_objects(scene) -> list:
@@ -114,7 +114,6 @@ def place_camera(width: int = 1600, height: int | None = None, margin: float = F
     scene.collection.objects.link(cam)
     cam.rotation_euler = (np.radians(CAMERA_TILT), 0.0, 0.0)
     cam.location = (0.0, -30.0, 0.0)
-    bpy.context.view_layer.update()
     xyz = _camera_space_corners(cam, rendered_objects(scene))
     lo, hi = xyz.min(axis=0), xyz.max(axis=0)
     centre = 0.5 * (lo + hi)

@@ -14,17 +14,13 @@ import re
 import subprocess
 import sys
 import sysconfig
+import tomllib
 import zipfile
 
 import numpy as np
 import pytest
 
 from reeb_addon import shapes
-
-try:
-    import tomllib
-except ImportError:  # pragma: no cover - Python 3.11+ has it
-    tomllib = None
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLEAN_ENV = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
@@ -77,8 +73,7 @@ def venv(wheel, tmp_path_factory):
 def test_one_version_in_the_package_the_manifest_and_the_wheel(wheel):
     version = _package_version()
     assert re.fullmatch(r"\d+\.\d+\.\d+", version)
-    if tomllib is not None:
-        assert _toml("blender_manifest.toml")["version"] == version
+    assert _toml("blender_manifest.toml")["version"] == version
     assert os.path.basename(wheel) == f"reeb_addon-{version}-py3-none-any.whl"
     meta = zipfile.ZipFile(wheel).read(f"reeb_addon-{version}.dist-info/METADATA").decode()
     assert f"\nVersion: {version}\n" in meta
@@ -112,8 +107,8 @@ def test_the_wheel_declares_the_dependencies_extras_and_licence(wheel):
     assert z.read(dist_info + "licenses/LICENSE") == licence
     assert licence.split(b"\n")[:2] == [b"                    GNU GENERAL PUBLIC LICENSE",
                                         b"                       Version 3, 29 June 2007"]
-    if tomllib is not None:  # the manifest names the same licence
-        assert _toml("blender_manifest.toml")["license"] == ["SPDX:GPL-3.0-or-later"]
+    assert _toml("blender_manifest.toml")["license"] == ["SPDX:GPL-3.0-or-later"]      # the same licence
+    assert _toml("pyproject.toml")["project"]["license"] == "GPL-3.0-or-later"
 
 
 def _write_off(path, v, t):
