@@ -4,11 +4,14 @@
     python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method paper] [--json]
     python -m reeb_addon demo [--output demo_out]
 
-Mesh files (OBJ, PLY, STL, OFF) are read without Blender (numpy, scipy and
-trimesh are enough); the bpy module is imported only for .blend and glTF
-files and for the demo. Progress goes to stderr, results to stdout. Exit
-codes: 0 done; 1 the input could not be used (one line says which file and
-why); 2 bad usage (a parameter out of bounds, say).
+Mesh files (OBJ, PLY, STL, OFF, glTF) are read without Blender (numpy, scipy
+and trimesh are enough); the bpy module is imported only for .blend files
+and for the demo. Progress goes to stderr, results to stdout. Exit codes:
+0 done; 1 the input could not be used (one line says which file and why);
+2 bad usage (a parameter out of bounds, --jobs outside 1..the number of
+files, --index naming a folder or a file that is not an index of this tool);
+130 / 143 stopped by Ctrl-C / SIGTERM (every file completed is kept);
+141 standard output closed before the results were written.
 """
 
 from __future__ import annotations
@@ -17,11 +20,27 @@ import argparse
 from contextlib import contextmanager
 import json
 import os
+import signal
 import sys
+import time
 
 from .core.index import METHODS
 from .core.parameters import (DEFAULT_METHOD, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K,
                               DescriptorParameters)
+
+EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM, EXIT_PIPE = 2, 130, 143, 141
+
+
+class UsageError(ValueError):
+    """Bad usage found after parsing (exit 2)."""
+
+
+class Stopped(Exception):
+    """A signal asked the run to stop (raised in the main thread by the handler)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.code = 128 + signum
 
 
 def _bounded(bound, integer=False):
@@ -45,33 +64,75 @@ def _settings_args(p):
     p.add_argument("--paper", action="store_true", help="the paper's formulas as printed")
 
 
+def _jobs(text):
+    try:
+        jobs = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number, got {text!r}") from None
+    if jobs < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be at least 1, got {jobs}")
+    return jobs
+
+
 def _index_args(p):
-    p.add_argument("--index", help="index file (default: beside the library, or the user cache)")
+    p.add_argument("--index", help="index file (default: in your user cache, keyed by the library's folder; "
+                                   "LIBRARY/.reeb_index.sqlite is the one Blender's 'Index Beside Library' uses)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--jobs", type=int, default=None,
-                       help="worker processes that describe files (default: one per core)")
+    where.add_argument("--jobs", type=_jobs, default=None,
+                       help="worker processes that describe files, 1 to the number of files "
+                            "(default: one per core, never more than the work needs)")
     where.add_argument("--dask", metavar="ADDRESS",
                        help="describe files on the workers of this Dask scheduler (tcp://host:8786); "
                             "needs dask.distributed, and the library on storage the workers see")
 
 
 class _Progress:
-    """Files done / to do, rate and time left on stderr, with the number of workers."""
+    """Progress on stderr: on a terminal one line rewritten in place; otherwise a line every few files.
 
-    def __init__(self, workers: int):
-        self.workers, self.start = workers, None
+    The rate counts from the moment describing started, so the first line is already a true rate.
+    """
 
-    def __call__(self, i, n, path):
-        import time
+    def __init__(self, describer, stream=None):
+        self.describer, self.stream = describer, stream or sys.stderr
+        self.live = self.stream.isatty()
+        self.start, self.described, self.checking = time.perf_counter(), False, False
+
+    def __call__(self, step):
+        from .library.file_problems import shown_name
 
         now = time.perf_counter()
-        if self.start is None:
-            self.start = now
-            print(f"describing {n} file(s) on {self.workers} worker(s)", file=sys.stderr, flush=True)
-        rate = (i + 1) / max(now - self.start, 1e-9)
-        left = (n - i - 1) / rate if rate > 0 else 0.0
-        print(f"[{i + 1}/{n}] {os.path.basename(path)}  {rate:.1f} files/s, {left:.0f} s left",
-              file=sys.stderr, flush=True)
+        if step.phase != "describing":
+            self.start = now                 # describing starts after the last check
+            if step.phase == "checking" and not self.checking:
+                self.checking = True
+                self._line(f"checking {step.n} file(s) against the index", final=not self.live)
+            elif self.live and step.phase == "checking" and step.i % 97 == 0:
+                self._line(f"checking {step.i + 1}/{step.n} file(s) against the index")
+            return
+        i, n = step.i, step.n
+        if not self.described:
+            self.described = True
+            workers = getattr(self.describer, "workers_used", self.describer.workers)
+            self._line(f"describing {n} file(s) on {workers} worker(s)", final=True)
+        rate = (i + 1) / max(now - self.start, 1e-3)
+        text = f"[{i + 1}/{n}] {shown_name(step.path)}  {rate:.2f} files/s, {(n - i - 1) / rate:.0f} s left"
+        every = max(1, min(100, n // 20))
+        if self.live:
+            self._line(text, final=i + 1 == n)
+        elif i == 0 or (i + 1) % every == 0 or i + 1 == n:
+            self._line(text, final=True)
+
+    def _line(self, text, final=False):
+        if self.live:
+            self.stream.write("\r\x1b[K" + text + ("\n" if final else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def end(self):
+        if self.live and (self.checking or self.described):
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
 
 
 def _describer(args):
@@ -80,20 +141,22 @@ def _describer(args):
     if getattr(args, "dask", None):
         return describers.DaskDescriber(args.dask)
     jobs = args.jobs if args.jobs is not None else describers.default_jobs()
-    if jobs < 1:
-        raise ValueError(f"--jobs must be at least 1, got {jobs}")
     return describers.SerialDescriber() if jobs == 1 else describers.ProcessDescriber(jobs)
 
 
 def _query_descriptor(path, parameters, object_name=None):
-    """(name, descriptor) of the query file: a mesh file, or a .blend's first (or named) mesh object."""
+    """(name, descriptor) of the query file: a mesh file, or a .blend's named (or only) mesh object."""
     from .library import reading
+    from .library.file_problems import shown, shown_name
 
-    if not os.path.isfile(path):
-        raise ValueError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise ValueError(f"{shown(path)} is a folder: the query is one mesh file or .blend file "
+                         "(the folder to search is --library)")
+    if not os.path.exists(path):
+        raise ValueError(f"{shown(path)}: no such file")
     shapes = reading.file_shapes(path, parameters, object_name=object_name, assets_only=False)
     if not shapes:
-        raise ValueError(f"{os.path.basename(path)}: holds no mesh object")
+        raise ValueError(f"{shown_name(path)}: holds no mesh object")
     return shapes[0]
 
 
@@ -111,7 +174,7 @@ def _stdout_to_stderr():
         os.close(saved)
 
 
-def main(argv=None) -> int:
+def _parser():
     ap = argparse.ArgumentParser(prog="python -m reeb_addon", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -122,7 +185,8 @@ def main(argv=None) -> int:
     p_query = sub.add_parser("query", help="rank a library's shapes against a mesh file or .blend")
     p_query.add_argument("shape")
     p_query.add_argument("--library", required=True)
-    p_query.add_argument("--object", help="object of the .blend to use (default: its first mesh)")
+    p_query.add_argument("--object", help="object of the .blend to use (default: its only marked asset, "
+                                          "else its only mesh object)")
     p_query.add_argument("--top", type=_bounded(TOP_K, True), default=int(TOP_K.default),
                          help=f"number of results, {int(TOP_K.minimum)}-{int(TOP_K.maximum)} (default {int(TOP_K.default)})")
     p_query.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
@@ -135,20 +199,81 @@ def main(argv=None) -> int:
     _settings_args(p_query)
     p_demo = sub.add_parser("demo", help="build, save and render a demo scene")
     p_demo.add_argument("--output", default="demo_out", help="folder for reeb_demo.blend and reeb_demo.png")
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = _parser()
     args = ap.parse_args(argv)
-    with _stdout_to_stderr():
+    if getattr(args, "index", None):
+        from .library.store import IndexPathError, check_index_path
+
+        try:
+            check_index_path(args.index)
+        except IndexPathError as exc:
+            ap.error(f"--index: {exc}")
+    with _signals_stop_the_run(), _stdout_to_stderr():
         outcome = _run_reporting(args)
     if isinstance(outcome, int):
         return outcome
-    for line in outcome:
-        print(line)
+    return _write_results(outcome)
+
+
+@contextmanager
+def _signals_stop_the_run():
+    """SIGTERM (and SIGINT, Python's KeyboardInterrupt) become an exception in the main thread, so the
+    run unwinds: workers stopped, the index closed with every completed file. A second signal waits."""
+    def stop(signum, frame):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        raise Stopped(signum)
+
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in before:
+        signal.signal(sig, stop)
+    try:
+        yield
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+
+
+def _write_results(lines) -> int:
+    """Print the results; a closed pipe ends quietly (141), a full disk in one line (1)."""
+    try:
+        sys.stdout.reconfigure(errors="backslashreplace")
+        for line in lines:
+            sys.stdout.write(line + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())       # nothing more reaches the closed pipe at exit
+        return EXIT_PIPE
+    except OSError as exc:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        print(f"error: the results could not be written to standard output ({exc.strerror or exc})",
+              file=sys.stderr)
+        return 1
     return 0
+
+
+_RUN = {}      # the index run in progress, for the line a stopped run prints
 
 
 def _run_reporting(args):
     """:func:`_run`, with every failure as one line on stderr and exit code 1 (never a traceback)."""
     try:
         return _run(args)
+    except UsageError as exc:
+        print(f"python -m reeb_addon {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except (Stopped, KeyboardInterrupt) as exc:
+        code = exc.code if isinstance(exc, Stopped) else EXIT_SIGINT
+        run = _RUN.get("run")
+        kept = f"{len(run.report.indexed)} file(s) described in this run are kept in the index; " if run else ""
+        print(f"stopped ({exc or 'SIGINT'}): {kept}run it again to finish", file=sys.stderr)
+        return code
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
     except ImportError as exc:
@@ -175,24 +300,36 @@ def _run(args):
         getattr(describer, "close", lambda: None)()
 
 
+def _indexed(args, library, parameters, describer):
+    """Index ``library`` with progress; --jobs checked against the files found (UsageError)."""
+    from .library import indexer
+
+    run = _RUN["run"] = indexer.IndexRun(library, parameters, db_path=args.index,
+                                         log=lambda m: print(m, file=sys.stderr), describer=describer)
+    progress = _Progress(describer)
+    try:
+        for step in run.steps():
+            if step.phase == "checking" and step.i == 0 and args.jobs is not None and args.jobs > step.n:
+                raise UsageError(f"--jobs {args.jobs}: the library holds {step.n} file(s) to read; "
+                                 f"give 1 to {step.n}")
+            progress(step)
+    finally:
+        progress.end()
+    report = run.report
+    _print_problems(report)
+    if report.shapes == 0:
+        raise ValueError(report.nothing_read(library))
+    return report
+
+
 def _index_or_query(args, parameters, describer):
     from .library import indexer
 
-    log = lambda m: print(m, file=sys.stderr)  # noqa: E731
-    progress = _Progress(describer.workers)
     if args.command == "index":
-        report = indexer.index_library(args.library, parameters, db_path=args.index, progress=progress, log=log,
-                                       describer=describer)
-        _print_failures(report)
-        if report.shapes == 0:
-            raise ValueError(report.nothing_read(args.library))
+        report = _indexed(args, args.library, parameters, describer)
         return [f"{report.db_path}: {report.summary()}"]
     name, query = _query_descriptor(args.shape, parameters, args.object)
-    report = indexer.index_library(args.library, parameters, db_path=args.index, progress=progress, log=log,
-                                   describer=describer)
-    _print_failures(report)
-    if report.shapes == 0:
-        raise ValueError(report.nothing_read(args.library))
+    report = _indexed(args, args.library, parameters, describer)
     tol = "auto" if args.tolerance is None else (None if args.tolerance < 0 else args.tolerance)
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
                                     db_path=report.db_path)
@@ -226,14 +363,26 @@ def _table(name, query, method, tol, matches):
     return lines
 
 
-def _print_failures(report):
+def _print_problems(report):
+    from .library.file_problems import shown
+
     for path, reason in sorted(report.failed.items()):
-        print(f"unreadable: {reason} [{path}]", file=sys.stderr)
+        print(f"unreadable: {reason} [{shown(path)}]", file=sys.stderr)
+    for path, reason in sorted(report.not_read.items()):
+        print(f"not read this time (not the file's fault; read again next run): {reason}", file=sys.stderr)
+
+
+def _exit(code: int) -> None:
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if "bpy" in sys.modules:
+        # The work is done and written; skip interpreter shutdown, where the bpy module has been seen to crash.
+        import gc
+
+        gc.collect()      # pools and their semaphores are released before the process ends
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    # The work is done and written; skip interpreter shutdown, where the bpy module has been seen to crash.
-    os._exit(code)
+    _exit(main())

@@ -271,12 +271,23 @@ def index_library_steps(library, resolution: int = DEFAULT_RESOLUTION,
     from .library import indexer
 
     p = parameters(resolution, prune_threshold, lam, paper)
+    root = _root_of(library)
     try:
-        run = indexer.IndexRun(_root_of(library), p)
+        run = indexer.IndexRun(root, p, db_path=_index_path(root))
+        yield from run.steps()     # the folder walk and the hashing are steps too: Esc is answered at once
     except ValueError as exc:
         raise ReebError(str(exc)) from None
-    yield from run.steps()
     return run.report
+
+
+def _index_path(root: str) -> str | None:
+    """The index beside the library when the add-on's preference asks for it, else None (the user's cache)."""
+    from .library import indexer
+
+    addon = bpy.context.preferences.addons.get(__package__.rsplit(".", 1)[0]) if "." in __package__ else None
+    if addon is not None and getattr(addon.preferences, "index_beside_library", False):
+        return indexer.beside_index_path(root)
+    return None
 
 
 def index_library(library, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
@@ -380,7 +391,15 @@ def match_preview(match: Match, size: int = 96):
 def _root_of(library) -> str:
     """A folder given as such, or the folder of the asset library of that name."""
     path = bpy.path.abspath(str(library))
-    return path if os.path.isdir(path) else asset_library_path(str(library))
+    if os.path.isdir(path):
+        return path
+    if bpy.context.preferences.filepaths.asset_libraries.get(str(library)) is None and \
+            (os.sep in str(library) or "/" in str(library) or os.path.exists(path)):
+        from .library.file_problems import shown
+
+        what = "is a file, not a folder" if os.path.exists(path) else "does not exist"
+        raise ReebError(f"library folder {shown(path)} {what}")
+    return asset_library_path(str(library))
 
 
 def bring_asset(match: Match, link: bool = True, scene=None):

@@ -10,6 +10,8 @@ import tempfile
 
 _USER = tempfile.mkdtemp(prefix="reeb-blender-user-")
 os.environ["BLENDER_USER_RESOURCES"] = _USER
+# Indexes go to the user's cache by default: the tests' go to a temporary one (subprocesses inherit it).
+os.environ["XDG_CACHE_HOME"] = tempfile.mkdtemp(prefix="reeb-cache-")
 
 import pytest  # noqa: E402
 

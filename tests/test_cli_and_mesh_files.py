@@ -237,7 +237,7 @@ def test_index_keeps_several_parameter_sets(tmp_path, figure):
     for p in sets:                      # switching back and forth reads nothing again
         report = indexer.index_library(str(lib), p)
         assert report.indexed == [] and report.unchanged == 2 and report.shapes == 2
-    db = str(lib / ".reeb_index.sqlite")
+    db = report.db_path
     with ShapeIndex(db, sets[1].signature) as idx:
         assert idx.descriptor(str(lib / "quad.off"), "quad").resolution == 16
     # A changed file is read again under each set when that set is used.
@@ -254,7 +254,7 @@ def test_index_keeps_several_parameter_sets(tmp_path, figure):
     assert extra[-1].signature == kept[0]
 
 
-def test_index_of_the_previous_schema_is_indexed_again(tmp_path, figure):
+def test_index_of_another_version_is_left_untouched_and_a_separate_one_used(tmp_path, figure):
     lib = tmp_path / "lib"
     lib.mkdir()
     _write_off(lib / "quad.off", *figure)
@@ -266,11 +266,16 @@ def test_index_of_the_previous_schema_is_indexed_again(tmp_path, figure):
                        "content_hash TEXT, error TEXT, indexed_at REAL);")
     conn.commit()
     conn.close()
+    before = db.read_bytes()
     said = []
-    report = indexer.index_library(str(lib), log=said.append)
+    report = indexer.index_library(str(lib), db_path=str(db), log=said.append)
     assert report.indexed == [str(lib / "quad.off")] and report.shapes == 1
-    assert any("earlier version" in m for m in said)
+    assert any("another version" in m and "left as it is" in m for m in said)
+    assert db.read_bytes() == before                       # the other version's index is not touched
+    assert report.db_path == str(lib / ".v3.reeb_index.sqlite") and os.path.exists(report.db_path)
     assert not [p for p in os.listdir(lib) if ".corrupt-" in p]
+    again = indexer.index_library(str(lib), db_path=str(db), log=said.append)
+    assert again.indexed == [] and again.unchanged == 1 and db.read_bytes() == before
 
 
 def test_index_run_stopped_early_keeps_completed_files(tmp_path, figure):
@@ -280,9 +285,12 @@ def test_index_run_stopped_early_keeps_completed_files(tmp_path, figure):
         _write_off(lib / f"s{i}.off", *shapes.figure(3 + i, 0.1, spacing=0.1, seed=i))
     run = indexer.IndexRun(str(lib))
     steps = run.steps()
-    for _ in range(2):                  # a step is yielded after each file: two files done
-        next(steps)
+    phases = []
+    while phases.count("describing") < 2:   # a step is yielded after each file: two files done
+        phases.append(next(steps).phase)
     steps.close()                       # what the panel's Esc does
+    # The folder walk and the check of every file were steps too, before any file was described.
+    assert phases[:1] == ["listing"] and phases[1:5] == ["checking"] * 4
     assert len(run.report.indexed) == 2
     again = indexer.index_library(str(lib))
     assert again.unchanged == 2 and len(again.indexed) == 2 and again.shapes == 4
@@ -292,10 +300,9 @@ def test_packed_columns_follow_every_change(tmp_path, figure):
     """Queries read the packed row; indexing a change drops it, so the next query sees the change."""
     lib = _quad_and_torus(tmp_path, figure)
     query = describe(*figure)
-    indexer.index_library(str(lib))
+    db = indexer.index_library(str(lib)).db_path
     first = indexer.query_library(query, str(lib), method="fused", top_k=2)
     assert first[0].name == "quad" and first[0].dissimilarity == pytest.approx(0.0, abs=1e-4)
-    db = str(lib / ".reeb_index.sqlite")
     with sqlite3.connect(db) as conn:
         assert conn.execute("SELECT count(DISTINCT set_id) FROM packed").fetchone()[0] == 1
     _write_off(lib / "quad.off", *shapes.figure(6, 0.3, spacing=0.08, seed=9))

@@ -59,8 +59,8 @@ def test_process_pool_gives_the_serial_index(library, tmp_path):
     serial = indexer.index_library(str(serial_root))
     pooled = indexer.index_library(str(pool_root), describer=describers.ProcessDescriber(2))
     assert len(serial.indexed) == len(pooled.indexed) == 12
-    for report in (serial, pooled):
-        assert list(report.failed) == [os.path.join(os.path.dirname(report.db_path), "corrupt.off")]
+    for report, root in ((serial, serial_root), (pooled, pool_root)):
+        assert list(report.failed) == [str(root / "corrupt.off")]
         assert next(iter(report.failed.values())).startswith("corrupt.off: ")
     assert _relative(_index_rows(serial.db_path), serial_root) == _relative(_index_rows(pooled.db_path), pool_root)
     again = indexer.index_library(str(pool_root), describer=describers.ProcessDescriber(2))
@@ -71,7 +71,8 @@ def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path):
     root = _fresh_copy(library, tmp_path, "killed")
     run = indexer.IndexRun(str(root), describer=describers.ProcessDescriber(2))
     steps = run.steps()
-    next(steps)                                   # one file written; workers are busy with others
+    while next(steps).phase != "describing":      # one file written; workers are busy with others
+        pass
     import multiprocessing
 
     children = multiprocessing.active_children()
@@ -116,7 +117,8 @@ def test_a_dead_dask_worker_loses_no_completed_file(library, tmp_path, cluster):
     root = _fresh_copy(library, tmp_path, "dask-killed")
     run = indexer.IndexRun(str(root), describer=describers.DaskDescriber(client=client))
     steps = run.steps()
-    next(steps)
+    while next(steps).phase != "describing":
+        pass
     pids = client.run(os.getpid)                  # {worker address: pid}
     os.kill(next(iter(pids.values())), signal.SIGKILL)
     for _ in steps:

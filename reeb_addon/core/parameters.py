@@ -15,6 +15,13 @@ from here, so a value the panel refuses is refused by the CLI too.
 
 :attr:`DescriptorParameters.key` is a stable string naming the set, used as
 the key of descriptors in an index and of descriptors cached on objects.
+
+**One value, one key** (:func:`canonical`): real-valued parameters are rounded
+to 6 significant digits on the way in. A Blender float property holds a
+32-bit float (the panel's 0.01 is 0.009999999776...), which carries 6 decimal
+digits exactly (FLT_DIG), so every value a user can type or a panel can show
+comes back as the decimal it was: the panel, the API and the command line
+make one parameter set, and share one index entry.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-__all__ = ["Bound", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
+__all__ = ["Bound", "canonical", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
            "DEFAULT_METHOD", "PAPER_METHOD"]
 
@@ -50,6 +57,11 @@ class Bound:
             raise ValueError(f"{self.name} must be between {_fmt(self.minimum)} and {_fmt(self.maximum)}, "
                              f"got {value!r}")
         return int(number) if integer else number
+
+
+def canonical(x: float) -> float:
+    """``x`` rounded to 6 significant digits: a float32 and the float64 of the same typed decimal agree."""
+    return float(f"{float(x):.6g}")
 
 
 def _fmt(x) -> str:
@@ -85,9 +97,9 @@ class DescriptorParameters:
 
     def __post_init__(self):
         object.__setattr__(self, "resolution", RESOLUTION.check(self.resolution, integer=True))
-        object.__setattr__(self, "prune_threshold", PRUNE_THRESHOLD.check(self.prune_threshold))
+        object.__setattr__(self, "prune_threshold", canonical(PRUNE_THRESHOLD.check(self.prune_threshold)))
         if self.lam is not None:
-            object.__setattr__(self, "lam", LAM.check(self.lam))
+            object.__setattr__(self, "lam", canonical(LAM.check(self.lam)))
         object.__setattr__(self, "paper", bool(self.paper))
 
     @property
@@ -103,11 +115,11 @@ class DescriptorParameters:
     @property
     def key(self) -> str:
         """A stable name of this set, e.g. ``"R22-p0.01-lauto"`` (``-paper`` appended in paper mode)."""
-        lam = "auto" if self.lam is None else repr(round(self.lam, 12))
-        return f"R{self.resolution}-p{round(self.prune_threshold, 12)!r}-l{lam}" + ("-paper" if self.paper else "")
+        lam = "auto" if self.lam is None else repr(canonical(self.lam))
+        return f"R{self.resolution}-p{canonical(self.prune_threshold)!r}-l{lam}" + ("-paper" if self.paper else "")
 
 
 def signature(resolution, prune_threshold, lam, paper, refine_loops) -> tuple:
     """The settings two descriptors must share to be compared (``lam`` None: chosen from the data)."""
-    return (int(resolution), round(float(prune_threshold), 12),
-            "auto" if lam is None else round(float(lam), 12), bool(paper), bool(refine_loops))
+    return (int(resolution), canonical(prune_threshold),
+            "auto" if lam is None else canonical(lam), bool(paper), bool(refine_loops))

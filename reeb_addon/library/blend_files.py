@@ -1,15 +1,16 @@
-"""Library files that need Blender: .blend asset files and glTF (the bpy side of indexing).
+"""Library files that need Blender: .blend asset files (the bpy side of indexing).
 
 * :func:`blend_shapes` reads a .blend without touching the open file
   (``bpy.data.temp_data()`` + ``libraries.load(link=True)``): marked object
-  assets only (or, for a query file, every mesh object), nothing written,
-  script auto-execution forced off while reading.
-* :func:`gltf_arrays` imports a glTF with Blender's importer into the open
-  file and removes what it made again; all its meshes are one shape.
+  assets only, nothing written, script auto-execution forced off while reading.
+* :func:`query_shape` is the one shape of a query .blend: the object named,
+  else the file's only marked asset, else its only mesh object; the add-on's
+  own helper objects (skeletons, markers, rigs) never count.
 
-Every failure is a ``ValueError`` naming the file: bpy raises ``OSError`` for
-files that are not .blend files (random bytes, empty, truncated), and that
-must never escape, or the process can crash on its way out.
+glTF files are mesh files (:mod:`.mesh_files`, read through trimesh without
+Blender). Every failure is a ``ValueError`` naming the file: bpy raises
+``OSError`` for files that are not .blend files (random bytes, empty,
+truncated), and that must never escape, or the process can crash on its way out.
 """
 
 from __future__ import annotations
@@ -18,15 +19,14 @@ from contextlib import contextmanager
 import os
 
 import bpy
-import numpy as np
 
 from ..blender.mesh_io import mesh_arrays
+from .file_problems import shown_name
 
-__all__ = ["BLEND_SUFFIXES", "GLTF_SUFFIXES", "blend_shapes", "gltf_arrays", "no_script_auto_exec",
-           "user_cache_dir"]
+__all__ = ["blend_shapes", "query_shape", "no_script_auto_exec", "user_cache_dir", "HELPER_SUFFIXES"]
 
-BLEND_SUFFIXES = (".blend",)
-GLTF_SUFFIXES = (".gltf", ".glb")
+# Objects the add-on makes beside a shape ("<name> Reeb Skeleton", ...), also marked ["reeb_role"].
+HELPER_SUFFIXES = (" Reeb Skeleton", " Reeb Markers", " Reeb Rig")
 
 
 @contextmanager
@@ -40,54 +40,62 @@ def no_script_auto_exec():
         fp.use_scripts_auto_execute = before
 
 
-def blend_shapes(path: str, describe, assets_only: bool = True, object_name: str | None = None):
-    """(object name, ``describe(vertices, triangles)``) of the mesh objects of the .blend at ``path``.
+def blend_shapes(path: str, describe):
+    """[(asset name, ``describe(vertices, triangles)``)] of the marked mesh assets of the .blend at ``path``.
 
-    ``assets_only``: marked assets only (libraries); else every object, or the
-    one named ``object_name`` (a query file).
+    A file whose meshes are not marked as assets says so (it is not searched until it changes).
     """
-    name = os.path.basename(path)
-    try:
-        arrays = _linked_mesh_arrays(path, assets_only, object_name)
-    except OSError as exc:
-        raise ValueError(f"{name}: not a readable .blend file ({_first_line(exc)})") from None
-    if object_name is not None and not arrays:
-        raise ValueError(f"{name}: holds no mesh object named {object_name!r}")
+    arrays = _linked(path, lambda src: list(src.objects), assets_only=True)
+    if not arrays:
+        meshes = _listed(path, lambda src: [n for n in src.meshes if not _helper_name(n)])
+        if meshes:
+            raise ValueError(f"{shown_name(path)}: holds {len(meshes)} mesh(es) but no marked asset: mark the "
+                             "shapes to search as assets in Blender (Mark as Asset) and save the file")
     return [(ob_name, describe(v, t)) for ob_name, v, t in arrays]
 
 
-def _linked_mesh_arrays(path, assets_only, object_name):
-    with no_script_auto_exec(), bpy.data.temp_data() as temp:
-        with temp.libraries.load(path, link=True, assets_only=assets_only) as (src, dst):
-            dst.objects = [n for n in src.objects if object_name is None or n == object_name]
-        return [(ob.name, *mesh_arrays(ob.data)) for ob in dst.objects if ob is not None and ob.type == "MESH"]
+def query_shape(path: str, describe, object_name: str | None = None):
+    """(object name, descriptor) of a query .blend: the named object, its only asset or its only mesh."""
+    name = shown_name(path)
+    if object_name is not None:
+        arrays = _linked(path, lambda src: [n for n in src.objects if n == object_name], assets_only=False)
+        if not arrays:
+            raise ValueError(f"{name}: holds no mesh object named {object_name!r}")
+    else:
+        arrays = _linked(path, lambda src: list(src.objects), assets_only=True) or \
+            _linked(path, lambda src: list(src.objects), assets_only=False)
+        if len(arrays) != 1:
+            names = ", ".join(repr(a[0]) for a in arrays[:8]) + (", ..." if len(arrays) > 8 else "")
+            raise ValueError(f"{name}: holds no mesh object" if not arrays else
+                             f"{name}: holds {len(arrays)} mesh objects ({names}): choose one with --object")
+    ob_name, v, t = arrays[0]
+    return ob_name, describe(v, t)
 
 
-def gltf_arrays(path: str):
-    """Vertices (world space) and triangles of every mesh a glTF file holds, imported then removed."""
-    name = os.path.basename(path)
-    kinds = (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.images)
-    before = [set(coll) for coll in kinds]
+def _listed(path, names):
+    """Names of the file's datablocks chosen by ``names(src)``, without loading any."""
     try:
-        try:
-            bpy.ops.import_scene.gltf(filepath=path)
-        except (RuntimeError, OSError) as exc:
-            raise ValueError(f"{name}: not a readable glTF file ({_first_line(exc)})") from None
-        parts, offset = [], 0
-        for ob in (ob for ob in bpy.data.objects if ob not in before[0]):
-            if ob.type != "MESH":
-                continue
-            v, t = mesh_arrays(ob.data)
-            m = np.asarray(ob.matrix_world)
-            parts.append((v @ m[:3, :3].T + m[:3, 3], t + offset))
-            offset += len(v)
-        if not parts:
-            raise ValueError(f"{name}: holds no mesh")
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-    finally:
-        for coll, old in zip(kinds, before):
-            for item in [x for x in coll if x not in old]:
-                coll.remove(item)
+        with no_script_auto_exec(), bpy.data.temp_data() as temp:
+            with temp.libraries.load(path, link=True, assets_only=False) as (src, _):
+                return names(src)
+    except OSError as exc:
+        raise ValueError(f"{shown_name(path)}: not a readable .blend file ({_first_line(exc)})") from None
+
+
+def _linked(path, choose, assets_only):
+    """(name, vertices, triangles) of the mesh objects ``choose(src)`` picks, helpers left out."""
+    try:
+        with no_script_auto_exec(), bpy.data.temp_data() as temp:
+            with temp.libraries.load(path, link=True, assets_only=assets_only) as (src, dst):
+                dst.objects = [n for n in choose(src) if not _helper_name(n)]
+            return [(ob.name, *mesh_arrays(ob.data)) for ob in dst.objects
+                    if ob is not None and ob.type == "MESH" and not ob.get("reeb_role")]
+    except OSError as exc:
+        raise ValueError(f"{shown_name(path)}: not a readable .blend file ({_first_line(exc)})") from None
+
+
+def _helper_name(name: str) -> bool:
+    return name.endswith(HELPER_SUFFIXES)
 
 
 def user_cache_dir(package: str) -> str | None:

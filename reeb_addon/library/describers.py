@@ -7,14 +7,18 @@ not started. Every worker runs :func:`describe_file`: it reads one file and
 returns its descriptors as bytes (:meth:`ShapeDescriptor.to_bytes`), which
 the writer parses and checks like any untrusted input; a file that cannot be
 read comes back as its one-line reason, never as an exception that stops the
-run. Descriptors do not depend on where they were made (fixed sampling
+run, with whether that reason is a property of the file (``recorded``) or of
+the process that read it (a missing module, no permission, the file gone:
+:class:`~.file_problems.EnvironmentProblem`, reported but never recorded). Descriptors do not depend on where they were made (fixed sampling
 seeds and solver start vectors, one thread per worker): the same file gives
 the same bytes serially, on a pool and on a cluster (tested).
 
 * :class:`SerialDescriber` - this process, one file at a time.
-* :class:`ProcessDescriber` ``(jobs)`` - a pool of ``jobs`` processes (started
-  with "spawn": each imports only what it needs, bpy only when a .blend or
-  glTF file comes its way). A worker that dies (killed, out of memory, a
+* :class:`ProcessDescriber` ``(jobs)`` - a pool of at most ``jobs`` processes,
+  never more than the work needs (started with "spawn": each imports only what
+  it needs, bpy only when a .blend file comes its way). Closing the run, or an
+  exception (Ctrl-C, a SIGTERM the command line turns into one), terminates
+  the workers and waits for them, so none outlives the run. A worker that dies (killed, out of memory, a
   crash in a reader) breaks the pool; a new one is started and the files that
   were in flight are tried again, once; a second death reports them failed.
 * :class:`DaskDescriber` ``(address)`` - the tasks of a running
@@ -34,9 +38,11 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 import multiprocessing
 import os
+import signal
 import sys
 
 from ..core.parameters import DescriptorParameters
+from .file_problems import EnvironmentProblem, shown_name
 from .reading import file_shapes
 
 __all__ = ["FileResult", "describe_file", "SerialDescriber", "ProcessDescriber", "DaskDescriber", "default_jobs"]
@@ -50,6 +56,7 @@ class FileResult:
     path: str
     shapes: list | None          # [(name, descriptor bytes)], or None when the file could not be read
     error: str | None = None
+    recorded: bool = True        # False: the reason is the reader's environment, not the file
 
 
 def describe_file(path: str, parameters: tuple) -> FileResult:
@@ -60,9 +67,19 @@ def describe_file(path: str, parameters: tuple) -> FileResult:
     _without_blender_script_folders()
     try:
         shapes = file_shapes(path, DescriptorParameters(*parameters))
+    except EnvironmentProblem as exc:
+        return FileResult(path, None, str(exc), recorded=False)
+    except (ImportError, OSError, MemoryError) as exc:     # this process's limits, not the file's content
+        return FileResult(path, None, f"{shown_name(path)}: {type(exc).__name__}: {exc}", recorded=False)
     except Exception as exc:  # an unreadable library file never stops the run
-        return FileResult(path, None, str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}")
+        reason = str(exc) if isinstance(exc, ValueError) else f"{shown_name(path)}: {type(exc).__name__}: {exc}"
+        return FileResult(path, None, reason)
     return FileResult(path, [(name, d.to_bytes()) for name, d in shapes])
+
+
+def _ignore_interrupts() -> None:
+    """Worker start-up: Ctrl-C reaches the whole process group; the parent stops the workers itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _without_blender_script_folders() -> None:
@@ -89,6 +106,7 @@ class SerialDescriber:
     """Every file in this process, one at a time (and between two of them a run can stop)."""
 
     workers = 1
+    workers_used = 1
 
     def run(self, paths, parameters: DescriptorParameters):
         fields = _fields(parameters)
@@ -97,54 +115,76 @@ class SerialDescriber:
 
 
 class ProcessDescriber:
-    """A pool of ``jobs`` worker processes; see the module docstring."""
+    """A pool of at most ``jobs`` worker processes; see the module docstring."""
 
     def __init__(self, jobs: int):
         if jobs < 1:
             raise ValueError(f"jobs must be at least 1, got {jobs}")
-        self.workers = jobs
+        self.workers = self.workers_used = jobs
 
-    def _pool(self):
-        return ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+    def _pool(self, size: int):
+        return ProcessPoolExecutor(size, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_ignore_interrupts)
 
     def run(self, paths, parameters: DescriptorParameters):
         paths = list(paths)
-        if len(paths) < 2 * self.workers:   # starting the workers would cost more than it saves
+        # Starting a worker costs about a second of imports: each gets two files at least, or none starts.
+        self.workers_used = min(self.workers, len(paths) // 2)
+        if self.workers_used < 2:
+            self.workers_used = 1
             yield from SerialDescriber().run(paths, parameters)
             return
-        fields = _fields(parameters)
+        pool = self._pool(self.workers_used)
+        try:
+            yield from self._results(pool, paths, _fields(parameters))
+        finally:
+            _stop(pool)
+
+    def _results(self, pool, paths, fields):
         waiting = paths[::-1]
         attempts: dict[str, int] = {}
-        pool = self._pool()
         running = {}
-        try:
-            while waiting or running:
-                while waiting and len(running) < _AHEAD * self.workers:
-                    path = waiting.pop()
-                    running[pool.submit(describe_file, path, fields)] = path
-                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                broken = []
-                for future in done:
-                    path = running.pop(future)
-                    try:
-                        yield future.result()
-                    except BrokenProcessPool:
-                        broken.append(path)
-                if broken:
-                    # Every file still in the dead pool comes back; each gets one more try.
-                    broken += list(running.values())
-                    running.clear()
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    pool = self._pool()
-                    for path in broken:
-                        attempts[path] = attempts.get(path, 0) + 1
-                        if attempts[path] > 1:
-                            yield FileResult(path, None, f"{os.path.basename(path)}: a worker died twice while "
-                                                         "describing it")
-                        else:
-                            waiting.append(path)
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+        while waiting or running:
+            while waiting and len(running) < _AHEAD * self.workers_used:
+                path = waiting.pop()
+                running[pool.submit(describe_file, path, fields)] = path
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            broken = []
+            for future in done:
+                path = running.pop(future)
+                try:
+                    yield future.result()
+                except BrokenProcessPool:
+                    broken.append(path)
+            if broken:
+                # Every file still in the dead pool comes back; each gets one more try.
+                broken += list(running.values())
+                running.clear()
+                _stop(pool)
+                pool = self._pool(self.workers_used)
+                for path in broken:
+                    attempts[path] = attempts.get(path, 0) + 1
+                    if attempts[path] > 1:
+                        yield FileResult(path, None, f"{shown_name(path)}: a worker died twice while describing it")
+                    else:
+                        waiting.append(path)
+        _stop(pool)
+
+
+def _stop(pool) -> None:
+    """End the pool now: workers still describing are terminated, then every process is waited for
+    (so no worker outlives the run and the pool's semaphores are released, not leaked)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(5)
+        if process.is_alive():
+            process.kill()
+            process.join()
+    pool.shutdown(wait=True)
 
 
 class DaskDescriber:
@@ -165,7 +205,7 @@ class DaskDescriber:
         else:
             self._own = False
         self.client = client
-        self.workers = max(1, len(client.scheduler_info().get("workers", {})))
+        self.workers = self.workers_used = max(1, len(client.scheduler_info().get("workers", {})))
 
     def run(self, paths, parameters: DescriptorParameters):
         from distributed import as_completed
@@ -181,7 +221,7 @@ class DaskDescriber:
                 try:
                     yield future.result()
                 except Exception as exc:  # KilledWorker, a lost connection: the file failed, the run goes on
-                    yield FileResult(path, None, f"{os.path.basename(path)}: failed on the cluster "
+                    yield FileResult(path, None, f"{shown_name(path)}: failed on the cluster "
                                                  f"({type(exc).__name__}: {exc})")
         finally:
             if pending:

@@ -6,15 +6,30 @@ that the set has described are not opened; files whose content hash is
 unchanged are not read again either (only their mtime is updated); changed
 and new files are described, each in its own transaction; removed files are
 dropped. A file that cannot be read is recorded with the reason and skipped
-until it changes; the run goes on. :class:`IndexRun` is the same work step
-by step, for a caller that wants to stop between files (the panel's modal
-operator): whatever it stopped at, the index holds every file it completed.
-The describing can run on several processes or a Dask cluster
-(:mod:`.describers`); this process stays the index's one writer.
+until it changes; the run goes on. A reason outside the file (bpy missing,
+no permission, the file gone, a name that is not UTF-8, an unreadable folder)
+is reported and never recorded, so the next run reads the file.
+:class:`IndexRun` is the same work step by step, for a caller that wants to
+show progress or stop between steps (the panel's modal operator): the folder
+walk yields after each folder, the check of what changed after each file (and
+each 16 MiB hashed), the describing after each file, so no step blocks for
+long even on a library of thousands of files; whatever it stopped at, the
+index holds every file it completed. The describing can run on several
+processes or a Dask cluster (:mod:`.describers`); this process stays the
+index's one writer.
 
-What a file holds is read by :mod:`.reading`: mesh files (OBJ, PLY, STL,
-OFF) without Blender; bpy is imported only when a .blend or glTF file is met,
-so indexing a folder of mesh files needs no Blender.
+**Where the index lives** (:func:`default_index_path`): in the user's cache,
+keyed by the library's path - inside Blender the extension's user folder
+(``bpy.utils.extension_path_user``), elsewhere the platform's cache folder
+(``$XDG_CACHE_HOME`` or ``~/.cache``, ``%LOCALAPPDATA%``, ``~/Library/Caches``)
+- so a shared library is never written to. An index beside the library
+(:func:`beside_index_path`) is opt-in; it and any other index outside the
+local cache use SQLite's rollback journal, as WAL is unsafe on network file
+systems (:mod:`.store`).
+
+What a file holds is read by :mod:`.reading`: mesh files (OBJ, PLY, STL, OFF,
+glTF) without Blender; bpy is imported only when a .blend file is met, so
+indexing a folder of mesh files needs no Blender.
 """
 
 from __future__ import annotations
@@ -23,12 +38,17 @@ from dataclasses import dataclass, field
 import hashlib
 import os
 import sys
+from typing import NamedTuple
 
 from ..core import ShapeDescriptor, rank
 from ..core.parameters import DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
 from .describers import SerialDescriber
+from .file_problems import shown, shown_name, undecodable
 from .reading import LIBRARY_SUFFIXES, file_shapes  # noqa: F401  (file_shapes: part of this module's API)
-from .store import INDEX_NAME, Entry, ShapeIndex, content_hash, file_state
+from .store import (INDEX_NAME, INDEX_SUFFIX, Entry, FileState, OtherVersionIndex, ShapeIndex,
+                    versioned_path)
+
+_HASH_CHUNK = 16 << 20
 
 
 @dataclass
@@ -38,7 +58,8 @@ class IndexReport:
     verified: list = field(default_factory=list)    # mtime changed, content did not
     unchanged: int = 0
     removed: list = field(default_factory=list)
-    failed: dict = field(default_factory=dict)      # path -> reason
+    failed: dict = field(default_factory=dict)      # path -> reason (the file's content; recorded)
+    not_read: dict = field(default_factory=dict)    # path -> reason outside the file (never recorded)
     shapes: int = 0
     skipped: dict = field(default_factory=dict)     # extension -> number of files not read
     messages: list = field(default_factory=list)
@@ -48,6 +69,8 @@ class IndexReport:
         text = (f"{self.shapes} shapes; {len(self.indexed)} file(s) indexed, {self.unchanged} unchanged, "
                 f"{len(self.verified)} touched but unchanged, {len(self.removed)} removed, "
                 f"{len(self.failed)} unreadable")
+        if self.not_read:
+            text += f", {len(self.not_read)} not read (see above)"
         if self.cancelled:
             text += " (stopped before the end)"
         return text
@@ -55,52 +78,82 @@ class IndexReport:
     def nothing_read(self, root: str) -> str:
         """Why a library gave no shape: its unreadable files and the extensions it skipped."""
         parts = []
+        if self.not_read:
+            parts.append(f"{len(self.not_read)} file(s) or folder(s) not read, e.g. {next(iter(self.not_read.values()))}")
         if self.failed:
             parts.append(f"{len(self.failed)} unreadable file(s), e.g. {next(iter(self.failed.values()))}")
         if self.skipped:
             parts.append(f"skipped {self.skipped_text()} (this tool reads {', '.join(sorted(LIBRARY_SUFFIXES))})")
-        return f"{root}: no shape could be read (" + ("; ".join(parts) or "the folder holds no files") + ")"
+        return f"{shown(root)}: no shape could be read (" + ("; ".join(parts) or "the folder holds no files") + ")"
 
     def skipped_text(self) -> str:
         """Which files were not mesh files, e.g. ``"12 .fbx, 3 .txt"`` ("" when none)."""
-        return ", ".join(f"{n} {ext or '(no extension)'}" for ext, n in sorted(self.skipped.items()))
+        return ", ".join(f"{n} {shown(ext) or '(no extension)'}" for ext, n in sorted(self.skipped.items()))
+
+
+# -- where the index lives ---------------------------------------------------------------------
 
 
 def default_index_path(root: str) -> str:
-    """Beside the library when it is writable, else in the add-on's user (cache) folder."""
+    """The index of the library at ``root`` in the user's cache, named after the library and keyed by its path."""
     root = os.path.abspath(root)
-    if os.access(root, os.W_OK):
-        return os.path.join(root, INDEX_NAME)
-    return os.path.join(cache_dir(), hashlib.blake2b(root.encode(), digest_size=8).hexdigest() + ".sqlite")
+    key = hashlib.blake2b(os.fsencode(root), digest_size=8).hexdigest()
+    label = "".join(c if c.isascii() and (c.isalnum() or c in "-_") else "_" for c in os.path.basename(root))[:40]
+    return os.path.join(cache_dir(), f"{label or 'library'}-{key}{INDEX_SUFFIX}")
+
+
+def beside_index_path(root: str) -> str:
+    """The opt-in index kept in the library folder itself (``<root>/.reeb_index.sqlite``)."""
+    return os.path.join(os.path.abspath(root), INDEX_NAME)
 
 
 def cache_dir() -> str:
+    """The folder of the user's indexes: the extension's user folder inside Blender, else the platform cache."""
     path = None
     if "bpy" in sys.modules:  # inside Blender: the extension's own user folder
         from .blend_files import user_cache_dir
 
         path = user_cache_dir(__package__.rsplit(".", 2)[0])
     if path is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        path = os.path.join(base, "reeb_addon")
+        path = os.path.join(_platform_cache(), "reeb_addon", "indexes")
     os.makedirs(path, exist_ok=True)
     return path
 
 
-def library_files(root: str, suffixes=LIBRARY_SUFFIXES) -> tuple[list[str], dict]:
-    """Files of ``root`` (recursively, hidden ones left out) with these suffixes; and {suffix: count} of the rest."""
-    out, skipped = [], {}
-    for d, dirs, files in os.walk(root):
-        dirs[:] = sorted(x for x in dirs if not x.startswith("."))
-        for f in sorted(files):
-            if f.startswith("."):
-                continue
-            if f.lower().endswith(suffixes):
-                out.append(os.path.join(d, f))
-            else:
-                ext = os.path.splitext(f)[1].lower()
-                skipped[ext] = skipped.get(ext, 0) + 1
-    return out, skipped
+def _platform_cache() -> str:
+    home = os.path.expanduser("~")
+    if sys.platform == "win32":
+        return os.environ.get("LOCALAPPDATA") or os.path.join(home, "AppData", "Local")
+    if sys.platform == "darwin":
+        return os.path.join(home, "Library", "Caches")
+    return os.environ.get("XDG_CACHE_HOME") or os.path.join(home, ".cache")
+
+
+def in_local_cache(db_path: str) -> bool:
+    """Whether an index is in the user's own cache folder (local disk: WAL is safe there)."""
+    return os.path.dirname(os.path.abspath(db_path)) == os.path.abspath(cache_dir())
+
+
+# -- one run ----------------------------------------------------------------------------------
+
+
+class Step(NamedTuple):
+    """One step of a run: ``i`` of ``n`` done, at ``path`` (``n`` is 0 while the folders are listed)."""
+
+    i: int
+    n: int
+    path: str
+    phase = "describing"
+
+
+class ListStep(Step):
+    __slots__ = ()
+    phase = "listing"
+
+
+class CheckStep(Step):
+    __slots__ = ()
+    phase = "checking"
 
 
 @dataclass
@@ -115,59 +168,126 @@ class _Job:
 class IndexRun:
     """Indexing of one library: ``for i, n, path in run.steps(): ...``; then ``run.report``.
 
-    First, in this process, every file's size and mtime (and, where they
-    changed, its content hash) are compared with the index, which leaves the
-    files to describe; those go to the ``describer`` (this process by
-    default, or worker processes, or a Dask cluster: :mod:`.describers`), and
-    each result is written as it arrives, one transaction per file. ``steps``
-    yields (i, n, path) after each described file. Stopping early
-    (``run.cancel()``, or closing the generator) leaves the index with every
-    completed file; the next run picks up the rest.
+    In this process: the folder walk (one :class:`ListStep` per folder), then every
+    file's size and mtime (and, where they changed, its content hash) compared with
+    the index (one :class:`CheckStep` per file), which leaves the files to describe;
+    those go to the ``describer`` (this process by default, or worker processes, or a
+    Dask cluster: :mod:`.describers`), and each result is written as it arrives, one
+    transaction per file, one :class:`Step` after each. Stopping early (``run.cancel()``,
+    or closing the generator) leaves the index with every completed file; the next run
+    picks up the rest.
     """
 
     def __init__(self, root: str, parameters: DescriptorParameters = DescriptorParameters(),
                  db_path: str | None = None, suffixes=LIBRARY_SUFFIXES, log=None, describer=None):
         self.root = os.path.abspath(root)
+        if not os.path.exists(self.root):
+            raise ValueError(f"library folder {shown(self.root)} does not exist")
         if not os.path.isdir(self.root):
-            raise ValueError(f"library folder {self.root} does not exist")
+            raise ValueError(f"{shown(self.root)} is a file, not a folder: give the folder that holds the library")
         self.parameters = parameters
+        self.suffixes = suffixes
         self.describer = describer or SerialDescriber()
         self.report = IndexReport(db_path or default_index_path(self.root))
         self.say = log or self.report.messages.append
-        self.files, self.report.skipped = library_files(self.root, suffixes)
+        self.files: list[str] = []
         self._cancel = False
 
     def cancel(self) -> None:
         self._cancel = True
 
     def steps(self):
-        """Yields (i, n, path) after each described file; the report is complete when the generator ends."""
+        """Yields a :class:`Step` after each folder, file checked and file described; see the class docstring."""
+        yield from self._walk()
         report = self.report
-        with ShapeIndex(report.db_path, self.parameters.signature, log=self.say) as idx:
+        with self._open_index() as idx:
             try:
                 known, described = idx.known_files(), idx.described_files()
                 for path in sorted(set(known) - set(self.files)):
                     idx.drop_file(path)
                     report.removed.append(path)
-                jobs = [job for job in (self._plan(idx, path, known.get(path), path in described)
-                                        for path in self.files) if job is not None]
-                yield from self._describe(idx, {job.path: job for job in jobs})
+                jobs = {}
+                for k, path in enumerate(self.files):
+                    job = yield from self._plan(idx, path, known.get(path), path in described, k)
+                    if job is not None:
+                        jobs[path] = job
+                    if self._cancel:
+                        report.cancelled = True
+                        return
+                yield from self._describe(idx, jobs)
+                idx.pack()
             finally:
                 report.failed.update({p: e for p, e in idx.failures().items() if p not in report.failed})
-                report.shapes = len(idx.entries())
+                report.shapes = idx.count()
 
-    def _plan(self, idx: ShapeIndex, path: str, old, described: bool) -> _Job | None:
-        """The job for ``path``, or None when the index is up to date for it (recorded in the report)."""
-        report = self.report
+    def _open_index(self) -> ShapeIndex:
+        """The index at the report's path, or this version's own beside an index of another version."""
+        path = self.report.db_path
         try:
-            state = file_state(path, with_hash=False)
+            return ShapeIndex(path, self.parameters.signature, log=self.say, wal=in_local_cache(path))
+        except OtherVersionIndex as exc:
+            own = versioned_path(path)
+            self.say(f"{exc}: left as it is; this version uses {own}")
+            self.report.db_path = own
+            return ShapeIndex(own, self.parameters.signature, log=self.say, wal=in_local_cache(own))
+
+    def _walk(self):
+        """Library files of the root (hidden ones left out), a step per folder; odd names and folders reported."""
+        report, out = self.report, []
+
+        def unreadable_folder(exc):
+            where = exc.filename if isinstance(exc.filename, str) else self.root
+            report.not_read[where] = f"folder {shown(where)}: cannot be read ({exc.strerror or exc})"
+
+        for k, (d, dirs, files) in enumerate(os.walk(self.root, onerror=unreadable_folder)):
+            for name in [x for x in dirs if undecodable(x)]:
+                where = os.path.join(d, name)
+                report.not_read[where] = (f"folder {shown(where)}: its name is not UTF-8 text; rename it to "
+                                          "search what it holds")
+            dirs[:] = sorted(x for x in dirs if not x.startswith(".") and not undecodable(x))
+            for f in sorted(files):
+                if f.startswith("."):
+                    continue
+                path = os.path.join(d, f)
+                if not f.lower().endswith(self.suffixes):
+                    ext = os.path.splitext(f)[1].lower()
+                    report.skipped[ext] = report.skipped.get(ext, 0) + 1
+                elif undecodable(f):
+                    report.not_read[path] = (f"{shown_name(path)}: its name is not UTF-8 text, which the index "
+                                             "stores; rename the file to search it")
+                else:
+                    out.append(path)
+            yield ListStep(k, 0, d)
+            if self._cancel:
+                break
+        self.files = out
+
+    def _plan(self, idx: ShapeIndex, path: str, old, described: bool, k: int):
+        """The job for ``path``, or None when the index is up to date for it (recorded in the report).
+
+        A generator: yields a :class:`CheckStep` after the file (and after each chunk it hashes).
+        """
+        report, n = self.report, len(self.files)
+        step = CheckStep(k, n, path)
+        try:
+            st = os.stat(path)
+            state = FileState(st.st_size, st.st_mtime_ns, "")
             if old is not None and (old.size, old.mtime_ns) == (state.size, state.mtime_ns) and described:
                 report.unchanged += 1
+                yield step
                 return None
-            state = type(state)(state.size, state.mtime_ns, content_hash(path))
+            digest = hashlib.blake2b(digest_size=16)
+            with open(path, "rb") as fh:
+                for block in iter(lambda: fh.read(_HASH_CHUNK), b""):
+                    digest.update(block)
+                    if len(block) == _HASH_CHUNK:
+                        yield step
+            state = FileState(state.size, state.mtime_ns, digest.hexdigest())
         except OSError as exc:
-            report.failed[path] = f"{os.path.basename(path)}: cannot be read ({exc.strerror or exc})"
+            report.not_read[path] = f"{shown_name(path)}: cannot be read ({exc.strerror or exc})"
+            yield step
             return None
+        yield step
         same_content = old is not None and old.content_hash == state.content_hash
         if same_content and described:
             idx.touch_file(path, state)
@@ -180,7 +300,7 @@ class IndexRun:
         try:
             for i, result in enumerate(results):
                 self._write(idx, jobs[result.path], result)
-                yield i, len(jobs), result.path
+                yield Step(i, len(jobs), result.path)
                 if self._cancel:
                     self.report.cancelled = True
                     break
@@ -194,7 +314,13 @@ class IndexRun:
             try:
                 shapes = [(name, ShapeDescriptor.from_bytes(blob)) for name, blob in result.shapes]
             except ValueError as exc:
-                error = f"{os.path.basename(job.path)}: {exc}"
+                error = f"{shown_name(job.path)}: {exc}"
+        if error is not None and not result.recorded:
+            # Not the file's fault: reported, nothing recorded, so the next run reads it again.
+            self.report.not_read[job.path] = error
+            if not job.same_content or not os.path.exists(job.path):
+                idx.drop_file(job.path)       # its old descriptors describe content that is gone
+            return
         if error is not None:
             self.report.failed[job.path] = error
         if job.same_content:
@@ -223,8 +349,8 @@ def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHO
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first)."""
     db_path = db_path or default_index_path(root)
     if not os.path.exists(db_path):
-        raise ValueError(f"{root} has no index yet: index it first")
-    with ShapeIndex(db_path, parameters.signature) as idx:
+        raise ValueError(f"{shown(root)} has no index yet: index it first")
+    with ShapeIndex(db_path, parameters.signature, readonly=True) as idx:
         table, ids = idx.table()
         ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance)
         entries = idx.entries_for(ids[[r.position for r in ranked]])

@@ -1,130 +1,161 @@
-"""Mesh files without Blender: OBJ, PLY, STL and OFF (NOFF, COFF) through trimesh (no bpy here).
+"""Mesh files without Blender: OBJ, PLY, STL, OFF (NOFF, COFF) and glTF (.gltf, .glb) (no bpy here).
 
 ``read_mesh_file(path)`` -> ``(vertices (m, 3) float64, triangles (F, 3) int64)``
 or :class:`MeshFileError` (a ``ValueError``) whose message names the file
 and the reason, whatever went wrong: missing, unreadable, empty, truncated,
-random bytes, no faces.
+random bytes, no faces, content of another format than the name says.
 
-Parsing of OBJ, PLY and STL is trimesh's (``process=False``: nothing repaired
-or reordered), a well-kept numpy-only reader of every ASCII and binary
-variant of these formats; it is bundled with the extension. OFF is parsed
-here (:func:`_parse_off`): trimesh's OFF reader fails on files that mix
-polygon sizes (5 of the 60 OFF files of CGAL's demo data, a standard source
-of such meshes), and the format is a header, two counts and plain rows.
-One more step is the
-project's weld rule (:mod:`reeb_addon.core.weld`): vertices at exactly the
-same position are one vertex, so the descriptor does not depend on the
-format. A file without duplicate positions keeps its vertices and their
-order exactly.
+Parsing of OBJ, PLY, STL and glTF is trimesh's (``process=False``: nothing
+repaired or reordered), a well-kept numpy-only reader of every ASCII and
+binary variant of these formats; it is bundled with the extension. Text is
+decoded here (UTF-8, else Latin-1, as OBJ comments and names come in either),
+so no optional character-set module is ever needed. A glTF file is read
+without Blender, so nothing of the open .blend file is touched: every mesh
+primitive of every node, placed by the scene graph's world transform, is one
+surface. OFF is parsed by :mod:`.off_format` at numpy speed (trimesh's OFF
+reader fails on files that mix polygon sizes). Library files then go through
+the project's weld rule (:mod:`reeb_addon.core.weld`, see :mod:`.reading`);
+``read_mesh_file(path, weld=True)`` applies it here too.
 """
 
 from __future__ import annotations
 
+import io
 import os
 
 import numpy as np
 
 from ..core.weld import weld_coincident
+from .file_problems import EnvironmentProblem, shown_name
+from .off_format import parse_off
 
-__all__ = ["MESH_SUFFIXES", "MeshFileError", "read_mesh_file"]
+__all__ = ["MESH_SUFFIXES", "GLTF_SUFFIXES", "MeshFileError", "MeshFileAccessError", "read_mesh_file"]
 
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off")
+GLTF_SUFFIXES = (".gltf", ".glb")
+# trimesh imports one of these to guess the encoding of text that is not UTF-8 (optional modules).
+_ENCODING_GUESSERS = ("charset_normalizer", "chardet")
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off") + GLTF_SUFFIXES
 
 
 class MeshFileError(ValueError):
     """A mesh file that cannot be read; the message names the file and says why."""
 
 
-def read_mesh_file(path: str) -> tuple[np.ndarray, np.ndarray]:
+class MeshFileAccessError(MeshFileError, EnvironmentProblem):
+    """A mesh file that cannot be opened (missing, no permission): not a property of its content."""
+
+
+def read_mesh_file(path: str, weld: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (m, 3) and triangles (F, 3) of the mesh file at ``path``; see the module docstring."""
     suffix = os.path.splitext(path)[1].lower()
-    name = os.path.basename(path)
+    name = shown_name(path)
     if suffix not in MESH_SUFFIXES:
         raise MeshFileError(f"{name}: not a mesh file this reader knows ({', '.join(MESH_SUFFIXES)})")
     try:
         with open(path, "rb") as fh:
             data = fh.read()
     except OSError as exc:
-        raise MeshFileError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+        raise MeshFileAccessError(f"{name}: cannot be read ({exc.strerror or exc})") from None
     if not data.strip():
         raise MeshFileError(f"{name}: the file is empty")
     try:
-        vertices, triangles = _parse(data, suffix[1:])
-    except MeshFileError as exc:
-        raise MeshFileError(f"{name}: {exc}") from None
+        vertices, triangles = _parse(data, suffix[1:], path)
+    except (MeshFileError, ValueError) as exc:
+        raise MeshFileError(f"{name}: {_other_format(data, suffix) or exc}") from None
+    except ImportError as exc:
+        if exc.name in _ENCODING_GUESSERS:   # asked for only when the bytes are not UTF-8 text: not this format
+            raise MeshFileError(f"{name}: {_other_format(data, suffix) or _unreadable(suffix, exc)}") from None
+        raise EnvironmentProblem(f"{name}: a module the reader needs is missing here ({exc})") from None
     except Exception as exc:  # a parser meeting bytes it does not expect raises anything
-        raise MeshFileError(f"{name}: not a readable {suffix[1:].upper()} file ({_reason(exc)})") from None
+        raise MeshFileError(f"{name}: {_other_format(data, suffix) or _unreadable(suffix, exc)}") from None
     if len(triangles) == 0:
-        raise MeshFileError(f"{name}: holds no faces (a skeleton needs a surface)")
+        raise MeshFileError(f"{name}: {_other_format(data, suffix) or 'holds no faces (a skeleton needs a surface)'}")
     if not np.isfinite(vertices).all():
         raise MeshFileError(f"{name}: has vertex coordinates that are not finite numbers")
-    return weld_coincident(vertices, triangles)
+    return weld_coincident(vertices, triangles) if weld else (vertices, triangles)
 
 
-def _parse(data: bytes, file_type: str):
-    """Vertices and triangles from trimesh's format loader (its mesh kwargs only: no visuals built)."""
+def _parse(data: bytes, file_type: str, path: str):
+    """Vertices and triangles of one file's bytes, by its format."""
     if file_type == "off":
-        return _parse_off(data)
-    import io
+        return parse_off(data)
     import logging
 
     logging.getLogger("trimesh").setLevel(logging.ERROR)  # its debug chatter is not the user's business
+    if file_type in ("gltf", "glb"):
+        return _gltf(data, file_type, path)
     from trimesh.exchange.load import mesh_loaders
 
-    loaded = mesh_loaders[file_type](io.BytesIO(data), file_type=file_type, skip_materials=True)
+    # OBJ is text of no declared encoding; decoded here, trimesh would ask an optional module to guess.
+    source = io.StringIO(_text(data)) if file_type == "obj" else io.BytesIO(data)
+    loaded = mesh_loaders[file_type](source, file_type=file_type, skip_materials=True)
     meshes = list(loaded["geometry"].values()) if "geometry" in loaded else [loaded]
-    parts, offset = [], 0
-    for m in meshes:
-        if m.get("faces") is None or m.get("vertices") is None:
+    return _concatenated([(m.get("vertices"), m.get("faces")) for m in meshes])
+
+
+def _gltf(data: bytes, file_type: str, path: str):
+    """Every mesh primitive of a glTF scene, each placed by its node's world transform."""
+    import trimesh
+
+    source = io.BytesIO(data) if file_type == "glb" else path   # a .gltf may name .bin files beside it
+    scene = trimesh.load_scene(source, file_type=file_type, process=False, skip_materials=True)
+    parts = []
+    for node in scene.graph.nodes_geometry:
+        transform, geometry = scene.graph[node]
+        mesh = scene.geometry.get(geometry)
+        if mesh is None or not hasattr(mesh, "faces"):
+            continue                  # point clouds and lines carry no surface
+        v = np.asarray(mesh.vertices, dtype=np.float64)
+        parts.append((v @ transform[:3, :3].T + transform[:3, 3], mesh.faces))
+    return _concatenated(parts)
+
+
+def _concatenated(parts):
+    """One (vertices, triangles) of several (vertices, faces) pieces, checked."""
+    kept, offset = [], 0
+    for vertices, faces in parts:
+        if faces is None or vertices is None:
             continue
-        v = np.asarray(m["vertices"], dtype=np.float64).reshape(-1, 3)
-        f = np.asarray(m["faces"], dtype=np.int64)
+        v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+        f = np.asarray(faces, dtype=np.int64)
         if f.size == 0:
             continue
         if f.ndim != 2 or f.shape[1] != 3:
             raise ValueError("faces that are not triangles after triangulation")
         if f.min() < 0 or f.max() >= len(v):
             raise ValueError("a face refers to a vertex the file does not have")
-        parts.append((v, f + offset))
+        kept.append((v, f + offset))
         offset += len(v)
-    if not parts:
+    if not kept:
         raise MeshFileError("holds no faces (a skeleton needs a surface)")
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    return np.concatenate([p[0] for p in kept]), np.concatenate([p[1] for p in kept])
 
 
-def _parse_off(data: bytes):
-    """OFF, NOFF, COFF (and other ``*OFF`` headers): (vertices (m, 3), triangles (F, 3)).
+def _text(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")      # every byte is a character: names and comments survive
 
-    Comments (#) and blank lines are skipped, values after a vertex's x y z or a
-    face's indices (normals, colours) ignored, polygons fanned into triangles.
-    """
-    rows = [ln.split(b"#", 1)[0].split() for ln in data.splitlines()]
-    rows = [r for r in rows if r]
-    head = rows[0]
-    if not head[0].upper().endswith(b"OFF"):
-        raise MeshFileError("no OFF header")
-    counts, body = (head[1:], rows[1:]) if len(head) > 1 else (rows[1], rows[2:])
-    n_vertices, n_faces = int(counts[0]), int(counts[1])
-    if len(body) < n_vertices + n_faces:
-        raise MeshFileError(f"truncated: {n_vertices} vertices and {n_faces} faces announced, "
-                            f"{len(body)} rows found")
-    vertices = np.array([r[:3] for r in body[:n_vertices]], dtype=np.float64).reshape(-1, 3)
-    faces = body[n_vertices:n_vertices + n_faces]
-    sizes = np.array([int(r[0]) for r in faces], dtype=np.int64)
-    parts = []
-    for k in np.unique(sizes):
-        if k < 3:
-            continue                  # points and edges carry no surface
-        polygons = np.array([r[1:1 + k] for r, n in zip(faces, sizes) if n == k], dtype=np.int64)
-        if polygons.shape[1] != k:
-            raise MeshFileError(f"a face of {k} corners lists fewer indices")
-        parts.append(np.stack([polygons[:, [0, i, i + 1]] for i in range(1, k - 1)], 1).reshape(-1, 3))
-    triangles = np.concatenate(parts) if parts else np.zeros((0, 3), np.int64)
-    if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
-        raise MeshFileError("a face refers to a vertex the file does not have")
-    if len(triangles) == 0:
-        raise MeshFileError("holds no faces (a skeleton needs a surface)")
-    return vertices, triangles
+
+_SIGNATURES = ((".glb", lambda d: d[:4] == b"glTF"), (".blend", lambda d: d[:7] == b"BLENDER"),
+               (".ply", lambda d: d[:4] in (b"ply\n", b"ply\r")),
+               (".off", lambda d: d.lstrip()[:12].split()[:1] in ([b"OFF"], [b"NOFF"], [b"COFF"], [b"STOFF"])))
+
+
+def _other_format(data: bytes, suffix: str) -> str | None:
+    """'holds OFF content, not .stl' when the bytes are plainly another format than the name says."""
+    for other, matches in _SIGNATURES:
+        if other != suffix and matches(data[:64]):
+            return (f"holds {other[1:].upper()} content, not {suffix[1:].upper()}: name it {other} "
+                    "(the extension picks the reader)")
+    return None
+
+
+def _unreadable(suffix: str, exc: Exception) -> str:
+    if isinstance(exc, ImportError):
+        return f"not a readable {suffix[1:].upper()} file (neither its binary form nor text)"
+    return f"not a readable {suffix[1:].upper()} file ({_reason(exc)})"
 
 
 def _reason(exc: Exception) -> str:

@@ -34,12 +34,26 @@ packed row in the same transaction. Nothing read back is ever unpickled or
 evaluated: blobs are parsed by :meth:`ShapeDescriptor.from_bytes` and
 length-checked.
 
-Crash safety: WAL journal and one transaction per library file, so a process
-killed mid-indexing leaves the index with every file that was completed. An
-index that fails SQLite's integrity check, or is not ours, is renamed to
-``<name>.corrupt-<time>`` and rebuilt (the caller is told); one written by an
-earlier version of this schema is emptied and indexed again (the caller is
-told too).
+**Whose file it is.** An index is marked as this tool's in its SQLite header
+(``PRAGMA application_id``, :data:`APPLICATION_ID`) and by its ``meta``
+table. Only such a file, or a file with an index's name
+(``*`` :data:`INDEX_SUFFIX`), is ever replaced: one that fails SQLite's
+integrity check is renamed to ``<name>.corrupt-<time>`` and rebuilt (the
+caller is told). Anything else at the path - a folder, the user's mesh or
+notes - is refused with :class:`IndexPathError` and left as it is
+(:func:`check_index_path`). An index written by another version of this
+schema is left untouched too: :class:`OtherVersionIndex` tells the caller,
+which uses :func:`versioned_path` instead, so two versions sharing a library
+never undo each other's work.
+
+**Shared storage.** WAL needs shared memory, which network file systems do
+not give; ``wal=False`` (any index not in the user's local cache) uses
+SQLite's rollback journal, where one writer at a time holds the lock and
+readers wait. Either way there is one transaction per library file, so a
+process killed mid-indexing leaves the index with every file that was
+completed. A reader (``readonly=True``: a query) opens the file read-only
+and writes nothing, not even its packed row (the writer packs at the end of
+a run, :meth:`ShapeIndex.pack`).
 """
 
 from __future__ import annotations
@@ -56,9 +70,12 @@ import numpy as np
 from ..core import DescriptorTable, FusedTable, ShapeDescriptor
 from ..core.channels import CHANNEL_SIZES
 
-SCHEMA_VERSION = 2
-INDEX_NAME = ".reeb_index.sqlite"
+SCHEMA_VERSION = 3                    # 3: only faults of a file's content are recorded as its error
+INDEX_SUFFIX = ".reeb_index.sqlite"
+INDEX_NAME = INDEX_SUFFIX             # the file name of an index kept beside its library (opt-in)
+APPLICATION_ID = 0x52454542           # "REEB": SQLite's header field naming the application of a file
 MAX_PARAMETER_SETS = 4
+_SQLITE_MAGIC = b"SQLite format 3\x00"
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -84,7 +101,63 @@ CREATE TABLE IF NOT EXISTS packed (
 """
 _PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles")  # in this order
 _PACKED_PART = 64 << 20
-_TABLES = ("packed", "shapes", "described", "parameter_sets", "files", "meta")
+
+
+class IndexPathError(ValueError):
+    """A path that must not be used as an index (a folder, or a file that is not an index of this tool)."""
+
+
+class OtherVersionIndex(Exception):
+    """The index at a path was written by another version of this schema; it is left as it is."""
+
+    def __init__(self, path: str, version):
+        super().__init__(f"index {path} was written by another version of reeb_addon (schema {version})")
+        self.version = version
+
+
+def check_index_path(path: str) -> None:
+    """Raise :class:`IndexPathError` unless ``path`` may hold this tool's index; see the module docstring."""
+    if os.path.isdir(path):
+        raise IndexPathError(f"{path} is a folder, not an index file (give a file, e.g. {path}/{INDEX_NAME})")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise IndexPathError(f"the folder of the index {path} does not exist")
+    if os.path.exists(path) and not (path.endswith(INDEX_SUFFIX) or is_our_index(path)):
+        raise IndexPathError(f"{path} is not an index of this tool, and is left as it is: give a new file "
+                             f"name, an existing index, or a name ending in {INDEX_SUFFIX}")
+
+
+def is_our_index(path: str) -> bool:
+    """Whether the file at ``path`` says it is this tool's index (header mark, or an older index's meta table)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(100)
+    except OSError:
+        return False
+    if len(head) < 100 or not head.startswith(_SQLITE_MAGIC):
+        return False
+    if int.from_bytes(head[68:72], "big") == APPLICATION_ID:
+        return True
+    try:
+        conn = sqlite3.connect(f"file:{_uri_path(path)}?mode=ro", uri=True)
+        try:
+            return conn.execute("SELECT 1 FROM meta WHERE key = 'schema'").fetchone() is not None
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return False
+
+
+def versioned_path(path: str, version: int = SCHEMA_VERSION) -> str:
+    """The index this schema version uses where another version's index is: ``x.v2.reeb_index.sqlite``."""
+    stem = path[: -len(INDEX_SUFFIX)] if path.endswith(INDEX_SUFFIX) else path
+    return f"{stem}.v{version}{INDEX_SUFFIX}"
+
+
+def _uri_path(path: str) -> str:
+    from urllib.parse import quote
+
+    return quote(os.path.abspath(path))
 
 
 @dataclass(frozen=True)
@@ -125,6 +198,25 @@ def content_hash(path: str) -> str:
     return h.hexdigest()
 
 
+def _schema_version(conn) -> str | None:
+    """The schema an index says it has; None for a new, empty file; DatabaseError when it is not ours."""
+    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    if not tables:
+        return None
+    if "meta" not in tables:
+        raise sqlite3.DatabaseError("not a reeb_addon index")
+    row = conn.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+    return row[0] if row else None
+
+
+def _close_quietly(conn) -> None:
+    try:
+        if conn is not None:
+            conn.close()
+    except sqlite3.Error:
+        pass
+
+
 class ShapeIndex:
     """The SQLite index of one library, seen through one parameter set; see the module docstring.
 
@@ -132,67 +224,70 @@ class ShapeIndex:
     writes (``DescriptorParameters.signature`` or ``ShapeDescriptor.parameters``).
     """
 
-    def __init__(self, db_path: str, parameters: tuple, log=None):
+    def __init__(self, db_path: str, parameters: tuple, log=None, readonly: bool = False, wal: bool = True):
         self.db_path = db_path
         self.parameters = tuple(parameters)
         self.signature = json.dumps(list(parameters))
         self.log = log or (lambda msg: None)
-        self.conn = self._open()
-        self.set_id = self._use_parameter_set()
+        self.readonly = readonly
+        if readonly:
+            self.conn = self._open_to_read()
+            self.set_id = self._find_parameter_set()
+        else:
+            self.conn = self._open(wal)
+            self.set_id = self._use_parameter_set()
 
-    # -- opening, and recovering from a broken or older file ------------------------------------
+    # -- opening, and recovering from a broken file -----------------------------------------
 
     def _connect(self):
         conn = sqlite3.connect(self.db_path, timeout=30, isolation_level=None)
         conn.execute("PRAGMA foreign_keys = ON")
         return conn
 
-    def _open(self):
+    def _open(self, wal: bool):
+        check_index_path(self.db_path)
         try:
             conn = self._connect()
-            ok = conn.execute("PRAGMA quick_check").fetchone()[0] == "ok"
-            if not ok:
+            if conn.execute("PRAGMA quick_check").fetchone()[0] != "ok":
                 raise sqlite3.DatabaseError("integrity check failed")
-            conn.execute("PRAGMA journal_mode = WAL")
-            self._upgrade(conn)
-            conn.executescript(_SCHEMA)
+            version = _schema_version(conn)
         except sqlite3.DatabaseError as exc:
-            try:
-                conn.close()
-            except Exception:
-                pass
-            aside = f"{self.db_path}.corrupt-{time.strftime('%Y%m%d-%H%M%S')}"
-            for suffix in ("", "-wal", "-shm"):
-                if os.path.exists(self.db_path + suffix):
-                    os.replace(self.db_path + suffix, aside + suffix)
-            self.log(f"index {self.db_path} was unreadable ({exc}); moved to {aside} and rebuilt")
-            conn = self._connect()
-            conn.execute("PRAGMA journal_mode = WAL")
-            conn.executescript(_SCHEMA)
+            _close_quietly(locals().get("conn"))
+            conn, version = self._set_aside(exc), None
+        if version not in (None, str(SCHEMA_VERSION)):
+            conn.close()
+            raise OtherVersionIndex(self.db_path, version)
+        conn.execute(f"PRAGMA journal_mode = {'WAL' if wal else 'DELETE'}")
+        conn.executescript(_SCHEMA)
         with conn:
             conn.execute("BEGIN")
+            conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
         return conn
 
-    def _upgrade(self, conn) -> None:
-        """An index of an earlier schema is emptied (its descriptors are re-made); an unknown one refused."""
-        has_meta = conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'meta'").fetchone()
-        if not has_meta:
-            if conn.execute("SELECT count(*) FROM sqlite_master WHERE type = 'table'").fetchone()[0]:
-                raise sqlite3.DatabaseError("not a reeb_addon index")
-            return
-        row = conn.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
-        version = row[0] if row else None
-        if version == str(SCHEMA_VERSION):
-            return
-        if version not in ("1",):
-            raise sqlite3.DatabaseError(f"unknown schema version {version!r}")
-        with conn:
-            conn.execute("BEGIN")
-            for table in _TABLES:
-                conn.execute(f"DROP TABLE IF EXISTS {table}")
-        self.log(f"index {self.db_path} was written by an earlier version of reeb_addon: "
-                 "every file is indexed again")
+    def _set_aside(self, exc):
+        """A damaged index of ours (or so named) is renamed, never deleted; a new one is made."""
+        aside = f"{self.db_path}.corrupt-{time.strftime('%Y%m%d-%H%M%S')}"
+        for suffix in ("", "-wal", "-shm", "-journal"):
+            if os.path.exists(self.db_path + suffix):
+                os.replace(self.db_path + suffix, aside + suffix)
+        self.log(f"index {self.db_path} was unreadable ({exc}); moved to {aside} and rebuilt")
+        return self._connect()
+
+    def _open_to_read(self):
+        try:
+            conn = sqlite3.connect(f"file:{_uri_path(self.db_path)}?mode=ro", uri=True, timeout=30)
+            version = _schema_version(conn)
+        except sqlite3.DatabaseError as exc:
+            raise ValueError(f"index {self.db_path} cannot be read ({exc}): index the library again") from None
+        if version != str(SCHEMA_VERSION):
+            conn.close()
+            raise OtherVersionIndex(self.db_path, version)
+        return conn
+
+    def _find_parameter_set(self) -> int | None:
+        row = self.conn.execute("SELECT id FROM parameter_sets WHERE signature = ?", (self.signature,)).fetchone()
+        return None if row is None else int(row[0])
 
     def _use_parameter_set(self) -> int:
         """This view's set id; made on first use, dropping the least recently used beyond the limit."""
@@ -299,16 +394,27 @@ class ShapeIndex:
         parts = self.conn.execute("SELECT name, data FROM packed WHERE set_id = ? ORDER BY name, part",
                                   (self.set_id,)).fetchall()
         if parts:
-            joined = {}
+            joined: dict = {}
             for name, data in parts:
                 joined.setdefault(name, []).append(data)
             del parts
             row = tuple(b"".join(joined.pop(name, [b""])) for name in _PACKED)
         else:
-            row = self._pack()
+            row = self._gathered()
+            if not self.readonly:
+                self._store_packed(row)
         return self._unpacked(row)
 
-    def _pack(self) -> tuple:
+    def pack(self) -> None:
+        """Gather this set's shapes into its packed row unless it is there (the writer, at the end of a run)."""
+        if self.conn.execute("SELECT 1 FROM packed WHERE set_id = ? LIMIT 1", (self.set_id,)).fetchone() is None:
+            self._store_packed(self._gathered())
+
+    def count(self) -> int:
+        """Number of shapes under this view's parameters."""
+        return self.conn.execute("SELECT count(*) FROM shapes WHERE set_id = ?", (self.set_id,)).fetchone()[0]
+
+    def _gathered(self) -> tuple:
         rows = self.conn.execute("SELECT id, n_endpoints, n_loops, features, channels, profiles FROM shapes "
                                  "WHERE set_id = ? ORDER BY n_endpoints, id", (self.set_id,)).fetchall()
         n = len(rows)
@@ -320,7 +426,9 @@ class ShapeIndex:
             blob = b"".join(r[c] for r in rows) if fused else b""
             floats.append(np.frombuffer(blob, dtype="<f8").astype("<f4").tobytes())
         del rows
-        packed = (*ints, *floats)
+        return (*ints, *floats)
+
+    def _store_packed(self, packed: tuple) -> None:
         with self.conn:
             self.conn.execute("BEGIN")
             self.conn.execute("DELETE FROM packed WHERE set_id = ?", (self.set_id,))
@@ -328,7 +436,6 @@ class ShapeIndex:
                 (self.set_id, name, part, blob[lo:lo + _PACKED_PART])
                 for name, blob in zip(_PACKED, packed)
                 for part, lo in enumerate(range(0, max(len(blob), 1), _PACKED_PART))])
-        return packed
 
     def _unpacked(self, row) -> tuple[DescriptorTable, np.ndarray]:
         ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b = row

@@ -1,7 +1,7 @@
 """Add-on preferences (the defaults operators use when a script does not set a value) and scene settings."""
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from .. import api
 from ..core.parameters import DEFAULT_METHOD
@@ -13,7 +13,13 @@ ADDON_ID = __package__.rsplit(".", 2)[0]
 
 class ReebPreferences(bpy.types.AddonPreferences):
     bl_idname = ADDON_ID
-    __annotations__ = properties.skeleton_parameters()
+    __annotations__ = {
+        **properties.skeleton_parameters(),
+        "index_beside_library": BoolProperty(
+            name="Index Beside Library", default=False,
+            description="Keep each folder's index in the folder itself (.reeb_index.sqlite, shared with the "
+                        "command line's --index) instead of your user cache; for libraries you own"),
+    }
 
     def draw(self, context):
         layout = self.layout
@@ -28,6 +34,8 @@ class ReebPreferences(bpy.types.AddonPreferences):
         sub.prop(self, "lam")
         col.prop(self, "use_modifiers")
         col.prop(self, "marker_size")
+        layout.separator()
+        layout.prop(self, "index_beside_library")
 
 
 class ReebMatchResult(bpy.types.PropertyGroup):

@@ -1,0 +1,164 @@
+"""OFF files (OFF, NOFF, COFF and other ``*OFF`` headers) parsed at numpy speed (no bpy here).
+
+``parse_off(data: bytes)`` -> ``(vertices (m, 3) float64, triangles (F, 3) int64)``
+or ``ValueError`` with the reason. The format: a header word, the counts
+``m F E`` (on the header line or the next), ``m`` vertex rows ``x y z [extra]``,
+``F`` face rows ``k i_1 .. i_k [colour]``; ``#`` starts a comment. Polygons of
+any size, mixed in one file, are fanned into triangles from their first corner
+(k - 2 triangles each); faces of fewer than 3 corners carry no surface.
+
+Speed (a 1M-vertex file in about a second): comments and blank lines are
+removed with one regular expression each, only when the file has them; the
+vertex rows go to numpy's C text reader (``np.loadtxt``, correctly rounded, so
+a file written with ``repr`` gives back the same floats); the face rows are cut
+into tokens and the integers decoded from their digits with array operations,
+so no Python loop runs per row whatever the mix of polygon sizes.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+
+__all__ = ["parse_off"]
+
+_COMMENT = re.compile(rb"#[^\n]*")
+_BLANK_LINE = re.compile(rb"(?m)^[ \t\r\f\v]*\n")
+_MAX_DIGITS = 18          # an int64 holds every 18-digit number
+
+
+def parse_off(data: bytes):
+    """Vertices (m, 3) and triangles (F, 3) of an OFF file's bytes; see the module docstring."""
+    if b"#" in data:
+        data = _COMMENT.sub(b"", data)
+    try:
+        return _parse_rows(data)
+    except _BlankLines:
+        return _parse_rows(_BLANK_LINE.sub(b"", data))
+
+
+class _BlankLines(Exception):
+    """The rows were counted as if the file had no blank lines, and it has some."""
+
+
+def _parse_rows(data: bytes):
+    n_vertices, n_faces, at = _header(data)
+    ends = np.flatnonzero(np.frombuffer(data, np.uint8)[at:] == 10) + at
+    if data[-1:] != b"\n":
+        ends = np.append(ends, len(data))
+    if len(ends) < n_vertices + n_faces:
+        if _BLANK_LINE.search(data, at):
+            raise _BlankLines
+        raise ValueError(f"truncated: {n_vertices} vertices and {n_faces} faces announced, {len(ends)} rows found")
+    split = int(ends[n_vertices - 1]) + 1 if n_vertices else at
+    face_end = int(ends[n_vertices + n_faces - 1]) + 1 if n_faces else split
+    vertices = _vertex_rows(data[at:split], n_vertices)
+    triangles = _fan(*_face_rows(data[split:face_end], n_faces))
+    if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+        raise ValueError("a face refers to a vertex the file does not have")
+    return vertices, triangles
+
+
+def _header(data: bytes):
+    """(vertex count, face count, offset of the first vertex row); blank lines before the counts skipped."""
+    at, words = 0, []
+    while len(words) < 3 and at < len(data):
+        stop = data.find(b"\n", at)
+        stop = len(data) if stop < 0 else stop
+        words += data[at:stop].split()
+        at = stop + 1
+        if words and not words[0].upper().endswith(b"OFF"):
+            raise ValueError("no OFF header")
+    try:
+        n_vertices, n_faces = int(words[1]), int(words[2])
+    except (IndexError, ValueError):
+        raise ValueError("no vertex and face counts after the OFF header") from None
+    if n_vertices < 0 or n_faces < 0:
+        raise ValueError("negative vertex or face count")
+    return n_vertices, n_faces, at
+
+
+def _vertex_rows(text: bytes, n: int) -> np.ndarray:
+    if n == 0:
+        return np.zeros((0, 3))
+    try:
+        v = np.loadtxt(io.BytesIO(text), dtype=np.float64, usecols=(0, 1, 2), ndmin=2, comments=None)
+    except ValueError as exc:
+        raise ValueError(f"a vertex row is not three numbers ({str(exc).splitlines()[0][:120]})") from None
+    if v.shape != (n, 3):
+        raise _BlankLines        # loadtxt skips blank rows: the counted rows held some
+    return v
+
+
+def _face_rows(text: bytes, n: int):
+    """(per-face corner count k (n,), flat corner indices (sum k,)): one size in C, mixed sizes by tokens."""
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    try:
+        rows = np.loadtxt(io.BytesIO(text), dtype=np.int64, ndmin=2, comments=None)
+    except ValueError:            # rows of different lengths, or colours that are not integers
+        return _mixed_face_rows(text, n)
+    if len(rows) != n:
+        raise _BlankLines
+    k = rows[:, 0]
+    if len(k) and (k == k[0]).all() and 0 <= k[0] < rows.shape[1]:
+        return k, rows[:, 1:1 + int(k[0])].ravel()
+    return _mixed_face_rows(text, n)
+
+
+def _mixed_face_rows(text: bytes, n: int):
+    """:func:`_face_rows` for any mix of polygon sizes and trailing values: the tokens of every row at once."""
+    buf = np.frombuffer(text, np.uint8)
+    space = buf <= 32
+    starts = np.flatnonzero(~space & np.concatenate(([True], space[:-1])))
+    stops = np.flatnonzero(~space & np.concatenate((space[1:], [True]))) + 1
+    row = np.searchsorted(np.flatnonzero(buf == 10), starts)
+    per_row = np.bincount(row, minlength=n)
+    first = np.concatenate(([0], np.cumsum(per_row)[:-1]))
+    if len(per_row) > n or (per_row == 0).any():
+        raise _BlankLines
+    k = _integers(buf, starts[first], stops[first])
+    if (k < 0).any():
+        raise ValueError("a face with a negative corner count")
+    if (per_row < k + 1).any():
+        raise ValueError(f"a face of {int(k[np.argmax(per_row < k + 1)])} corners lists fewer indices")
+    # Token positions of every face's corners: first + 1 .. first + k, for all faces at once.
+    within = np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
+    corner_tokens = np.repeat(first + 1, k) + within
+    return k, _integers(buf, starts[corner_tokens], stops[corner_tokens])
+
+
+def _integers(buf: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """The decimal integers at buf[starts[i]:stops[i]] (an optional leading '-'), decoded from their digits."""
+    if len(starts) == 0:
+        return np.zeros(0, np.int64)
+    negative = buf[starts] == ord("-")
+    starts = starts + negative
+    width = stops - starts
+    if width.min() < 1 or width.max() > _MAX_DIGITS:
+        raise ValueError("a face index that is not a whole number")
+    w = int(width.max())
+    # Right-align every token in a (count, w) matrix of digits; missing leading digits are zeros.
+    pos = stops[:, None] - w + np.arange(w)
+    valid = pos >= starts[:, None]
+    digits = buf[np.where(valid, pos, 0)].astype(np.int64) - ord("0")
+    digits[~valid] = 0
+    if ((digits < 0) | (digits > 9)).any():
+        raise ValueError("a face index that is not a whole number")
+    value = digits @ (10 ** np.arange(w - 1, -1, -1, dtype=np.int64))
+    return np.where(negative, -value, value)
+
+
+def _fan(k: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Triangles (sum(k - 2), 3) fanning each polygon from its first corner; faces with k < 3 dropped."""
+    start = np.cumsum(k) - k
+    keep = k >= 3
+    k, start = k[keep], start[keep]
+    n_tris = k - 2
+    if n_tris.sum() == 0:
+        return np.zeros((0, 3), np.int64)
+    face_start = np.repeat(start, n_tris)
+    j = np.arange(int(n_tris.sum())) - np.repeat(np.cumsum(n_tris) - n_tris, n_tris) + 1
+    return np.stack([corners[face_start], corners[face_start + j], corners[face_start + j + 1]], axis=1)
