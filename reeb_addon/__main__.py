@@ -116,7 +116,7 @@ class _Progress:
             self._line(f"describing {n} file(s) on {workers} worker(s)", final=True)
         rate = (i + 1) / max(now - self.start, 1e-3)
         text = f"[{i + 1}/{n}] {shown_name(step.path)}  {rate:.2f} files/s, {(n - i - 1) / rate:.0f} s left"
-        every = max(1, min(100, n // 20))
+        every = max(1, min(100, -(-n // 10)))       # about ten lines a run, at most one per 100 files
         if self.live:
             self._line(text, final=i + 1 == n)
         elif i == 0 or (i + 1) % every == 0 or i + 1 == n:

@@ -110,7 +110,7 @@ def beside_index_path(root: str) -> str:
 def cache_dir() -> str:
     """The folder of the user's indexes: the extension's user folder inside Blender, else the platform cache."""
     path = None
-    if "bpy" in sys.modules:  # inside Blender: the extension's own user folder
+    if sys.modules.get("bpy") is not None:  # inside Blender: the extension's own user folder
         from .blend_files import user_cache_dir
 
         path = user_cache_dir(__package__.rsplit(".", 2)[0])

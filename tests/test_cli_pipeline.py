@@ -1,0 +1,402 @@
+"""The command line as a pipeline uses it (issue 17): an index that renames nothing it did not make,
+one odd file costs one file, one parameter identity, clean signals and pipes, messages that say
+what is true. Runs without bpy (stage 5) and with it; the .blend cases need bpy."""
+
+import os
+import pty
+import re
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from reeb_addon import shapes
+from reeb_addon.core.parameters import DescriptorParameters, canonical
+from reeb_addon.library import describers, indexer
+from reeb_addon.library.store import ShapeIndex
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ENV = {**os.environ, "PYTHONPATH": ROOT}
+
+
+def _write_off(path, v, t):
+    with open(path, "w") as fh:
+        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
+        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
+        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
+
+
+def _cli(*args, **kw):
+    kw.setdefault("capture_output", True)
+    return subprocess.run([sys.executable, "-m", "reeb_addon", *map(str, args)], cwd=ROOT, text=True,
+                          timeout=600, env=kw.pop("env", ENV), **kw)
+
+
+def _library(root, n=3):
+    root.mkdir()
+    for i in range(n):
+        _write_off(root / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.1, seed=i))
+    return root
+
+
+# -- 17.2: the index renames nothing it did not make --------------------------------------------
+
+
+def test_index_option_never_takes_a_folder_or_a_users_file(tmp_path):
+    lib = _library(tmp_path / "lib")
+    folder = tmp_path / "some_folder"
+    folder.mkdir()
+    (folder / "keep.txt").write_text("mine")
+    mesh, notes = tmp_path / "mymesh.off", tmp_path / "readme.txt"
+    mesh.write_bytes((lib / "s0.off").read_bytes())
+    notes.write_text("notes")
+    for target in (folder, mesh, notes):
+        before = sorted(os.listdir(tmp_path))
+        run = _cli("query", lib / "s1.off", "--library", lib, "--index", target)
+        assert run.returncode == 2, (target, run.stderr)
+        assert "--index" in run.stderr and "Traceback" not in run.stderr
+        assert sorted(os.listdir(tmp_path)) == before            # nothing renamed, nothing made
+    assert (folder / "keep.txt").read_text() == "mine" and notes.read_text() == "notes"
+    assert mesh.read_bytes() == (lib / "s0.off").read_bytes()
+
+
+def test_only_this_tools_index_is_set_aside_when_damaged(tmp_path):
+    lib = _library(tmp_path / "lib")
+    named = tmp_path / "store.reeb_index.sqlite"
+    assert _cli("index", lib, "--index", named).returncode == 0
+    own = tmp_path / "own.sqlite"                   # our index under another name: its header says so
+    assert _cli("index", lib, "--index", own).returncode == 0
+    for db in (named, own):
+        with open(db, "r+b") as fh:                 # damage the pages, keep the header
+            fh.seek(4096)
+            fh.write(b"\xff" * 8192)
+        run = _cli("index", lib, "--index", db)
+        assert run.returncode == 0, run.stderr
+        assert "moved to" in run.stderr and "3 shapes" in run.stdout
+        assert [p for p in os.listdir(tmp_path) if p.startswith(db.name + ".corrupt-")]
+    stranger = tmp_path / "stranger.sqlite"         # someone else's database is never ours to replace
+    conn = sqlite3.connect(stranger)
+    conn.execute("CREATE TABLE accounts (id INTEGER)")
+    conn.commit()
+    conn.close()
+    before = stranger.read_bytes()
+    assert _cli("index", lib, "--index", stranger).returncode == 2
+    assert stranger.read_bytes() == before
+
+
+# -- 19.7: where the index lives --------------------------------------------------------------
+
+
+def test_default_index_is_in_the_user_cache_keyed_by_the_librarys_path(tmp_path):
+    a, b = _library(tmp_path / "a", 2), _library(tmp_path / "b", 2)
+    ra, rb = indexer.index_library(str(a)), indexer.index_library(str(b))
+    cache = os.path.join(os.environ["XDG_CACHE_HOME"], "reeb_addon", "indexes")
+    assert os.path.dirname(ra.db_path) == cache == os.path.dirname(rb.db_path) and ra.db_path != rb.db_path
+    assert sorted(os.listdir(a)) == ["s0.off", "s1.off"]                 # nothing written into the library
+    with sqlite3.connect(ra.db_path) as conn:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert indexer.index_library(str(a)).unchanged == 2                 # found again at the same place
+
+
+def test_an_index_beside_the_library_uses_the_rollback_journal_and_readers_only_read(tmp_path):
+    lib = _library(tmp_path / "lib", 2)
+    beside = indexer.beside_index_path(str(lib))
+    report = indexer.index_library(str(lib), db_path=beside)
+    assert report.db_path == beside and report.shapes == 2
+    with sqlite3.connect(beside) as conn:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "delete"       # no WAL on shared storage
+    before = (open(beside, "rb").read(), sorted(os.listdir(lib)))
+    query = DescriptorParameters()
+    from reeb_addon.library.reading import file_shapes
+
+    ((_, d),) = file_shapes(str(lib / "s0.off"), query)
+    matches = indexer.query_library(d, str(lib), top_k=2, db_path=beside)
+    assert matches[0].name == "s0"
+    assert (open(beside, "rb").read(), sorted(os.listdir(lib))) == before        # the query wrote nothing
+
+
+# -- 17.3: one odd file costs one file --------------------------------------------------------
+
+
+def test_an_undecodable_file_name_costs_that_file_only(tmp_path):
+    lib = _library(tmp_path / "lib", 2)
+    odd = os.path.join(os.fsencode(lib), b"caf\xe9.off")
+    with open(odd, "wb") as fh:
+        fh.write((lib / "s0.off").read_bytes())
+    for command in (["index", lib], ["query", lib / "s1.off", "--library", lib, "--top", "2"]):
+        run = _cli(*command)
+        assert run.returncode == 0, run.stderr
+        assert "caf\\xe9.off" in run.stderr and "UTF-8" in run.stderr and "Traceback" not in run.stderr
+    assert "2 shapes" in _cli("index", lib).stdout
+
+
+def test_a_latin1_obj_is_read_without_optional_modules(tmp_path):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    v, t = shapes.figure(3, 0.1, spacing=0.1, seed=2)
+    with open(lib / "latin.obj", "wb") as fh:
+        fh.write("# modélisé à Besançon\n".encode("latin-1"))
+        fh.writelines(f"v {x!r} {y!r} {z!r}\n".encode() for x, y, z in v.tolist())
+        fh.writelines(f"f {a + 1} {b + 1} {c + 1}\n".encode() for a, b, c in t.tolist())
+    report = indexer.index_library(str(lib))
+    assert report.indexed == [str(lib / "latin.obj")] and not report.failed and not report.not_read
+
+
+class _VanishingDescriber(describers.SerialDescriber):
+    """Describes in this process, but a file disappears (or its folder) just before it is read."""
+
+    def __init__(self, victim):
+        self.victim = victim
+
+    def run(self, paths, parameters):
+        for path in paths:
+            if path == self.victim:
+                os.remove(path)
+            yield describers.describe_file(path, describers._fields(parameters))
+
+
+def test_a_file_vanishing_mid_run_is_reported_and_not_recorded(tmp_path):
+    lib = _library(tmp_path / "lib", 3)
+    victim = str(lib / "s1.off")
+    report = indexer.index_library(str(lib), describer=_VanishingDescriber(victim))
+    assert set(report.indexed) == {str(lib / "s0.off"), str(lib / "s2.off")}
+    assert victim in report.not_read and "s1.off" in report.not_read[victim] and victim not in report.failed
+    with ShapeIndex(report.db_path, DescriptorParameters().signature) as idx:
+        assert victim not in idx.known_files() and victim not in idx.failures()
+
+
+def test_a_folder_vanishing_mid_walk_is_reported_and_the_rest_indexed(tmp_path):
+    lib = _library(tmp_path / "lib", 2)
+    for sub in ("a", "b"):
+        _library(lib / sub, 1)
+    run = indexer.IndexRun(str(lib))
+    steps = run.steps()
+    first = next(steps)
+    assert first.phase == "listing" and first.path == str(lib)
+    os.rename(lib / "b", tmp_path / "b-moved")           # gone between listing lib and entering lib/b
+    for _ in steps:
+        pass
+    report = run.report
+    assert report.shapes == 3 and str(lib / "b") in report.not_read
+    assert "cannot be read" in report.not_read[str(lib / "b")]
+
+
+def test_an_environment_problem_is_never_recorded_as_a_property_of_the_file(tmp_path):
+    """A .blend met where bpy cannot be imported is reported as such; with bpy, the next run reads it."""
+    lib = _library(tmp_path / "lib", 1)
+    blend = lib / "assets.blend"
+    if _has_bpy():
+        _write_marked_blend(blend)
+    else:
+        blend.write_bytes(b"BLENDER-v500" + b"\0" * 400)
+    no_bpy = ("import sys; sys.modules['bpy'] = None; sys.argv[0] = 'reeb_addon'; "
+              "from reeb_addon.__main__ import main; raise SystemExit(main(sys.argv[1:]))")
+    run = subprocess.run([sys.executable, "-c", no_bpy, "index", str(lib)], cwd=ROOT, env=ENV,
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0 and "needs Blender's bpy module" in run.stderr and "not the file's fault" in run.stderr
+    report = indexer.IndexRun(str(lib)).report
+    with ShapeIndex(report.db_path, DescriptorParameters().signature) as idx:
+        assert str(blend) not in idx.known_files() and str(blend) not in idx.failures()
+    if _has_bpy():
+        again = _cli("index", lib)
+        assert again.returncode == 0 and "1 file(s) indexed" in again.stdout and "2 shapes" in again.stdout
+
+
+def _has_bpy():
+    import importlib.util
+
+    return importlib.util.find_spec("bpy") is not None
+
+
+def _write_marked_blend(path, marked=True, extra_helper=False):
+    """A .blend (written in a subprocess, so this process need not import bpy) with one mesh."""
+    code = f"""
+import sys; sys.path.insert(0, {ROOT!r})
+import bpy
+from reeb_addon import shapes
+from reeb_addon.blender.mesh_io import new_mesh_object
+bpy.ops.wm.read_homefile(use_empty=True)
+ob = new_mesh_object("Shape", *shapes.figure(3, 0.1, spacing=0.1, seed=5))
+obs = {{ob}}
+if {marked!r}:
+    ob.asset_mark()
+if {extra_helper!r}:
+    helper = new_mesh_object("Shape Reeb Markers", *shapes.uv_sphere(0.1, 8, 4))
+    helper["reeb_role"] = "markers"
+    obs.add(helper)
+bpy.data.libraries.write({str(path)!r}, obs, fake_user=True)
+import os; os._exit(0)
+"""
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=600)
+
+
+# -- 17.4: one parameter identity -------------------------------------------------------------
+
+
+def test_the_panels_float32_values_and_the_clis_are_one_parameter_set(tmp_path):
+    f32 = float(np.float32(0.01))
+    assert f32 != 0.01 and canonical(f32) == 0.01
+    assert DescriptorParameters(22, f32, float(np.float32(0.3))).signature == DescriptorParameters(22, 0.01, 0.3).signature
+    lib = _library(tmp_path / "lib", 2)
+    run = _cli("index", lib, "--prune", "0.01", "--jobs", "1")
+    assert run.returncode == 0, run.stderr
+    again = indexer.index_library(str(lib), DescriptorParameters(22, f32))
+    assert again.indexed == [] and again.unchanged == 2
+    with ShapeIndex(again.db_path, DescriptorParameters().signature) as idx:
+        assert len(idx.parameter_sets()) == 1
+
+
+# -- 17.5: clean lifecycle --------------------------------------------------------------------
+
+
+def _children(pid):
+    """Pids of the live children of ``pid`` (from /proc)."""
+    out = set()
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{task}/children") as fh:
+                out |= {int(x) for x in fh.read().split()}
+        except OSError:
+            pass
+    return out
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads worker processes from /proc")
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, signum, code):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for i in range(8):
+        _write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.05, seed=i))
+    proc = subprocess.Popen([sys.executable, "-m", "reeb_addon", "index", str(lib), "--jobs", "2"], cwd=ROOT,
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workers, deadline = set(), time.time() + 300
+    line = ""
+    while "[1/" not in line and time.time() < deadline:  # one file described: workers are busy with others
+        line = proc.stderr.readline()
+        workers |= _children(proc.pid)
+    assert "[1/" in line and workers
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    stopped = [ln for ln in err.splitlines() if ln.startswith("stopped")]
+    assert len(stopped) == 1 and "kept in the index" in stopped[0] and "Traceback" not in err
+    assert "leaked semaphore" not in err
+    time.sleep(5)
+    assert not [pid for pid in workers if _alive(pid)]
+    report = indexer.index_library(str(lib))
+    assert report.shapes == 8 and len(report.indexed) < 8 and report.unchanged >= 1
+
+
+def test_a_pool_run_ends_without_leaked_semaphores(tmp_path):
+    lib = _library(tmp_path / "lib", 6)
+    run = _cli("index", lib, "--jobs", "2")
+    assert run.returncode == 0 and "on 2 worker(s)" in run.stderr, run.stderr
+    assert "leaked semaphore" not in run.stderr and "resource_tracker" not in run.stderr
+
+
+def test_a_closed_stdout_or_a_full_disk_ends_quietly(tmp_path):
+    lib = _library(tmp_path / "lib", 3)
+    assert _cli("index", lib).returncode == 0
+    query = ["query", lib / "s0.off", "--library", lib, "--top", "3"]
+    head = subprocess.run(f"{sys.executable} -m reeb_addon {' '.join(map(str, query))} | head -c 1 >/dev/null",
+                          shell=True, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600)
+    assert "Traceback" not in head.stderr and "BrokenPipe" not in head.stderr, head.stderr
+    if os.path.exists("/dev/full"):
+        with open("/dev/full", "w") as full:
+            run = _cli(*query, stdout=full, capture_output=False, stderr=subprocess.PIPE)
+        assert run.returncode == 1 and "Traceback" not in run.stderr
+        assert "could not be written" in run.stderr.splitlines()[-1]
+
+
+def test_progress_is_one_line_per_few_files_in_a_log_and_one_updated_line_on_a_terminal(tmp_path):
+    lib = _library(tmp_path / "lib", 24)
+    logged = _cli("index", lib, "--jobs", "1")
+    lines = [ln for ln in logged.stderr.splitlines() if ln.startswith("[")]
+    assert 2 <= len(lines) <= 12                                          # not one per file
+    first_rate = float(re.search(r"([\d.]+) files/s", lines[0]).group(1))
+    assert 0 < first_rate < 1000                                          # a true rate from the first file
+    (lib / "s0.off").write_bytes((lib / "s1.off").read_bytes() + b"\n")  # something to do again
+    master, slave = pty.openpty()
+    run = _cli("index", lib, "--jobs", "1", stderr=slave, capture_output=False, stdout=subprocess.PIPE)
+    os.close(slave)
+    seen = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(master)
+    assert run.returncode == 0 and b"\r\x1b[K[1/1]" in seen
+
+
+# -- 17.6: messages that say what is true -----------------------------------------------------
+
+
+def test_messages_say_what_is_true(tmp_path):
+    lib = _library(tmp_path / "lib", 6)
+    q = lib / "s0.off"
+    cases = [
+        (["query", lib, "--library", lib], 1, "is a folder"),
+        (["query", q, "--library", q], 1, "is a file, not a folder"),
+        (["index", lib, "--jobs", "0"], 2, "--jobs must be at least 1"),
+        (["index", lib, "--jobs", "1000"], 2, "holds 6 file(s)"),
+    ]
+    for args, code, text in cases:
+        run = _cli(*args)
+        assert run.returncode == code and text in run.stderr and "Traceback" not in run.stderr, (args, run.stderr)
+    wrong = tmp_path / "wrong"
+    wrong.mkdir()
+    (wrong / "mesh.stl").write_bytes(q.read_bytes())
+    run = _cli("index", wrong)
+    assert run.returncode == 1 and "holds OFF content, not STL" in run.stderr
+
+
+def test_jobs_are_never_more_than_the_work(tmp_path):
+    lib = _library(tmp_path / "lib", 6)
+    describer = describers.ProcessDescriber(5)
+    report = indexer.index_library(str(lib), describer=describer)
+    assert report.shapes == 6 and describer.workers_used == 3          # two files a worker at least
+
+
+@pytest.mark.skipif(not _has_bpy(), reason="writing .blend files needs bpy")
+def test_blend_files_without_assets_and_blend_queries_without_object(tmp_path):
+    lib = _library(tmp_path / "lib", 2)
+    _write_marked_blend(lib / "plain.blend", marked=False)
+    run = _cli("index", lib)
+    assert run.returncode == 0 and "plain.blend: holds 1 mesh(es) but no marked asset" in run.stderr
+    query = tmp_path / "query.blend"
+    _write_marked_blend(query, marked=False, extra_helper=True)      # one mesh and the add-on's markers
+    run = _cli("query", query, "--library", lib, "--json")
+    assert run.returncode == 0, run.stderr
+    assert '"query": "Shape"' in run.stdout
+    two = tmp_path / "two.blend"
+    code = f"""
+import sys; sys.path.insert(0, {ROOT!r})
+import bpy
+from reeb_addon import shapes
+from reeb_addon.blender.mesh_io import new_mesh_object
+bpy.ops.wm.read_homefile(use_empty=True)
+obs = {{new_mesh_object(n, *shapes.figure(3, 0.1, spacing=0.1, seed=5)) for n in ("A", "B")}}
+bpy.data.libraries.write({str(two)!r}, obs, fake_user=True)
+import os; os._exit(0)
+"""
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=600)
+    run = _cli("query", two, "--library", lib)
+    assert run.returncode == 1 and "choose one with --object" in run.stderr
+    assert _cli("query", two, "--library", lib, "--object", "B").returncode == 0
