@@ -297,7 +297,8 @@ def test_index_run_stopped_early_keeps_completed_files(tmp_path, figure):
 
 
 def test_packed_columns_follow_every_change(tmp_path, figure):
-    """Queries read the packed row; indexing a change drops it, so the next query sees the change."""
+    """Queries read the packed row; a change drops it in its own transaction and the writer packs again
+    at the end of its run, so the next query sees the change; a query (a reader) never writes it."""
     lib = _quad_and_torus(tmp_path, figure)
     query = describe(*figure)
     db = indexer.index_library(str(lib)).db_path
@@ -305,11 +306,15 @@ def test_packed_columns_follow_every_change(tmp_path, figure):
     assert first[0].name == "quad" and first[0].dissimilarity == pytest.approx(0.0, abs=1e-4)
     with sqlite3.connect(db) as conn:
         assert conn.execute("SELECT count(DISTINCT set_id) FROM packed").fetchone()[0] == 1
+        packed_before = conn.execute("SELECT data FROM packed ORDER BY name, part").fetchall()
     _write_off(lib / "quad.off", *shapes.figure(6, 0.3, spacing=0.08, seed=9))
     indexer.index_library(str(lib))
     with sqlite3.connect(db) as conn:
-        assert conn.execute("SELECT count(*) FROM packed").fetchone()[0] == 0
+        assert conn.execute("SELECT data FROM packed ORDER BY name, part").fetchall() != packed_before
+        conn.execute("DELETE FROM packed")
     again = indexer.query_library(query, str(lib), method="fused", top_k=2)
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("SELECT count(*) FROM packed").fetchone()[0] == 0     # the reader wrote nothing
     assert [m.name for m in again] and min(m.dissimilarity for m in again) > 0.1
     for method in ("paper", "optimal"):
         assert len(indexer.query_library(query, str(lib), method=method, top_k=2)) == 2

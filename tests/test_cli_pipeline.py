@@ -400,3 +400,44 @@ import os; os._exit(0)
     run = _cli("query", two, "--library", lib)
     assert run.returncode == 1 and "choose one with --object" in run.stderr
     assert _cli("query", two, "--library", lib, "--object", "B").returncode == 0
+
+
+# -- 19.2 and 19.1: glTF without Blender, one weld rule ------------------------------------------
+
+
+def _write_glb(path, v, t):
+    """A .glb of the surface as two primitives on two nodes (half the faces each; the second node
+    scaled by 2 with its vertices halved, exact in binary), every triangle with its own three corners."""
+    import trimesh
+
+    half = len(t) // 2
+    scene = trimesh.Scene()
+    for k, (faces, scale) in enumerate(((t[:half], 1.0), (t[half:], 2.0))):
+        corners = v[faces.ravel()] / scale
+        mesh = trimesh.Trimesh(corners, np.arange(len(corners)).reshape(-1, 3), process=False)
+        scene.add_geometry(mesh, node_name=f"part{k}", transform=np.diag([scale, scale, scale, 1.0]))
+    with open(path, "wb") as fh:
+        fh.write(scene.export(file_type="glb"))
+
+
+def test_a_glb_of_split_corners_and_nodes_gives_the_off_files_descriptor(tmp_path):
+    from reeb_addon.library.mesh_files import read_mesh_file
+    from reeb_addon.library.reading import file_shapes
+
+    v, t = shapes.figure(4, 0.2, spacing=0.08, seed=3)
+    v = v.astype(np.float32).astype(np.float64)          # glTF stores float32 positions
+    _write_off(tmp_path / "shape.off", v, t)
+    _write_glb(tmp_path / "shape.glb", v, t)
+    gv, gt = read_mesh_file(str(tmp_path / "shape.glb"))
+    assert gv.shape == v.shape and len(gt) == len(t)      # node transforms applied, corners welded
+    rows = lambda a: sorted(map(tuple, a.tolist()))  # noqa: E731
+    assert rows(gv) == rows(v) and rows(np.sort(gv[gt], 1).reshape(len(gt), 9)) == \
+        rows(np.sort(v[t], 1).reshape(len(t), 9))       # the same surface, in another order
+    ((_, from_off),) = file_shapes(str(tmp_path / "shape.off"), DescriptorParameters())
+    ((_, from_glb),) = file_shapes(str(tmp_path / "shape.glb"), DescriptorParameters())
+    assert from_glb.n_endpoints == from_off.n_endpoints and from_glb.n_loops == from_off.n_loops
+    assert np.allclose(from_glb.features, from_off.features, atol=1e-9)
+    assert np.allclose(from_glb.channels.spectrum, from_off.channels.spectrum, atol=1e-9)
+    report = indexer.index_library(str(tmp_path))
+    assert report.shapes == 2 and not report.failed
+    assert "bpy" not in sys.modules or _has_bpy()           # glTF read without importing Blender
