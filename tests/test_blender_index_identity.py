@@ -93,3 +93,14 @@ def test_library_messages_and_steps(scene, addon, tmp_path):
     phases = [step.phase for step in api.index_library_steps(str(lib))]
     # The walk and the check of each file are steps (Esc is answered between them), then one per file described.
     assert phases == ["listing"] + ["checking"] * 3 + ["describing"] * 3
+
+
+def test_an_undecodable_file_name_in_a_searched_folder_is_reported_not_raised(scene, addon, tmp_path):
+    lib = _folder(tmp_path, 2)
+    with open(os.path.join(os.fsencode(lib), b"caf\xe9.off"), "wb") as fh:
+        fh.write((lib / "s0.off").read_bytes())
+    ob = mesh_object("Q", *shapes.figure(2, 0.1, spacing=0.1, seed=0))
+    matches = addon.api.find_similar(ob, str(lib), top_k=2)
+    assert matches[0].name == "s0"
+    report = addon.api.index_library(str(lib))
+    assert report.shapes == 2 and any("caf\\xe9.off" in reason for reason in report.not_read.values())

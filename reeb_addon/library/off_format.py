@@ -140,14 +140,15 @@ def _integers(buf: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndar
     if width.min() < 1 or width.max() > _MAX_DIGITS:
         raise ValueError("a face index that is not a whole number")
     w = int(width.max())
-    # Right-align every token in a (count, w) matrix of digits; missing leading digits are zeros.
-    pos = stops[:, None] - w + np.arange(w)
-    valid = pos >= starts[:, None]
-    digits = buf[np.where(valid, pos, 0)].astype(np.int64) - ord("0")
-    digits[~valid] = 0
-    if ((digits < 0) | (digits > 9)).any():
-        raise ValueError("a face index that is not a whole number")
-    value = digits @ (10 ** np.arange(w - 1, -1, -1, dtype=np.int64))
+    # Digit by digit from the left, for every token at once (tokens are right-aligned: w - width leading zeros).
+    value = np.zeros(len(starts), np.int64)
+    for j in range(w):
+        pos = stops - w + j
+        inside = pos >= starts
+        digit = buf[np.where(inside, pos, 0)].astype(np.int64) - ord("0")
+        if ((inside & ((digit < 0) | (digit > 9)))).any():
+            raise ValueError("a face index that is not a whole number")
+        value = value * 10 + np.where(inside, digit, 0)
     return np.where(negative, -value, value)
 
 
