@@ -12,24 +12,20 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from blender_helpers import mesh_object, select_only  # noqa: E402
+from file_helpers import write_off  # noqa: E402
 from reeb_addon import shapes  # noqa: E402
 
 pytestmark = pytest.mark.blender
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _write_off(path, v, t):
-    with open(path, "w") as fh:
-        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
-        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
-        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
 
 
 def _folder(tmp_path, n=3):
     lib = tmp_path / "lib"
     lib.mkdir()
     for i in range(n):
-        _write_off(lib / f"s{i}.off", *shapes.figure(2 + i, 0.1, spacing=0.1, seed=i))
+        write_off(lib / f"s{i}.off", *shapes.figure(2 + i, 0.1, spacing=0.1, seed=i))
     return lib
 
 

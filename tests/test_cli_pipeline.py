@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 
+from file_helpers import write_off
 from reeb_addon import shapes
 from reeb_addon.core.parameters import DescriptorParameters, canonical
 from reeb_addon.library import describers, indexer
@@ -23,11 +24,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = {**os.environ, "PYTHONPATH": ROOT}
 
 
-def _write_off(path, v, t):
-    with open(path, "w") as fh:
-        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
-        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
-        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
 
 
 def _cli(*args, **kw):
@@ -39,7 +35,7 @@ def _cli(*args, **kw):
 def _library(root, n=3):
     root.mkdir()
     for i in range(n):
-        _write_off(root / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.1, seed=i))
+        write_off(root / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.1, seed=i))
     return root
 
 
@@ -279,7 +275,7 @@ def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, sig
     lib = tmp_path / "lib"
     lib.mkdir()
     for i in range(8):
-        _write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.05, seed=i))
+        write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.05, seed=i))
     proc = subprocess.Popen([sys.executable, "-m", "reeb_addon", "index", str(lib), "--jobs", "2"], cwd=ROOT,
                             env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     workers, deadline = set(), time.time() + 300
@@ -426,7 +422,7 @@ def test_a_glb_of_split_corners_and_nodes_gives_the_off_files_descriptor(tmp_pat
 
     v, t = shapes.figure(4, 0.2, spacing=0.08, seed=3)
     v = v.astype(np.float32).astype(np.float64)          # glTF stores float32 positions
-    _write_off(tmp_path / "shape.off", v, t)
+    write_off(tmp_path / "shape.off", v, t)
     _write_glb(tmp_path / "shape.glb", v, t)
     gv, gt = read_mesh_file(str(tmp_path / "shape.glb"))
     assert gv.shape == v.shape and len(gt) == len(t)      # node transforms applied, corners welded

@@ -10,17 +10,13 @@ import sys
 import numpy as np
 import pytest
 
+from file_helpers import write_off
 from reeb_addon import shapes
 from reeb_addon.library import describers, indexer
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _write_off(path, v, t):
-    with open(path, "w") as fh:
-        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
-        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
-        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +26,7 @@ def library(tmp_path_factory):
     for i in range(12):
         make = (lambda i: shapes.figure(2 + i % 5, 0.1 * (i % 3), spacing=0.09, seed=i)) if i % 4 else \
             (lambda i: shapes.genus_surface(1 + i % 3, spacing=0.09))
-        _write_off(root / f"shape{i:02d}.off", *make(i))
+        write_off(root / f"shape{i:02d}.off", *make(i))
     (root / "corrupt.off").write_bytes(b"OFF\n3 1 0\n0 0 0\n1 0 \x00\x00 garbage")
     return root
 

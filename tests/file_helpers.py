@@ -1,0 +1,11 @@
+"""Writing library files for tests (no bpy)."""
+
+import numpy as np
+
+
+def write_off(path, v, t):
+    """A plain OFF file of (m, 3) vertices and (F, 3) triangles, floats written with repr (exact)."""
+    with open(path, "w") as fh:
+        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
+        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
+        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
