@@ -10,17 +10,13 @@ import sys
 import numpy as np
 import pytest
 
+from file_helpers import write_off
 from reeb_addon import shapes
 from reeb_addon.library import describers, indexer
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _write_off(path, v, t):
-    with open(path, "w") as fh:
-        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
-        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
-        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +26,7 @@ def library(tmp_path_factory):
     for i in range(12):
         make = (lambda i: shapes.figure(2 + i % 5, 0.1 * (i % 3), spacing=0.09, seed=i)) if i % 4 else \
             (lambda i: shapes.genus_surface(1 + i % 3, spacing=0.09))
-        _write_off(root / f"shape{i:02d}.off", *make(i))
+        write_off(root / f"shape{i:02d}.off", *make(i))
     (root / "corrupt.off").write_bytes(b"OFF\n3 1 0\n0 0 0\n1 0 \x00\x00 garbage")
     return root
 
@@ -59,8 +55,8 @@ def test_process_pool_gives_the_serial_index(library, tmp_path):
     serial = indexer.index_library(str(serial_root))
     pooled = indexer.index_library(str(pool_root), describer=describers.ProcessDescriber(2))
     assert len(serial.indexed) == len(pooled.indexed) == 12
-    for report in (serial, pooled):
-        assert list(report.failed) == [os.path.join(os.path.dirname(report.db_path), "corrupt.off")]
+    for report, root in ((serial, serial_root), (pooled, pool_root)):
+        assert list(report.failed) == [str(root / "corrupt.off")]
         assert next(iter(report.failed.values())).startswith("corrupt.off: ")
     assert _relative(_index_rows(serial.db_path), serial_root) == _relative(_index_rows(pooled.db_path), pool_root)
     again = indexer.index_library(str(pool_root), describer=describers.ProcessDescriber(2))
@@ -71,7 +67,8 @@ def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path):
     root = _fresh_copy(library, tmp_path, "killed")
     run = indexer.IndexRun(str(root), describer=describers.ProcessDescriber(2))
     steps = run.steps()
-    next(steps)                                   # one file written; workers are busy with others
+    while next(steps).phase != "describing":      # one file written; workers are busy with others
+        pass
     import multiprocessing
 
     children = multiprocessing.active_children()
@@ -116,7 +113,8 @@ def test_a_dead_dask_worker_loses_no_completed_file(library, tmp_path, cluster):
     root = _fresh_copy(library, tmp_path, "dask-killed")
     run = indexer.IndexRun(str(root), describer=describers.DaskDescriber(client=client))
     steps = run.steps()
-    next(steps)
+    while next(steps).phase != "describing":
+        pass
     pids = client.run(os.getpid)                  # {worker address: pid}
     os.kill(next(iter(pids.values())), signal.SIGKILL)
     for _ in steps:
