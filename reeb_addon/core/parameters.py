@@ -24,7 +24,7 @@ import math
 
 __all__ = ["Bound", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
-           "DEFAULT_METHOD", "PAPER_METHOD"]
+           "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH"]
 
 
 @dataclass(frozen=True)
@@ -64,10 +64,14 @@ TOP_K = Bound("number of results", 10, 1, 10_000, 200, "How many of the most sim
 INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
                         "Shapes whose endpoint count is within this of the query's come first (-1: no indexing)")
 
+# The rig (core/rig.py): bones in each chain, one chain per branch of the pruned skeleton.
+BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
+
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
 DEFAULT_TOP_K = int(TOP_K.default)
 DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
+DEFAULT_BONES_PER_BRANCH = int(BONES_PER_BRANCH.default)
 # The ranking method every user-facing surface (API, panel, CLI) uses unless told otherwise
 # (see core.index.METHODS); the core's own functions default to the paper's, which they reproduce.
 DEFAULT_METHOD = "fused"

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import bpy
 
-from . import match_operators, operators, panels, preferences, previews
+from . import match_operators, operators, panels, preferences, previews, rig_operators
 
 _REGISTERED: list = []
 
 
 def _classes():
-    return [*preferences.CLASSES, *operators.CLASSES, *match_operators.CLASSES, *panels.CLASSES]
+    return [*preferences.CLASSES, *operators.CLASSES, *match_operators.CLASSES, *panels.CLASSES,
+            *rig_operators.CLASSES]
 
 
 def register():

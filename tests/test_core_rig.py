@@ -1,0 +1,166 @@
+"""The rig's core (no bpy): bone chains from the pruned skeleton, parents, rolls, and the band weights."""
+
+import numpy as np
+import pytest
+
+import meshes
+from reeb_addon import shapes
+from reeb_addon.core import analyse
+from reeb_addon.core.parameters import BONES_PER_BRANCH
+from reeb_addon.core.rig import CHAIN_LIMB, CHAIN_LOOP, band_weights, rig_layout
+
+
+STAR_ARMS = {4: [(1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1)],                    # tetrahedral
+             6: [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]}     # octahedral
+
+
+def star(arms=6, spacing=0.05):
+    """A ball with ``arms`` (4 or 6) straight arms spread evenly in space (an isotropic shape)."""
+    tips = [1.3 * np.array(d, float) / np.linalg.norm(d) for d in STAR_ARMS[arms]]
+
+    def sdf(p):
+        ds = [shapes.sd_sphere(p, (0, 0, 0), 0.4)] + [shapes.sd_capsule(p, (0, 0, 0), tip, 0.13) for tip in tips]
+        return shapes.smooth_union(ds, 0.05)
+
+    return shapes.implicit_mesh(sdf, (-1.5, -1.5, -1.5), (1.5, 1.5, 1.5), spacing)
+
+
+def _depth_ok(parents):
+    """Every parent chain ends at a root (no cycle)."""
+    for b in range(len(parents)):
+        seen, p = set(), b
+        while p >= 0:
+            if p in seen:
+                return False
+            seen.add(p)
+            p = parents[p]
+    return True
+
+
+def _on_polyline(points, polyline, tol):
+    a, b = polyline[:-1], polyline[1:]
+    d = b - a
+    t = np.clip(((points[:, None] - a[None]) * d[None]).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0, 1)
+    return np.linalg.norm(a[None] + t[..., None] * d[None] - points[:, None], axis=-1).min(1) < tol
+
+
+@pytest.mark.parametrize("per_branch", [1, 3, 5])
+def test_a_chain_per_branch_subdivided_evenly_along_it(per_branch):
+    v, t = star()
+    s = analyse(v, t).skeleton
+    rig = rig_layout(s, per_branch)
+    size = np.ptp(v, axis=0).max()
+    # Every branch long enough for a bone (here all but the root's stub to the ball's centre).
+    branches = [b for b in s.branches() if np.linalg.norm(np.diff(s.positions[b], axis=0), axis=1).sum() > 1e-3 * size]
+    n_chains = len(rig.chain_kind)
+    assert n_chains == len(branches) and s.n_loops == 0
+    assert rig.n_bones == per_branch * n_chains
+    assert (rig.chain_kind == CHAIN_LIMB).sum() == len(s.endpoints) == 6
+    for c in range(n_chains):
+        bones = rig.chain_bones(c)
+        lengths = np.linalg.norm(rig.tails[bones] - rig.heads[bones], axis=1)
+        # Even along the path: the polyline's arc length, split in equal parts (each bone a chord of one part).
+        nodes = [b for b in branches if {b[0], b[-1]} == {rig.chain_start[c], rig.chain_end[c]}][0]
+        poly = s.positions[nodes]
+        arc = np.linalg.norm(np.diff(poly, axis=0), axis=1).sum()
+        assert lengths.sum() <= arc + 1e-9 and lengths.min() > 0.5 * arc / per_branch
+        joints = np.concatenate([rig.heads[bones], rig.tails[bones[-1:]]])
+        assert _on_polyline(joints, poly, 1e-9 * size).all()
+        assert np.array_equal(rig.parents[bones[1:]], bones[:-1]) and rig.connected[bones[1:]].all()
+        assert all(name == f"{rig.chain_kind[c]}.{c:02d}.{i + 1}" for i, name in
+                   enumerate(np.array(rig.names)[bones]))
+    # Each endpoint is the tip of its chain.
+    for end in s.endpoints:
+        c = rig.chain_of_endpoint(int(end))
+        assert c >= 0 and np.allclose(rig.tails[rig.chain_bones(c)[-1]], s.positions[end])
+    assert _depth_ok(rig.parents)
+
+
+def test_chains_hang_from_the_chain_arriving_at_their_start():
+    v, t = meshes.articulated("figure4", 8000)
+    s = analyse(v, t).skeleton
+    rig = rig_layout(s, 3)
+    for c in range(len(rig.chain_kind)):
+        first = rig.chain_bones(c)[0]
+        parent = rig.parents[first]
+        if rig.chain_start[c] == s.root:
+            assert parent == -1
+        else:
+            assert rig.chain_end[rig.chain[parent]] == rig.chain_start[c]
+            assert np.allclose(rig.tails[parent], rig.heads[first])
+    assert _depth_ok(rig.parents)
+
+
+def test_rolls_are_one_reference_axis_per_chain():
+    v, t = meshes.articulated("figure6", 8000)
+    s = analyse(v, t).skeleton
+    rig = rig_layout(s, 4)
+    d = rig.tails - rig.heads
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    assert np.allclose(np.linalg.norm(rig.z_axes, axis=1), 1) and np.abs((rig.z_axes * d).sum(1)).max() < 1e-9
+    for c in range(len(rig.chain_kind)):
+        bones = rig.chain_bones(c)
+        # z axes of one chain lie in the planes spanned by their bone and one shared reference axis.
+        z, dd = rig.z_axes[bones], d[bones]
+        normals = np.cross(dd, z)
+        ref = np.linalg.svd(normals)[2][-1]           # the direction every normal is perpendicular to
+        assert np.abs(normals @ ref).max() < 1e-6
+        assert (z @ ref > 0).all() or (z @ ref < 0).all()     # one side of the reference, never flipped
+
+
+@pytest.mark.parametrize("genus", [1, 2, 3])
+def test_loops_become_two_chains_that_meet_never_a_parent_cycle(genus):
+    v, t = meshes.genus(genus)
+    s = analyse(v, t).skeleton
+    assert s.n_loops == genus
+    rig = rig_layout(s, 3)
+    loops = np.flatnonzero(rig.chain_kind == CHAIN_LOOP)
+    assert len(loops) == 2 * genus
+    tips = rig.tails[[rig.chain_bones(c)[-1] for c in loops]]
+    # Halves pair up at one meeting point each.
+    dist = np.linalg.norm(tips[:, None] - tips[None], axis=-1) + np.eye(len(tips)) * 1e9
+    assert (dist.min(1) < 1e-9).all()
+    assert _depth_ok(rig.parents)
+
+
+def test_bones_per_branch_has_one_home_and_bounds():
+    assert BONES_PER_BRANCH.default == 3 and BONES_PER_BRANCH.minimum == 1
+    v, t = star(4, spacing=0.08)
+    s = analyse(v, t).skeleton
+    for bad in (0, 2.5, "x", BONES_PER_BRANCH.maximum + 1):
+        with pytest.raises(ValueError, match="bones per branch"):
+            rig_layout(s, bad)
+
+
+def test_band_weights_cover_every_vertex_and_follow_the_limbs():
+    v, t = star(6, spacing=0.04)
+    a = analyse(v, t)
+    s = a.skeleton
+    rig = rig_layout(s, 3)
+    w = band_weights(s, rig, v)
+    assert w.shape == (len(v), rig.n_bones)
+    assert np.allclose(np.asarray(w.sum(1)).ravel(), 1.0) and (w.data > 0).all()
+    # A vertex far out on an arm is weighted to that arm's chain only.
+    ends = s.positions[s.endpoints]
+    nearest_end = np.argmin(np.linalg.norm(v[:, None] - ends[None], axis=-1), axis=1)
+    radius = np.linalg.norm(v, axis=1)
+    for i, end in enumerate(s.endpoints):
+        chain = rig.chain_of_endpoint(int(end))
+        on_arm = (nearest_end == i) & (radius > 0.8)
+        share = np.asarray(w[on_arm][:, rig.chain_bones(chain)].sum(1)).ravel()
+        assert on_arm.sum() > 50 and share.min() > 0.999
+    # Weights change smoothly: neighbours across a level curve differ little.
+    edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    jump = abs(w[edges[:, 0]] - w[edges[:, 1]]).max(axis=1).toarray().ravel()
+    assert np.quantile(jump, 0.99) < 0.5
+
+
+def test_band_weights_of_unused_vertices_and_several_parts():
+    v, t = star(4, spacing=0.08)
+    v2 = np.concatenate([v, v + [4.0, 0, 0], [[9.0, 9.0, 9.0]]])     # two parts and a stray vertex
+    t2 = np.concatenate([t, t + len(v)])
+    s = analyse(v2, t2).skeleton
+    rig = rig_layout(s, 2)
+    w = band_weights(s, rig, v2)
+    assert np.allclose(np.asarray(w.sum(1)).ravel(), 1.0)
+    assert (rig.parents == -1).sum() == 2         # one root chain per part
