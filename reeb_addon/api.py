@@ -402,13 +402,14 @@ def bring_asset(match: Match, link: bool = True, scene=None):
 
 from .blender import armature_objects  # noqa: E402  (a block of its own, kept apart for merges)
 from .core.parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH  # noqa: E402
-from .core.rig import band_weights, rig_layout  # noqa: E402
+from .core.rig import band_weights, rig_layout, weights_within_bands  # noqa: E402
 
 __all__ += ["build_armature", "rig_of", "WEIGHT_MODES"]
 
 # weights= of build_armature (True is "AUTO", False "NONE"): the operator's choices.
 WEIGHT_MODES = {
-    "AUTO": ("Automatic", "Blender's automatic (heat) weights; where they fail, weights from the Reeb bands"),
+    "AUTO": ("Automatic", "Blender's automatic (heat) weights kept to each band's bones; where they fail, "
+             "weights from the Reeb bands"),
     "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),
     "NONE": ("None", "Bones only: no vertex groups, no modifier"),
 }
@@ -429,7 +430,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
 
     A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
-    (Blender's automatic weights, else ours from the Reeb bands), "REEB" (ours), False / "NONE"; with
+    (Blender's automatic weights kept to the bones of each vertex's band and its neighbours, else ours
+    from the Reeb bands), "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
     ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none"). Positions, faces and
     attributes of the mesh are never changed; the rest pose leaves it where it was.
@@ -459,21 +461,28 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     view_layer = view_layer or bpy.context.view_layer
     rig = armature_objects.build(scene, view_layer, obj, layout)
     if mode != "NONE":
-        if not (mode == "AUTO" and armature_objects.heat_weights(scene, view_layer, obj, rig)):
-            armature_objects.write_weights(obj, rig, layout.names, _object_weights(obj, data, a, layout))
+        ours, vertex_node = _object_weights(obj, data, a, layout)
+        heat = armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO" else None
+        if heat is None:
+            armature_objects.write_weights(obj, rig, layout.names, ours, "reeb")
+        else:
+            kept = weights_within_bands(a.skeleton, layout, heat, ours, vertex_node)
+            armature_objects.write_weights(obj, rig, layout.names, kept, "heat")
         armature_objects.add_modifier(obj, rig)
     return rig
 
 
 def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
-    """Our weights (m, n_bones) for the object's own vertices (the analysis may have welded some)."""
-    w = band_weights(a.skeleton, layout, data.vertices)
+    """Our weights (m, n_bones) and the skeleton node (m,) of each of the object's own vertices (the
+    analysis may have welded some)."""
+    w = band_weights(a.skeleton, layout, data.vertices, a.field)
+    node = a.skeleton.vertex_node
     inverse = getattr(data, "inverse", None)
     if inverse is not None:
-        w = w[inverse]
+        w, node = w[inverse], node[inverse]
     if w.shape[0] != len(obj.data.vertices):
         raise ReebError(f"'{obj.name}': the skeleton's vertices do not match the mesh's")
-    return w
+    return w, node
 
 
 def rig_of(obj):

@@ -54,7 +54,7 @@ def test_a_chain_per_branch_subdivided_evenly_along_it(per_branch):
     branches = [b for b in s.branches() if np.linalg.norm(np.diff(s.positions[b], axis=0), axis=1).sum() > 1e-3 * size]
     n_chains = len(rig.chain_kind)
     assert n_chains == len(branches) and s.n_loops == 0
-    assert rig.n_bones == per_branch * n_chains
+    assert rig.n_bones == 1 + per_branch * n_chains and rig.names[0] == "root" and rig.chain[0] == -1
     assert (rig.chain_kind == CHAIN_LIMB).sum() == len(s.endpoints) == 6
     for c in range(n_chains):
         bones = rig.chain_bones(c)
@@ -84,11 +84,11 @@ def test_chains_hang_from_the_chain_arriving_at_their_start():
         first = rig.chain_bones(c)[0]
         parent = rig.parents[first]
         if rig.chain_start[c] == s.root:
-            assert parent == -1
+            assert parent == 0 and np.allclose(rig.heads[0], s.positions[s.root])
         else:
             assert rig.chain_end[rig.chain[parent]] == rig.chain_start[c]
             assert np.allclose(rig.tails[parent], rig.heads[first])
-    assert _depth_ok(rig.parents)
+    assert _depth_ok(rig.parents) and list(rig.parents).count(-1) == 1
 
 
 def test_rolls_are_one_reference_axis_per_chain():
@@ -137,7 +137,7 @@ def test_band_weights_cover_every_vertex_and_follow_the_limbs():
     a = analyse(v, t)
     s = a.skeleton
     rig = rig_layout(s, 3)
-    w = band_weights(s, rig, v)
+    w = band_weights(s, rig, v, a.field)
     assert w.shape == (len(v), rig.n_bones)
     assert np.allclose(np.asarray(w.sum(1)).ravel(), 1.0) and (w.data > 0).all()
     # A vertex far out on an arm is weighted to that arm's chain only.
@@ -159,8 +159,11 @@ def test_band_weights_of_unused_vertices_and_several_parts():
     v, t = star(4, spacing=0.08)
     v2 = np.concatenate([v, v + [4.0, 0, 0], [[9.0, 9.0, 9.0]]])     # two parts and a stray vertex
     t2 = np.concatenate([t, t + len(v)])
-    s = analyse(v2, t2).skeleton
+    a = analyse(v2, t2)
+    s = a.skeleton
     rig = rig_layout(s, 2)
-    w = band_weights(s, rig, v2)
+    w = band_weights(s, rig, v2, a.field)
     assert np.allclose(np.asarray(w.sum(1)).ravel(), 1.0)
-    assert (rig.parents == -1).sum() == 2         # one root chain per part
+    # The root bone alone has no parent; the two parts hang from it.
+    assert rig.names[0] == "root" and (rig.parents == -1).sum() == 1
+    assert (rig.parents == 0).sum() >= 2

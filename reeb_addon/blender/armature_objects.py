@@ -8,14 +8,15 @@ for it and the previous active object and selection are restored after.
 
 Weights (``source`` a mesh): :func:`heat_weights` runs Blender's automatic weights
 (``parent_set(type='ARMATURE_AUTO')``) on a temporary object sharing the source's mesh, so the source's
-parent and modifiers are never touched; it succeeds when every vertex ends up weighted (checked by
-translating every root bone: a weighted vertex follows exactly, an unweighted one stays).
-:func:`write_weights` writes weights of our own, one ``vertex_groups[...].add`` per bone and
-weight value (weights quantised to 1/255). :func:`add_modifier` adds the Armature modifier.
+parent and modifiers are never touched, and reads them back as an array (:func:`_read_weights`, one
+evaluation per bone, no loop over vertices); they failed when a vertex is left unweighted.
+:func:`write_weights` writes the weights kept, one ``vertex_groups[...].add`` per bone and weight value
+(weights quantised to 1/255). :func:`add_modifier` adds the Armature modifier.
 
-The rig carries ``["reeb_source"]`` and ``["reeb_rig"]`` (the names of the vertex groups it owns,
-and which weights were used); :func:`remove_for` removes the modifier pointing at it, those groups and
-the armature. Positions, faces and every other attribute of the source's mesh are never written.
+The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns) and
+``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none"); :func:`remove_for` removes the
+modifier pointing at it, those groups and the armature. Positions, faces and every other attribute of
+the source's mesh are never written.
 """
 
 from __future__ import annotations
@@ -138,64 +139,69 @@ def _own_groups(rig, names) -> None:
     rig[RIG_PROP] = list(names)
 
 
-def heat_weights(scene, view_layer, source, rig) -> bool:
-    """Blender's automatic weights on ``source``'s mesh; True when every vertex got a weight.
-
-    On failure the groups it made are removed again (nothing of it is left behind).
-    """
-    names = [b.name for b in rig.data.bones]
+def heat_weights(scene, view_layer, source, rig, names):
+    """Blender's automatic weights of ``source``'s mesh as (m, len(names)) float32, a column per bone of
+    ``names``, or None when they leave a vertex unweighted. The groups it made are removed again either way
+    (the caller writes the weights it keeps)."""
     probe = bpy.data.objects.new(f"{source.name} Reeb Probe", source.data)
     scene.collection.objects.link(probe)
     probe.matrix_world = source.matrix_world
     view_layer.update()
+    before = set(source.vertex_groups.keys())
+    weights = None
     try:
         with bpy.context.temp_override(active_object=rig, object=rig, selected_objects=[probe, rig],
                                        selected_editable_objects=[probe, rig], view_layer=view_layer,
                                        scene=scene):
             bpy.ops.object.parent_set(type="ARMATURE_AUTO")
-        complete = probe.parent == rig and _all_weighted(probe, rig, view_layer)
+        if probe.parent == rig:
+            weights = _read_weights(probe, rig, names, view_layer)
     except RuntimeError:
-        complete = False
+        weights = None
     finally:
         bpy.data.objects.remove(probe)
-    made = [g for g in source.vertex_groups if g.name in set(names)]
-    if not complete:
-        for g in made:
+        for g in [g for g in source.vertex_groups if g.name not in before]:
             source.vertex_groups.remove(g)
-        return False
-    _own_groups(rig, [g.name for g in made])
-    rig[WEIGHTS_PROP] = "heat"
-    return True
+    if weights is None or not (weights.sum(axis=1) > 1e-4).all():
+        return None
+    return weights
 
 
-def _all_weighted(probe, rig, view_layer) -> bool:
-    """Whether every vertex of ``probe`` (which has only the Armature modifier) follows a translation of
-    every root bone: the Armature modifier leaves a vertex without weights where it is."""
+def _read_weights(probe, rig, names, view_layer) -> np.ndarray:
+    """(m, len(names)) weights of ``probe``'s groups ``names``, read without a loop over vertices.
+
+    Every root bone is translated by T, so every weighted vertex of the probe (whose only modifier is
+    the Armature one, and which is a child of the rig) follows by exactly T; with the modifier's own
+    vertex group set to group g, it follows by w_g T instead. One evaluation per group.
+    """
     me = probe.data
     n = len(me.vertices)
     rest = np.empty(3 * n, np.float32)
     me.vertices.foreach_get("co", rest)
-    shift = np.array([0.0, 0.0, 1.0]) * max(1.0, float(np.abs(rest).max()))
+    rest = rest.reshape(-1, 3)[:, 2].astype(np.float64)
+    shift = max(1.0, float(np.abs(rest).max()) if n else 1.0)
+    mod = next(m for m in probe.modifiers if m.type == "ARMATURE")
     roots = [pb for pb in rig.pose.bones if pb.parent is None]
     for pb in roots:
-        pb.location = pb.bone.matrix_local.to_3x3().inverted() @ _vector(shift)
+        pb.location = pb.bone.matrix_local.to_3x3().inverted() @ _vector((0.0, 0.0, shift))
+    out = np.zeros((n, len(names)), np.float32)
+    moved = np.empty(3 * n, np.float32)
     try:
-        view_layer.update()
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        evaluated = probe.evaluated_get(depsgraph)
-        moved_mesh = evaluated.to_mesh()
-        moved = np.empty(3 * len(moved_mesh.vertices), np.float32)
-        moved_mesh.vertices.foreach_get("co", moved)
-        evaluated.to_mesh_clear()
+        for j, name in enumerate(names):
+            if name not in probe.vertex_groups:
+                continue
+            mod.vertex_group = name
+            view_layer.update()
+            evaluated = probe.evaluated_get(bpy.context.evaluated_depsgraph_get())
+            mesh = evaluated.to_mesh()
+            mesh.vertices.foreach_get("co", moved)
+            evaluated.to_mesh_clear()
+            out[:, j] = (moved.reshape(-1, 3)[:, 2] - rest) / shift
     finally:
         for pb in roots:
             pb.location = (0.0, 0.0, 0.0)
         view_layer.update()
-    if len(moved) != len(rest):
-        return False
-    # The probe is a child of the rig, so only the bone shift (in the probe's local space) remains.
-    offset = (moved - rest).reshape(-1, 3) - shift
-    return bool((np.abs(offset).max(axis=1) < 1e-3 * shift[2]).all())
+    return np.clip(out, 0.0, 1.0)
 
 
 def _vector(x):
@@ -204,8 +210,8 @@ def _vector(x):
     return Vector(tuple(float(c) for c in x))
 
 
-def write_weights(source, rig, names, weights) -> None:
-    """Our weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone."""
+def write_weights(source, rig, names, weights, used: str) -> None:
+    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone."""
     csc = weights.tocsc()
     groups = [source.vertex_groups.new(name=name) for name in names]
     for j, group in enumerate(groups):
@@ -220,4 +226,4 @@ def write_weights(source, rig, names, weights) -> None:
             if run_level > 0:
                 group.add(run_rows.tolist(), run_level / LEVELS, "REPLACE")
     _own_groups(rig, names)
-    rig[WEIGHTS_PROP] = "reeb"
+    rig[WEIGHTS_PROP] = used

@@ -24,11 +24,18 @@ Weights
 -------
 Every vertex belongs to a node (``skeleton.vertex_node``: a component of a level band). A node's weight
 goes to the bones around it: its arc-length position on its chain interpolated linearly between the
-centres of the chain's bones (a chain's start node belongs to the chain that arrives there). Across
-neighbouring bands the vertex weights are blended: a vertex of node a gets node b's weights in
-proportion to ``t_b``, its projection onto the edge a-b as a fraction of the edge (clipped to [0, 1]),
-and a's own by ``1 - max t``; at the level curve between two bands both sides give the same mix. All of it
-is two sparse products, ``(m, k) @ (k, n)``. Vertices no triangle uses take their nearest node.
+centres of the chain's bones; a chain's start node belongs to the chain that arrives there, or to the
+root bone. Across neighbouring bands the weights are blended towards the root: a vertex of node a with
+field value f takes ``s_b = clip(1 - 2 |f - L_ab| / w_a, 0, 1)`` of the weights of each upstream neighbour
+b (nearer the root), with L_ab the level of the curve between a and b and w_a the width of a's band, and
+``1 - max s`` of a's own. At the level curve that is all of b's, which is what b's own vertices have: the
+weights are continuous across bands (the bands are cut exactly, so the curve is exactly there), and a
+junction's band never moves with the limbs hanging from it. All of it is two sparse products,
+``(m, k) @ (k, n)``. Vertices no triangle uses take their nearest node.
+
+The root bone (bone 0) sits at the skeleton's root, half as long as the shortest bone hanging from it,
+pointing (of the axes and diagonals) farthest from all of them; chains that hang from no other chain
+hang from it, so moving it moves everything.
 """
 
 from __future__ import annotations
@@ -41,11 +48,12 @@ from scipy.sparse.csgraph import dijkstra
 
 from .kernels import flat_ranges
 from .parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH
-from .skeleton import ReebSkeleton
+from .skeleton import NODE_JOINT, ReebSkeleton
 
 __all__ = ["RigLayout", "rig_layout", "band_weights", "CHAIN_LIMB", "CHAIN_TRUNK", "CHAIN_LOOP"]
 
 CHAIN_LIMB, CHAIN_TRUNK, CHAIN_LOOP = "limb", "trunk", "loop"
+ROOT_BONE = "root"
 # Chains shorter than this share of the skeleton's extent get no bones (Blender deletes zero-length bones).
 MIN_LENGTH = 1e-4
 
@@ -58,7 +66,9 @@ class RigLayout:
     parents : (n,) int64 parent bone, -1 for none; connected : (n,) bool, head at the parent's tail.
     names : n names ``<kind>.<chain>.<bone>``; chain : (n,) int64 chain of each bone.
     chain_kind : (c,) str; chain_start / chain_end : (c,) int64 skeleton nodes (-1: a loop's meeting point).
-    node_bones : (k, n) CSR weight of each skeleton node on each bone (rows sum to 1).
+    node_bones : (k, n) CSR weight of each skeleton node on each bone (rows sum to 1, or empty for nodes
+    of chains too short for bones); node_distance : (k,) graph distance of each node from the root.
+    Bone 0 is the root bone (chain -1); every chain that hangs from no other hangs from it.
     """
 
     heads: np.ndarray
@@ -72,6 +82,7 @@ class RigLayout:
     chain_start: np.ndarray
     chain_end: np.ndarray
     node_bones: sp.csr_matrix
+    node_distance: np.ndarray
 
     @property
     def n_bones(self) -> int:
@@ -110,7 +121,7 @@ def rig_layout(skeleton: ReebSkeleton, bones_per_branch: int = DEFAULT_BONES_PER
     chains = _linked(chains, [_length(c.points) > MIN_LENGTH * extent for c in chains])
     if not chains or extent == 0.0:
         raise ValueError("the skeleton has no branch long enough for a bone")
-    return _bones(chains, n_per, skeleton.n_nodes, extent)
+    return _bones(chains, n_per, dist, pos[skeleton.root], extent)
 
 
 def _tree_from_root(skeleton: ReebSkeleton):
@@ -201,9 +212,9 @@ def _linked(chains: list[_Chain], keep: list[bool]) -> list[_Chain]:
     return out
 
 
-def _bones(chains: list[_Chain], n_per: int, n_nodes: int, extent: float) -> RigLayout:
-    """Subdivide every chain evenly into bones; names, parents, rolls and node weights."""
-    heads, tails, zs, parents, connected, names, chain_of = [], [], [], [], [], [], []
+def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndarray, extent: float) -> RigLayout:
+    """The root bone, then every chain subdivided evenly into bones; names, parents, rolls, node weights."""
+    heads, tails, zs, parents, connected, names, chain_of = [[]], [[]], [[]], [-1], [False], [ROOT_BONE], [-1]
     last_bone = []
     rows, cols, vals = [], [], []
     for ci, c in enumerate(chains):
@@ -214,23 +225,46 @@ def _bones(chains: list[_Chain], n_per: int, n_nodes: int, extent: float) -> Rig
         heads.extend(ends[:-1])
         tails.extend(ends[1:])
         zs.extend(_rolls(ends))
-        parent_bone = last_bone[c.parent] if c.parent >= 0 else -1
+        parent_bone = last_bone[c.parent] if c.parent >= 0 else 0
         parents.extend([parent_bone] + list(range(first, first + n - 1)))
-        connected.extend([parent_bone >= 0] + [True] * (n - 1))
+        connected.extend([c.parent >= 0] + [True] * (n - 1))
         names.extend(f"{c.kind}.{ci:02d}.{b + 1}" for b in range(n))
         chain_of.extend([ci] * n)
         last_bone.append(first + n - 1)
         r, b, w = _node_bone_weights(c, s, n, first)
         rows.append(r), cols.append(b), vals.append(w)
-    n_bones = len(heads)
-    weights = _complete_rows(sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                           shape=(n_nodes, n_bones)).tocsr(), chains, last_bone)
+    heads[0], tails[0], zs[0] = _root_bone(root_pos, [(heads[i], tails[i]) for i, p in enumerate(parents)
+                                                      if i and p == 0])
+    # The root's node, and each start no chain arrives at, belong to the root bone.
+    starts = [c.start for c in chains if c.parent < 0]
+    rows.append(np.array(starts)), cols.append(np.zeros(len(starts), np.int64)), vals.append(np.ones(len(starts)))
+    n_nodes = len(dist)
+    weights = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                            shape=(n_nodes, len(heads))).tocsr()
+    weights.data = np.minimum(weights.data, 1.0)   # a start shared by several parentless chains: once
     return RigLayout(
         heads=np.asarray(heads), tails=np.asarray(tails), z_axes=np.asarray(zs),
         parents=np.asarray(parents, dtype=np.int64), connected=np.asarray(connected, bool), names=names,
         chain=np.asarray(chain_of, dtype=np.int64), chain_kind=np.array([c.kind for c in chains]),
         chain_start=np.array([c.start for c in chains], dtype=np.int64),
-        chain_end=np.array([c.end for c in chains], dtype=np.int64), node_bones=weights)
+        chain_end=np.array([c.end for c in chains], dtype=np.int64), node_bones=weights, node_distance=dist)
+
+
+# Directions a root bone may take: the axes, then the cube's diagonals (+z first: Blender's up).
+_ROOT_DIRECTIONS = np.concatenate([[[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]],
+                                   np.array(list(np.ndindex(2, 2, 2))) * 2 - 1]) / np.array(
+    [1.0] * 6 + [3 ** 0.5] * 8)[:, None]
+
+
+def _root_bone(root_pos: np.ndarray, children: list) -> tuple:
+    """(head, tail, z axis) of the root bone: at the skeleton's root, half as long as the shortest bone
+    hanging from it, in the direction (of a fixed few) farthest in angle from every one of them."""
+    d = np.array([np.asarray(t) - np.asarray(h) for h, t in children])
+    length = 0.5 * float(np.linalg.norm(d, axis=1).min())
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    direction = _ROOT_DIRECTIONS[int(np.argmin((_ROOT_DIRECTIONS @ d.T).max(axis=1)))]
+    tail = root_pos + length * direction
+    return root_pos, tail, _rolls(np.stack([root_pos, tail]))[0]
 
 
 def _rolls(ends: np.ndarray) -> np.ndarray:
@@ -253,7 +287,7 @@ def _rolls(ends: np.ndarray) -> np.ndarray:
 def _node_bone_weights(c: _Chain, s: np.ndarray, n: int, first: int):
     """(nodes, bones, weights) of the chain's nodes (its start excluded) between its bones' centres."""
     own = np.flatnonzero(c.nodes >= 0)
-    own = own[own > 0]  # the start belongs to the chain arriving there (or, at the root, see _complete_rows)
+    own = own[own > 0]  # the start belongs to the chain arriving there, or to the root bone
     x = s[own] / s[-1] * n - 0.5                       # position in bone-centre units
     lo = np.clip(np.floor(x), 0, n - 1).astype(np.int64)
     hi = np.minimum(lo + 1, n - 1)
@@ -266,29 +300,14 @@ def _node_bone_weights(c: _Chain, s: np.ndarray, n: int, first: int):
     return nodes[keep], bones[keep], weights[keep]
 
 
-def _complete_rows(weights: sp.csr_matrix, chains: list[_Chain], last_bone: list[int]) -> sp.csr_matrix:
-    """Nodes no chain gave a weight to (the start of a loop half whose arriving chain was dropped, the
-    root) take the first bone of a chain starting there, else the last bone of a chain ending there."""
-    weights.sum_duplicates()
-    missing = np.flatnonzero(np.diff(weights.indptr) == 0)
-    if len(missing) == 0:
-        return weights
-    fill = {}
-    for ci, c in enumerate(chains):
-        first = last_bone[ci - 1] + 1 if ci else 0
-        fill.setdefault(c.start, first)
-    for ci, c in enumerate(chains):
-        if c.end >= 0:
-            fill.setdefault(c.end, last_bone[ci])
-    rows = [n for n in missing.tolist() if n in fill]
-    extra = sp.csr_matrix((np.ones(len(rows)), (rows, [fill[n] for n in rows])), shape=weights.shape)
-    return (weights + extra).tocsr()
-
-
-def band_weights(skeleton: ReebSkeleton, layout: RigLayout, vertices) -> sp.csr_matrix:
-    """(m, n_bones) CSR skinning weights, every row summing to 1; see the module docstring."""
+def band_weights(skeleton: ReebSkeleton, layout: RigLayout, vertices, field) -> sp.csr_matrix:
+    """(m, n_bones) CSR skinning weights, every row summing to 1, from the skeleton's bands:
+    ``vertices`` (m, 3) and ``field`` (m,) the values the skeleton was sliced by; see the module docstring."""
     v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(field.values if hasattr(field, "values") else field, dtype=np.float64)
     m = len(v)
+    if f.shape != (m,):
+        raise ValueError(f"the field has shape {f.shape}, the mesh {m} vertices")
     node = np.asarray(skeleton.vertex_node, dtype=np.int64)
     if node.shape != (m,):
         raise ValueError(f"the skeleton has {len(node)} vertex nodes, the mesh {m} vertices")
@@ -301,7 +320,7 @@ def band_weights(skeleton: ReebSkeleton, layout: RigLayout, vertices) -> sp.csr_
 
         node = node.copy()
         node[loose] = weighted[cKDTree(pos[weighted]).query(v[loose])[1]]
-    blend = _band_blend(skeleton, node, v)
+    blend = _band_blend(skeleton, node, f, layout.node_distance)
     w = (blend @ node_bones).tocsr()
     w.eliminate_zeros()
     sums = np.add.reduceat(w.data, w.indptr[:-1]) if w.nnz else np.zeros(m)
@@ -322,29 +341,72 @@ def _nodes_with_weights(node_bones: sp.csr_matrix, pos: np.ndarray, layout: RigL
     return (node_bones + extra).tocsr()
 
 
-def _band_blend(skeleton: ReebSkeleton, node: np.ndarray, v: np.ndarray) -> sp.csr_matrix:
-    """(m, k) CSR: each vertex's share of its own node and of the neighbouring nodes (bands)."""
-    m, k = len(v), skeleton.n_nodes
-    adj = skeleton.adjacency()
-    pos = skeleton.positions
-    # Per adjacency slot (a -> b): t = v . e / |e|^2 - pos[a] . e / |e|^2, with e = pos[b] - pos[a].
-    slot_node = np.repeat(np.arange(k), np.diff(adj.indptr))
-    edge = pos[adj.indices] - pos[slot_node]
-    edge /= np.maximum(np.einsum("ij,ij->i", edge, edge), 1e-300)[:, None]
-    offset = np.einsum("ij,ij->i", pos[slot_node], edge)
-    count = np.diff(adj.indptr)[node]
-    owner, slot = flat_ranges(adj.indptr[node], count)   # one pair per vertex and neighbour, by vertex
-    t = np.einsum("ij,ij->i", v[owner], edge[slot]) - offset[slot]
-    np.clip(t, 0.0, 1.0, out=t)
+def _band_blend(skeleton: ReebSkeleton, node: np.ndarray, f: np.ndarray, dist: np.ndarray) -> sp.csr_matrix:
+    """(m, k) CSR: each vertex's share of its own node and of its node's upstream neighbours (bands)."""
+    m, k = len(f), skeleton.n_nodes
+    adj = skeleton.adjacency().tocoo()
+    up = dist[adj.col] < dist[adj.row]                 # slots a -> b towards the root only
+    a_of, b_of = adj.row[up], adj.col[up]
+    order = np.argsort(a_of, kind="stable")
+    a_of, b_of = a_of[order], b_of[order]
+    indptr_up = np.concatenate([[0], np.cumsum(np.bincount(a_of, minlength=k))])
+    # Per slot: the level of the curve between a and b, and the width of a's band.
+    levels, band = skeleton.levels, skeleton.band
+    ka, kb = band[a_of], band[b_of]
+    inside = (ka >= 0) & (ka < len(levels) - 1)
+    ka_safe = np.where(inside, ka, 0)
+    curve = np.where(skeleton.kind[b_of] == NODE_JOINT, levels[np.clip(kb, 0, len(levels) - 1)],
+                     np.where(kb > ka, levels[ka_safe + 1], levels[ka_safe]))
+    width = np.where(inside, levels[ka_safe + 1] - levels[ka_safe], np.inf)
+    count = np.diff(indptr_up)[node]
+    owner, slot = flat_ranges(indptr_up[node], count)   # one pair per vertex and upstream neighbour, by vertex
+    # All of b's weight at the level curve, none from the middle of a's band on.
+    share = np.clip(1.0 - 2.0 * np.abs(f[owner] - curve[slot]) / width[slot], 0.0, 1.0)
     most = np.zeros(m)
     has = count > 0
-    if len(t):
-        most[has] = np.maximum.reduceat(t, (np.cumsum(count) - count)[has])
-    # Row by row, the vertex's own node, then its neighbours: pair p lands at p + owner[p] + 1.
+    if len(share):
+        most[has] = np.maximum.reduceat(share, (np.cumsum(count) - count)[has])
+    # Row by row, the vertex's own node, then its upstream neighbours: pair p lands at p + owner[p] + 1.
     indptr = np.concatenate([[0], np.cumsum(count + 1)])
     cols = np.empty(indptr[-1], dtype=np.int64)
     vals = np.empty(indptr[-1])
     cols[indptr[:-1]], vals[indptr[:-1]] = node, 1.0 - most
-    where = np.arange(len(t)) + owner + 1
-    cols[where], vals[where] = adj.indices[slot], t
+    where = np.arange(len(share)) + owner + 1
+    cols[where], vals[where] = b_of[slot], share
     return sp.csr_matrix((vals, cols, indptr), shape=(m, k))
+
+
+def band_support(skeleton: ReebSkeleton, layout: RigLayout) -> sp.csr_matrix:
+    """(k, n_bones) bool CSR: the bones a vertex of each node may follow — its node's and its neighbours'
+    bones, except that a key node (the root, a junction) takes none from the chains hanging from it."""
+    adj = skeleton.adjacency().tocoo()
+    dist = layout.node_distance
+    key = skeleton.degree >= 3
+    key[skeleton.root] = True
+    keep = ~(key[adj.row] & (dist[adj.col] > dist[adj.row]))      # no step from a key node downstream
+    k = skeleton.n_nodes
+    reach = sp.coo_matrix((np.ones(int(keep.sum())), (adj.row[keep], adj.col[keep])), shape=(k, k)) + sp.eye(k)
+    support = (reach.tocsr() @ (layout.node_bones > 0).astype(np.float64)).tocsr()
+    support.data[:] = 1.0
+    return support.astype(bool)
+
+
+def weights_within_bands(skeleton: ReebSkeleton, layout: RigLayout, weights: np.ndarray, fallback: sp.csr_matrix,
+                         vertex_node: np.ndarray) -> sp.csr_matrix:
+    """Other weights (m, n_bones) dense (Blender's automatic ones) kept to :func:`band_support`, rows
+    renormalised; a vertex left with (almost) nothing, or with no node, takes its row of ``fallback``.
+
+    Bone-heat weights reach across the body (a bone's heat flows into every surface it sees), so
+    bending one limb would drag the body and the limbs beside it; kept to the bands they do not.
+    """
+    node = np.asarray(vertex_node, dtype=np.int64)
+    mask = band_support(skeleton, layout)[np.maximum(node, 0)]
+    kept = mask.multiply(sp.csr_matrix(np.asarray(weights, dtype=np.float64))).tocsr()
+    kept.eliminate_zeros()
+    sums = np.asarray(kept.sum(axis=1)).ravel()
+    use_kept = (sums > 1e-3) & (node >= 0)
+    kept = sp.diags(np.where(use_kept, 1.0 / np.maximum(sums, 1e-300), 0.0)) @ kept
+    rest = sp.diags((~use_kept).astype(np.float64)) @ fallback
+    out = (kept + rest).tocsr()
+    out.eliminate_zeros()
+    return out

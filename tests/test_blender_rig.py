@@ -1,0 +1,229 @@
+"""The rig in the real bpy module: bones from the pruned skeleton, weights, posing, rest pose, rerun, clear.
+
+Shapes: a star (a ball with 6 arms) and, for a character, the generated four-legged figure with a head
+(``meshes.articulated("figure4")``): the bench's real meshes (Debian's libcgal-demo) are fetched with apt
+and are not there in CI; ``bench/rig_picture.py`` runs the same checks on them.
+"""
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+import meshes  # noqa: E402
+from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
+from reeb_addon.core import analyse  # noqa: E402
+from test_core_rig import star  # noqa: E402
+
+pytestmark = pytest.mark.blender
+
+
+def _window_override():
+    """The factory file's window, its 3D view and the sidebar region: where an artist clicks."""
+    bpy.ops.wm.read_homefile()
+    window = bpy.context.window_manager.windows[0]
+    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
+    region = next(r for r in area.regions if r.type == "UI")
+    return dict(window=window, screen=window.screen, area=area, region=region)
+
+
+def _shape(kind):
+    return star(6, spacing=0.06) if kind == "star" else meshes.articulated("figure3", 8000)
+
+
+def _evaluated(ob):
+    dg = bpy.context.evaluated_depsgraph_get()
+    dg.update()
+    ev = ob.evaluated_get(dg)
+    me = ev.to_mesh()
+    co = np.empty(3 * len(me.vertices), np.float32)
+    me.vertices.foreach_get("co", co)
+    ev.to_mesh_clear()
+    return co.reshape(-1, 3)
+
+
+def _weights(ob):
+    """(m,) total weight of each vertex in the rig's groups (a loop: test meshes are small)."""
+    names = {g.index for g in ob.vertex_groups}
+    return np.array([sum(g.weight for g in v.groups if g.group in names) for v in ob.data.vertices])
+
+
+def _chains(rig):
+    out = {}
+    for bone in rig.data.bones:
+        if bone.name != "root":
+            out.setdefault(bone.name.rsplit(".", 1)[0], []).append(bone)
+    return {k: sorted(v, key=lambda b: int(b.name.rsplit(".", 1)[1])) for k, v in out.items()}
+
+
+def _rig_by_operator(ob, **kw):
+    override = _window_override()
+    ob = mesh_object(ob[0], *ob[1:])
+    select_only(ob)
+    with bpy.context.temp_override(**override):
+        assert bpy.ops.reeb.build_armature(**kw) == {"FINISHED"}
+    return ob
+
+
+@pytest.mark.parametrize("kind, weights, used", [("star", "AUTO", "heat"), ("star", "REEB", "reeb"),
+                                                 ("figure", "AUTO", "heat"), ("figure", "REEB", "reeb")])
+def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weights, used):
+    v, t = _shape(kind)
+    ob = _rig_by_operator((kind, v, t), bones_per_branch=3, weights=weights)
+    rig = addon.api.rig_of(ob)
+    assert rig.name == f"{kind} Reeb Rig" and rig.type == "ARMATURE" and rig.parent == ob
+    assert rig.users_collection[0].name == "Reeb Skeletons" and rig["reeb_rig_weights"] == used
+    s = analyse(positions(ob).astype(np.float64), t).skeleton
+    chains = _chains(rig)
+    size = float(np.ptp(v, axis=0).max())
+    # Chains = the branches of the pruned skeleton (all long enough here but the root's stub), 3 bones each.
+    long_enough = [b for b in s.branches()
+                   if np.linalg.norm(np.diff(s.positions[b], axis=0), axis=1).sum() > 1e-3 * size]
+    assert len(chains) == len(long_enough) and all(len(c) == 3 for c in chains.values())
+    limbs = {k: c for k, c in chains.items() if k.startswith("limb.")}
+    ends = s.positions[s.endpoints]
+    assert len(limbs) == len(ends)
+    tips = np.array([c[-1].tail_local for c in limbs.values()])
+    tip_to_end = np.linalg.norm(tips[:, None] - ends[None], axis=-1)
+    assert (tip_to_end.min(axis=0) < 1e-4 * size).all()          # each endpoint at its chain's tip
+    lo, hi = v.min(0) - 1e-6 * size, v.max(0) + 1e-6 * size
+    for bone in rig.data.bones:
+        for p in (bone.head_local, bone.tail_local):
+            assert (np.array(p) >= lo).all() and (np.array(p) <= hi).all(), bone.name
+    # Every vertex weighted; the rest pose changes nothing.
+    assert (_weights(ob) > 0).all()
+    rest = positions(ob)
+    assert np.abs(_evaluated(ob) - rest).max() <= 1e-6
+    # Bending one limb moves that limb's vertices only.
+    nearest = np.argmin(np.linalg.norm(rest[:, None] - ends[None], axis=-1), axis=1)
+    for name, chain in limbs.items():
+        end = int(np.argmin(np.linalg.norm(ends - np.array(chain[-1].tail_local), axis=1)))
+        pose_bone = rig.pose.bones[chain[0].name]
+        pose_bone.rotation_mode = "XYZ"
+        pose_bone.rotation_euler = (np.pi / 2, 0.0, 0.0)
+        moved = np.linalg.norm(_evaluated(ob) - rest, axis=1) > 0.01 * size
+        pose_bone.rotation_euler = (0.0, 0.0, 0.0)
+        assert moved.sum() > 20, name
+        assert (nearest[moved] == end).mean() >= 0.9, name
+    assert np.abs(_evaluated(ob) - rest).max() <= 1e-6
+
+
+def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = _shape("figure")
+    ob = mesh_object("Figure", v, t)
+    ob.data.attributes.new("user_value", "FLOAT", "POINT").data.foreach_set("value", np.arange(len(v), dtype=np.float32))
+    mine = ob.vertex_groups.new(name="user group")
+    mine.add([0, 1, 2], 0.25, "REPLACE")
+    before, attributes = geometry_bytes(ob), sorted(ob.data.attributes.keys())
+    rig = api.build_armature(ob, bones_per_branch=2, weights="REEB")
+    n_bones = len(rig.data.bones)
+    assert len(ob.vertex_groups) == 1 + n_bones
+    again = api.build_armature(ob, bones_per_branch=4, weights="REEB")
+    assert [o for o in bpy.data.objects if o.type == "ARMATURE"] == [again] and len(bpy.data.armatures) == 1
+    assert len(again.data.bones) - 1 == 2 * (n_bones - 1)          # the root bone, and 4 bones a chain
+    assert len(ob.vertex_groups) == 1 + len(again.data.bones)
+    assert [m.type for m in ob.modifiers] == ["ARMATURE"] and ob.modifiers[0].object == again
+    assert geometry_bytes(ob) == before and sorted(ob.data.attributes.keys()) == attributes
+    assert api.clear_skeleton(ob) == 1
+    assert not [o for o in bpy.data.objects if o.type == "ARMATURE"] and len(bpy.data.armatures) == 0
+    assert list(ob.modifiers) == [] and [g.name for g in ob.vertex_groups] == ["user group"]
+    assert mine.weight(1) == 0.25 and geometry_bytes(ob) == before
+
+
+def test_bones_per_branch_and_no_weights(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = _shape("star")
+    ob = mesh_object("Star", v, t)
+    rig = api.build_armature(ob, bones_per_branch=1, weights=False)
+    assert all(len(c) == 1 for c in _chains(rig).values()) and rig["reeb_rig_weights"] == "none"
+    assert list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
+    for bad in (0, 65, 1.5):
+        with pytest.raises(api.ReebError, match="bones per branch"):
+            api.build_armature(ob, bones_per_branch=bad)
+    with pytest.raises(api.ReebError, match="weights must be"):
+        api.build_armature(ob, weights="maybe")
+
+
+def _group_weights(ob):
+    """{group name: (m,) weights} (a loop: test meshes are small)."""
+    out = {g.name: np.zeros(len(ob.data.vertices)) for g in ob.vertex_groups}
+    names = {g.index: g.name for g in ob.vertex_groups}
+    for v in ob.data.vertices:
+        for g in v.groups:
+            out[names[g.group]][v.index] = g.weight
+    return out
+
+
+def test_blender_weights_are_kept_to_the_bands_not_replaced(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Figure", *_shape("figure"))
+    assert api.build_armature(ob, weights="AUTO")["reeb_rig_weights"] == "heat"
+    heat = _group_weights(ob)
+    api.build_armature(ob, weights="REEB")
+    ours = _group_weights(ob)
+    assert heat.keys() == ours.keys()
+    total = sum(heat.values())
+    assert np.allclose(total, 1.0, atol=0.01)
+    # Same bones per band, Blender's proportions: the two differ where bones meet.
+    assert max(np.abs(heat[k] - ours[k]).max() for k in heat) > 0.1
+
+
+def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
+    """A triangle soup (every triangle with its own three vertices, as some exporters write): Blender's
+    heat weighting finds no solution there, so the Reeb bands weight every vertex."""
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = meshes.articulated("figure4", 4000)
+    ob = mesh_object("Soup", v[t].reshape(-1, 3), np.arange(3 * len(t)).reshape(-1, 3))
+    before = geometry_bytes(ob)
+    rig = api.build_armature(ob, weights=True)
+    assert rig["reeb_rig_weights"] == "reeb"
+    assert (_weights(ob) > 0).all()
+    assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones)
+    assert np.abs(_evaluated(ob) - positions(ob)).max() <= 1e-6 and geometry_bytes(ob) == before
+
+
+def test_loops_make_two_chains_that_meet(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = meshes.genus(2)
+    ob = mesh_object("Eight", v, t)
+    rig = api.build_armature(ob, weights="REEB")
+    loops = {k: c for k, c in _chains(rig).items() if k.startswith("loop.")}
+    assert len(loops) == 4
+    tips = np.array([c[-1].tail_local for c in loops.values()])
+    gaps = np.linalg.norm(tips[:, None] - tips[None], axis=-1) + 1e9 * np.eye(len(tips))
+    assert (gaps.min(axis=1) < 1e-5).all()
+    for bone in rig.data.bones:                     # parents end at a root: no cycle
+        seen = set()
+        while bone is not None:
+            assert bone.name not in seen
+            seen.add(bone.name)
+            bone = bone.parent
+
+
+def test_operator_is_undoable_reports_and_sits_in_the_menu_and_panel(addon):
+    from test_blender_addon import _RecordingLayout
+
+    op = bpy.types.REEB_OT_build_armature
+    assert {"REGISTER", "UNDO"} <= set(op.bl_options)
+    override = _window_override()
+    log = []
+    bpy.types.VIEW3D_MT_reeb.draw(type("MenuSelf", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    for fn in bpy.types.VIEW3D_MT_reeb._dyn_ui_initialize():
+        fn(type("MenuSelf", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    assert ("operator", "reeb.build_armature") in log
+    panel = addon.ui.rig_operators.VIEW3D_PT_reeb_rig
+    assert panel.bl_parent_id == "VIEW3D_PT_reeb_skeleton"
+    select_only()
+    with bpy.context.temp_override(**override):
+        with pytest.raises(RuntimeError, match="Select a mesh"):
+            bpy.ops.reeb.build_armature()
+        ob = mesh_object("Star", *_shape("star"))
+        select_only(ob)
+        assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
+    assert addon.api.rig_of(ob) is not None
