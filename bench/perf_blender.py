@@ -1,10 +1,16 @@
-"""The Blender round trip: read a mesh, write the field attributes, build the skeleton curves and markers.
+"""The Blender round trip: read a mesh, write the field attributes, build the skeleton curves and markers;
+then the rig of the same shapes.
 
-    .venv/bin/python bench/perf_blender.py [--sizes 50000 1000000]
+    .venv/bin/python bench/perf_blender.py [--sizes 50000 1000000] [--rig-sizes 50000] [--heat]
 
 Times (best of 3, in bpy background mode) of each step of what the two
 operators do, next to the core analysis of the same mesh, and the ratio of
-the glue to the core.
+the glue to the core. The rig table sets the rig against the skeleton as
+``api.build_skeleton`` makes it (read + analyse + curves and markers), in the
+same run: the bones (layout and armature, no weights), and our weights from
+the Reeb bands (computed and written as vertex groups, with the modifier);
+``--heat`` adds one run of Blender's automatic weights (read back and kept to
+the bands), which is much slower.
 """
 
 from __future__ import annotations
@@ -40,6 +46,8 @@ def main():
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sizes", type=int, nargs="+", default=[50_000, 1_000_000])
+    ap.add_argument("--rig-sizes", type=int, nargs="*", default=[50_000])
+    ap.add_argument("--heat", action="store_true", help="time Blender's automatic weights too (one run)")
     args = ap.parse_args()
     print("| vertices | read mesh ms | core ms | write attributes ms | build curves ms | glue / core |")
     print("|--:|--:|--:|--:|--:|--:|")
@@ -58,6 +66,58 @@ def main():
         print(f"| {len(v):,} | {1000 * t_read:.1f} | {1000 * t_core:.1f} | {1000 * t_attr:.1f} | "
               f"{1000 * t_curve:.1f} | {glue / t_core:.2f} |")
         sys.stdout.flush()
+    if args.rig_sizes:
+        rig_table(args.rig_sizes, args.heat)
+
+
+def rig_table(sizes, heat: bool):
+    import bpy
+
+    from perf_core import torus_of
+    from reeb_addon import api, shapes
+    from reeb_addon.blender import armature_objects
+    from reeb_addon.blender.mesh_io import new_mesh_object, read_object
+    from reeb_addon.core import analyse
+    from reeb_addon.core.rig import band_weights, rig_layout
+
+    print()
+    print("| shape | vertices | bones | skeleton ms | rig ms | rig / skeleton | band weights ms "
+          "| weights / skeleton |" + (" heat weights ms |" if heat else ""))
+    print("|---|--:|--:|--:|--:|--:|--:|--:|" + ("--:|" if heat else ""))
+    for n in sizes:
+        probe = 0.06
+        spacing = probe * np.sqrt(len(shapes.figure(4, 0.5, spacing=probe)[0]) / n)
+        for name, (v, t) in (("figure", shapes.figure(4, 0.5, spacing=spacing)), ("torus", torus_of(n))):
+            bpy.ops.wm.read_homefile(use_empty=True)
+            ob = new_mesh_object(name, v, t)
+            scene, layer = bpy.context.scene, bpy.context.view_layer
+            t_skel, _ = best_of(lambda: api.build_skeleton(ob))
+            a = analyse(read_object(ob).vertices, t)
+
+            def bones():
+                return armature_objects.build(scene, layer, ob, rig_layout(a.skeleton, 3))
+
+            t_rig, rig = best_of(bones)
+            layout = rig_layout(a.skeleton, 3)
+
+            def weights():
+                armature_objects.remove_for(ob)
+                rig = armature_objects.build(scene, layer, ob, layout)
+                t0 = time.perf_counter()
+                w = band_weights(a.skeleton, layout, v, a.field)
+                armature_objects.write_weights(ob, rig, layout.names, w, "reeb")
+                armature_objects.add_modifier(ob, rig)
+                return time.perf_counter() - t0
+
+            t_w = min(weights() for _ in range(3))
+            row = (f"| {name} | {len(v):,} | {layout.n_bones} | {1000 * t_skel:.1f} | {1000 * t_rig:.1f} | "
+                   f"{t_rig / t_skel:.2f} | {1000 * t_w:.1f} | {t_w / t_skel:.2f} |")
+            if heat:
+                t0 = time.perf_counter()
+                api.build_armature(ob, weights="AUTO")
+                row += f" {1000 * (time.perf_counter() - t0):.0f} |"
+            print(row)
+            sys.stdout.flush()
 
 
 if __name__ == "__main__":

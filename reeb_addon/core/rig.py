@@ -26,7 +26,7 @@ Every vertex belongs to a node (``skeleton.vertex_node``: a component of a level
 goes to the bones around it: its arc-length position on its chain interpolated linearly between the
 centres of the chain's bones; a chain's start node belongs to the chain that arrives there, or to the
 root bone. Across neighbouring bands the weights are blended towards the root: a vertex of node a with
-field value f takes ``s_b = clip(1 - 2 |f - L_ab| / w_a, 0, 1)`` of the weights of each upstream neighbour
+field value f takes ``s_b = clip(1 - |f - L_ab| / w_a, 0, 1)`` of the weights of each upstream neighbour
 b (nearer the root), with L_ab the level of the curve between a and b and w_a the width of a's band, and
 ``1 - max s`` of a's own. At the level curve that is all of b's, which is what b's own vertices have: the
 weights are continuous across bands (the bands are cut exactly, so the curve is exactly there), and a
@@ -360,8 +360,8 @@ def _band_blend(skeleton: ReebSkeleton, node: np.ndarray, f: np.ndarray, dist: n
     width = np.where(inside, levels[ka_safe + 1] - levels[ka_safe], np.inf)
     count = np.diff(indptr_up)[node]
     owner, slot = flat_ranges(indptr_up[node], count)   # one pair per vertex and upstream neighbour, by vertex
-    # All of b's weight at the level curve, none from the middle of a's band on.
-    share = np.clip(1.0 - 2.0 * np.abs(f[owner] - curve[slot]) / width[slot], 0.0, 1.0)
+    # All of b's weight at the level curve, none at the far side of a's band.
+    share = np.clip(1.0 - np.abs(f[owner] - curve[slot]) / width[slot], 0.0, 1.0)
     most = np.zeros(m)
     has = count > 0
     if len(share):
