@@ -126,8 +126,14 @@ def rig_layout(skeleton: ReebSkeleton, bones_per_branch: int = DEFAULT_BONES_PER
 
 def _tree_from_root(skeleton: ReebSkeleton):
     """Graph distance (k,) of every node from the root and its predecessor (k,) in the shortest-path tree."""
-    dist, pred = dijkstra(skeleton.adjacency(weighted=True), directed=False, indices=skeleton.root,
-                          return_predecessors=True)
+    e = skeleton.edges
+    pos = skeleton.positions
+    # Edge lengths, never 0 (a stored zero would read as "no edge"); both directions in one CSR.
+    w = np.maximum(np.linalg.norm(pos[e[:, 0]] - pos[e[:, 1]], axis=1), np.finfo(float).tiny)
+    k = skeleton.n_nodes
+    graph = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
+                                                   np.concatenate([e[:, 1], e[:, 0]]))), shape=(k, k))
+    dist, pred = dijkstra(graph, directed=True, indices=skeleton.root, return_predecessors=True)
     return dist, pred
 
 
@@ -212,42 +218,94 @@ def _linked(chains: list[_Chain], keep: list[bool]) -> list[_Chain]:
     return out
 
 
+@dataclass
+class _Polylines:
+    """Every chain's polyline end to end: points (P, 3), the chain of each point (P,), arc length along
+    its chain (P,), and each chain's length (c,), first point (c,) and bone count (c,)."""
+
+    points: np.ndarray
+    chain: np.ndarray
+    arc: np.ndarray
+    length: np.ndarray
+    first: np.ndarray
+    n: np.ndarray
+
+    @classmethod
+    def of(cls, chains: list[_Chain], n_per: int, extent: float) -> "_Polylines":
+        points = np.concatenate([c.points for c in chains])
+        count = np.array([len(c.points) for c in chains])
+        first = np.cumsum(count) - count
+        chain = np.repeat(np.arange(len(chains)), count)
+        step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        step = np.concatenate([[0.0], step])
+        step[first] = 0.0                                   # no step from one chain into the next
+        cum = np.cumsum(step)
+        arc = cum - cum[first][chain]
+        length = arc[first + count - 1]
+        n = np.maximum(1, np.minimum(n_per, length // (MIN_LENGTH * extent))).astype(np.int64)
+        return cls(points, chain, arc, length, first, n)
+
+    def bone_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sum(n + 1), 3) bone ends at equal arc lengths, chain after chain, and the chain of each."""
+        # One increasing coordinate over all chains (each shifted past the previous), so one interp.
+        shift = np.cumsum(self.length + 1.0) - (self.length + 1.0)
+        x = self.arc + shift[self.chain]
+        owner = np.repeat(np.arange(len(self.n)), self.n + 1)
+        j = np.arange(len(owner)) - np.repeat(np.cumsum(self.n + 1) - (self.n + 1), self.n + 1)
+        target = shift[owner] + self.length[owner] * j / self.n[owner]
+        ends = np.stack([np.interp(target, x, self.points[:, i]) for i in range(3)], 1)
+        return ends, owner
+
+
 def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndarray, extent: float) -> RigLayout:
     """The root bone, then every chain subdivided evenly into bones; names, parents, rolls, node weights."""
-    heads, tails, zs, parents, connected, names, chain_of = [[]], [[]], [[]], [-1], [False], [ROOT_BONE], [-1]
-    last_bone = []
-    rows, cols, vals = [], [], []
-    for ci, c in enumerate(chains):
-        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c.points, axis=0), axis=1))])
-        n = int(max(1, min(n_per, s[-1] // (MIN_LENGTH * extent))))
-        ends = np.stack([np.interp(np.linspace(0.0, s[-1], n + 1), s, c.points[:, i]) for i in range(3)], 1)
-        first = len(heads)
-        heads.extend(ends[:-1])
-        tails.extend(ends[1:])
-        zs.extend(_rolls(ends))
-        parent_bone = last_bone[c.parent] if c.parent >= 0 else 0
-        parents.extend([parent_bone] + list(range(first, first + n - 1)))
-        connected.extend([c.parent >= 0] + [True] * (n - 1))
-        names.extend(f"{c.kind}.{ci:02d}.{b + 1}" for b in range(n))
-        chain_of.extend([ci] * n)
-        last_bone.append(first + n - 1)
-        r, b, w = _node_bone_weights(c, s, n, first)
-        rows.append(r), cols.append(b), vals.append(w)
-    heads[0], tails[0], zs[0] = _root_bone(root_pos, [(heads[i], tails[i]) for i, p in enumerate(parents)
-                                                      if i and p == 0])
-    # The root's node, and each start no chain arrives at, belong to the root bone.
-    starts = [c.start for c in chains if c.parent < 0]
-    rows.append(np.array(starts)), cols.append(np.zeros(len(starts), np.int64)), vals.append(np.ones(len(starts)))
-    n_nodes = len(dist)
-    weights = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(n_nodes, len(heads))).tocsr()
-    weights.data = np.minimum(weights.data, 1.0)   # a start shared by several parentless chains: once
+    lines = _Polylines.of(chains, n_per, extent)
+    ends, owner = lines.bone_ends()
+    is_tip = np.zeros(len(owner), bool)
+    is_tip[np.cumsum(lines.n + 1) - 1] = True
+    heads, tails = ends[~is_tip], ends[np.roll(~is_tip, 1)]
+    chain = owner[~is_tip]
+    first = 1 + np.cumsum(lines.n) - lines.n                # bone index of each chain's first bone (0: root)
+    last = first + lines.n - 1
+    chain_parent = np.array([c.parent for c in chains])
+    parents = np.arange(len(chain))                          # bone b + 1's predecessor is bone b
+    starts_chain = np.zeros(len(chain), bool)
+    starts_chain[first - 1] = True
+    parents[starts_chain] = np.where(chain_parent >= 0, last[np.maximum(chain_parent, 0)], 0)
+    d = tails - heads
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    z = _rolls(d, lines.points[lines.first + np.array([len(c.points) for c in chains]) - 1]
+               - lines.points[lines.first], chain)
+    root = _root_bone(root_pos, heads[starts_chain & (parents == 0)], tails[starts_chain & (parents == 0)])
+    names = [ROOT_BONE] + [f"{c.kind}.{ci:02d}.{b + 1}" for ci, c in enumerate(chains) for b in range(lines.n[ci])]
     return RigLayout(
-        heads=np.asarray(heads), tails=np.asarray(tails), z_axes=np.asarray(zs),
-        parents=np.asarray(parents, dtype=np.int64), connected=np.asarray(connected, bool), names=names,
-        chain=np.asarray(chain_of, dtype=np.int64), chain_kind=np.array([c.kind for c in chains]),
+        heads=np.concatenate([root[:1], heads]), tails=np.concatenate([root[1:2], tails]),
+        z_axes=np.concatenate([root[2:], z]), parents=np.concatenate([[-1], parents]).astype(np.int64),
+        connected=np.concatenate([[False], ~starts_chain | (chain_parent[chain] >= 0)]), names=names,
+        chain=np.concatenate([[-1], chain]).astype(np.int64), chain_kind=np.array([c.kind for c in chains]),
         chain_start=np.array([c.start for c in chains], dtype=np.int64),
-        chain_end=np.array([c.end for c in chains], dtype=np.int64), node_bones=weights, node_distance=dist)
+        chain_end=np.array([c.end for c in chains], dtype=np.int64),
+        node_bones=_node_bones(chains, lines, first, len(dist)), node_distance=dist)
+
+
+def _node_bones(chains: list[_Chain], lines: _Polylines, first: np.ndarray, n_nodes: int) -> sp.csr_matrix:
+    """(k, n_bones) weight of each node: its arc position on its chain, interpolated between the centres
+    of the chain's bones; a chain's start belongs to the chain arriving there, or to the root bone."""
+    nodes = np.concatenate([c.nodes for c in chains])
+    own = nodes >= 0
+    own[lines.first] = False
+    c = lines.chain[own]
+    n = lines.n[c]
+    x = lines.arc[own] / lines.length[c] * n - 0.5                 # position in bone-centre units
+    lo = np.clip(np.floor(x), 0, n - 1).astype(np.int64)
+    hi = np.minimum(lo + 1, n - 1)
+    frac = np.where(hi == lo, 0.0, np.clip(x - lo, 0.0, 1.0))
+    starts = np.unique([ch.start for ch in chains if ch.parent < 0])
+    rows = np.concatenate([np.repeat(nodes[own], 2), starts])
+    cols = np.concatenate([(first[c][:, None] + np.stack([lo, hi], 1)).ravel(), np.zeros(len(starts), np.int64)])
+    vals = np.concatenate([np.stack([1.0 - frac, frac], 1).ravel(), np.ones(len(starts))])
+    keep = vals > 0
+    return sp.coo_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_nodes, 1 + int(lines.n.sum()))).tocsr()
 
 
 # Directions a root bone may take: the axes, then the cube's diagonals (+z first: Blender's up).
@@ -256,48 +314,30 @@ _ROOT_DIRECTIONS = np.concatenate([[[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0]
     [1.0] * 6 + [3 ** 0.5] * 8)[:, None]
 
 
-def _root_bone(root_pos: np.ndarray, children: list) -> tuple:
-    """(head, tail, z axis) of the root bone: at the skeleton's root, half as long as the shortest bone
-    hanging from it, in the direction (of a fixed few) farthest in angle from every one of them."""
-    d = np.array([np.asarray(t) - np.asarray(h) for h, t in children])
+def _root_bone(root_pos: np.ndarray, heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+    """(3, 3): head, tail and z axis of the root bone: at the skeleton's root, half as long as the shortest
+    bone hanging from it, in the direction (of a fixed few) farthest in angle from every one of them."""
+    d = tails - heads
     length = 0.5 * float(np.linalg.norm(d, axis=1).min())
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     direction = _ROOT_DIRECTIONS[int(np.argmin((_ROOT_DIRECTIONS @ d.T).max(axis=1)))]
-    tail = root_pos + length * direction
-    return root_pos, tail, _rolls(np.stack([root_pos, tail]))[0]
+    z = _rolls(direction[None], direction[None], np.zeros(1, np.int64))[0]
+    return np.stack([root_pos, root_pos + length * direction, z])
 
 
-def _rolls(ends: np.ndarray) -> np.ndarray:
-    """(n, 3) z axis of each bone between ``ends`` (n + 1, 3): the chain's reference axis, made perpendicular."""
-    d = np.diff(ends, axis=0)
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    u = ends[-1] - ends[0]
-    u = u / np.linalg.norm(u) if np.linalg.norm(u) > 0 else d[0]
-    ref = np.eye(3)[int(np.argmin(np.abs(u)))]
-    z = ref - (d @ ref)[:, None] * d
+def _rolls(d: np.ndarray, span: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """(n, 3) z axis of each bone of unit direction ``d`` (n, 3): its chain's reference axis (the world axis
+    least aligned with the chain's start-to-tip ``span`` (c, 3)), made perpendicular to the bone."""
+    u = span / np.maximum(np.linalg.norm(span, axis=1, keepdims=True), 1e-300)
+    ref = np.eye(3)[np.argmin(np.abs(u), axis=1)][chain]
+    z = ref - np.einsum("ij,ij->i", d, ref)[:, None] * d
     norm = np.linalg.norm(z, axis=1)
-    # A bone along the reference axis: any axis perpendicular to it, the next one least aligned.
+    # A bone along the reference axis: the axis next least aligned with it.
     for i in np.flatnonzero(norm < 1e-6):
         alt = np.eye(3)[int(np.argsort(np.abs(d[i]))[1])]
         z[i] = alt - (d[i] @ alt) * d[i]
         norm[i] = np.linalg.norm(z[i])
     return z / norm[:, None]
-
-
-def _node_bone_weights(c: _Chain, s: np.ndarray, n: int, first: int):
-    """(nodes, bones, weights) of the chain's nodes (its start excluded) between its bones' centres."""
-    own = np.flatnonzero(c.nodes >= 0)
-    own = own[own > 0]  # the start belongs to the chain arriving there, or to the root bone
-    x = s[own] / s[-1] * n - 0.5                       # position in bone-centre units
-    lo = np.clip(np.floor(x), 0, n - 1).astype(np.int64)
-    hi = np.minimum(lo + 1, n - 1)
-    frac = np.clip(x - lo, 0.0, 1.0)
-    frac[hi == lo] = 0.0
-    nodes = np.repeat(c.nodes[own], 2)
-    bones = first + np.stack([lo, hi], 1).ravel()
-    weights = np.stack([1.0 - frac, frac], 1).ravel()
-    keep = weights > 0
-    return nodes[keep], bones[keep], weights[keep]
 
 
 def band_weights(skeleton: ReebSkeleton, layout: RigLayout, vertices, field) -> sp.csr_matrix:
