@@ -81,8 +81,8 @@ def rig_table(sizes, heat: bool):
     from reeb_addon.core.rig import band_weights, rig_layout
 
     print()
-    print("| shape | vertices | bones | skeleton ms | rig ms | rig / skeleton | band weights ms "
-          "| weights / skeleton |" + (" heat weights ms |" if heat else ""))
+    print("| shape | vertices | bones | skeleton ms (core ms) | rig ms | rig / skeleton (/ core) | band weights ms "
+          "| weights / skeleton (/ core) |" + (" heat weights ms |" if heat else ""))
     print("|---|--:|--:|--:|--:|--:|--:|--:|" + ("--:|" if heat else ""))
     for n in sizes:
         probe = 0.06
@@ -92,7 +92,7 @@ def rig_table(sizes, heat: bool):
             ob = new_mesh_object(name, v, t)
             scene, layer = bpy.context.scene, bpy.context.view_layer
             t_skel, _ = best_of(lambda: api.build_skeleton(ob))
-            a = analyse(read_object(ob).vertices, t)
+            t_core, a = best_of(lambda: analyse(read_object(ob).vertices, t))
 
             def bones():
                 return armature_objects.build(scene, layer, ob, rig_layout(a.skeleton, 3))
@@ -110,8 +110,9 @@ def rig_table(sizes, heat: bool):
                 return time.perf_counter() - t0
 
             t_w = min(weights() for _ in range(3))
-            row = (f"| {name} | {len(v):,} | {layout.n_bones} | {1000 * t_skel:.1f} | {1000 * t_rig:.1f} | "
-                   f"{t_rig / t_skel:.2f} | {1000 * t_w:.1f} | {t_w / t_skel:.2f} |")
+            row = (f"| {name} | {len(v):,} | {layout.n_bones} | {1000 * t_skel:.1f} ({1000 * t_core:.1f}) | "
+                   f"{1000 * t_rig:.1f} | {t_rig / t_skel:.2f} ({t_rig / t_core:.2f}) | {1000 * t_w:.1f} | "
+                   f"{t_w / t_skel:.2f} ({t_w / t_core:.2f}) |")
             if heat:
                 t0 = time.perf_counter()
                 api.build_armature(ob, weights="AUTO")

@@ -31,7 +31,7 @@ from .skeleton_objects import collection
 
 RIG_PROP = "reeb_rig"
 WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "reeb" or "none"
-LEVELS = 255                         # weights are written in steps of 1 / LEVELS
+LEVELS = 255                        # weights are written in steps of 1 / LEVELS
 
 
 def find_for(source):
@@ -211,19 +211,25 @@ def _vector(x):
 
 
 def write_weights(source, rig, names, weights, used: str) -> None:
-    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone."""
+    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone.
+
+    ``group.add`` takes a list of vertices and one weight, so each bone's vertices are sorted by their
+    weight in steps of 1 / LEVELS and added one run of equal steps at a time (a few dozen calls a bone).
+    """
     csc = weights.tocsc()
-    groups = [source.vertex_groups.new(name=name) for name in names]
-    for j, group in enumerate(groups):
+    csc.sort_indices()
+    for j, name in enumerate(names):
+        group = source.vertex_groups.new(name=name)
         lo, hi = csc.indptr[j], csc.indptr[j + 1]
         level = np.rint(csc.data[lo:hi] * LEVELS).astype(np.int64)
-        rows = csc.indices[lo:hi]
         order = np.argsort(level, kind="stable")
-        level, rows = level[order], rows[order]
+        level = level[order]
+        rows = csc.indices[lo:hi][order].tolist()
         cuts = np.flatnonzero(np.diff(level)) + 1
-        for run_level, run_rows in zip(level[np.concatenate([[0], cuts])] if len(level) else [],
-                                       np.split(rows, cuts)):
-            if run_level > 0:
-                group.add(run_rows.tolist(), run_level / LEVELS, "REPLACE")
+        starts = np.concatenate([[0], cuts]).tolist()
+        stops = np.concatenate([cuts, [len(rows)]]).tolist()
+        for start, stop, step in zip(starts, stops, level[starts].tolist() if len(rows) else []):
+            if step > 0:
+                group.add(rows[start:stop], step / LEVELS, "REPLACE")
     _own_groups(rig, names)
     rig[WEIGHTS_PROP] = used
