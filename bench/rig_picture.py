@@ -27,19 +27,6 @@ UPRIGHT = {"man": (0, 0), "armadillo": (90, 180), "camel": (90, 90), "cow": (90,
            "hand": (0, 0), "dino": (90, 0), "bear": (90, 0), "pig": (90, 0), "elk": (90, 0)}
 
 
-def evaluated(ob):
-    import bpy
-
-    dg = bpy.context.evaluated_depsgraph_get()
-    dg.update()
-    ev = ob.evaluated_get(dg)
-    me = ev.to_mesh()
-    co = np.empty(3 * len(me.vertices), np.float32)
-    me.vertices.foreach_get("co", co)
-    ev.to_mesh_clear()
-    return co.reshape(-1, 3)
-
-
 def limb_chains(rig):
     chains = {}
     for bone in rig.data.bones:
@@ -61,6 +48,8 @@ def geodesic_nearest(vertices, triangles, sources):
 
 def check(ob, rig, analysis, triangles):
     """The test's figures for one rigged object."""
+    from reeb_addon.blender.armature_objects import evaluated_positions
+
     v = np.empty(3 * len(ob.data.vertices), np.float32)
     ob.data.vertices.foreach_get("co", v)
     rest = v.reshape(-1, 3)
@@ -73,7 +62,7 @@ def check(ob, rig, analysis, triangles):
     lo, hi = rest.min(0) - 1e-6 * size, rest.max(0) + 1e-6 * size
     joints = np.array([p for b in rig.data.bones for p in (b.head_local, b.tail_local)])
     inside = bool(((joints >= lo) & (joints <= hi)).all())
-    rest_error = float(np.abs(evaluated(ob) - rest).max()) / size
+    rest_error = float(np.abs(evaluated_positions(ob) - rest).max()) / size
     nearest = np.argmin(np.linalg.norm(rest[:, None] - ends[None], axis=-1), axis=1)
     at_ends = np.argmin(np.linalg.norm(rest[None] - ends[:, None], axis=-1), axis=1)
     along = geodesic_nearest(rest.astype(np.float64), triangles, at_ends)
@@ -83,7 +72,7 @@ def check(ob, rig, analysis, triangles):
         pb = rig.pose.bones[chain[0]]
         pb.rotation_mode = "XYZ"
         pb.rotation_euler = (np.pi / 2, 0.0, 0.0)
-        moved = np.linalg.norm(evaluated(ob) - rest, axis=1) > 0.01 * size
+        moved = np.linalg.norm(evaluated_positions(ob) - rest, axis=1) > 0.01 * size
         pb.rotation_euler = (0.0, 0.0, 0.0)
         shares.append((nearest[moved] == end).mean() if moved.any() else 0.0)
         surface.append((along[moved] == end).mean() if moved.any() else 0.0)

@@ -19,6 +19,7 @@ run fusion_weights bench/fusion_weights.py --fresh
 run robustness bench/robustness.py
 run gallery bench/gallery.py
 run search_picture bench/search_picture.py
+run rig_picture bench/rig_picture.py
 "$PY" -m reeb_addon demo --output bench/out/demo
 cp bench/out/demo/reeb_demo.png docs/images/demo.png
-cp bench/out/precision_recall.png bench/out/gallery.png bench/out/search.png bench/out/scene.png docs/images/
+cp bench/out/precision_recall.png bench/out/gallery.png bench/out/search.png bench/out/scene.png bench/out/rig.png docs/images/

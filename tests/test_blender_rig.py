@@ -12,6 +12,7 @@ bpy = pytest.importorskip("bpy")
 
 import meshes  # noqa: E402
 from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
+from reeb_addon.blender.armature_objects import evaluated_positions  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
 from test_core_rig import star  # noqa: E402
 
@@ -29,17 +30,6 @@ def _window_override():
 
 def _shape(kind):
     return star(6, spacing=0.06) if kind == "star" else meshes.articulated("figure3", 8000)
-
-
-def _evaluated(ob):
-    dg = bpy.context.evaluated_depsgraph_get()
-    dg.update()
-    ev = ob.evaluated_get(dg)
-    me = ev.to_mesh()
-    co = np.empty(3 * len(me.vertices), np.float32)
-    me.vertices.foreach_get("co", co)
-    ev.to_mesh_clear()
-    return co.reshape(-1, 3)
 
 
 def _weights(ob):
@@ -93,7 +83,7 @@ def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weig
     # Every vertex weighted; the rest pose changes nothing.
     assert (_weights(ob) > 0).all()
     rest = positions(ob)
-    assert np.abs(_evaluated(ob) - rest).max() <= 1e-6
+    assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
     # Bending one limb moves that limb's vertices only.
     nearest = np.argmin(np.linalg.norm(rest[:, None] - ends[None], axis=-1), axis=1)
     for name, chain in limbs.items():
@@ -101,11 +91,11 @@ def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weig
         pose_bone = rig.pose.bones[chain[0].name]
         pose_bone.rotation_mode = "XYZ"
         pose_bone.rotation_euler = (np.pi / 2, 0.0, 0.0)
-        moved = np.linalg.norm(_evaluated(ob) - rest, axis=1) > 0.01 * size
+        moved = np.linalg.norm(evaluated_positions(ob) - rest, axis=1) > 0.01 * size
         pose_bone.rotation_euler = (0.0, 0.0, 0.0)
         assert moved.sum() > 20, name
         assert (nearest[moved] == end).mean() >= 0.9, name
-    assert np.abs(_evaluated(ob) - rest).max() <= 1e-6
+    assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
 
 
 def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
@@ -184,7 +174,7 @@ def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
     assert rig["reeb_rig_weights"] == "reeb"
     assert (_weights(ob) > 0).all()
     assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones)
-    assert np.abs(_evaluated(ob) - positions(ob)).max() <= 1e-6 and geometry_bytes(ob) == before
+    assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-6 and geometry_bytes(ob) == before
 
 
 def test_loops_make_two_chains_that_meet(addon):

@@ -185,23 +185,29 @@ def _read_weights(probe, rig, names, view_layer) -> np.ndarray:
     for pb in roots:
         pb.location = pb.bone.matrix_local.to_3x3().inverted() @ _vector((0.0, 0.0, shift))
     out = np.zeros((n, len(names)), np.float32)
-    moved = np.empty(3 * n, np.float32)
     try:
         for j, name in enumerate(names):
             if name not in probe.vertex_groups:
                 continue
             mod.vertex_group = name
-            view_layer.update()
-            evaluated = probe.evaluated_get(bpy.context.evaluated_depsgraph_get())
-            mesh = evaluated.to_mesh()
-            mesh.vertices.foreach_get("co", moved)
-            evaluated.to_mesh_clear()
-            out[:, j] = (moved.reshape(-1, 3)[:, 2] - rest) / shift
+            out[:, j] = (evaluated_positions(probe)[:, 2] - rest) / shift
     finally:
         for pb in roots:
             pb.location = (0.0, 0.0, 0.0)
         view_layer.update()
     return np.clip(out, 0.0, 1.0)
+
+
+def evaluated_positions(ob) -> np.ndarray:
+    """(m, 3) float32 vertex positions of ``ob`` with its modifiers (the depsgraph brought up to date)."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    depsgraph.update()
+    evaluated = ob.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    co = np.empty(3 * len(mesh.vertices), np.float32)
+    mesh.vertices.foreach_get("co", co)
+    evaluated.to_mesh_clear()
+    return co.reshape(-1, 3)
 
 
 def _vector(x):
@@ -213,23 +219,22 @@ def _vector(x):
 def write_weights(source, rig, names, weights, used: str) -> None:
     """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone.
 
-    ``group.add`` takes a list of vertices and one weight, so each bone's vertices are sorted by their
-    weight in steps of 1 / LEVELS and added one run of equal steps at a time (a few dozen calls a bone).
+    ``group.add`` takes a list of vertices and one weight, so the weights are rounded to steps of
+    1 / LEVELS, sorted once by (bone, step), and each run of one bone and one step is one call.
     """
-    csc = weights.tocsc()
-    csc.sort_indices()
-    for j, name in enumerate(names):
-        group = source.vertex_groups.new(name=name)
-        lo, hi = csc.indptr[j], csc.indptr[j + 1]
-        level = np.rint(csc.data[lo:hi] * LEVELS).astype(np.int64)
-        order = np.argsort(level, kind="stable")
-        level = level[order]
-        rows = csc.indices[lo:hi][order].tolist()
-        cuts = np.flatnonzero(np.diff(level)) + 1
-        starts = np.concatenate([[0], cuts]).tolist()
-        stops = np.concatenate([cuts, [len(rows)]]).tolist()
-        for start, stop, step in zip(starts, stops, level[starts].tolist() if len(rows) else []):
-            if step > 0:
-                group.add(rows[start:stop], step / LEVELS, "REPLACE")
+    coo = weights.tocoo()
+    step = np.rint(coo.data * LEVELS).astype(np.int64)
+    keep = step > 0
+    bone, step, vertex = coo.col[keep], step[keep], coo.row[keep]
+    order = np.lexsort((step, bone))
+    bone, step = bone[order], step[order]
+    vertices = vertex[order].tolist()
+    cuts = np.flatnonzero((np.diff(bone) != 0) | (np.diff(step) != 0)) + 1
+    starts = np.concatenate([[0], cuts]).astype(np.int64)
+    stops = np.concatenate([cuts, [len(vertices)]]).astype(np.int64)
+    groups = [source.vertex_groups.new(name=name) for name in names]
+    for start, stop, b, value in zip(starts.tolist(), stops.tolist(), bone[starts].tolist(),
+                                     (step[starts] / LEVELS).tolist() if len(vertices) else []):
+        groups[b].add(vertices[start:stop], value, "REPLACE")
     _own_groups(rig, names)
     rig[WEIGHTS_PROP] = used
