@@ -82,7 +82,7 @@ def rig_table(sizes, heat: bool):
 
     print()
     print("| shape | vertices | bones | skeleton ms (core ms) | rig ms | rig / skeleton (/ core) | band weights ms "
-          "| weights / skeleton (/ core) |" + (" heat weights ms |" if heat else ""))
+          "(of it: computed) | weights / skeleton (/ core) |" + (" heat weights ms |" if heat else ""))
     print("|---|--:|--:|--:|--:|--:|--:|--:|" + ("--:|" if heat else ""))
     for n in sizes:
         probe = 0.06
@@ -105,13 +105,14 @@ def rig_table(sizes, heat: bool):
                 rig = armature_objects.build(scene, layer, ob, layout)
                 t0 = time.perf_counter()
                 w = band_weights(a.skeleton, layout, v, a.field)
+                t1 = time.perf_counter()
                 armature_objects.write_weights(ob, rig, layout.names, w, "reeb")
                 armature_objects.add_modifier(ob, rig)
-                return time.perf_counter() - t0
+                return time.perf_counter() - t0, t1 - t0
 
-            t_w = min(weights() for _ in range(3))
+            t_w, t_core_w = min(weights() for _ in range(3))
             row = (f"| {name} | {len(v):,} | {layout.n_bones} | {1000 * t_skel:.1f} ({1000 * t_core:.1f}) | "
-                   f"{1000 * t_rig:.1f} | {t_rig / t_skel:.2f} ({t_rig / t_core:.2f}) | {1000 * t_w:.1f} | "
+                   f"{1000 * t_rig:.1f} | {t_rig / t_skel:.2f} ({t_rig / t_core:.2f}) | {1000 * t_w:.1f} ({1000 * t_core_w:.1f}) | "
                    f"{t_w / t_skel:.2f} ({t_w / t_core:.2f}) |")
             if heat:
                 t0 = time.perf_counter()

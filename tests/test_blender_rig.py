@@ -196,7 +196,7 @@ def test_loops_make_two_chains_that_meet(addon):
             bone = bone.parent
 
 
-def test_operator_is_undoable_reports_and_sits_in_the_menu_and_panel(addon):
+def test_operator_is_undoable_and_sits_in_the_menu_and_the_skeleton_panel(addon):
     from test_blender_addon import _RecordingLayout
 
     op = bpy.types.REEB_OT_build_armature
@@ -208,7 +208,10 @@ def test_operator_is_undoable_reports_and_sits_in_the_menu_and_panel(addon):
         fn(type("MenuSelf", (), {"layout": _RecordingLayout(log)})(), bpy.context)
     assert ("operator", "reeb.build_armature") in log
     panel = addon.ui.rig_operators.VIEW3D_PT_reeb_rig
-    assert panel.bl_parent_id == "VIEW3D_PT_reeb_skeleton"
+    assert panel.bl_parent_id == "VIEW3D_PT_reeb_skeleton" and hasattr(bpy.types, "VIEW3D_PT_reeb_rig")
+    log = []
+    panel.draw(type("PanelSelf", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    assert ("operator", "reeb.build_armature") in log          # with the skeleton's settings set on it
     select_only()
     with bpy.context.temp_override(**override):
         with pytest.raises(RuntimeError, match="Select a mesh"):

@@ -1,7 +1,9 @@
 """A rig from a Reeb skeleton: the bone layout of an armature and skinning weights from the bands.
 
 ``rig_layout(skeleton, bones_per_branch=3)`` -> :class:`RigLayout` (n bones);
-``band_weights(skeleton, layout, vertices (m, 3))`` -> scipy.sparse CSR (m, n), rows summing to 1.
+``band_weights(skeleton, layout, vertices (m, 3), field (m,))`` -> scipy.sparse CSR (m, n), rows summing to 1;
+``weights_within_bands(skeleton, layout, weights (m, n), fallback, vertex_node (m,))`` keeps other weights
+(Blender's automatic ones) to the bones :func:`band_support` allows each vertex.
 
 Bones
 -----
@@ -12,8 +14,8 @@ point away from the root: a shortest-path tree from the root (Dijkstra over the 
 them. On a branch that closes a loop the tree arrives from both ends; the edge it never uses holds the
 point farthest from the root along the graph, ``t = (len + d_b - d_a) / 2`` from its end ``a``, and the
 branch becomes two chains, one from each end, that meet there: a loop never makes a cycle of parents.
-A chain's first bone is parented to the last bone of the chain that arrives at its start (none at the
-root); parent distances from the root strictly decrease, so parents form a forest.
+A chain's first bone is parented to the last bone of the chain that arrives at its start, or to the root
+bone; parent distances from the root strictly decrease, so the bones form one tree under the root bone.
 
 Names say what a chain is: ``limb.NN.i`` ends at an endpoint, ``loop.NN.i`` is half of a loop,
 ``trunk.NN.i`` joins the root and junctions (NN the chain, i the bone from 1). Rolls are consistent along
