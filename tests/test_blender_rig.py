@@ -220,3 +220,28 @@ def test_operator_is_undoable_and_sits_in_the_menu_and_the_skeleton_panel(addon)
         select_only(ob)
         assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
     assert addon.api.rig_of(ob) is not None
+
+
+def test_a_hidden_rig_collection_gives_a_clear_message_and_leaves_nothing(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Star", *_shape("star"))
+    api.build_armature(ob, weights=False)
+    layer = bpy.context.view_layer.layer_collection.children["Reeb Skeletons"]
+    layer.exclude = True
+    before = geometry_bytes(ob)
+    with pytest.raises(api.ReebError, match="Reeb Skeletons"):
+        api.build_armature(ob, weights="REEB")
+    assert api.rig_of(ob) is None and list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
+    assert geometry_bytes(ob) == before
+
+
+def test_a_rig_hidden_in_the_viewport_gives_the_same_message(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Star", *_shape("star"))
+    api.build_armature(ob, weights=False)
+    bpy.context.view_layer.layer_collection.children["Reeb Skeletons"].hide_viewport = True
+    with pytest.raises(api.ReebError, match="needs it visible"):
+        api.build_armature(ob, weights="REEB")
+    assert api.rig_of(ob) is None and list(ob.modifiers) == []

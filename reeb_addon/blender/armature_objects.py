@@ -27,7 +27,7 @@ import bpy
 import numpy as np
 
 from ..errors import ReebError
-from .skeleton_objects import collection
+from .skeleton_objects import COLLECTION, collection
 
 RIG_PROP = "reeb_rig"
 WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "reeb" or "none"
@@ -100,6 +100,11 @@ def build(scene, view_layer, source, layout):
     rig.parent = source
     rig.matrix_parent_inverse.identity()
     rig.show_in_front = True
+    view_layer.update()   # the new object's visibility in this layer
+    if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
+        remove_for(source)
+        raise ReebError(f"the rig of '{source.name}' is built in Edit Mode, which needs it visible: show the "
+                        f"'{COLLECTION}' collection in this view layer")
     with _active(view_layer, rig):
         bpy.ops.object.mode_set(mode="EDIT")
         try:
