@@ -14,6 +14,7 @@ import meshes  # noqa: E402
 from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
 from reeb_addon.blender.armature_objects import evaluated_positions  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
+from reeb_addon.core.rig import rig_layout  # noqa: E402
 from test_core_rig import star  # noqa: E402
 
 pytestmark = pytest.mark.blender
@@ -76,6 +77,17 @@ def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weig
     tips = np.array([c[-1].tail_local for c in limbs.values()])
     tip_to_end = np.linalg.norm(tips[:, None] - ends[None], axis=-1)
     assert (tip_to_end.min(axis=0) < 1e-4 * size).all()          # each endpoint at its chain's tip
+    # The armature is the core's layout: ends, parents and rolls (each bone's z axis) as computed.
+    layout = rig_layout(s, 3)
+    assert sorted(rig.data.bones.keys()) == sorted(layout.names)
+    for i, name in enumerate(layout.names):
+        bone = rig.data.bones[name]
+        assert np.allclose(bone.head_local, layout.heads[i], atol=1e-5 * size)
+        assert np.allclose(bone.tail_local, layout.tails[i], atol=1e-5 * size)
+        z_axis = np.array(bone.matrix_local.col[2])[:3]          # in armature space (Bone.z_axis is the parent's)
+        assert np.allclose(z_axis, layout.z_axes[i], atol=1e-4), name
+        parent = layout.parents[i]
+        assert (bone.parent.name if bone.parent else None) == (layout.names[parent] if parent >= 0 else None)
     lo, hi = v.min(0) - 1e-6 * size, v.max(0) + 1e-6 * size
     for bone in rig.data.bones:
         for p in (bone.head_local, bone.tail_local):

@@ -19,8 +19,8 @@ bone; parent distances from the root strictly decrease, so the bones form one tr
 
 Names say what a chain is: ``limb.NN.i`` ends at an endpoint, ``loop.NN.i`` is half of a loop,
 ``trunk.NN.i`` joins the root and junctions (NN the chain, i the bone from 1). Rolls are consistent along
-a chain: each bone's z axis is one reference axis of its chain (the world axis least aligned with the
-chain's start-to-tip direction) made perpendicular to the bone.
+a chain: each bone's z axis is one reference axis of its chain made perpendicular to the bone: up (+z),
+or the front (-y) for a chain within 30 degrees of vertical (a spine, a leg).
 
 Weights
 -------
@@ -328,10 +328,11 @@ def _root_bone(root_pos: np.ndarray, heads: np.ndarray, tails: np.ndarray) -> np
 
 
 def _rolls(d: np.ndarray, span: np.ndarray, chain: np.ndarray) -> np.ndarray:
-    """(n, 3) z axis of each bone of unit direction ``d`` (n, 3): its chain's reference axis (the world axis
-    least aligned with the chain's start-to-tip ``span`` (c, 3)), made perpendicular to the bone."""
+    """(n, 3) z axis of each bone of unit direction ``d`` (n, 3): its chain's reference axis (chosen from the
+    chain's start-to-tip ``span`` (c, 3)), made perpendicular to the bone."""
     u = span / np.maximum(np.linalg.norm(span, axis=1, keepdims=True), 1e-300)
-    ref = np.eye(3)[np.argmin(np.abs(u), axis=1)][chain]
+    # Up (+z), or the front (-y) for a chain within 30 degrees of vertical: no near-ties to flip on.
+    ref = np.where((np.abs(u[:, 2]) < np.cos(np.radians(30)))[:, None], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0])[chain]
     z = ref - np.einsum("ij,ij->i", d, ref)[:, None] * d
     norm = np.linalg.norm(z, axis=1)
     # A bone along the reference axis: the axis next least aligned with it.
