@@ -62,6 +62,7 @@ def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weig
     v, t = _shape(kind)
     ob = _rig_by_operator((kind, v, t), bones_per_branch=3, weights=weights)
     rig = addon.api.rig_of(ob)
+    assert np.array_equal(positions(ob), v.astype(np.float32)) and len(ob.data.polygons) == len(t)   # untouched
     assert rig.name == f"{kind} Reeb Rig" and rig.type == "ARMATURE" and rig.parent == ob
     assert rig.users_collection[0].name == "Reeb Skeletons" and rig["reeb_rig_weights"] == used
     s = analyse(positions(ob).astype(np.float64), t).skeleton
