@@ -30,7 +30,10 @@ def _window_override():
 
 
 def _shape(kind):
-    return star(6, spacing=0.06) if kind == "star" else meshes.articulated("figure3", 8000)
+    """A star of 6 (or, "star4", 4) arms, or the three-legged figure with a head."""
+    if kind.startswith("star"):
+        return star(int(kind[4:] or 6), spacing=0.06)
+    return meshes.articulated("figure3", 8000)
 
 
 def _weights(ob):
@@ -57,6 +60,7 @@ def _rig_by_operator(ob, **kw):
 
 
 @pytest.mark.parametrize("kind, weights, used", [("star", "AUTO", "heat"), ("star", "REEB", "reeb"),
+                                                 ("star4", "AUTO", "heat"),
                                                  ("figure", "AUTO", "heat"), ("figure", "REEB", "reeb")])
 def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weights, used):
     v, t = _shape(kind)
