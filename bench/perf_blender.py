@@ -112,7 +112,8 @@ def rig_table(sizes, heat: bool):
 
             t_w, t_core_w = min(weights() for _ in range(3))
             row = (f"| {name} | {len(v):,} | {layout.n_bones} | {1000 * t_skel:.1f} ({1000 * t_core:.1f}) | "
-                   f"{1000 * t_rig:.1f} | {t_rig / t_skel:.2f} ({t_rig / t_core:.2f}) | {1000 * t_w:.1f} ({1000 * t_core_w:.1f}) | "
+                   f"{1000 * t_rig:.1f} | {t_rig / t_skel:.2f} ({t_rig / t_core:.2f}) | "
+                   f"{1000 * t_w:.1f} ({1000 * t_core_w:.1f}) | "
                    f"{t_w / t_skel:.2f} ({t_w / t_core:.2f}) |")
             if heat:
                 t0 = time.perf_counter()

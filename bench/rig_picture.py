@@ -7,7 +7,8 @@ Per mesh and weighting: bones, chains, endpoints, the farthest endpoint from its
 bone is inside the mesh's bounds, the rest-pose error (over the size), and for each limb chain bent by 90
 degrees the share of moved vertices (by more than 1 % of the size) nearer to that limb's endpoint than
 to any other: in space (the test's measure) and along the surface (geodesic, Dijkstra over the mesh
-edges), which real figures need: a hanging hand lies nearer in space to the thigh than the foot does. The picture (Workbench) is written to ``<out>/rig.png``; docs/images/rig.png is a copy.
+edges), which real figures need: a hanging hand lies nearer in space to the thigh than the foot does.
+The picture (Workbench) is written to ``<out>/rig.png``; docs/images/rig.png is a copy.
 """
 
 from __future__ import annotations

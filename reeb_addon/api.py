@@ -447,8 +447,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if bpy.context.mode != "OBJECT":
         raise ReebError("a rig is built in Object Mode: leave the current mode first")
     if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
-        raise ReebError(f"'{obj.name}' cannot take weights ({'linked from a library' if obj.type == 'MESH' else 'not a mesh'}): "
-                        "build its rig with weights off")
+        why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
+        raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
     data = read_object(obj, obj.type != "MESH")
     a = _analyse(obj, data, p)
     try:

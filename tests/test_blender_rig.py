@@ -120,7 +120,8 @@ def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     v, t = _shape("figure")
     ob = mesh_object("Figure", v, t)
-    ob.data.attributes.new("user_value", "FLOAT", "POINT").data.foreach_set("value", np.arange(len(v), dtype=np.float32))
+    values = np.arange(len(v), dtype=np.float32)
+    ob.data.attributes.new("user_value", "FLOAT", "POINT").data.foreach_set("value", values)
     mine = ob.vertex_groups.new(name="user group")
     mine.add([0, 1, 2], 0.25, "REPLACE")
     before, attributes = geometry_bytes(ob), sorted(ob.data.attributes.keys())
@@ -137,6 +138,9 @@ def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
     assert not [o for o in bpy.data.objects if o.type == "ARMATURE"] and len(bpy.data.armatures) == 0
     assert list(ob.modifiers) == [] and [g.name for g in ob.vertex_groups] == ["user group"]
     assert mine.weight(1) == 0.25 and geometry_bytes(ob) == before
+    kept = np.empty(len(v), np.float32)
+    ob.data.attributes["user_value"].data.foreach_get("value", kept)
+    assert np.array_equal(kept, values)
 
 
 def test_bones_per_branch_and_no_weights(addon):
