@@ -1,0 +1,455 @@
+"""A rig from a Reeb skeleton: the bone layout of an armature and skinning weights from the bands.
+
+``rig_layout(skeleton, bones_per_branch=3)`` -> :class:`RigLayout` (n bones);
+``band_weights(skeleton, layout, vertices (m, 3), field (m,))`` -> scipy.sparse CSR (m, n), rows summing to 1;
+``weights_within_bands(skeleton, layout, weights (m, n), fallback, vertex_node (m,))`` keeps other weights
+(Blender's automatic ones) to the bones :func:`band_support` allows each vertex.
+
+Bones
+-----
+The skeleton (pruned, see :mod:`.pruning`) is cut into *branches*: maximal paths whose inner nodes have
+degree 2, between *key nodes* (the root, junctions, endpoints). Each branch becomes one chain of
+``bones_per_branch`` bones of equal length along the branch's polyline (arc-length subdivision). Chains
+point away from the root: a shortest-path tree from the root (Dijkstra over the edge lengths) orients
+them. On a branch that closes a loop the tree arrives from both ends; the edge it never uses holds the
+point farthest from the root along the graph, ``t = (len + d_b - d_a) / 2`` from its end ``a``, and the
+branch becomes two chains, one from each end, that meet there: a loop never makes a cycle of parents.
+A chain's first bone is parented to the last bone of the chain that arrives at its start, or to the root
+bone; parent distances from the root strictly decrease, so the bones form one tree under the root bone.
+
+Names say what a chain is: ``limb.NN.i`` ends at an endpoint, ``loop.NN.i`` is half of a loop,
+``trunk.NN.i`` joins the root and junctions (NN the chain, i the bone from 1). Rolls are consistent along
+a chain: each bone's z axis is one reference axis of its chain made perpendicular to the bone: up (+z),
+or the front (-y) for a chain within 30 degrees of vertical (a spine, a leg).
+
+Weights
+-------
+Every vertex belongs to a node (``skeleton.vertex_node``: a component of a level band). A node's weight
+goes to the bones around it: its arc-length position on its chain interpolated linearly between the
+centres of the chain's bones; a chain's start node belongs to the chain that arrives there, or to the
+root bone. Across neighbouring bands the weights are blended towards the root: a vertex of node a with
+field value f takes ``s_b = clip(1 - |f - L_ab| / w_a, 0, 1)`` of the weights of each upstream neighbour
+b (nearer the root), with L_ab the level of the curve between a and b and w_a the width of a's band, and
+``1 - max s`` of a's own. At the level curve that is all of b's, which is what b's own vertices have: the
+weights are continuous across bands (the bands are cut exactly, so the curve is exactly there), and a
+junction's band never moves with the limbs hanging from it. All of it is two sparse products,
+``(m, k) @ (k, n)``. Vertices no triangle uses take their nearest node.
+
+The root bone (bone 0) sits at the skeleton's root, half as long as the shortest bone hanging from it,
+pointing (of the axes and diagonals) farthest from all of them; chains that hang from no other chain
+hang from it, so moving it moves everything.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+from .kernels import flat_ranges
+from .parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH
+from .skeleton import NODE_JOINT, ReebSkeleton
+
+__all__ = ["RigLayout", "rig_layout", "band_weights", "CHAIN_LIMB", "CHAIN_TRUNK", "CHAIN_LOOP"]
+
+CHAIN_LIMB, CHAIN_TRUNK, CHAIN_LOOP = "limb", "trunk", "loop"
+ROOT_BONE = "root"
+# Chains shorter than this share of the skeleton's extent get no bones (Blender deletes zero-length bones).
+MIN_LENGTH = 1e-4
+
+
+@dataclass
+class RigLayout:
+    """The bones of a rig, in the skeleton's (the mesh's) coordinates.
+
+    heads, tails : (n, 3) bone ends; z_axes : (n, 3) unit bone z axes (the roll), perpendicular to each bone.
+    parents : (n,) int64 parent bone, -1 for none; connected : (n,) bool, head at the parent's tail.
+    names : n names ``<kind>.<chain>.<bone>``; chain : (n,) int64 chain of each bone.
+    chain_kind : (c,) str; chain_start / chain_end : (c,) int64 skeleton nodes (-1: a loop's meeting point).
+    node_bones : (k, n) CSR weight of each skeleton node on each bone (rows sum to 1, or empty for nodes
+    of chains too short for bones); node_distance : (k,) graph distance of each node from the root.
+    Bone 0 is the root bone (chain -1); every chain that hangs from no other hangs from it.
+    """
+
+    heads: np.ndarray
+    tails: np.ndarray
+    z_axes: np.ndarray
+    parents: np.ndarray
+    connected: np.ndarray
+    names: list
+    chain: np.ndarray
+    chain_kind: np.ndarray
+    chain_start: np.ndarray
+    chain_end: np.ndarray
+    node_bones: sp.csr_matrix
+    node_distance: np.ndarray
+
+    @property
+    def n_bones(self) -> int:
+        return len(self.heads)
+
+    def chain_bones(self, c: int) -> np.ndarray:
+        """Bones of chain ``c``, from its start to its tip."""
+        return np.flatnonzero(self.chain == c)
+
+    def chain_of_endpoint(self, node: int) -> int:
+        """The chain whose tip is skeleton node ``node`` (an endpoint), or -1."""
+        hit = np.flatnonzero(self.chain_end == node)
+        return int(hit[0]) if len(hit) else -1
+
+
+@dataclass
+class _Chain:
+    """One chain before its bones: skeleton nodes it owns, its polyline (q, 3) and arc positions (q,)."""
+
+    kind: str
+    start: int                # key node it starts at
+    end: int                  # key node at its tip, -1 for a loop's meeting point
+    points: np.ndarray        # (q, 3) polyline from start to tip
+    nodes: np.ndarray         # skeleton node of each polyline point, -1 for the meeting point
+    distance: float           # graph distance of its start from the root
+    parent: int = -1          # chain arriving at its start, -1 at the root
+
+
+def rig_layout(skeleton: ReebSkeleton, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH) -> RigLayout:
+    """The bones of ``skeleton`` (pruned); see the module docstring. ValueError if nothing is long enough."""
+    n_per = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
+    pos = np.asarray(skeleton.positions, dtype=np.float64)
+    extent = float(np.linalg.norm(pos.max(0) - pos.min(0))) if len(pos) else 0.0
+    dist, pred = _tree_from_root(skeleton)
+    chains = sorted(_chains(skeleton, dist, pred), key=lambda c: (c.distance, c.start, c.kind))
+    chains = _linked(chains, [_length(c.points) > MIN_LENGTH * extent for c in chains])
+    if not chains or extent == 0.0:
+        raise ValueError("the skeleton has no branch long enough for a bone")
+    return _bones(chains, n_per, dist, pos[skeleton.root], extent)
+
+
+def _tree_from_root(skeleton: ReebSkeleton):
+    """Graph distance (k,) of every node from the root and its predecessor (k,) in the shortest-path tree."""
+    e = skeleton.edges
+    pos = skeleton.positions
+    # Edge lengths, never 0 (a stored zero would read as "no edge"); both directions in one CSR.
+    w = np.maximum(np.linalg.norm(pos[e[:, 0]] - pos[e[:, 1]], axis=1), np.finfo(float).tiny)
+    k = skeleton.n_nodes
+    graph = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
+                                                   np.concatenate([e[:, 1], e[:, 0]]))), shape=(k, k))
+    dist, pred = dijkstra(graph, directed=True, indices=skeleton.root, return_predecessors=True)
+    return dist, pred
+
+
+def _length(points: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def _branches(skeleton: ReebSkeleton) -> list[list[int]]:
+    """Node paths between key nodes (root, degree != 2), each edge in exactly one."""
+    k = skeleton.n_nodes
+    neighbours: list[list[tuple[int, int]]] = [[] for _ in range(k)]
+    for e, (a, b) in enumerate(skeleton.edges.tolist()):
+        neighbours[a].append((b, e))
+        neighbours[b].append((a, e))
+    deg = skeleton.degree
+    key = deg != 2
+    key[skeleton.root] = True
+    used = np.zeros(len(skeleton.edges), bool)
+    out = []
+    for start in np.flatnonzero(key).tolist():
+        for nxt, e in neighbours[start]:
+            if used[e]:
+                continue
+            used[e] = True
+            path = [start, nxt]
+            while not key[path[-1]]:
+                nxt, e = next((n, f) for n, f in neighbours[path[-1]] if not used[f])
+                used[e] = True
+                path.append(nxt)
+            out.append(path)
+    return out
+
+
+def _chains(skeleton: ReebSkeleton, dist: np.ndarray, pred: np.ndarray) -> list[_Chain]:
+    """Each branch as one chain pointing away from the root, or as two chains meeting on a loop."""
+    pos = skeleton.positions
+    deg = skeleton.degree
+    root = skeleton.root
+    out = []
+    for path in _branches(skeleton):
+        path = np.asarray(path)
+        if not np.isfinite(dist[path]).all():
+            continue  # not connected to the root (a skeleton never has such a node)
+        forward = pred[path[1:]] == path[:-1]
+        backward = pred[path[:-1]] == path[1:]
+        if forward.all() or backward.all():
+            if backward.all():
+                path = path[::-1]
+            tip = int(path[-1])
+            kind = CHAIN_LIMB if deg[tip] == 1 and tip != root else CHAIN_TRUNK
+            out.append(_Chain(kind, int(path[0]), tip, pos[path], path, float(dist[path[0]])))
+            continue
+        j = int(np.argmin(forward))  # the one edge the tree never uses: (path[j], path[j + 1])
+        a, b = int(path[j]), int(path[j + 1])
+        length = float(np.linalg.norm(pos[b] - pos[a]))
+        t = 0.5 if length == 0 else float(np.clip((length + dist[b] - dist[a]) / (2 * length), 0.0, 1.0))
+        meet = pos[a] + t * (pos[b] - pos[a])
+        for half in (path[: j + 1], path[j + 1:][::-1]):
+            points = np.concatenate([pos[half], meet[None]])
+            nodes = np.concatenate([half, [-1]])
+            out.append(_Chain(CHAIN_LOOP, int(half[0]), -1, points, nodes, float(dist[half[0]])))
+    return out
+
+
+def _linked(chains: list[_Chain], keep: list[bool]) -> list[_Chain]:
+    """The kept chains, each with its parent: the chain whose tip is its start. A chain dropped for being
+    too short hands its children to the chain it would have hung from."""
+    arriving: dict[int, int] = {}
+    for i, c in enumerate(chains):
+        if c.end >= 0:
+            arriving.setdefault(c.end, i)
+    new_index = np.cumsum(keep) - 1
+    out = []
+    for i, c in enumerate(chains):
+        if not keep[i]:
+            continue
+        parent = arriving.get(c.start, -1)
+        while parent >= 0 and not keep[parent]:
+            parent = arriving.get(chains[parent].start, -1)
+        c.parent = int(new_index[parent]) if parent >= 0 else -1
+        out.append(c)
+    return out
+
+
+@dataclass
+class _Polylines:
+    """Every chain's polyline end to end: points (P, 3), the chain of each point (P,), arc length along
+    its chain (P,), and each chain's length (c,), first point (c,) and bone count (c,)."""
+
+    points: np.ndarray
+    chain: np.ndarray
+    arc: np.ndarray
+    length: np.ndarray
+    first: np.ndarray
+    n: np.ndarray
+
+    @classmethod
+    def of(cls, chains: list[_Chain], n_per: int, extent: float) -> "_Polylines":
+        points = np.concatenate([c.points for c in chains])
+        count = np.array([len(c.points) for c in chains])
+        first = np.cumsum(count) - count
+        chain = np.repeat(np.arange(len(chains)), count)
+        step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        step = np.concatenate([[0.0], step])
+        step[first] = 0.0                                   # no step from one chain into the next
+        cum = np.cumsum(step)
+        arc = cum - cum[first][chain]
+        length = arc[first + count - 1]
+        n = np.maximum(1, np.minimum(n_per, length // (MIN_LENGTH * extent))).astype(np.int64)
+        return cls(points, chain, arc, length, first, n)
+
+    def bone_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sum(n + 1), 3) bone ends at equal arc lengths, chain after chain, and the chain of each."""
+        # One increasing coordinate over all chains (each shifted past the previous), so one interp.
+        shift = np.cumsum(self.length + 1.0) - (self.length + 1.0)
+        x = self.arc + shift[self.chain]
+        owner = np.repeat(np.arange(len(self.n)), self.n + 1)
+        j = np.arange(len(owner)) - np.repeat(np.cumsum(self.n + 1) - (self.n + 1), self.n + 1)
+        target = shift[owner] + self.length[owner] * j / self.n[owner]
+        ends = np.stack([np.interp(target, x, self.points[:, i]) for i in range(3)], 1)
+        return ends, owner
+
+
+def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndarray, extent: float) -> RigLayout:
+    """The root bone, then every chain subdivided evenly into bones; names, parents, rolls, node weights."""
+    lines = _Polylines.of(chains, n_per, extent)
+    ends, owner = lines.bone_ends()
+    is_tip = np.zeros(len(owner), bool)
+    is_tip[np.cumsum(lines.n + 1) - 1] = True
+    heads, tails = ends[~is_tip], ends[np.roll(~is_tip, 1)]
+    chain = owner[~is_tip]
+    first = 1 + np.cumsum(lines.n) - lines.n                # bone index of each chain's first bone (0: root)
+    last = first + lines.n - 1
+    chain_parent = np.array([c.parent for c in chains])
+    parents = np.arange(len(chain))                          # bone b + 1's predecessor is bone b
+    starts_chain = np.zeros(len(chain), bool)
+    starts_chain[first - 1] = True
+    parents[starts_chain] = np.where(chain_parent >= 0, last[np.maximum(chain_parent, 0)], 0)
+    d = tails - heads
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    z = _rolls(d, lines.points[lines.first + np.array([len(c.points) for c in chains]) - 1]
+               - lines.points[lines.first], chain)
+    root = _root_bone(root_pos, heads[starts_chain & (parents == 0)], tails[starts_chain & (parents == 0)])
+    names = [ROOT_BONE] + [f"{c.kind}.{ci:02d}.{b + 1}" for ci, c in enumerate(chains) for b in range(lines.n[ci])]
+    return RigLayout(
+        heads=np.concatenate([root[:1], heads]), tails=np.concatenate([root[1:2], tails]),
+        z_axes=np.concatenate([root[2:], z]), parents=np.concatenate([[-1], parents]).astype(np.int64),
+        connected=np.concatenate([[False], ~starts_chain | (chain_parent[chain] >= 0)]), names=names,
+        chain=np.concatenate([[-1], chain]).astype(np.int64), chain_kind=np.array([c.kind for c in chains]),
+        chain_start=np.array([c.start for c in chains], dtype=np.int64),
+        chain_end=np.array([c.end for c in chains], dtype=np.int64),
+        node_bones=_node_bones(chains, lines, first, len(dist)), node_distance=dist)
+
+
+def _node_bones(chains: list[_Chain], lines: _Polylines, first: np.ndarray, n_nodes: int) -> sp.csr_matrix:
+    """(k, n_bones) weight of each node: its arc position on its chain, interpolated between the centres
+    of the chain's bones; a chain's start belongs to the chain arriving there, or to the root bone."""
+    nodes = np.concatenate([c.nodes for c in chains])
+    own = nodes >= 0
+    own[lines.first] = False
+    c = lines.chain[own]
+    n = lines.n[c]
+    x = lines.arc[own] / lines.length[c] * n - 0.5                 # position in bone-centre units
+    lo = np.clip(np.floor(x), 0, n - 1).astype(np.int64)
+    hi = np.minimum(lo + 1, n - 1)
+    frac = np.where(hi == lo, 0.0, np.clip(x - lo, 0.0, 1.0))
+    starts = np.unique([ch.start for ch in chains if ch.parent < 0])
+    rows = np.concatenate([np.repeat(nodes[own], 2), starts])
+    cols = np.concatenate([(first[c][:, None] + np.stack([lo, hi], 1)).ravel(), np.zeros(len(starts), np.int64)])
+    vals = np.concatenate([np.stack([1.0 - frac, frac], 1).ravel(), np.ones(len(starts))])
+    keep = vals > 0
+    return sp.coo_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_nodes, 1 + int(lines.n.sum()))).tocsr()
+
+
+# Directions a root bone may take: the axes, then the cube's diagonals (+z first: Blender's up).
+_ROOT_DIRECTIONS = np.concatenate([[[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]],
+                                   np.array(list(np.ndindex(2, 2, 2))) * 2 - 1]) / np.array(
+    [1.0] * 6 + [3 ** 0.5] * 8)[:, None]
+
+
+def _root_bone(root_pos: np.ndarray, heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+    """(3, 3): head, tail and z axis of the root bone: at the skeleton's root, half as long as the shortest
+    bone hanging from it, in the direction (of a fixed few) farthest in angle from every one of them."""
+    d = tails - heads
+    length = 0.5 * float(np.linalg.norm(d, axis=1).min())
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    direction = _ROOT_DIRECTIONS[int(np.argmin((_ROOT_DIRECTIONS @ d.T).max(axis=1)))]
+    z = _rolls(direction[None], direction[None], np.zeros(1, np.int64))[0]
+    return np.stack([root_pos, root_pos + length * direction, z])
+
+
+def _rolls(d: np.ndarray, span: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """(n, 3) z axis of each bone of unit direction ``d`` (n, 3): its chain's reference axis (chosen from the
+    chain's start-to-tip ``span`` (c, 3)), made perpendicular to the bone."""
+    u = span / np.maximum(np.linalg.norm(span, axis=1, keepdims=True), 1e-300)
+    # Up (+z), or the front (-y) for a chain within 30 degrees of vertical: no near-ties to flip on.
+    ref = np.where((np.abs(u[:, 2]) < np.cos(np.radians(30)))[:, None], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0])[chain]
+    z = ref - np.einsum("ij,ij->i", d, ref)[:, None] * d
+    norm = np.linalg.norm(z, axis=1)
+    # A bone along the reference axis: the axis next least aligned with it.
+    for i in np.flatnonzero(norm < 1e-6):
+        alt = np.eye(3)[int(np.argsort(np.abs(d[i]))[1])]
+        z[i] = alt - (d[i] @ alt) * d[i]
+        norm[i] = np.linalg.norm(z[i])
+    return z / norm[:, None]
+
+
+def band_weights(skeleton: ReebSkeleton, layout: RigLayout, vertices, field) -> sp.csr_matrix:
+    """(m, n_bones) CSR skinning weights, every row summing to 1, from the skeleton's bands:
+    ``vertices`` (m, 3) and ``field`` (m,) the values the skeleton was sliced by; see the module docstring."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(field.values if hasattr(field, "values") else field, dtype=np.float64)
+    m = len(v)
+    if f.shape != (m,):
+        raise ValueError(f"the field has shape {f.shape}, the mesh {m} vertices")
+    node = np.asarray(skeleton.vertex_node, dtype=np.int64)
+    if node.shape != (m,):
+        raise ValueError(f"the skeleton has {len(node)} vertex nodes, the mesh {m} vertices")
+    pos = skeleton.positions
+    node_bones = _nodes_with_weights(layout.node_bones, pos, layout)
+    weighted = np.flatnonzero(np.diff(node_bones.indptr) > 0)
+    loose = node < 0
+    if loose.any():
+        from scipy.spatial import cKDTree
+
+        node = node.copy()
+        node[loose] = weighted[cKDTree(pos[weighted]).query(v[loose])[1]]
+    blend = _band_blend(skeleton, node, f, layout.node_distance)
+    w = (blend @ node_bones).tocsr()
+    w.eliminate_zeros()
+    sums = np.add.reduceat(w.data, w.indptr[:-1]) if w.nnz else np.zeros(m)
+    w.data /= np.repeat(sums, np.diff(w.indptr))
+    return w
+
+
+def _nodes_with_weights(node_bones: sp.csr_matrix, pos: np.ndarray, layout: RigLayout) -> sp.csr_matrix:
+    """``node_bones`` with every node that has none given its nearest bone (by distance to the segment)."""
+    empty = np.flatnonzero(np.diff(node_bones.indptr) == 0)
+    if len(empty) == 0:
+        return node_bones
+    p = pos[empty][:, None, :]
+    h, d = layout.heads[None], (layout.tails - layout.heads)[None]
+    t = np.clip(((p - h) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0.0, 1.0)
+    near = np.argmin(np.linalg.norm(h + t[..., None] * d - p, axis=-1), axis=1)
+    extra = sp.csr_matrix((np.ones(len(empty)), (empty, near)), shape=node_bones.shape)
+    return (node_bones + extra).tocsr()
+
+
+def _band_blend(skeleton: ReebSkeleton, node: np.ndarray, f: np.ndarray, dist: np.ndarray) -> sp.csr_matrix:
+    """(m, k) CSR: each vertex's share of its own node and of its node's upstream neighbours (bands)."""
+    m, k = len(f), skeleton.n_nodes
+    adj = skeleton.adjacency().tocoo()
+    up = dist[adj.col] < dist[adj.row]                 # slots a -> b towards the root only
+    a_of, b_of = adj.row[up], adj.col[up]
+    order = np.argsort(a_of, kind="stable")
+    a_of, b_of = a_of[order], b_of[order]
+    indptr_up = np.concatenate([[0], np.cumsum(np.bincount(a_of, minlength=k))])
+    # Per slot: the level of the curve between a and b, and the width of a's band.
+    levels, band = skeleton.levels, skeleton.band
+    ka, kb = band[a_of], band[b_of]
+    inside = (ka >= 0) & (ka < len(levels) - 1)
+    ka_safe = np.where(inside, ka, 0)
+    curve = np.where(skeleton.kind[b_of] == NODE_JOINT, levels[np.clip(kb, 0, len(levels) - 1)],
+                     np.where(kb > ka, levels[ka_safe + 1], levels[ka_safe]))
+    width = np.where(inside, levels[ka_safe + 1] - levels[ka_safe], np.inf)
+    count = np.diff(indptr_up)[node]
+    owner, slot = flat_ranges(indptr_up[node], count)   # one pair per vertex and upstream neighbour, by vertex
+    # All of b's weight at the level curve, none at the far side of a's band.
+    share = np.clip(1.0 - np.abs(f[owner] - curve[slot]) / width[slot], 0.0, 1.0)
+    most = np.zeros(m)
+    has = count > 0
+    if len(share):
+        most[has] = np.maximum.reduceat(share, (np.cumsum(count) - count)[has])
+    # Row by row, the vertex's own node, then its upstream neighbours: pair p lands at p + owner[p] + 1.
+    indptr = np.concatenate([[0], np.cumsum(count + 1)])
+    cols = np.empty(indptr[-1], dtype=np.int64)
+    vals = np.empty(indptr[-1])
+    cols[indptr[:-1]], vals[indptr[:-1]] = node, 1.0 - most
+    where = np.arange(len(share)) + owner + 1
+    cols[where], vals[where] = b_of[slot], share
+    return sp.csr_matrix((vals, cols, indptr), shape=(m, k))
+
+
+def band_support(skeleton: ReebSkeleton, layout: RigLayout) -> sp.csr_matrix:
+    """(k, n_bones) bool CSR: the bones a vertex of each node may follow — its node's and its neighbours'
+    bones, except that a key node (the root, a junction) takes none from the chains hanging from it."""
+    adj = skeleton.adjacency().tocoo()
+    dist = layout.node_distance
+    key = skeleton.degree >= 3
+    key[skeleton.root] = True
+    keep = ~(key[adj.row] & (dist[adj.col] > dist[adj.row]))      # no step from a key node downstream
+    k = skeleton.n_nodes
+    reach = sp.coo_matrix((np.ones(int(keep.sum())), (adj.row[keep], adj.col[keep])), shape=(k, k)) + sp.eye(k)
+    support = (reach.tocsr() @ (layout.node_bones > 0).astype(np.float64)).tocsr()
+    support.data[:] = 1.0
+    return support.astype(bool)
+
+
+def weights_within_bands(skeleton: ReebSkeleton, layout: RigLayout, weights: np.ndarray, fallback: sp.csr_matrix,
+                         vertex_node: np.ndarray) -> sp.csr_matrix:
+    """Other weights (m, n_bones) dense (Blender's automatic ones) kept to :func:`band_support`, rows
+    renormalised; a vertex left with (almost) nothing, or with no node, takes its row of ``fallback``.
+
+    Bone-heat weights reach across the body (a bone's heat flows into every surface it sees), so
+    bending one limb would drag the body and the limbs beside it; kept to the bands they do not.
+    """
+    node = np.asarray(vertex_node, dtype=np.int64)
+    mask = band_support(skeleton, layout)[np.maximum(node, 0)]
+    kept = mask.multiply(sp.csr_matrix(np.asarray(weights, dtype=np.float64))).tocsr()
+    kept.eliminate_zeros()
+    sums = np.asarray(kept.sum(axis=1)).ravel()
+    use_kept = (sums > 1e-3) & (node >= 0)
+    kept = sp.diags(np.where(use_kept, 1.0 / np.maximum(sums, 1e-300), 0.0)) @ kept
+    rest = sp.diags((~use_kept).astype(np.float64)) @ fallback
+    out = (kept + rest).tocsr()
+    out.eliminate_zeros()
+    return out
