@@ -8,6 +8,7 @@ from scipy.sparse.linalg import ArpackNoConvergence
 from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, dissimilarity, rank, spectrum as spectrum_module
 from reeb_addon.core.channels import CHANNEL_SIZES
+from reeb_addon.core.heat_kernel import HKS_TIMES
 from reeb_addon.core.spectrum import laplace_spectrum, spectrum_distance, surface_proxy
 
 
@@ -42,10 +43,12 @@ def classes():
 def test_every_channel_has_its_size_and_survives_both_forms(classes):
     v, t = classes["hand"][0]
     d = describe(v, t)
-    width, k, n_sh, n_d2 = CHANNEL_SIZES
+    width, k, n_sh, n_d2, n_hks = CHANNEL_SIZES
     c = d.channels
-    assert c.profiles.shape == (d.n_endpoints, width) and (len(c.spectrum), len(c.sh), len(c.d2)) == (k, n_sh, n_d2)
+    assert c.profiles.shape == (d.n_endpoints, width)
+    assert (len(c.spectrum), len(c.sh), len(c.d2), len(c.hks)) == (k, n_sh, n_d2, n_hks)
     assert np.isfinite(c.spectrum).all() and (c.spectrum > 0).all()
+    assert np.allclose(c.hks.reshape(len(HKS_TIMES), -1).sum(axis=1), 1.0)      # one histogram per time
     assert describe(v, t) == d                                       # the same mesh, the same bytes
 
 

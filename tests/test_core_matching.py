@@ -201,8 +201,9 @@ def test_descriptor_round_trips():
     j = json.loads(json.dumps(d.to_dict()))
     assert ShapeDescriptor.from_dict(j) == d
     blob = d.to_bytes()
-    width, k, n_sh, n_d2 = CHANNEL_SIZES
-    assert len(blob) == 40 + 24 * d.n_endpoints + 8 + 8 * (width * d.n_endpoints + k + n_sh + n_d2)
+    width, *sizes = CHANNEL_SIZES
+    n_sh = sizes[1]
+    assert len(blob) == 40 + 24 * d.n_endpoints + 2 * len(CHANNEL_SIZES) + 8 * (width * d.n_endpoints + sum(sizes))
     e = ShapeDescriptor.from_bytes(blob)
     assert np.array_equal(e.channels.profiles, d.channels.profiles)
     assert np.array_equal(e.channels.spectrum, d.channels.spectrum, equal_nan=True)

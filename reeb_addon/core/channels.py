@@ -8,7 +8,10 @@
 * ``spectrum`` (SPECTRUM_SIZE,): the normalized Laplace–Beltrami eigenvalues
   (:mod:`.spectrum`); NaN where the surface has none;
 * ``sh`` (SHELLS * (LMAX + 1),) and ``d2`` (D2_BINS,): the extrinsic
-  distribution of the surface (:mod:`.extrinsic`).
+  distribution of the surface (:mod:`.extrinsic`);
+* ``hks`` (HKS_SIZE,): heat-kernel-signature histograms from the spectrum's
+  own eigenpairs (:mod:`.heat_kernel`); NaN where the surface has none, and in
+  descriptors of version 2, which did not have it.
 
 Every array is float64 and checked finite where it must be (profiles); the
 spectrum and the extrinsic ones may be NaN for a surface without area.
@@ -22,13 +25,15 @@ import numpy as np
 
 from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_energy
 from .kernels import triangle_areas
+from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .path_profiles import PROFILE_SIZE, path_profiles
-from .spectrum import SPECTRUM_SIZE, laplace_spectrum
+from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
 
-__all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES"]
+__all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 
-# (profile width, spectrum, sh, d2): the layout of the binary form.
-CHANNEL_SIZES = (PROFILE_SIZE, SPECTRUM_SIZE, SHELLS * (LMAX + 1), D2_BINS)
+# (profile width, spectrum, sh, d2, hks): the layout of the binary form.
+CHANNEL_SIZES = (PROFILE_SIZE, SPECTRUM_SIZE, SHELLS * (LMAX + 1), D2_BINS, HKS_SIZE)
+VECTOR_CHANNELS = ("spectrum", "sh", "d2", "hks")     # the per-shape row, in this order
 
 
 @dataclass(frozen=True)
@@ -37,23 +42,24 @@ class ShapeChannels:
     spectrum: np.ndarray
     sh: np.ndarray
     d2: np.ndarray
+    hks: np.ndarray
 
     def checked(self, n_endpoints: int) -> "ShapeChannels":
-        sizes = (self.profiles.shape, len(self.spectrum), len(self.sh), len(self.d2))
+        sizes = (self.profiles.shape,) + tuple(len(getattr(self, name)) for name in VECTOR_CHANNELS)
         want = ((n_endpoints, CHANNEL_SIZES[0]),) + CHANNEL_SIZES[1:]
         if sizes != want:
             raise ValueError(f"descriptor channels have sizes {sizes}, expected {want}")
         if not np.isfinite(self.profiles).all():
             raise ValueError("descriptor path profiles must be finite")
-        for name in ("spectrum", "sh", "d2"):
+        for name in VECTOR_CHANNELS:
             x = getattr(self, name)
             if np.isinf(x).any() or (x[np.isfinite(x)] < 0).any():
                 raise ValueError(f"descriptor channel {name} holds values out of range")
         return self
 
     def vector(self) -> np.ndarray:
-        """spectrum | sh | d2 as one (k + S + B,) row (what the index stores per shape)."""
-        return np.concatenate([self.spectrum, self.sh, self.d2])
+        """spectrum | sh | d2 | hks as one (k + S + B + H,) row (what the index stores per shape)."""
+        return np.concatenate([getattr(self, name) for name in VECTOR_CHANNELS])
 
 
 def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) -> ShapeChannels:
@@ -64,9 +70,11 @@ def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) ->
     """
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
+    pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
     return ShapeChannels(
         profiles=path_profiles(skeleton, endpoint_nodes),
-        spectrum=laplace_spectrum(vertices, triangles, area=float(areas.sum())),
+        spectrum=normalized_spectrum(pairs),
         sh=spherical_harmonic_energy(vertices, triangles, area=areas),
         d2=d2_histogram(vertices, triangles, area=areas),
+        hks=heat_kernel_histograms(pairs),
     )

@@ -6,8 +6,9 @@
 endpoint features (n, 3), a few counts, the parameters used and, for the
 ``"fused"`` method, the channels of :mod:`.channels` (computed by default),
 with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
-``from_bytes``) round trips. Version 2 of both forms adds the channels;
-version 1 (no channels) is still read. ``from_*`` treat their input as untrusted: they
+``from_bytes``) round trips. Version 2 of both forms added the channels and
+version 3 the heat-kernel one; versions 1 (no channels) and 2 (no ``hks``:
+read as NaN, "no information", which the fused distance leaves out) are still read. ``from_*`` treat their input as untrusted: they
 check it and raise ValueError, they never evaluate or unpickle.
 
 The field is computed over the vertices that triangles use, so a stray
@@ -24,7 +25,7 @@ import time
 
 import numpy as np
 
-from .channels import CHANNEL_SIZES, ShapeChannels, shape_channels
+from .channels import CHANNEL_SIZES, VECTOR_CHANNELS, ShapeChannels, shape_channels
 from .features import endpoint_features
 from .field import MixtureField, field_of_checked, validate_vertices
 from .parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, PRUNE_THRESHOLD, RESOLUTION, signature
@@ -36,10 +37,11 @@ from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
-_VERSION = 2
-_READS = (1, 2)
+_VERSION = 3
+_READS = (1, 2, 3)
 _HEADER = struct.Struct("<4sBBHddIIII")
-_CHANNEL_HEADER = struct.Struct("<HHHH")
+_CHANNEL_HEADER = struct.Struct("<" + "H" * len(CHANNEL_SIZES))
+_CHANNEL_HEADER_V2 = struct.Struct("<HHHH")         # version 2: no hks
 _FLAG_PAPER, _FLAG_LAM_AUTO, _FLAG_REFINE, _FLAG_CHANNELS = 1, 2, 4, 8
 _MAX_ENDPOINTS = 1_000_000
 
@@ -93,7 +95,7 @@ class ShapeDescriptor:
             "paper": self.paper,
             "refine_loops": self.refine_loops,
             "channels": None if self.channels is None else {
-                name: _json_numbers(getattr(self.channels, name)) for name in ("profiles", "spectrum", "sh", "d2")},
+                name: _json_numbers(getattr(self.channels, name)) for name in ("profiles",) + VECTOR_CHANNELS},
         }
 
     @classmethod
@@ -108,7 +110,8 @@ class ShapeDescriptor:
             if channels is not None:
                 channels = ShapeChannels(
                     profiles=_json_array(channels["profiles"]).reshape(len(feats), CHANNEL_SIZES[0]),
-                    **{k: _json_array(channels[k]) for k in ("spectrum", "sh", "d2")})
+                    **{k: _json_array(channels[k]) for k in VECTOR_CHANNELS if k != "hks"},
+                    hks=_json_array(channels["hks"]) if data["version"] >= 3 else np.full(CHANNEL_SIZES[4], np.nan))
             out = cls(
                 features=feats,
                 n_nodes=_count(data["n_nodes"]),
@@ -135,7 +138,7 @@ class ShapeDescriptor:
         if self.channels is not None:
             c = self.channels
             out += _CHANNEL_HEADER.pack(*CHANNEL_SIZES) + b"".join(
-                np.ascontiguousarray(x, dtype="<f8").tobytes() for x in (c.profiles, c.spectrum, c.sh, c.d2))
+                np.ascontiguousarray(getattr(c, x), dtype="<f8").tobytes() for x in ("profiles",) + VECTOR_CHANNELS)
         return out
 
     @classmethod
@@ -152,7 +155,7 @@ class ShapeDescriptor:
         if n > _MAX_ENDPOINTS or len(blob) < end:
             raise ValueError("descriptor bytes have the wrong length")
         feats = np.frombuffer(blob, dtype="<f8", offset=_HEADER.size, count=3 * n).reshape(n, 3).astype(np.float64)
-        channels = _channels_from_bytes(blob, end, n) if flags & _FLAG_CHANNELS else None
+        channels = _channels_from_bytes(blob, end, n, version) if flags & _FLAG_CHANNELS else None
         if channels is None and len(blob) != end:
             raise ValueError("descriptor bytes have the wrong length")
         return cls(features=feats, n_nodes=nn, n_edges=ne, n_loops=nl, resolution=res, prune_threshold=thr,
@@ -175,22 +178,24 @@ class ShapeDescriptor:
         return hash(self.to_bytes())
 
 
-def _channels_from_bytes(blob: bytes, offset: int, n: int) -> ShapeChannels:
-    if len(blob) < offset + _CHANNEL_HEADER.size:
+def _channels_from_bytes(blob: bytes, offset: int, n: int, version: int) -> ShapeChannels:
+    header, want = (_CHANNEL_HEADER, CHANNEL_SIZES) if version >= 3 else (_CHANNEL_HEADER_V2, CHANNEL_SIZES[:4])
+    if len(blob) < offset + header.size:
         raise ValueError("descriptor bytes are truncated")
-    sizes = _CHANNEL_HEADER.unpack_from(blob, offset)
-    if sizes != CHANNEL_SIZES:
-        raise ValueError(f"descriptor channels have sizes {sizes}, this version reads {CHANNEL_SIZES}")
-    width, k, s, b = sizes
-    counts = (n * width, k, s, b)
-    offset += _CHANNEL_HEADER.size
+    sizes = header.unpack_from(blob, offset)
+    if sizes != want:
+        raise ValueError(f"descriptor channels have sizes {sizes}, this version reads {want}")
+    counts = (n * sizes[0],) + sizes[1:]
+    offset += header.size
     if len(blob) != offset + 8 * sum(counts):
         raise ValueError("descriptor bytes have the wrong length")
     parts = []
     for count in counts:
         parts.append(np.frombuffer(blob, dtype="<f8", offset=offset, count=count).astype(np.float64))
         offset += 8 * count
-    return ShapeChannels(parts[0].reshape(n, width), *parts[1:])
+    if version < 3:
+        parts.append(np.full(CHANNEL_SIZES[4], np.nan))
+    return ShapeChannels(parts[0].reshape(n, sizes[0]), *parts[1:])
 
 
 def _json_numbers(x: np.ndarray):

@@ -6,10 +6,10 @@ shapes (cups, tables, chairs), invariant to rotation, translation and scale.
   binned into concentric shells; each shell's function on the sphere is
   expanded in spherical harmonics and only the energy of each degree l is
   kept (a rotation leaves it unchanged). (SHELLS * (LMAX + 1),), unit norm;
-  compared with the L2 distance.
+  compared with the L2 distance (:func:`sh_distances`).
 * :func:`d2_histogram` - the D2 shape distribution of Osada et al. (2002): the
   histogram of distances between random pairs of surface points, divided by
-  their mean. (D2_BINS,), sums to 1; compared with the L1 distance.
+  their mean. (D2_BINS,), sums to 1; compared with the L1 distance (:func:`d2_distances`).
 
 Both sample the surface area-uniformly with a fixed seed, so the same mesh
 always gives the same numbers (an index built twice holds the same bytes).
@@ -26,7 +26,8 @@ from scipy.special import sph_harm_y
 
 from .kernels import triangle_areas
 
-__all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "SHELLS", "LMAX", "D2_BINS"]
+__all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "sh_distances", "d2_distances", "SHELLS",
+           "LMAX", "D2_BINS"]
 
 SHELLS = 8
 LMAX = 8
@@ -106,3 +107,15 @@ def d2_histogram(v, t, pairs: int = _SAMPLES // 2, area=None) -> np.ndarray:
         return np.full(D2_BINS, np.nan)
     h, _ = np.histogram(d / mean, bins=D2_BINS, range=(0.0, _D2_MAX_RATIO))
     return h / max(h.sum(), 1)
+
+
+def sh_distances(rows, query) -> np.ndarray:
+    """L2 distance of every SH row of ``rows`` (N, S) to ``query`` (S,) -> (N,) float64, in the rows' dtype."""
+    rows = np.asarray(rows)
+    return np.linalg.norm(rows - np.asarray(query, dtype=rows.dtype)[None], axis=1).astype(np.float64)
+
+
+def d2_distances(rows, query) -> np.ndarray:
+    """L1 distance of every D2 histogram of ``rows`` (N, B) to ``query`` (B,) -> (N,) float64."""
+    rows = np.asarray(rows)
+    return np.abs(rows - np.asarray(query, dtype=rows.dtype)[None]).sum(axis=1).astype(np.float64)

@@ -1,53 +1,76 @@
-"""The fused dissimilarity: Reeb-path profiles + Laplace–Beltrami spectrum + extrinsic distribution.
+"""The fused dissimilarity: Reeb-path profiles + Laplace–Beltrami spectrum + heat kernel + extrinsic
+distribution, each on the scale of the library's own neighbourhoods.
 
-Each channel of :mod:`.channels` has its own distance:
+Each channel of :mod:`.channels` has its own distance d_c:
 
 * ``paths`` - :func:`~.path_profiles.profile_distances`: the optimal assignment
   of endpoint profiles (an unmatched one costs its norm) plus the loop-count
   difference; the paper's idea with more than three numbers per endpoint;
 * ``spectrum`` - :func:`~.spectrum.spectrum_distances`, mean |log ratio| of
-  normalized eigenvalues: intrinsic, so nearly blind to pose;
+  normalized eigenvalues, and ``hks`` - :func:`~.heat_kernel.hks_distances`,
+  L1 between heat-kernel-signature histograms: intrinsic, so nearly blind to pose;
 * ``sh`` - L2 between spherical-harmonic energies, and ``d2`` - L1 between D2
   histograms: extrinsic, for rigid shapes.
 
-``D = W · Σ_c w_c d_c / τ_c / Σ_c w_c`` over the channels both shapes have
-(a NaN channel, e.g. the spectrum of a surface without area, is left out and
-the weights of the others renormalized; W = Σ of all weights). ``τ_c``
-(:data:`TYPICAL`) puts the channels on one scale: the median of the channel's
-distance over all pairs of the bench's generated set, fixed in code, never
-re-tuned per query. The weights (:data:`WEIGHTS`) are fixed in code too,
-chosen by leave-one-out retrieval on the bench's sets (``bench/fusion_weights.py``
-says how; README "Methods" gives the figures). D is symmetric, zero for equal
-descriptors, and each channel is invariant to rotation, translation and scale.
+**Local scaling** (no fitted scale or weight)::
+
+    D(q, x) = Σ_c w_c d_c(q, x) / sqrt(σ_c(q) σ_c(x))  /  Σ_c w_c
+
+over the channels both shapes have (a NaN channel, e.g. the spectrum of a
+surface without area, is left out and the weights of the others
+renormalized), with equal weights (:data:`WEIGHTS`). σ_c(x), a shape's
+*local scale* in channel c, is its distance to its k-th nearest neighbour in
+that channel (k = :data:`LOCAL_SCALE_K`) among the other shapes of the
+library at a distance > 0 (so the shape itself and exact copies do not
+count); :meth:`FusedTable.library_scales` computes it for every shape, and
+the index stores it (refreshed whenever the library changes). The query's σ
+comes from its own distances to the library, computed by the search anyway.
+A channel thus counts by how it orders the library around each shape, not by
+its units: a channel in which a class is tight gets its say there. D is
+symmetric between library shapes, zero for equal descriptors, and each
+channel is invariant to rotation, translation and scale.
+
+Libraries of at most k shapes, and two descriptors compared alone
+(:func:`fused_dissimilarity` without a library), have no neighbourhoods: σ is
+then :data:`PAIR_SCALES`, the median pair distance of each channel on the
+bench's generated 21-class set (the only fixed numbers left, used nowhere
+else). Libraries of more than :data:`SCALE_REFERENCE` shapes take σ among
+that many evenly spaced reference shapes (the cost is N x reference).
 
 :class:`FusedTable` holds N descriptors as arrays; :meth:`FusedTable.nearest`
 is the exact top-k by branch and bound: every channel but ``paths`` is one
 vectorised pass, ``paths`` has a cheap lower bound (|Σ‖p‖ − Σ‖q‖| by the
-triangle inequality, plus the loop term) and exact assignments are computed
-in order of the bound until no bound can beat the k-th best.
+triangle inequality, plus the loop term; divided by the entry's scale it
+stays a lower bound, since D grows with each channel) and exact assignments
+are computed in order of the bound until no bound can beat the k-th best.
+The query's own paths scale needs its k-th nearest paths distance: found
+exactly with the same bound first.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from .channels import CHANNEL_SIZES
+from .channels import CHANNEL_SIZES, VECTOR_CHANNELS
+from .extrinsic import d2_distances, sh_distances
+from .heat_kernel import hks_distances
 from .kernels import rows_by_count
 from .path_profiles import LOOP_COST, profile_distances
 from .spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
-__all__ = ["CHANNELS", "TYPICAL", "WEIGHTS", "combine_rows", "channel_distances", "fused_dissimilarity",
-           "FusedTable"]
+__all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
+           "channel_distances", "fused_dissimilarity", "FusedTable"]
 
-CHANNELS = ("paths", "spectrum", "sh", "d2")
-# Median distance per channel over the pairs of the bench's 21-class set (bench/fusion_weights.py).
-TYPICAL = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637}
-# Leave-one-out on the bench's two sets (bench/fusion_weights.py, weights on the grid 0, 0.5, 1, 2, 3):
-# the best vector was (0, 2, 3, 0) (mean of NN, FT, mAP over both sets 0.9845); this one scores 0.9841
-# and keeps every channel in the sum: the generated classes differ in global shape, where the spectrum
-# and SH suffice, while real libraries hold classes alike in outline and different in structure.
-WEIGHTS = {"paths": 0.5, "spectrum": 2.0, "sh": 3.0, "d2": 0.5}
+CHANNELS = ("paths",) + VECTOR_CHANNELS
+WEIGHTS = {c: 1.0 for c in CHANNELS}
+LOCAL_SCALE_K = 5
+SCALE_REFERENCE = 4096
+# Median pair distance per channel on the bench's 21-class set: only for pairs and libraries of <= k shapes.
+PAIR_SCALES = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637, "hks": 0.35}
+_DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
 
 def _channels_of(d):
@@ -57,21 +80,40 @@ def _channels_of(d):
     return c
 
 
-def combine_rows(distances: dict, weights: dict = WEIGHTS, typical: dict = TYPICAL) -> np.ndarray:
-    """The fused D of per-channel distances, any shape: ``{channel: array}`` -> array.
+def combine_rows(distances: dict, scales: dict, weights: dict = WEIGHTS) -> np.ndarray:
+    """The fused D of per-channel distances, any shape: ``{channel: array}``, each divided by
+    ``scales[channel]`` (the geometric mean of both shapes' local scales, broadcastable) -> array.
 
     NaN channels are left out and the other weights renormalized; NaN where no channel is left.
     The one place the channels are combined (the search, its bound, the benches).
     """
-    total = sum(weights.values())
     part = wsum = 0.0
     for c in CHANNELS:
-        d = np.asarray(distances[c], dtype=np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.asarray(distances[c], dtype=np.float64) / scales[c]
         ok = np.isfinite(d) & (weights[c] > 0)
-        part = part + np.where(ok, weights[c] * np.where(ok, d, 0.0) / typical[c], 0.0)
+        part = part + np.where(ok, weights[c] * np.where(ok, d, 0.0), 0.0)
         wsum = wsum + np.where(ok, weights[c], 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(wsum > 0, total * part / wsum, np.nan)
+        return np.where(wsum > 0, part / wsum, np.nan)
+
+
+def kth_positive(values, k: int = LOCAL_SCALE_K) -> float:
+    """The k-th smallest finite value > 0 of ``values`` (the largest when fewer; NaN if none)."""
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x) & (x > 0)]
+    if len(x) == 0:
+        return float("nan")
+    k = min(k, len(x))
+    return float(np.partition(x, k - 1)[k - 1])
+
+
+class Query(NamedTuple):
+    """One shape's channels as the table compares them (float32 like the table)."""
+
+    vectors: dict
+    profiles: np.ndarray
+    loops: int
 
 
 def channel_distances(a, b) -> dict:
@@ -79,30 +121,38 @@ def channel_distances(a, b) -> dict:
     return {c: float(d[0]) for c, d in FusedTable.from_descriptors([b]).channel_rows(a).items()}
 
 
-def fused_dissimilarity(a, b, weights: dict = WEIGHTS) -> float:
-    """The fused D between two descriptors with channels, as the search computes it; see the module docstring."""
-    return float(FusedTable.from_descriptors([b], weights).dissimilarities(a)[0])
+def fused_dissimilarity(a, b, library: "FusedTable | None" = None, weights: dict = WEIGHTS) -> float:
+    """The fused D between two descriptors; σ from ``library`` (a FusedTable holding neither, or both:
+    their local scales are taken from their distances to it) or :data:`PAIR_SCALES` without one."""
+    rows = FusedTable.from_descriptors([b]).channel_rows(a)
+    if library is None or len(library) <= LOCAL_SCALE_K:
+        return float(combine_rows(rows, PAIR_SCALES, weights)[0])
+    sa, sb = library.query_scales(a), library.query_scales(b)
+    return float(combine_rows(rows, {c: np.sqrt(sa[c] * sb[c]) for c in CHANNELS}, weights)[0])
 
 
 class FusedTable:
     """N descriptors with channels packed for ranking by the fused D.
 
-    spectrum (N, k), sh (N, S), d2 (N, B), loops (N,), profile_norm (N,) Σ‖row‖ of each
-    shape's profiles, and the profiles grouped by endpoint count {n: (positions (G,), (G, n, P))}.
+    One (N, size) float32 array per vector channel (spectrum, sh, d2, hks), loops (N,),
+    profile_norm (N,) Σ‖row‖ of each shape's profiles, the profiles grouped by endpoint count
+    {n: (positions (G,), (G, n, P))}, and ``scales`` (N, len(CHANNELS)) the local scale σ of each
+    shape per channel (given, e.g. read from the index, or computed on first use).
     The arrays are float32 (a million shapes then take about 1 GB, not 2).
     """
 
-    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS):
-        """From ``vectors`` (N, k + S + B) (spectrum | sh | d2, as :meth:`ShapeChannels.vector`),
-        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P)."""
-        width, k, s, b = CHANNEL_SIZES
-        vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, k + s + b)
+    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None):
+        """From ``vectors`` (N, Σ sizes) (the vector channels side by side, as :meth:`ShapeChannels.vector`),
+        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C)."""
+        width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
+        vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, sum(sizes))
         profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
         self.counts = np.asarray(counts, dtype=np.int64)
         if (self.counts < 0).any() or self.counts.sum() != len(profiles) or len(self.counts) != len(vectors):
             raise ValueError("packed fused channels do not match their counts")
         self.weights = weights
-        self.spectrum, self.sh, self.d2 = vectors[:, :k], vectors[:, k:k + s], vectors[:, k + s:]
+        edges = np.cumsum((0,) + sizes)
+        self.columns = {c: vectors[:, lo:hi] for c, lo, hi in zip(VECTOR_CHANNELS, edges[:-1], edges[1:])}
         self.loops = np.asarray(loops, dtype=np.int64)
         owner = np.repeat(np.arange(len(self.counts)), self.counts)
         row_norm = np.sqrt(np.einsum("ij,ij->i", profiles, profiles))   # a third of linalg.norm's time here
@@ -112,6 +162,10 @@ class FusedTable:
         self.row_in_group = np.zeros(len(self.counts), np.int64)
         for pos, _ in self.groups.values():
             self.row_in_group[pos] = np.arange(len(pos))
+        self._starts = np.r_[0, np.cumsum(self.counts)]
+        if scales is not None:
+            scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
+        self._scales = scales
 
     @classmethod
     def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":
@@ -124,17 +178,31 @@ class FusedTable:
     def __len__(self) -> int:
         return len(self.loops)
 
-    def _fixed_rows(self, query, at=slice(None)) -> dict:
-        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
-        c = _channels_of(query)
-        f32 = np.float32
-        return {"spectrum": spectrum_distances(self.spectrum[at], c.spectrum),
-                "sh": np.linalg.norm(self.sh[at] - c.sh.astype(f32)[None], axis=1).astype(np.float64),
-                "d2": np.abs(self.d2[at] - c.d2.astype(f32)[None]).sum(axis=1).astype(np.float64)}
+    # -- one query's distances ----------------------------------------------------------------
 
-    def _path_distances(self, query, positions) -> np.ndarray:
-        """Exact path-channel distances of the entries at ``positions`` (in that order)."""
+    def _query(self, query) -> Query:
+        if isinstance(query, Query):
+            return query
         c = _channels_of(query)
+        # The query in the table's float32 too, so a shape is at distance 0 from itself.
+        return Query({name: getattr(c, name).astype(np.float32) for name in VECTOR_CHANNELS},
+                     c.profiles.astype(np.float32), int(query.n_loops))
+
+    def entry(self, i: int) -> Query:
+        """Entry ``i`` as a query."""
+        return Query({c: col[i] for c, col in self.columns.items()},
+                     self.profiles[self._starts[i]:self._starts[i + 1]], int(self.loops[i]))
+
+    def _fixed_rows(self, q: Query, at=slice(None)) -> dict:
+        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
+        return {c: _DISTANCES[c](self.columns[c][at], q.vectors[c]) for c in VECTOR_CHANNELS}
+
+    def _path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
+        lower = np.abs(self.profile_norm[at] - np.sqrt(np.einsum("ij,ij->i", q.profiles, q.profiles)).sum())
+        return lower + LOOP_COST * np.abs(self.loops[at] - q.loops)
+
+    def _path_distances(self, q: Query, positions) -> np.ndarray:
+        """Exact path-channel distances of the entries at ``positions`` (in that order)."""
         positions = np.asarray(positions, dtype=np.int64)
         out = np.empty(len(positions))
         counts = self.counts[positions]
@@ -142,39 +210,84 @@ class FusedTable:
             idx = np.flatnonzero(counts == n)
             at = positions[idx]
             stack = self.groups[int(n)][1][self.row_in_group[at]]
-            # The query in the table's float32 too, so a shape is at distance 0 from itself.
-            out[idx] = profile_distances(c.profiles.astype(np.float32), stack, query.n_loops, self.loops[at])
+            out[idx] = profile_distances(q.profiles, stack, q.loops, self.loops[at])
         return out
 
     def channel_rows(self, query) -> dict:
         """{channel: (N,) distance of ``query`` to every entry}, every channel exact."""
-        rows = self._fixed_rows(query)
-        rows["paths"] = self._path_distances(query, np.arange(len(self)))
+        q = self._query(query)
+        rows = self._fixed_rows(q)
+        rows["paths"] = self._path_distances(q, np.arange(len(self)))
         return rows
+
+    # -- local scales -------------------------------------------------------------------------
+
+    def _scales_against(self, q: Query, fixed: dict, pool: np.ndarray) -> dict:
+        """{channel: σ} of ``q`` among the entries ``pool`` (``fixed``: its vector-channel rows there)."""
+        out = {c: kth_positive(fixed[c]) for c in VECTOR_CHANNELS}
+        bound = self._path_bounds(q, pool)
+        # The k nearest in paths, plus the shape itself or a copy at 0: exact by the bound.
+        _, dist = top_k_by_bound(bound, lambda chunk: self._path_distances(q, pool[chunk]), LOCAL_SCALE_K + 1)
+        out["paths"] = kth_positive(dist)
+        # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
+        return {c: PAIR_SCALES[c] if np.isnan(s) else s for c, s in out.items()}
+
+    def _reference(self) -> np.ndarray:
+        n = len(self)
+        return np.arange(n) if n <= SCALE_REFERENCE else np.linspace(0, n - 1, SCALE_REFERENCE).astype(np.int64)
+
+    def query_scales(self, query) -> dict:
+        """{channel: σ} of ``query`` in this library (:data:`PAIR_SCALES` for a library of <= k shapes)."""
+        if len(self) <= LOCAL_SCALE_K:
+            return dict(PAIR_SCALES)
+        q, pool = self._query(query), self._reference()
+        return self._scales_against(q, self._fixed_rows(q, pool), pool)
+
+    @property
+    def scales(self) -> np.ndarray:
+        """(N, len(CHANNELS)) local scale of every entry, computed on first use unless given."""
+        if self._scales is None:
+            self._scales = self.library_scales()
+        return self._scales
+
+    def library_scales(self) -> np.ndarray:
+        """(N, len(CHANNELS)) σ of every entry among the others (the reference shapes past SCALE_REFERENCE)."""
+        out = np.empty((len(self), len(CHANNELS)))
+        for i in range(len(self)):
+            s = self.query_scales(self.entry(i))
+            out[i] = [s[c] for c in CHANNELS]
+        return out
+
+    def _pair_scales(self, query_scales: dict, at=slice(None)) -> dict:
+        if len(self) <= LOCAL_SCALE_K:
+            return dict(PAIR_SCALES)
+        return {c: np.sqrt(query_scales[c] * self.scales[at, j]) for j, c in enumerate(CHANNELS)}
+
+    # -- ranking ------------------------------------------------------------------------------
 
     def dissimilarities(self, query) -> np.ndarray:
         """(N,) fused D of ``query`` against every entry."""
-        return combine_rows(self.channel_rows(query), self.weights)
+        q = self._query(query)
+        return combine_rows(self.channel_rows(q), self._pair_scales(self.query_scales(q)), self.weights)
 
     def nearest(self, query, k: int, candidates=None):
         """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
 
         The bound is the fused D with the paths channel at its lower bound (D grows with each channel).
         """
-        c = _channels_of(query)
+        q = self._query(query)
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
-        fixed = self._fixed_rows(query, pool)
-        q = c.profiles.astype(np.float32)
-        lower = np.abs(self.profile_norm[pool] - np.sqrt(np.einsum("ij,ij->i", q, q)).sum())
-        lower += LOOP_COST * np.abs(self.loops[pool] - query.n_loops)
-        bound = combine_rows({**fixed, "paths": lower}, self.weights)
+        scales = self._pair_scales(self.query_scales(q), pool)
+        fixed = self._fixed_rows(q, pool)
+        bound = combine_rows({**fixed, "paths": self._path_bounds(q, pool)}, scales, self.weights)
 
         def exact(chunk):
             rows = {name: d[chunk] for name, d in fixed.items()}
-            rows["paths"] = self._path_distances(query, pool[chunk])
-            return combine_rows(rows, self.weights)
+            rows["paths"] = self._path_distances(q, pool[chunk])
+            return combine_rows(rows, {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()},
+                                self.weights)
 
         found, dist = top_k_by_bound(bound, exact, k)
         best_pos = pool[found]

@@ -1,5 +1,5 @@
 """Intrinsic channel of the fused descriptor: the Laplace–Beltrami spectrum ("Shape-DNA",
-Reuter, Wolter & Peinecke 2006), on a bounded-size proxy of the surface.
+Reuter, Wolter & Peinecke 2006) and its eigenpairs, on a bounded-size proxy of the surface.
 
 ``laplace_spectrum(vertices (m, 3), triangles (F, 3), k)`` -> (k,) float64: the
 first ``k`` non-zero eigenvalues λ_i of the Laplace–Beltrami operator of the
@@ -7,7 +7,9 @@ surface scaled to unit area, each divided by its Weyl estimate 4π i (so a
 value is about 1 whatever the shape, and scale drops out). Bending a limb
 leaves geodesic distances, hence the spectrum, nearly unchanged: a posed
 character stays close to itself. ``spectrum_distance(a (k,), b (k,))`` is the
-mean absolute log ratio.
+mean absolute log ratio. :func:`laplace_eigenpairs` returns the eigenpairs
+themselves (:class:`Eigenpairs`), which the heat-kernel channel
+(:mod:`.heat_kernel`) uses too.
 
 The operator is the linear finite-element one: cotangent stiffness ``L`` and
 lumped (barycentric) mass ``M``, and ``L x = λ M x`` is solved by
@@ -17,16 +19,26 @@ shift (``L + εM`` is positive definite, so its factorisation never fails).
 The proxy (:func:`surface_proxy`)
 ---------------------------------
 Meshes of 1M vertices would cost seconds per eigenproblem, so the operator is
-built on a proxy of about :data:`PROXY_VERTICES` vertices: **vertex clustering
-that keeps the surface's connectivity**. Vertices are put in cubic cells (the
-cell side chosen from the surface area for the target count), and the cluster
-of a vertex is its cell *and* its component among the mesh edges inside that
-cell: two sheets that pass through one cell (touching limbs, the two sides of
-a thin plate) stay two clusters, so contact does not glue the surface (a
-point-cloud Laplacian of surface samples does, and loses the pose
-invariance). Exactly coincident vertices (a triangle soup, UV seams) are
-joined first. Each cluster sits at the mean of its vertices; triangles keep
-their connectivity through the clusters and collapsed ones are dropped.
+built on a proxy of about :data:`PROXY_VERTICES` vertices, made by **quadric
+error decimation** (Garland & Heckbert 1997, the ``fast_simplification``
+package): edge collapses that keep the surface's shape, thin parts and
+topology, and do not depend on the mesh's orientation in space (a grid would).
+Exactly coincident vertices (a triangle soup, UV seams) are joined first
+(:mod:`.weld`, the package's one rule), and so are the ends of edges shorter
+than 2^-20 of the bounding box
+(the near-duplicates of polygonisers, whose slivers would make the operator
+singular); by edge length, so a rotation cannot change which are joined.
+Where the input is a closed manifold, a proxy that is not (non-manifold or
+open edges, or another Euler characteristic) is made again with gentler
+collapses (:data:`_AGGRESSION`), so the proxy stays watertight where the input is.
+
+Meshes of more than :data:`QEM_LIMIT` vertices would take seconds in QEM
+alone, so they are first reduced to about :data:`QEM_INPUT` vertices by
+**vertex clustering that keeps the surface's connectivity**: the cluster of a
+vertex is its cubic cell *and* its component among the mesh edges inside that
+cell, so two sheets passing through one cell (touching limbs, the two sides of
+a plate) stay apart; cells that fine rarely change the topology of a mesh that
+large.
 
 Real files: degenerate triangles (zero area) are dropped from the operator;
 obtuse ones are fine (the FEM stiffness matrix is positive semi-definite
@@ -41,22 +53,44 @@ treats as "no information" for this channel.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import fast_simplification
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
 from .kernels import triangle_areas, weak_components
+from .weld import weld_coincident
 
-__all__ = ["laplace_spectrum", "spectrum_distance", "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE",
-           "PROXY_VERTICES"]
+__all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
+           "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE", "PROXY_VERTICES"]
 
 SPECTRUM_SIZE = 24
 PROXY_VERTICES = 2500
+QEM_LIMIT = 120_000
+QEM_INPUT = 40_000
 MIN_PART_AREA = 0.005
+_AGGRESSION = (7.0, 5.0, 3.0)    # fast_simplification's default first, then gentler collapses
 _MAX_PARTS = 64
 _DENSE_VERTICES = 700
+_JOIN_LENGTH = 2.0 ** -20   # edges shorter than this fraction of the bounding box are joined first
 _SHIFT = -1e-2          # in units of the unit-area surface's eigenvalues (the first non-zero is ~10-40)
+
+
+@dataclass(frozen=True)
+class Eigenpairs:
+    """The smallest eigenpairs of the unit-area proxy's operator.
+
+    values (c,) ascending, the first ``n_parts`` zero (one per loose part); vectors (p, c),
+    M-orthonormal; mass (p,) the lumped mass of each proxy vertex (sums to 1).
+    """
+
+    values: np.ndarray
+    vectors: np.ndarray
+    mass: np.ndarray
+    n_parts: int
 
 
 def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices: int = PROXY_VERTICES,
@@ -65,25 +99,44 @@ def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices
 
     ``area``: the surface area when the caller knows it already (it sets the proxy's cell size).
     """
+    return normalized_spectrum(laplace_eigenpairs(vertices, triangles, k, proxy_vertices, area), k)
+
+
+def normalized_spectrum(pairs: "Eigenpairs | None", k: int = SPECTRUM_SIZE) -> np.ndarray:
+    """(k,) the non-zero eigenvalues of ``pairs`` over Weyl's 4π i (NaN where there are none)."""
+    out = np.full(k, np.nan)
+    if pairs is None:
+        return out
+    nonzero = pairs.values[pairs.n_parts:pairs.n_parts + k]
+    out[:len(nonzero)] = np.maximum(nonzero, 1e-9) / (4 * np.pi * np.arange(1, len(nonzero) + 1))
+    return out
+
+
+def laplace_eigenpairs(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices: int = PROXY_VERTICES,
+                       area: float | None = None) -> Eigenpairs | None:
+    """The zero eigenpairs and the first ``k`` non-zero ones of the unit-area proxy (None: no usable surface)."""
     v = np.asarray(vertices, dtype=np.float64)
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     pv, pt = surface_proxy(v, t, proxy_vertices, area)
     pv, pt, n_parts = _main_parts(pv, pt)
     if len(pt) == 0:
-        return np.full(k, np.nan)
-    area = triangle_areas(pv, pt).sum()
-    pv = (pv - pv.mean(axis=0)) / np.sqrt(area)
-    values = _smallest_eigenvalues(pv, pt, k + n_parts)
-    if values is None:                      # ARPACK did not converge: a dense solve, smaller
-        sv, st = surface_proxy(pv, pt, _DENSE_VERTICES)
-        sv, st, n_parts = _main_parts(sv, st)
-        values = _dense_eigenvalues(*cotangent_operator(sv, st), k + n_parts) if len(st) else None
-        if values is None:
-            return np.full(k, np.nan)
-    out = np.full(k, np.nan)
-    nonzero = np.sort(values)[n_parts:n_parts + k]
-    out[:len(nonzero)] = np.maximum(nonzero, 1e-9) / (4 * np.pi * np.arange(1, len(nonzero) + 1))
-    return out
+        return None
+    pv = (pv - pv.mean(axis=0)) / np.sqrt(triangle_areas(pv, pt).sum())
+    stiffness, mass = cotangent_operator(pv, pt)
+    found = _smallest_eigenpairs(stiffness, mass, k + n_parts)
+    if found is None:                      # ARPACK did not converge: a dense solve, smaller
+        pv, pt = surface_proxy(pv, pt, _DENSE_VERTICES)
+        pv, pt, n_parts = _main_parts(pv, pt)
+        if len(pt) == 0:
+            return None
+        pv = pv / np.sqrt(triangle_areas(pv, pt).sum())
+        stiffness, mass = cotangent_operator(pv, pt)
+        found = _dense_eigenpairs(stiffness, mass, k + n_parts)
+        if found is None:
+            return None
+    values, vectors = found
+    order = np.argsort(values)
+    return Eigenpairs(values[order], vectors[:, order], mass.diagonal().copy(), n_parts)
 
 
 def spectrum_distances(rows, query) -> np.ndarray:
@@ -116,20 +169,88 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
     size = float((hi - lo).max())
     if size <= 0 or not np.isfinite(size):
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
-    same_position = _coincident_pairs(_cell_keys(v, lo, size / (1 << 20)))
+    v, t = weld_coincident(v, t)          # the package's one weld rule (a soup, UV seams): exact positions
+    joined = _short_edge_clusters(v, t, size * _JOIN_LENGTH)
+    if joined is not None:
+        v, t = _collapse(v, t, joined)
+    else:
+        t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
+    used = np.zeros(len(v), bool)
+    used[t.ravel()] = True
     n_used = int(used.sum())
+    if n_used > QEM_LIMIT:
+        v, t = _clustered(v, t, used, lo, QEM_INPUT, area)
+        n_used = len(np.unique(t))
     if n_used <= target:
-        return _collapse(v, t, _clusters(len(v), t, None, same_position)[1])
+        return v, t
+    # QEM's error thresholds are absolute: decimate in units of the bounding box, so scale and place
+    # do not change the collapses (at 1e-3 they had left a table open).
+    pv, pt = _decimated((v - lo) / size, t, n_used, int(round(len(t) * target / n_used)))
+    return pv * size + lo, pt
+
+
+def _decimated(v, t, n_used: int, faces: int):
+    """QEM to about ``faces`` triangles; gentler where a closed input's proxy would not stay closed.
+
+    A proxy that is closed with the input's V − F/2 (its Euler characteristic if closed) is taken at
+    once; only otherwise is the input itself checked, so the common case costs no pass over its edges.
+    """
+    if not 4 <= faces < len(t):
+        return v, t
+    input_closed = None
+    for aggression in _AGGRESSION:
+        pv, pt = fast_simplification.simplify(v, t, target_count=faces, agg=aggression)
+        euler = _closed_euler(pt)
+        if euler is not None and 2 * euler == 2 * n_used - len(t):
+            break
+        if input_closed is None:
+            input_closed = _closed_euler(t) is not None
+        if not input_closed:
+            break
+    return np.asarray(pv, dtype=np.float64), np.asarray(pt, dtype=np.int64).reshape(-1, 3)
+
+
+def _closed_euler(t) -> int | None:
+    """V − E + F of the triangles ``t`` when every edge has exactly two of them (a closed manifold), else None."""
+    if len(t) == 0:
+        return None
+    t = np.asarray(t, dtype=np.int64)
+    a = t.ravel()
+    b = t[:, [1, 2, 0]].ravel()
+    n = int(t.max()) + 1
+    keys = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    if not (np.diff(np.r_[starts, len(keys)]) == 2).all():
+        return None
+    return len(np.unique(a)) - len(starts) + len(t)
+
+
+def _clustered(v, t, used, lo, target, area):
+    """Vertex clustering that keeps the connectivity, to about ``target`` vertices (see the module docstring)."""
+    n_used = int(used.sum())
     if area is None:
         area = triangle_areas(v, t).sum()
     cell = np.sqrt(2.0 * area / target)         # a surface meets ~A / cell² cells, ~2 vertices each
     for _ in range(3):
-        count, cluster = _clusters(len(v), t, _cell_keys(v, lo, cell), same_position)
+        count, cluster = _clusters(len(v), t, _cell_keys(v, lo, cell))
         n = count - (len(v) - n_used)         # unused vertices are clusters of their own
         if 0.5 * target <= n <= 2.0 * target:
             break
         cell *= np.sqrt(n / target)
     return _collapse(v, t, cluster)
+
+
+def _short_edge_clusters(v, t, length):
+    """(m,) cluster of each vertex joining the ends of every edge shorter than ``length``; None if none is.
+
+    Lengths, not grid cells: which vertices join does not depend on the mesh's orientation or place.
+    """
+    a, b = t.ravel(), t[:, [1, 2, 0]].ravel()
+    d = v[a] - v[b]
+    short = np.einsum("ij,ij->i", d, d) < length * length
+    if not short.any():
+        return None
+    return weak_components(len(v), a[short], b[short])[1]
 
 
 def _cell_keys(v, lo, cell):
@@ -139,36 +260,22 @@ def _cell_keys(v, lo, cell):
     return (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
 
 
-def _coincident_pairs(key):
-    """(d, 2) pairs joining every vertex to the first vertex with the same position key (both ways)."""
-    if len(np.unique(key)) == len(key):
-        return np.zeros((0, 2), np.int64)
-    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    rep = first[inverse.ravel()]
-    moved = np.flatnonzero(rep != np.arange(len(key)))
-    one_way = np.stack([moved, rep[moved]], 1)
-    return np.concatenate([one_way, one_way[:, ::-1]])
-
-
-def _clusters(n, t, cell_key, pairs):
-    """(count, (n,) cluster of each vertex): components of the mesh edges inside one cell, plus ``pairs``.
+def _clusters(n, t, cell_key):
+    """(count, (n,) cluster of each vertex): components of the mesh edges inside one cell.
 
     As in the band graph, every triangle corner has one out-edge, so every edge
     lies on a cycle and one CSR index suffices: a triangle inside one cell keeps
     its cycle, one with a single side inside a cell joins that side's ends to each
-    other, and any other corner points to itself. ``cell_key`` None: no mesh edge.
+    other, and any other corner points to itself.
     """
     t = np.ascontiguousarray(t, dtype=np.int32 if n < 2**31 - 1 else np.int64)
     t0, t1, t2 = t[:, 0], t[:, 1], t[:, 2]
-    if cell_key is None:
-        heads = t.copy()
-    else:
-        k0, k1, k2 = cell_key[t0], cell_key[t1], cell_key[t2]
-        s01, s12, s20 = k0 == k1, k1 == k2, k2 == k0
-        heads = np.stack([np.where(s01, t1, np.where(s20, t2, t0)),
-                          np.where(s12, t2, np.where(s01, t0, t1)),
-                          np.where(s20, t0, np.where(s12, t1, t2))], 1)
-    return weak_components(n, t.ravel(), heads.ravel(), returns=True, also=(pairs[:, 0], pairs[:, 1]))
+    k0, k1, k2 = cell_key[t0], cell_key[t1], cell_key[t2]
+    s01, s12, s20 = k0 == k1, k1 == k2, k2 == k0
+    heads = np.stack([np.where(s01, t1, np.where(s20, t2, t0)),
+                      np.where(s12, t2, np.where(s01, t0, t1)),
+                      np.where(s20, t0, np.where(s12, t1, t2))], 1)
+    return weak_components(n, t.ravel(), heads.ravel(), returns=True)
 
 
 def _collapse(v, t, cluster):
@@ -222,28 +329,28 @@ def cotangent_operator(v: np.ndarray, t: np.ndarray) -> tuple[sp.csr_matrix, sp.
     return stiffness.tocsc(), sp.diags(np.maximum(mass, 1e-12 * mass.mean())).tocsc()
 
 
-def _smallest_eigenvalues(v, t, count):
-    stiffness, mass = cotangent_operator(v, t)
-    n = len(v)
+def _smallest_eigenpairs(stiffness, mass, count):
+    """(values (count,), vectors (p, count)) by shift-invert Lanczos; None if ARPACK fails."""
+    n = stiffness.shape[0]
     if count >= n - 1:
-        return _dense_eigenvalues(stiffness, mass, count)
+        return _dense_eigenpairs(stiffness, mass, count)
     try:
         # A fixed start vector: ARPACK's default is random, and the same mesh must give the same bytes.
         start = np.random.default_rng(0).random(n)
-        values = eigsh(stiffness, k=count, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
-                       v0=start, return_eigenvectors=False)
+        values, vectors = eigsh(stiffness, k=count, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
+                                v0=start)
     except (ArpackNoConvergence, ArpackError, RuntimeError):
         return None
-    return np.asarray(values, dtype=np.float64)
+    return np.asarray(values, dtype=np.float64), np.asarray(vectors, dtype=np.float64)
 
 
-def _dense_eigenvalues(stiffness, mass, count):
+def _dense_eigenpairs(stiffness, mass, count):
     n = stiffness.shape[0]
     if n < 2:
         return None
     try:
-        values = scipy.linalg.eigh(stiffness.toarray(), mass.toarray(), eigvals_only=True,
-                                   subset_by_index=[0, min(count, n) - 1])
+        values, vectors = scipy.linalg.eigh(stiffness.toarray(), mass.toarray(),
+                                            subset_by_index=[0, min(count, n) - 1])
     except (np.linalg.LinAlgError, ValueError):
         return None
-    return values
+    return values, vectors

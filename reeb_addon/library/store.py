@@ -27,7 +27,8 @@ SELECT and one ``np.frombuffer`` per column; ``descriptor`` is
 change gathers every shape of its parameter set into one row of ``packed``
 (little-endian blobs per column, in parts of at most 64 MiB, as SQLite
 limits a blob to 1 GB; channels and profiles in float32, as the ranking uses them,
-with each shape's profile norm) and later queries
+with each shape's profile norm, and each shape's local scale per fused channel
+(:mod:`~reeb_addon.core.fusion`), computed there over the whole set) and later queries
 read those alone (a million shapes in well under a second,
 where a row per shape takes seconds); any write to a set's shapes drops its
 packed row in the same transaction. Nothing read back is ever unpickled or
@@ -55,8 +56,9 @@ import numpy as np
 
 from ..core import DescriptorTable, FusedTable, ShapeDescriptor
 from ..core.channels import CHANNEL_SIZES
+from ..core.fusion import CHANNELS
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 INDEX_NAME = ".reeb_index.sqlite"
 MAX_PARAMETER_SETS = 4
 
@@ -82,7 +84,7 @@ CREATE TABLE IF NOT EXISTS packed (
     set_id INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
     name TEXT NOT NULL, part INTEGER NOT NULL, data BLOB NOT NULL, PRIMARY KEY (set_id, name, part));
 """
-_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles")  # in this order
+_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles", "g_scales")  # in this order
 _PACKED_PART = 64 << 20
 _TABLES = ("packed", "shapes", "described", "parameter_sets", "files", "meta")
 
@@ -110,6 +112,14 @@ def _columns(d: ShapeDescriptor) -> tuple:
     return (d.n_endpoints, d.n_loops, np.ascontiguousarray(d.features, "<f8").tobytes(),
             b"" if c is None else np.ascontiguousarray(c.vector(), "<f8").tobytes(),
             b"" if c is None else np.ascontiguousarray(c.profiles, "<f8").tobytes(), d.to_bytes())
+
+
+def _local_scales(table: DescriptorTable) -> bytes:
+    """Every shape's local scale per fused channel (:meth:`FusedTable.library_scales`), packed with the
+    set's columns so it is refreshed whenever a write drops them; empty without channels."""
+    if table.fused is None:
+        return b""
+    return np.ascontiguousarray(table.fused.scales, "<f8").tobytes()
 
 
 def file_state(path: str, with_hash: bool = True) -> FileState:
@@ -185,7 +195,7 @@ class ShapeIndex:
         version = row[0] if row else None
         if version == str(SCHEMA_VERSION):
             return
-        if version not in ("1",):
+        if version not in ("1", "2"):
             raise sqlite3.DatabaseError(f"unknown schema version {version!r}")
         with conn:
             conn.execute("BEGIN")
@@ -321,6 +331,7 @@ class ShapeIndex:
             floats.append(np.frombuffer(blob, dtype="<f8").astype("<f4").tobytes())
         del rows
         packed = (*ints, *floats)
+        packed += (_local_scales(self._unpacked(packed + (b"",))[0]),)
         with self.conn:
             self.conn.execute("BEGIN")
             self.conn.execute("DELETE FROM packed WHERE set_id = ?", (self.set_id,))
@@ -331,7 +342,7 @@ class ShapeIndex:
         return packed
 
     def _unpacked(self, row) -> tuple[DescriptorTable, np.ndarray]:
-        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b = row
+        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b, scales_b = row
         if not (len(ids_b) == len(counts_b) == len(loops_b)) or len(ids_b) % 8:
             raise ValueError(f"index {self.db_path} holds malformed packed rows")
         ids, counts, loops = (np.frombuffer(b, dtype="<i8").astype(np.int64) for b in (ids_b, counts_b, loops_b))
@@ -341,12 +352,17 @@ class ShapeIndex:
         feats = self._checked(feats_b, "<f8", 3 * total, "feature").reshape(-1, 3)
         fused = None
         if len(vectors_b):
-            width, k, s, b = CHANNEL_SIZES
-            vectors = self._checked(vectors_b, "<f4", n * (k + s + b), "channel", finite=False)
+            width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
+            vectors = self._checked(vectors_b, "<f4", n * sum(sizes), "channel", finite=False)
             profiles = self._checked(profiles_b, "<f4", width * total, "profile")
             if (vectors < 0).any() or (vectors == np.inf).any():   # NaN (no information) is allowed
                 raise ValueError(f"index {self.db_path} holds malformed channel rows")
-            fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width))
+            scales = None                                            # none yet: while packing
+            if len(scales_b):
+                scales = self._checked(scales_b, "<f8", n * len(CHANNELS), "scale").reshape(n, -1)
+                if not (scales > 0).all():
+                    raise ValueError(f"index {self.db_path} holds malformed scale rows")
+            fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width), scales=scales)
         return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
 
     def _checked(self, blob, dtype, count: int, what: str, finite: bool = True) -> np.ndarray:
