@@ -1,15 +1,15 @@
-"""The fused descriptor: its channels (Reeb paths, Laplace–Beltrami spectrum, SH, D2), their
-invariances, real-file troubles, and the exact top-k search."""
+"""The fused descriptor: its channels (Reeb paths, Laplace–Beltrami spectrum, heat kernel, SH, D2), their
+invariances, the spectrum's proxy, real-file troubles, and the exact top-k search."""
 
 import numpy as np
 import pytest
 from scipy.sparse.linalg import ArpackNoConvergence
 
 from reeb_addon import shapes
-from reeb_addon.core import FusedTable, describe, dissimilarity, rank, spectrum as spectrum_module
+from reeb_addon.core import FusedTable, ShapeDescriptor, describe, dissimilarity, rank, spectrum as spectrum_module
 from reeb_addon.core.channels import CHANNEL_SIZES
-from reeb_addon.core.heat_kernel import HKS_TIMES
-from reeb_addon.core.spectrum import laplace_spectrum, spectrum_distance, surface_proxy
+from reeb_addon.core.heat_kernel import HKS_TIMES, hks_distances
+from reeb_addon.core.spectrum import PROXY_VERTICES, _closed_euler, laplace_spectrum, spectrum_distance, surface_proxy
 
 
 def _cup(seed=0):
@@ -158,3 +158,64 @@ def test_fused_top_k_is_exact(classes):
         assert np.allclose([d for _, d in got], full[want])
         assert [r.position for r in rank(q, descs, method="fused", top_k=5)] == [p for p, _ in got]
         assert all(r.tier == 0 for r in rank(q, descs, method="fused", top_k=5))   # no endpoint index by default
+
+
+def _random_rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    return q * np.sign(np.diag(r))
+
+
+def test_the_qem_proxy_does_not_move_with_rotation():
+    """A rotated copy's spectrum and heat-kernel histograms stay far closer to the original's than two poses
+    of one character are to each other (the grid proxy moved by up to 0.06 in spectrum; a pose class is ~0.035)."""
+    rng = np.random.default_rng(7)
+    v, t = shapes.figure(4, 0.1, spacing=0.05, seed=3)
+    other_pose = describe(*shapes.figure(4, 0.6, spacing=0.05, seed=3)).channels
+    base = describe(v, t).channels
+    same_class = spectrum_distance(base.spectrum, other_pose.spectrum)
+    same_class_hks = hks_distances(base.hks[None], other_pose.hks)[0]
+    for _ in range(3):
+        turned = describe(v @ _random_rotation(rng).T * 7.0 + 3.0, t).channels
+        assert spectrum_distance(base.spectrum, turned.spectrum) < 0.2 * same_class
+        assert hks_distances(base.hks[None], turned.hks)[0] < 0.2 * same_class_hks
+
+
+@pytest.mark.parametrize("make", [lambda: shapes.genus_surface(2, spacing=0.05, hole=0.4),
+                                  lambda: shapes.hand(5, 0.28, 0.3, spacing=0.03, seed=1)])
+def test_the_proxy_of_a_closed_mesh_is_closed_with_its_euler_characteristic(make):
+    v, t = make()
+    assert len(v) > 2 * PROXY_VERTICES
+    pv, pt = surface_proxy(v, t)
+    assert len(pv) < 0.6 * len(v)
+    assert _closed_euler(pt) == _closed_euler(t) is not None
+
+
+def test_a_mesh_past_the_qem_limit_is_clustered_first(monkeypatch):
+    v, t = shapes.torus(1.0, 0.35, 200, 100)                       # 20k vertices
+    direct = laplace_spectrum(v, t)
+    monkeypatch.setattr(spectrum_module, "QEM_LIMIT", 10_000)
+    monkeypatch.setattr(spectrum_module, "QEM_INPUT", 8_000)
+    assert spectrum_distance(direct, laplace_spectrum(v, t)) < 0.02
+
+
+def test_heat_kernel_histograms_see_pose_less_than_kind(classes):
+    """Two poses of a hand are closer in HKS than a hand is to a biped or a cup."""
+    a, b = (describe(*m).channels.hks for m in classes["hand"])
+    others = [describe(*classes[n][0]).channels.hks for n in ("biped", "cup", "table")]
+    assert hks_distances(b[None], a)[0] < min(hks_distances(o[None], a)[0] for o in others)
+
+
+def test_version_2_descriptors_are_read_without_the_heat_kernel(classes):
+    d = describe(*classes["cup"][0])
+    c = d.channels
+    head = bytearray(d.to_bytes()[:40 + 24 * d.n_endpoints])
+    head[4] = 2
+    v2 = bytes(head) + np.array(CHANNEL_SIZES[:4], "<u2").tobytes() + b"".join(
+        np.ascontiguousarray(x, "<f8").tobytes() for x in (c.profiles, c.spectrum, c.sh, c.d2))
+    back = ShapeDescriptor.from_bytes(v2)
+    assert np.isnan(back.channels.hks).all() and np.array_equal(back.channels.spectrum, c.spectrum)
+    as_json = d.to_dict()
+    as_json["version"] = 2
+    del as_json["channels"]["hks"]
+    assert np.isnan(ShapeDescriptor.from_dict(as_json).channels.hks).all()
+    assert np.isfinite(dissimilarity(back, d, "fused"))             # the other channels still speak

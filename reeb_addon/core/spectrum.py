@@ -68,7 +68,7 @@ __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_s
            "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE", "PROXY_VERTICES"]
 
 SPECTRUM_SIZE = 24
-PROXY_VERTICES = 2500
+PROXY_VERTICES = 4000
 QEM_LIMIT = 120_000
 QEM_INPUT = 40_000
 MIN_PART_AREA = 0.005

@@ -1,0 +1,111 @@
+"""The fused distance on the library's own scales: each shape's local scale per channel (its k-th
+neighbour's distance), what the index stores of it, and the exact search with it."""
+
+import sqlite3
+
+import numpy as np
+import pytest
+
+from reeb_addon import shapes
+from reeb_addon.core import FusedTable, describe, rank
+from reeb_addon.core.fusion import CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, combine_rows, kth_positive
+from reeb_addon.library import indexer
+
+
+@pytest.fixture(scope="module")
+def library():
+    rng = np.random.default_rng(11)
+    makers = [lambda i: shapes.figure(2, 0.15 * i, spacing=0.09, seed=i),
+              lambda i: shapes.figure(4, 0.15 * i, spacing=0.09, seed=20 + i),
+              lambda i: shapes.hand(5, 0.3, 0.15 * i, spacing=0.06, seed=i),
+              lambda i: shapes.genus_surface(1 + i % 2, spacing=0.09, hole=0.4 + 0.03 * i)]
+    out = []
+    for make in makers:
+        for i in range(4):
+            v, t = make(i)
+            out.append(describe(shapes.random_similarity(v, rng, (0.5, 2.0)), t))
+    return out
+
+
+def test_kth_positive_skips_zeros_and_gaps():
+    assert kth_positive([0.0, 3.0, np.nan, 1.0, 2.0, 0.0], 2) == 2.0
+    assert kth_positive([0.0, 4.0], 5) == 4.0                        # fewer than k: the largest there is
+    assert np.isnan(kth_positive([0.0, np.nan], 3))
+
+
+def test_each_scale_is_the_distance_to_the_kth_neighbour(library):
+    table = FusedTable.from_descriptors(library)
+    for i in (0, 5, 13):
+        rows = table.channel_rows(library[i])
+        want = [kth_positive(np.delete(rows[c], i), LOCAL_SCALE_K) for c in CHANNELS]
+        assert np.allclose(table.scales[i], want)
+        assert np.allclose([table.query_scales(library[i])[c] for c in CHANNELS], want)
+
+
+def test_fused_distance_is_symmetric_and_zero_on_itself(library):
+    table = FusedTable.from_descriptors(library)
+    d = np.array([table.dissimilarities(q) for q in library])
+    assert np.allclose(d, d.T) and np.allclose(np.diag(d), 0.0)
+    rows = table.channel_rows(library[3])
+    by_hand = np.mean([rows[c] / np.sqrt(table.scales[3, j] * table.scales[:, j]) for j, c in enumerate(CHANNELS)],
+                      axis=0)
+    assert np.allclose(d[3], by_hand)                                # equal weights, every channel present
+
+
+def test_a_channel_counts_by_its_neighbourhoods_not_its_units(library):
+    """Multiplying one channel's distances by 1000 (a unit change) leaves the fused ranking as it was."""
+    table = FusedTable.from_descriptors(library)
+    rows = table.channel_rows(library[0])
+    pair = {c: np.sqrt(table.scales[0, j] * table.scales[:, j]) for j, c in enumerate(CHANNELS)}
+    base = combine_rows(rows, pair)
+    louder = combine_rows({**rows, "paths": 1000 * rows["paths"]}, {**pair, "paths": 1000 * pair["paths"]})
+    assert np.array_equal(np.argsort(base, kind="stable"), np.argsort(louder, kind="stable"))
+
+
+def test_the_search_stays_exact_with_local_scales(library):
+    table = FusedTable.from_descriptors(library)
+    for q in library[::3]:
+        full = table.dissimilarities(q)
+        got = table.nearest(q, 4)
+        assert np.allclose([d for _, d in got], np.sort(full)[:4])
+        assert [r.position for r in rank(q, library, method="fused", top_k=4)] == [p for p, _ in got]
+
+
+def test_a_library_of_k_shapes_or_fewer_uses_the_pair_scales(library):
+    small = FusedTable.from_descriptors(library[:LOCAL_SCALE_K])
+    assert small.query_scales(library[7]) == PAIR_SCALES
+
+
+def _write_off(path, v, t):
+    with open(path, "w") as fh:
+        fh.write(f"OFF\n{len(v)} {len(t)} 0\n")
+        fh.writelines(f"{x!r} {y!r} {z!r}\n" for x, y, z in np.asarray(v, float).tolist())
+        fh.writelines(f"3 {a} {b} {c}\n" for a, b, c in np.asarray(t).tolist())
+
+
+def test_the_index_stores_the_scales_and_refreshes_them_on_change(tmp_path):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    meshes = [shapes.figure(2 + i % 4, 0.2 * (i % 3), spacing=0.1, seed=i) for i in range(8)]
+    for i, (v, t) in enumerate(meshes):
+        _write_off(lib / f"s{i}.off", v, t)
+    indexer.index_library(str(lib))
+    query = describe(*meshes[0])
+    first = indexer.query_library(query, str(lib), method="fused", top_k=8)
+    db = str(lib / ".reeb_index.sqlite")
+
+    def stored_scales():
+        with sqlite3.connect(db) as conn:
+            blob = b"".join(r[0] for r in conn.execute("SELECT data FROM packed WHERE name = 'g_scales' ORDER BY part"))
+        return np.frombuffer(blob, "<f8").reshape(-1, len(CHANNELS))
+
+    descs = [describe(*m) for m in meshes]
+    # The packed row keeps shapes in (endpoint count, id) order: compare as sets of rows.
+    want = FusedTable.from_descriptors(descs).scales
+    got = stored_scales()
+    assert got.shape == want.shape and np.allclose(np.sort(got, axis=0), np.sort(want, axis=0), rtol=1e-4)
+    assert first[0].name == "s0" and first[0].dissimilarity == pytest.approx(0.0, abs=1e-4)
+    _write_off(lib / "s7.off", *shapes.genus_surface(3, spacing=0.1, hole=0.4))
+    indexer.index_library(str(lib))
+    indexer.query_library(query, str(lib), method="fused", top_k=3)
+    assert not np.allclose(np.sort(stored_scales(), axis=0), np.sort(got, axis=0))
