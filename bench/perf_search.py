@@ -1,12 +1,17 @@
 """Speed of similarity search: one query against N descriptors, index loading, incremental re-indexing.
 
-    .venv/bin/python bench/perf_search.py [--sizes 10000 1000000] [--files 1000]
+    .venv/bin/python bench/perf_search.py [--sizes 10000 1000000] [--load-sizes 10000] [--files 1000]
 
 * query: ``rank`` (top 10) of one query against N descriptors with 2-12
   endpoints, for every method, best of 5: the endpoint methods with the
   endpoint-count index +-2, the fused one exact over all N (branch and bound);
   the ratio is to one vectorised pass over the same feature rows (a norm),
-  measured in the same run; the fused query is checked against a full scan;
+  measured in the same run; the fused query is checked against a full scan.
+  The fused query includes the query's own local scales (its k-th neighbour
+  per channel, core/fusion.py); the library's scales are what the index
+  stores: computed once per change ("local scales", timed at the first size;
+  at larger sizes the first size's scales are repeated, as the channels are
+  synthetic anyway);
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
   (the packed columns), against the floor of reading and joining the same bytes;
@@ -29,6 +34,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
 from reeb_addon.core.channels import CHANNEL_SIZES  # noqa: E402
+from reeb_addon.core.heat_kernel import HKS_TIMES  # noqa: E402
 
 TARGETS = {10_000: 0.050, 1_000_000: 2.0}
 
@@ -50,30 +56,42 @@ def synthetic(n, rng):
 
 def synthetic_channels(counts, rng):
     """Channel arrays shaped like real ones: spectra near 1, unit SH vectors, histograms, profiles."""
-    width, k, s, b = CHANNEL_SIZES
+    width, k, s, b, h = CHANNEL_SIZES
     n = len(counts)
     spectrum = np.exp(rng.normal(0, 0.3, (n, k))).astype(np.float32)
     sh = rng.random((n, s)).astype(np.float32)
     sh /= np.linalg.norm(sh, axis=1, keepdims=True)
     d2 = rng.random((n, b)).astype(np.float32)
     d2 /= d2.sum(axis=1, keepdims=True)
+    hks = rng.random((n, len(HKS_TIMES), h // len(HKS_TIMES))).astype(np.float32)
+    hks = (hks / hks.sum(axis=2, keepdims=True)).reshape(n, h)
     profiles = rng.random((int(counts.sum()), width), dtype=np.float32)
     loops = rng.integers(0, 3, n)
-    return np.concatenate([spectrum, sh, d2], axis=1), loops, profiles
+    return np.concatenate([spectrum, sh, d2, hks], axis=1), loops, profiles
 
 
 def _query_descriptor(rng, table_fused):
     width = CHANNEL_SIZES[0]
     vec = table_fused.vectors[7].astype(np.float64) * np.exp(rng.normal(0, 0.05, table_fused.vectors.shape[1]))
-    k, s = CHANNEL_SIZES[1], CHANNEL_SIZES[2]
-    ch = ShapeChannels(rng.random((6, width)), vec[:k], vec[k:k + s], vec[k + s:])
+    ch = ShapeChannels(rng.random((6, width)), *_split(vec))
     return ShapeDescriptor(rng.random((6, 3)), 10, 10, 0, channels=ch)
 
 
-def bench_query(n, rng):
+def _split(vec):
+    """spectrum, sh, d2, hks of one channel row."""
+    edges = np.cumsum(CHANNEL_SIZES[1:])[:-1]
+    return np.split(vec, edges)
+
+
+def bench_query(n, rng, scales=None):
     counts, feats = synthetic(n, rng)
     vectors, loops, profiles = synthetic_channels(counts, rng)
     fused = FusedTable(vectors, loops, counts, profiles)
+    if scales is None:
+        t0 = time.perf_counter()
+        scales = fused.library_scales()
+        print(f"| local scales  | {n:>9,d} | {1000 * (time.perf_counter() - t0):9.1f} |         |         |")
+    fused = FusedTable(vectors, loops, counts, profiles, scales=np.resize(scales, (n, scales.shape[1])))
     table = DescriptorTable.from_packed(counts, feats, fused=fused)
     query = _query_descriptor(rng, fused)
     floor = best_of(lambda: np.linalg.norm(feats, axis=1))
@@ -86,14 +104,13 @@ def bench_query(n, rng):
         target = TARGETS.get(n)
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
-    return counts, feats, vectors, loops, profiles
+    return (counts, feats, vectors, loops, profiles), scales
 
 
 def bench_load(n, counts, feats, vectors, loops, profiles):
     from reeb_addon.library.store import FileState, ShapeIndex
 
     params = (22, 0.01, "auto", False, True)
-    width, k, s, _ = CHANNEL_SIZES
     with tempfile.TemporaryDirectory() as d:
         db = os.path.join(d, "index.sqlite")
         starts = np.cumsum(counts) - counts
@@ -103,8 +120,7 @@ def bench_load(n, counts, feats, vectors, loops, profiles):
                 shapes = []
                 for i in range(f, min(n, f + per_file)):
                     vec = vectors[i].astype(np.float64)
-                    ch = ShapeChannels(profiles[starts[i]:starts[i] + counts[i]].astype(np.float64),
-                                       vec[:k], vec[k:k + s], vec[k + s:])
+                    ch = ShapeChannels(profiles[starts[i]:starts[i] + counts[i]].astype(np.float64), *_split(vec))
                     desc = ShapeDescriptor(feats[starts[i]:starts[i] + counts[i]], 10, 10, int(loops[i]), channels=ch)
                     shapes.append((f"shape{i}", desc))
                 idx.put_file(f"/lib/file{f}.blend", FileState(1, 1, "x"), shapes)
@@ -162,13 +178,18 @@ def bench_reindex(n_files):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 1_000_000])
+    ap.add_argument("--load-sizes", type=int, nargs="*", default=[10_000],
+                    help="sizes to also load from SQLite (packing computes every shape's local scales)")
     ap.add_argument("--files", type=int, default=1000)
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
+    scales = None
     for n in args.sizes:
-        bench_load(n, *bench_query(n, rng))
+        arrays, scales = bench_query(n, rng, scales)
+        if n in args.load_sizes:
+            bench_load(n, *arrays)
     if args.files:
         bench_reindex(args.files)
 
