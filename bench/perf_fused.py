@@ -6,8 +6,9 @@ For each mesh (the torus and genus-2 surface of bench/perf_core.py): the best
 time of ``analyse`` (field, skeleton, pruning, the paper's features) and of
 ``describe`` with every channel (the fused descriptor), each channel's share,
 their ratio, and the peak memory of one ``describe`` (tracemalloc, numpy's
-allocations included). Targets: fused <= 15x analyse at 50k vertices and
-<= 6x at 1M; peak memory at 1M <= 1.5 GB.
+allocations included). The spectrum column is the eigenpairs on the QEM proxy
+and the heat-kernel histograms from them. Targets: fused <= 12x analyse at 50k
+vertices and <= 6x at 1M; peak memory at 1M <= 1.5 GB.
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ from perf_core import genus2_of, torus_of  # noqa: E402
 from perf_search import best_of  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
 from reeb_addon.core.extrinsic import d2_histogram, spherical_harmonic_energy  # noqa: E402
-from reeb_addon.core.spectrum import laplace_spectrum  # noqa: E402
+from reeb_addon.core.heat_kernel import heat_kernel_histograms  # noqa: E402
+from reeb_addon.core.spectrum import laplace_eigenpairs  # noqa: E402
 
-TARGET_RATIO = {50_000: 15.0, 1_000_000: 6.0}
+TARGET_RATIO = {50_000: 12.0, 1_000_000: 6.0}
 
 
 def main():
@@ -36,14 +38,14 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="+", default=[50_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print("| mesh | vertices | analyse ms | fused ms | spectrum ms | SH + D2 ms | ratio | target | peak MiB |")
+    print("| mesh | vertices | analyse ms | fused ms | spectrum + HKS ms | SH + D2 ms | ratio | target | peak MiB |")
     print("|---|--:|--:|--:|--:|--:|--:|---|--:|")
     for n in args.sizes:
         for name, make in (("torus", torus_of), ("genus-2", genus2_of)):
             v, t = make(n)
             t_analyse = best_of(lambda: analyse(v, t), args.repeat)
             t_fused = best_of(lambda: analyse(v, t, channels=True), args.repeat)
-            t_spec = best_of(lambda: laplace_spectrum(v, t), args.repeat)
+            t_spec = best_of(lambda: heat_kernel_histograms(laplace_eigenpairs(v, t)), args.repeat)
             t_ext = best_of(lambda: (spherical_harmonic_energy(v, t), d2_histogram(v, t)), args.repeat)
             tracemalloc.start()
             analyse(v, t, channels=True)

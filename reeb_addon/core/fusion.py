@@ -68,8 +68,9 @@ CHANNELS = ("paths",) + VECTOR_CHANNELS
 WEIGHTS = {c: 1.0 for c in CHANNELS}
 LOCAL_SCALE_K = 5
 SCALE_REFERENCE = 4096
-# Median pair distance per channel on the bench's 21-class set: only for pairs and libraries of <= k shapes.
-PAIR_SCALES = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637, "hks": 0.35}
+# Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
+# once: only for pairs and libraries of <= k shapes, never for a library search.
+PAIR_SCALES = {"paths": 5.086, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
 _DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
 

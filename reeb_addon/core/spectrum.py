@@ -289,7 +289,12 @@ def _collapse(v, t, cluster):
     ok = (ct[:, 0] != ct[:, 1]) & (ct[:, 1] != ct[:, 2]) & (ct[:, 2] != ct[:, 0])
     ct = ct[ok]
     if len(ct):
-        ct = ct[np.unique(np.sort(ct, axis=1), axis=0, return_index=True)[1]]
+        s = np.sort(ct, axis=1)
+        if n < 1 << 20:             # one int64 key per triangle: a 1-D unique, several times faster
+            first = np.unique((s[:, 0] * n + s[:, 1]) * n + s[:, 2], return_index=True)[1]
+        else:
+            first = np.unique(s, axis=0, return_index=True)[1]
+        ct = ct[np.sort(first)]
     return pos, ct
 
 
