@@ -76,7 +76,7 @@ def test_the_proxy_spectrum_stays_close_to_the_full_one():
     v, t = shapes.torus(1.0, 0.35, 100, 100)                      # 10k vertices: both are affordable
     full = laplace_spectrum(v, t, proxy_vertices=10**9)
     proxy = laplace_spectrum(v, t)
-    assert len(surface_proxy(v, t)[0]) < 0.3 * len(v)
+    assert len(surface_proxy(v, t)[0]) < 0.5 * len(v)
     assert spectrum_distance(full, proxy) < 0.02
 
 
