@@ -34,12 +34,19 @@ def test_kth_positive_skips_zeros_and_gaps():
 
 
 def test_each_scale_is_the_distance_to_the_kth_neighbour(library):
+    """Exactly for the vector channels; for the paths among the candidates of smallest bound: never below
+    the true k-th neighbour's distance, and equal to it for most shapes of a small library."""
     table = FusedTable.from_descriptors(library)
-    for i in (0, 5, 13):
+    paths_equal = 0
+    for i in range(len(library)):
         rows = table.channel_rows(library[i])
-        want = [kth_positive(np.delete(rows[c], i), LOCAL_SCALE_K) for c in CHANNELS]
-        assert np.allclose(table.scales[i], want)
-        assert np.allclose([table.query_scales(library[i])[c] for c in CHANNELS], want)
+        want = {c: kth_positive(np.delete(rows[c], i), LOCAL_SCALE_K) for c in CHANNELS}
+        got = dict(zip(CHANNELS, table.scales[i]))
+        assert np.allclose([got[c] for c in CHANNELS if c != "paths"], [want[c] for c in CHANNELS if c != "paths"])
+        assert got["paths"] >= want["paths"] - 1e-9
+        paths_equal += bool(np.isclose(got["paths"], want["paths"]))
+        assert table.query_scales(library[i]) == pytest.approx(got)
+    assert paths_equal >= len(library) // 2
 
 
 def test_fused_distance_is_symmetric_and_zero_on_itself(library):

@@ -22,7 +22,10 @@ renormalized), with equal weights (:data:`WEIGHTS`). σ_c(x), a shape's
 *local scale* in channel c, is its distance to its k-th nearest neighbour in
 that channel (k = :data:`LOCAL_SCALE_K`) among the other shapes of the
 library at a distance > 0 (so the shape itself and exact copies do not
-count); :meth:`FusedTable.library_scales` computes it for every shape, and
+count). For ``paths``, whose exact distance is an assignment, the k-th is
+taken among the :data:`PATH_CANDIDATES` shapes of smallest lower bound (a
+bounded cost; it can only be at or above the true k-th neighbour's).
+:meth:`FusedTable.library_scales` computes σ for every shape, and
 the index stores it (refreshed whenever the library changes). The query's σ
 comes from its own distances to the library, computed by the search anyway.
 A channel thus counts by how it orders the library around each shape, not by
@@ -43,8 +46,7 @@ vectorised pass, ``paths`` has a cheap lower bound (|Σ‖p‖ − Σ‖q‖| by
 triangle inequality, plus the loop term; divided by the entry's scale it
 stays a lower bound, since D grows with each channel) and exact assignments
 are computed in order of the bound until no bound can beat the k-th best.
-The query's own paths scale needs its k-th nearest paths distance: found
-exactly with the same bound first.
+The query's own scales are found the same way as the library's.
 """
 
 from __future__ import annotations
@@ -67,7 +69,8 @@ __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "LOCAL_SCALE_K", "SCALE_REFEREN
 CHANNELS = ("paths",) + VECTOR_CHANNELS
 WEIGHTS = {c: 1.0 for c in CHANNELS}
 LOCAL_SCALE_K = 5
-SCALE_REFERENCE = 4096
+SCALE_REFERENCE = 1024
+PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
 PAIR_SCALES = {"paths": 5.086, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
@@ -226,10 +229,11 @@ class FusedTable:
     def _scales_against(self, q: Query, fixed: dict, pool: np.ndarray) -> dict:
         """{channel: σ} of ``q`` among the entries ``pool`` (``fixed``: its vector-channel rows there)."""
         out = {c: kth_positive(fixed[c]) for c in VECTOR_CHANNELS}
+        # Paths: exact distances to the PATH_CANDIDATES entries of smallest lower bound only (a bounded
+        # cost per shape; their k-th can only be at or above the true k-th neighbour's).
         bound = self._path_bounds(q, pool)
-        # The k nearest in paths, plus the shape itself or a copy at 0: exact by the bound.
-        _, dist = top_k_by_bound(bound, lambda chunk: self._path_distances(q, pool[chunk]), LOCAL_SCALE_K + 1)
-        out["paths"] = kth_positive(dist)
+        near = np.argsort(bound, kind="stable")[:PATH_CANDIDATES]
+        out["paths"] = kth_positive(self._path_distances(q, pool[near]))
         # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
         return {c: PAIR_SCALES[c] if np.isnan(s) else s for c, s in out.items()}
 
