@@ -16,22 +16,19 @@ pytestmark = pytest.mark.blender
 def _posed_star(arm_count, length, thickness, arm_angles, rng, spacing=0.05):
     """A ball with ``arm_count`` two-segment arms; arm i leaves the ball in the plane and turns its outer
     segment by ``arm_angles[i]`` (radians) about a random axis perpendicular to it: a pose of the star."""
-    segments = []
-    for i in range(arm_count):
-        a = 2 * np.pi * i / arm_count
-        out = np.array([np.cos(a), np.sin(a), 0.0])
-        elbow = (0.3 + 0.5 * length) * out
-        side = np.cross(out, rng.normal(size=3))
-        side /= np.linalg.norm(side)
-        outer = np.cos(arm_angles[i]) * out + np.sin(arm_angles[i]) * side
-        segments += [(0.3 * out, elbow), (elbow, elbow + 0.5 * length * outer)]
-
-    def sdf(p):
-        parts = [shapes.sd_sphere(p, (0, 0, 0), 0.35)] + [shapes.sd_capsule(p, a, b, thickness) for a, b in segments]
-        return shapes.smooth_union(parts, 0.05)
-
-    ends = np.array([x for s in segments for x in s])
-    return shapes.implicit_mesh(sdf, ends.min(0) - 0.5, ends.max(0) + 0.5, spacing)
+    a = 2 * np.pi * np.arange(arm_count) / arm_count
+    out = np.c_[np.cos(a), np.sin(a), np.zeros(arm_count)]                  # (arms, 3) in the plane
+    side = np.cross(out, rng.normal(size=(arm_count, 3)))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    turn = np.asarray(arm_angles)[:, None]
+    shoulder, elbow = 0.3 * out, (0.3 + 0.5 * length) * out
+    hand = elbow + 0.5 * length * (np.cos(turn) * out + np.sin(turn) * side)
+    joints = np.concatenate([shoulder, elbow, elbow, hand]).reshape(2, 2, arm_count, 3)   # (segment, end, arm, 3)
+    capsules = [(joints[s, 0, i], joints[s, 1, i]) for s in range(2) for i in range(arm_count)]
+    return shapes.implicit_mesh(
+        lambda p: shapes.smooth_union([shapes.sd_sphere(p, (0, 0, 0), 0.35)]
+                                      + [shapes.sd_capsule(p, u, w, thickness) for u, w in capsules], 0.05),
+        joints.reshape(-1, 3).min(0) - 0.5, joints.reshape(-1, 3).max(0) + 0.5, spacing)
 
 
 def test_a_reposed_five_armed_star_finds_the_five_armed_ones_first(scene, addon):
