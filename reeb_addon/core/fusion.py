@@ -59,7 +59,7 @@ from .channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from .extrinsic import d2_distances, sh_distances
 from .heat_kernel import hks_distances
 from .kernels import rows_by_count
-from .path_profiles import LOOP_COST, profile_distances
+from .path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from .spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
@@ -205,8 +205,9 @@ class FusedTable:
         lower = np.abs(self.profile_norm[at] - np.sqrt(np.einsum("ij,ij->i", q.profiles, q.profiles)).sum())
         return lower + LOOP_COST * np.abs(self.loops[at] - q.loops)
 
-    def _path_distances(self, q: Query, positions) -> np.ndarray:
-        """Exact path-channel distances of the entries at ``positions`` (in that order)."""
+    def _path_distances(self, q: Query, positions, tight_bound: bool = False) -> np.ndarray:
+        """Exact path-channel distances of the entries at ``positions`` (in that order); with
+        ``tight_bound`` a lower bound of them instead (each row's nearest partner or its miss cost)."""
         positions = np.asarray(positions, dtype=np.int64)
         out = np.empty(len(positions))
         counts = self.counts[positions]
@@ -214,7 +215,10 @@ class FusedTable:
             idx = np.flatnonzero(counts == n)
             at = positions[idx]
             stack = self.groups[int(n)][1][self.row_in_group[at]]
-            out[idx] = profile_distances(q.profiles, stack, q.loops, self.loops[at])
+            if tight_bound:
+                out[idx] = assignment_lower_bounds(q.profiles, stack) + LOOP_COST * np.abs(self.loops[at] - q.loops)
+            else:
+                out[idx] = profile_distances(q.profiles, stack, q.loops, self.loops[at])
         return out
 
     def channel_rows(self, query) -> dict:
@@ -288,13 +292,33 @@ class FusedTable:
         fixed = self._fixed_rows(q, pool)
         bound = combine_rows({**fixed, "paths": self._path_bounds(q, pool)}, scales, self.weights)
 
-        def exact(chunk):
-            rows = {name: d[chunk] for name, d in fixed.items()}
-            rows["paths"] = self._path_distances(q, pool[chunk])
-            return combine_rows(rows, {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()},
-                                self.weights)
+        best = []            # every D computed so far: its k-th only falls as the search goes on
 
-        found, dist = top_k_by_bound(bound, exact, k)
+        def exact(chunk):
+            pair = {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()}
+            rows = {name: d[chunk] for name, d in fixed.items()}
+            out = np.full(len(chunk), np.inf)
+            # A tighter bound on the chunk first: an entry whose bound exceeds the k-th best so far
+            # cannot be among the k best, so its assignment is never solved (inf marks it).
+            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[chunk], tight_bound=True)}, pair,
+                                 self.weights)
+            order = np.argsort(tight, kind="stable")
+            for lo in range(0, len(order), max(4 * k, 64)):       # by the tight bound, the k-th updated as we go
+                kth = np.partition(best, k - 1)[k - 1] if len(best) >= k else np.inf
+                solve = order[lo:lo + max(4 * k, 64)]
+                solve = solve[~(tight[solve] > kth)]
+                if len(solve) == 0:
+                    break
+                part = {name: d[solve] for name, d in rows.items()}
+                part["paths"] = self._path_distances(q, pool[chunk][solve])
+                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, self.weights)
+                best.extend(out[solve].tolist())
+            return out
+
+        # Chunks of 1,024: the tight bound is vectorised per chunk, and few chunks keep Python out of the way.
+        found, dist = top_k_by_bound(bound, exact, k, step=1024)
+        keep = np.isfinite(dist)
+        found, dist = found[keep], dist[keep]
         best_pos = pool[found]
         top = np.lexsort((best_pos, dist))[:k]
         return [(int(best_pos[i]), float(dist[i])) for i in top]

@@ -32,6 +32,7 @@ import numpy as np
 from . import matching
 from .fusion import FusedTable, fused_dissimilarity
 from .matching import feature_array, optimal_dissimilarities, paper_dissimilarities
+from .path_profiles import assignment_lower_bounds
 from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_TOP_K, PAPER_METHOD
 from .kernels import rows_by_count
 from .topk import top_k_by_bound
@@ -119,7 +120,7 @@ class DescriptorTable:
         groups = [(n, pos, stack) for n, (pos, stack) in self.groups.items() if counts is None or n in counts]
         if not groups or k < 1:
             return []
-        bounds = np.concatenate([_optimal_lower_bounds(q, stack) for _, _, stack in groups])
+        bounds = np.concatenate([assignment_lower_bounds(q, stack) for _, _, stack in groups])
         gid = np.concatenate([np.full(len(pos), i) for i, (_, pos, _) in enumerate(groups)])
         row = np.concatenate([np.arange(len(pos)) for _, pos, _ in groups])
         position = np.concatenate([pos for _, pos, _ in groups])
@@ -160,20 +161,6 @@ class DescriptorTable:
 def _check_method(method):
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-
-
-def _optimal_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
-    """Lower bounds (G,) of the "optimal" D: each endpoint of either side pays at least
-    the cheaper of its nearest partner and its own deletion cost."""
-    qn = np.linalg.norm(q, axis=1)
-    g, n = stack.shape[:2]
-    if n == 0 or len(q) == 0:
-        sn = np.linalg.norm(stack, axis=2).sum(axis=1) if n else np.zeros(g)
-        return qn.sum() + sn
-    phi = np.linalg.norm(q[None, :, None, :] - stack[:, None, :, :], axis=3)
-    lb_q = np.minimum(phi.min(axis=2), qn[None, :]).sum(axis=1)
-    lb_s = np.minimum(phi.min(axis=1), np.linalg.norm(stack, axis=2)).sum(axis=1)
-    return np.maximum(lb_q, lb_s)
 
 
 def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,

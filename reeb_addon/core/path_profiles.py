@@ -30,7 +30,8 @@ from scipy.sparse.csgraph import dijkstra
 from .matching import optimal_dissimilarities
 from .skeleton import ReebSkeleton
 
-__all__ = ["path_profiles", "profile_distances", "PROFILE_SAMPLES", "PROFILE_SIZE", "LOOP_COST"]
+__all__ = ["path_profiles", "profile_distances", "assignment_lower_bounds", "PROFILE_SAMPLES", "PROFILE_SIZE",
+           "LOOP_COST"]
 
 PROFILE_SAMPLES = 8
 PROFILE_SIZE = 1 + 2 * PROFILE_SAMPLES
@@ -77,3 +78,18 @@ def profile_distances(query, stack, query_loops: int, loops) -> np.ndarray:
     ``stack`` (G, n2, P): the minimum-cost assignment of rows (an unmatched row costs its norm),
     plus LOOP_COST per loop of difference (``loops`` (G,)) -> (G,)."""
     return optimal_dissimilarities(query, stack) + LOOP_COST * np.abs(np.asarray(loops) - int(query_loops))
+
+
+def assignment_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
+    """Lower bounds (G,) of the minimum-cost assignment with a miss cost (the "optimal" D, and the path
+    channel without its loop term) of rows ``q`` (n1, d) against ``stack`` (G, n2, d): each row of either
+    side pays at least the cheaper of its nearest partner and its own norm (the miss cost)."""
+    qn = np.linalg.norm(q, axis=1)
+    g, n = stack.shape[:2]
+    if n == 0 or len(q) == 0:
+        sn = np.linalg.norm(stack, axis=2).sum(axis=1) if n else np.zeros(g)
+        return qn.sum() + sn
+    phi = np.linalg.norm(q[None, :, None, :] - stack[:, None, :, :], axis=3)
+    lb_q = np.minimum(phi.min(axis=2), qn[None, :]).sum(axis=1)
+    lb_s = np.minimum(phi.min(axis=1), np.linalg.norm(stack, axis=2)).sum(axis=1)
+    return np.maximum(lb_q, lb_s)
