@@ -9,7 +9,9 @@ of NN, FT and mAP. For each held-out set, the vector with the best mean score
 on the *other two* sets is chosen and reported on the held-out one, next to
 equal weights (the default, chosen on no set) and the best single channel.
 Then the same for the neighbour rank k of the local scale (LOCAL_SCALE_K,
-fixed at 5 in core/fusion.py a priori): shown, not chosen.
+fixed at 5 in core/fusion.py a priori): shown, not chosen; here every σ,
+the paths' too, is the exact k-th neighbour's distance from the full matrices
+(the library's paths σ takes it among 12 candidates, see core/fusion.py).
 """
 
 from __future__ import annotations
