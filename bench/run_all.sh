@@ -15,7 +15,8 @@ run perf_fused bench/perf_fused.py
 run perf_blender bench/perf_blender.py
 run peers bench/peers.py
 run retrieval bench/retrieval.py
-run fusion_weights bench/fusion_weights.py --fresh
+run spectrum_proxy bench/spectrum_proxy.py
+run index_size bench/index_size.py
 run robustness bench/robustness.py
 run gallery bench/gallery.py
 run search_picture bench/search_picture.py
