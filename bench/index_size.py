@@ -53,6 +53,9 @@ def main():
     ap.add_argument("--shapes", type=int, default=2000)
     args = ap.parse_args()
     here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+    if not os.path.isdir(os.path.join(args.other, "reeb_addon")):
+        print(f"(no checkout at {args.other} to compare with: pass --other)")
+        return
     mine, other = measure(here, args.shapes), measure(args.other, args.shapes)
     print("| checkout | shapes | mean endpoints | index bytes | bytes per shape | ratio |")
     print("|---|--:|--:|--:|--:|--:|")
