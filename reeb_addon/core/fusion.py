@@ -57,7 +57,7 @@ import numpy as np
 
 from .channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from .extrinsic import d2_distances, sh_distances
-from .heat_kernel import hks_distances
+from .heat_kernel import HKS_TIMES, hks_distances
 from .kernels import rows_by_count
 from .path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from .spectrum import spectrum_distances
@@ -110,6 +110,15 @@ def kth_positive(values, k: int = LOCAL_SCALE_K) -> float:
         return float("nan")
     k = min(k, len(x))
     return float(np.partition(x, k - 1)[k - 1])
+
+
+def _block_distances(channel: str, rows: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """(B, R) distances of ``rows`` (B, size) to ``ref`` (R, size) in channel sh (L2), d2 or hks (L1)."""
+    diff = np.abs(rows[:, None, :] - ref[None, :, :])
+    if channel == "sh":
+        return np.sqrt(np.einsum("brs,brs->br", diff, diff)).astype(np.float64)
+    total = diff.sum(axis=2).astype(np.float64)
+    return total / len(HKS_TIMES) if channel == "hks" else total
 
 
 class Query(NamedTuple):
@@ -260,11 +269,42 @@ class FusedTable:
         return self._scales
 
     def library_scales(self) -> np.ndarray:
-        """(N, len(CHANNELS)) σ of every entry among the others (the reference shapes past SCALE_REFERENCE)."""
-        out = np.empty((len(self), len(CHANNELS)))
-        for i in range(len(self)):
-            s = self.query_scales(self.entry(i))
-            out[i] = [s[c] for c in CHANNELS]
+        """(N, len(CHANNELS)) σ of every entry among the others (the reference shapes past SCALE_REFERENCE).
+
+        The vector channels a block of entries at a time against every reference shape (one array
+        pass per block); the paths, whose distance is an assignment, an entry at a time.
+        """
+        n = len(self)
+        out = np.empty((n, len(CHANNELS)))
+        if n <= LOCAL_SCALE_K:
+            out[:] = [PAIR_SCALES[c] for c in CHANNELS]
+            return out
+        pool = self._reference()
+        for j, c in enumerate(CHANNELS):
+            if c != "paths":
+                out[:, j] = self._block_scales(c, pool)
+        j = CHANNELS.index("paths")
+        for i in range(n):
+            q = self.entry(i)
+            near = np.argsort(self._path_bounds(q, pool), kind="stable")[:PATH_CANDIDATES]
+            out[i, j] = kth_positive(self._path_distances(q, pool[near]))
+        fallback = np.array([PAIR_SCALES[c] for c in CHANNELS])
+        return np.where(np.isnan(out), fallback[None, :], out)
+
+    def _block_scales(self, channel: str, pool: np.ndarray, block: int = 64) -> np.ndarray:
+        """(N,) the k-th positive distance of every entry to the entries ``pool`` in one vector channel."""
+        col = self.columns[channel]
+        ref = col[pool]
+        out = np.empty(len(col))
+        for lo in range(0, len(col), block):
+            rows = col[lo:lo + block]
+            d = np.stack([_DISTANCES[channel](ref, r) for r in rows]) if channel == "spectrum" else \
+                _block_distances(channel, rows, ref)
+            d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
+            have = np.isfinite(d).sum(axis=1)
+            kth = np.partition(d, min(LOCAL_SCALE_K, d.shape[1]) - 1, axis=1)[:, min(LOCAL_SCALE_K, d.shape[1]) - 1]
+            largest = np.where(np.isfinite(d), d, -np.inf).max(axis=1)
+            out[lo:lo + block] = np.where(have >= LOCAL_SCALE_K, kth, np.where(have > 0, largest, np.nan))
         return out
 
     def _pair_scales(self, query_scales: dict, at=slice(None)) -> dict:
