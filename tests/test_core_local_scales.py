@@ -96,10 +96,9 @@ def test_the_index_stores_the_scales_and_refreshes_them_on_change(tmp_path):
     meshes = [shapes.figure(2 + i % 4, 0.2 * (i % 3), spacing=0.1, seed=i) for i in range(8)]
     for i, (v, t) in enumerate(meshes):
         _write_off(lib / f"s{i}.off", v, t)
-    indexer.index_library(str(lib))
+    db = indexer.index_library(str(lib)).db_path
     query = describe(*meshes[0])
     first = indexer.query_library(query, str(lib), method="fused", top_k=8)
-    db = str(lib / ".reeb_index.sqlite")
 
     def stored_scales():
         with sqlite3.connect(db) as conn:

@@ -54,6 +54,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from .channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from .extrinsic import d2_distances, sh_distances
@@ -112,13 +113,38 @@ def kth_positive(values, k: int = LOCAL_SCALE_K) -> float:
     return float(np.partition(x, k - 1)[k - 1])
 
 
+def kth_positive_rows(d: np.ndarray, k: int = LOCAL_SCALE_K) -> np.ndarray:
+    """:func:`kth_positive` of every row of ``d`` (N, M) -> (N,)."""
+    d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
+    if d.shape[1] == 0:
+        return np.full(len(d), np.nan)
+    have = np.isfinite(d).sum(axis=1)
+    kth = np.partition(d, min(k, d.shape[1]) - 1, axis=1)[:, min(k, d.shape[1]) - 1]
+    largest = np.where(np.isfinite(d), d, -np.inf).max(axis=1)
+    return np.where(have >= k, kth, np.where(have > 0, largest, np.nan))
+
+
 def _block_distances(channel: str, rows: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """(B, R) distances of ``rows`` (B, size) to ``ref`` (R, size) in channel sh (L2), d2 or hks (L1)."""
-    diff = np.abs(rows[:, None, :] - ref[None, :, :])
+    """(B, R) distances of ``rows`` (B, size) to ``ref`` (R, size) in a vector channel, as its own distance
+    function gives them (:data:`_DISTANCES`), by scipy's compiled pairwise distances: sh is L2, d2 and hks
+    L1, the spectrum L1 of the log eigenvalues over their count where every eigenvalue is there (a row
+    with a missing one goes through the channel's own function)."""
     if channel == "sh":
-        return np.sqrt(np.einsum("brs,brs->br", diff, diff)).astype(np.float64)
-    total = diff.sum(axis=2).astype(np.float64)
-    return total / len(HKS_TIMES) if channel == "hks" else total
+        return cdist(rows, ref, "euclidean")
+    if channel != "spectrum":
+        total = cdist(rows, ref, "cityblock")
+        return total / len(HKS_TIMES) if channel == "hks" else total
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lr, lf = np.log(rows.astype(np.float64)), np.log(ref.astype(np.float64))
+    out = cdist(np.nan_to_num(lr), np.nan_to_num(lf), "cityblock") / rows.shape[1]
+    whole_r, whole_f = np.isfinite(lr).all(axis=1), np.isfinite(lf).all(axis=1)
+    for b in np.flatnonzero(~whole_r):
+        out[b] = spectrum_distances(ref, rows[b])
+    if not whole_f.all():
+        partial = np.flatnonzero(~whole_f)
+        for b in np.flatnonzero(whole_r):
+            out[b, partial] = spectrum_distances(ref[partial], rows[b])
+    return out
 
 
 class Query(NamedTuple):
@@ -272,7 +298,7 @@ class FusedTable:
         """(N, len(CHANNELS)) σ of every entry among the others (the reference shapes past SCALE_REFERENCE).
 
         The vector channels a block of entries at a time against every reference shape (one array
-        pass per block); the paths, whose distance is an assignment, an entry at a time.
+        pass per block); the paths, whose distance is an assignment, by :meth:`_path_scales`.
         """
         n = len(self)
         out = np.empty((n, len(CHANNELS)))
@@ -283,11 +309,7 @@ class FusedTable:
         for j, c in enumerate(CHANNELS):
             if c != "paths":
                 out[:, j] = self._block_scales(c, pool)
-        j = CHANNELS.index("paths")
-        for i in range(n):
-            q = self.entry(i)
-            near = np.argsort(self._path_bounds(q, pool), kind="stable")[:PATH_CANDIDATES]
-            out[i, j] = kth_positive(self._path_distances(q, pool[near]))
+        out[:, CHANNELS.index("paths")] = self._path_scales(pool)
         fallback = np.array([PAIR_SCALES[c] for c in CHANNELS])
         return np.where(np.isnan(out), fallback[None, :], out)
 
@@ -298,13 +320,37 @@ class FusedTable:
         out = np.empty(len(col))
         for lo in range(0, len(col), block):
             rows = col[lo:lo + block]
-            d = np.stack([_DISTANCES[channel](ref, r) for r in rows]) if channel == "spectrum" else \
-                _block_distances(channel, rows, ref)
-            d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
-            have = np.isfinite(d).sum(axis=1)
-            kth = np.partition(d, min(LOCAL_SCALE_K, d.shape[1]) - 1, axis=1)[:, min(LOCAL_SCALE_K, d.shape[1]) - 1]
-            largest = np.where(np.isfinite(d), d, -np.inf).max(axis=1)
-            out[lo:lo + block] = np.where(have >= LOCAL_SCALE_K, kth, np.where(have > 0, largest, np.nan))
+            d = _block_distances(channel, rows, ref)
+            out[lo:lo + block] = kth_positive_rows(d)
+        return out
+
+    def _path_scales(self, pool: np.ndarray, block: int = 2048) -> np.ndarray:
+        """(N,) σ_paths of every entry, as :meth:`_scales_against` finds it for one, all entries at once:
+        the lower bound against every reference shape a block of entries at a time, then the exact
+        distances to each entry's PATH_CANDIDATES nearest by bound as pairs, grouped by endpoint counts."""
+        n, pick = len(self), min(PATH_CANDIDATES, len(pool))
+        near = np.empty((n, pick), np.int64)
+        for lo in range(0, n, block):
+            hi = min(n, lo + block)
+            bound = np.abs(self.profile_norm[lo:hi, None] - self.profile_norm[None, pool]) + \
+                LOOP_COST * np.abs(self.loops[lo:hi, None] - self.loops[None, pool])
+            near[lo:hi] = pool[np.argsort(bound, axis=1, kind="stable")[:, :pick]]
+        first = np.repeat(np.arange(n), pick)
+        return kth_positive_rows(self._paired_path_distances(first, near.ravel()).reshape(n, pick))
+
+    def _paired_path_distances(self, first: np.ndarray, second: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """Exact path-channel distances of the entry pairs (first[i], second[i]) -> (len(first),)."""
+        out = np.empty(len(first))
+        n1, n2 = self.counts[first], self.counts[second]
+        order = np.lexsort((n2, n1))
+        edges = np.flatnonzero(np.diff(n1[order]) | np.diff(n2[order])) + 1
+        for same in np.split(order, edges):
+            for lo in range(0, len(same), chunk):
+                at = same[lo:lo + chunk]
+                a, b = first[at], second[at]
+                qa = self.groups[int(n1[at[0]])][1][self.row_in_group[a]]
+                sb = self.groups[int(n2[at[0]])][1][self.row_in_group[b]]
+                out[at] = profile_distances(qa, sb, self.loops[a], self.loops[b])
         return out
 
     def _pair_scales(self, query_scales: dict, at=slice(None)) -> dict:

@@ -139,20 +139,22 @@ def paper_dissimilarities(query, stack) -> np.ndarray:
 
 
 def optimal_dissimilarities(query, stack) -> np.ndarray:
-    """The "optimal" D of one query (n1, d) against (G, n2, d) -> (G,).
+    """The "optimal" D of one query (n1, d) against (G, n2, d) -> (G,); or of G queries (G, n1, d),
+    one per row of the stack, pair by pair.
 
     Any row width d: the fused descriptor's path profiles are matched the same way.
     """
     s = np.asarray(stack, dtype=np.float64)
-    q = np.asarray(getattr(query, "features", query), dtype=np.float64).reshape(-1, s.shape[2])
+    q = np.asarray(getattr(query, "features", query), dtype=np.float64)
     g, n2 = s.shape[0], s.shape[1]
-    qn = np.linalg.norm(q, axis=1)
+    q = q if q.ndim == 3 else q.reshape(1, -1, s.shape[2])       # (1 or G, n1, d)
+    qn = np.linalg.norm(q, axis=2)
     sn = np.linalg.norm(s, axis=2) if n2 else np.zeros((g, 0))
-    base = qn.sum() + sn.sum(axis=1)
-    n1 = len(q)
+    base = qn.sum(axis=1) + sn.sum(axis=1)
+    n1 = q.shape[1]
     if n1 == 0 or n2 == 0 or g == 0:
-        return base
-    gain = np.linalg.norm(q[None, :, None, :] - s[:, None, :, :], axis=3) - qn[None, :, None] - sn[:, None, :]
+        return np.broadcast_to(base, (g,)).copy()
+    gain = np.linalg.norm(q[:, :, None, :] - s[:, None, :, :], axis=3) - qn[:, :, None] - sn[:, None, :]
     small, large = min(n1, n2), max(n1, n2)
     if math.perm(large, small) <= _ENUMERATE_MAX:
         # Every injection of the smaller side into the larger, a chunk of G at a time.

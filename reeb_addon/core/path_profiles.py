@@ -73,11 +73,12 @@ def _path_to_root(pred: np.ndarray, node: int, root: int) -> np.ndarray:
     return np.array(path, dtype=np.int64)
 
 
-def profile_distances(query, stack, query_loops: int, loops) -> np.ndarray:
+def profile_distances(query, stack, query_loops, loops) -> np.ndarray:
     """Distances of one shape's profiles ``query`` (n1, P) to G shapes with n2 endpoints each,
     ``stack`` (G, n2, P): the minimum-cost assignment of rows (an unmatched row costs its norm),
-    plus LOOP_COST per loop of difference (``loops`` (G,)) -> (G,)."""
-    return optimal_dissimilarities(query, stack) + LOOP_COST * np.abs(np.asarray(loops) - int(query_loops))
+    plus LOOP_COST per loop of difference (``loops`` (G,)) -> (G,). With G queries (G, n1, P) and
+    ``query_loops`` (G,), pair by pair."""
+    return optimal_dissimilarities(query, stack) + LOOP_COST * np.abs(np.asarray(loops) - np.asarray(query_loops))
 
 
 def assignment_lower_bounds(q: np.ndarray, stack: np.ndarray) -> np.ndarray:
