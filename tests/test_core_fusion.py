@@ -219,3 +219,20 @@ def test_version_2_descriptors_are_read_without_the_heat_kernel(classes):
     del as_json["channels"]["hks"]
     assert np.isnan(ShapeDescriptor.from_dict(as_json).channels.hks).all()
     assert np.isfinite(dissimilarity(back, d, "fused"))             # the other channels still speak
+
+
+def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered():
+    """Formats and importers order faces (and a face's corners) as they like: permuted triangles, rolled
+    corners and permuted vertices give the descriptor of the same surface, at D = 0."""
+    from reeb_addon.core.fusion import channel_distances
+
+    v, t = shapes.figure(4, 0.3, spacing=0.06, seed=3)
+    rng = np.random.default_rng(0)
+    base = describe(v, t)
+    p = rng.permutation(len(v))
+    carried = {"faces permuted": describe(v, t[rng.permutation(len(t))]),
+               "corners rolled": describe(v, np.roll(t, 1, axis=1)),
+               "vertices permuted": describe(v[p], np.argsort(p)[t])}
+    for how, other in carried.items():
+        distances = channel_distances(base, other)
+        assert all(d == pytest.approx(0.0, abs=1e-9) for d in distances.values()), (how, distances)

@@ -25,6 +25,7 @@ import numpy as np
 
 from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_energy
 from .kernels import triangle_areas
+from .weld import geometric_order
 from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .path_profiles import PROFILE_SIZE, path_profiles
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
@@ -70,6 +71,9 @@ def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) ->
     """
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
+    # Faces in an order of the geometry's: the proxy and the samples depend on the surface alone.
+    triangles, order = geometric_order(vertices, triangles)
+    areas = areas[order]
     pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
     return ShapeChannels(
         profiles=path_profiles(skeleton, endpoint_nodes),

@@ -12,7 +12,10 @@ shapes (cups, tables, chairs), invariant to rotation, translation and scale.
   their mean. (D2_BINS,), sums to 1; compared with the L1 distance (:func:`d2_distances`).
 
 Both sample the surface area-uniformly with a fixed seed, so the same mesh
-always gives the same numbers (an index built twice holds the same bytes).
+always gives the same numbers (an index built twice holds the same bytes);
+:func:`~.channels.shape_channels` hands them the triangles in
+:func:`~.weld.geometric_order`, so the numbers do not depend on how a file
+ordered its faces either.
 Degenerate input (no area) gives NaN, which the fused distance treats as "no
 information" for the channel.
 """

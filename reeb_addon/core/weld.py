@@ -1,4 +1,4 @@
-"""One weld rule for every input: vertices at exactly the same position are one vertex.
+"""One geometry, one descriptor: the weld rule for every input, and the triangles in an order of the geometry's.
 
 Formats and carriers store shared corners differently (STL never shares them;
 an OBJ read with its texture coordinates, a glTF file or a Blender mesh with
@@ -10,13 +10,24 @@ the skeleton and the descriptor depend on the geometry only.
 ``(vertices (k, 3) float64, triangles (F, 3) int64)``, and with
 ``return_inverse=True`` also ``inverse (m,) int64``: the welded vertex of each
 input vertex, so per-vertex results map back to the input by ``values[inverse]``.
+
+``geometric_order(vertices (m, 3), triangles (F, 3))`` -> ``(triangles (F, 3),
+order (F,))``: the triangles sorted by where they are, each turned (cyclically,
+so its orientation is kept) to start at the same corner, and ``order`` the
+permutation taken (``areas[order]`` follows it). Formats and importers order
+faces as they like; what samples or decimates the surface in this order (the
+extrinsic channels, the spectrum's proxy) then depends on the surface alone.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["weld_coincident"]
+__all__ = ["weld_coincident", "geometric_order"]
+
+# A direction along no axis of a mesh (no simple ratio of components): the projection that orders.
+_ORDER_DIRECTION = np.array([0.5773502691896258, 0.6123724356957945, 0.5400617248673217])
+_TURNS = np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]])
 
 
 def weld_coincident(vertices: np.ndarray, triangles: np.ndarray, return_inverse: bool = False):
@@ -38,3 +49,18 @@ def weld_coincident(vertices: np.ndarray, triangles: np.ndarray, return_inverse:
     to_welded = new_id[inverse.ravel()]
     out = v[first[order]], to_welded[np.asarray(triangles)]
     return (*out, to_welded) if return_inverse else out
+
+
+def geometric_order(vertices: np.ndarray, triangles: np.ndarray):
+    """Triangles in an order the geometry decides, and the permutation; see the module docstring.
+
+    Key of a vertex: its projection on a fixed direction. Each triangle starts at its corner of least
+    key; triangles go by the sum of their corners' keys (ties, i.e. equal sums, stay as given).
+    """
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    key = np.asarray(vertices, dtype=np.float64) @ _ORDER_DIRECTION          # (m,)
+    corner_keys = key[t]                                                      # (F, 3)
+    order = np.argsort(corner_keys.sum(axis=1), kind="stable")
+    first = np.argmin(corner_keys, axis=1)[order]
+    # One gather: row order[i] of t, its corners from `first` on (a small table of the three turns).
+    return t.ravel()[order[:, None] * 3 + _TURNS[first]], order
