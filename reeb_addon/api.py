@@ -10,7 +10,7 @@ be used. The operators of the add-on are thin wrappers around them.
     field = api.compute_field(ob)     # attribute "reeb_field" + colour "reeb_field_color"
     result = api.build_skeleton(ob, resolution=22)
     print(result.descriptor.n_endpoints, result.analysis.skeleton.n_loops)
-    api.clear_skeleton(ob)
+    api.clear_data(ob)                # field attributes, stored descriptor, skeleton
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import time
 
 import bpy
 
-from .blender import field_attributes, skeleton_objects, thumbnails
-from .blender.mesh_io import MeshData, is_meshable, read_object, writable
+from .blender import asset_links, field_attributes, skeleton_objects, thumbnails
+from .blender.mesh_io import MeshData, in_edit_mode, is_meshable, read_object, writable
 from .core import ShapeAnalysis, ShapeDescriptor, analyse
 from .core.parameters import (DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
                               DEFAULT_TOP_K, TOP_K, DescriptorParameters)
@@ -31,9 +31,9 @@ from .errors import ReebError
 
 __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
-    "object_descriptor", "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps",
-    "index_library", "index_library_steps", "bring_asset", "show_field_colours", "parameters", "is_meshable",
-    "match_preview",
+    "clear_data", "clear_skeleton_objects", "orphaned_skeleton_objects", "object_descriptor", "skeleton_objects_of", "stats_of", "Match",
+    "find_similar", "find_similar_steps", "search_steps", "index_library", "index_library_steps", "bring_asset",
+    "show_field_colours", "parameters", "is_meshable", "match_preview",
 ]
 
 DESCRIPTOR_PROP = "reeb_descriptor"
@@ -128,11 +128,14 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
     if not writable(obj):
         raise ReebError(f"'{obj.name}' is linked from a library and cannot be changed: make it local to "
                         "store the field (its skeleton can still be built)")
+    if in_edit_mode(obj):
+        raise ReebError(f"'{obj.name}' is in Edit Mode, where a mesh takes no new values: store the field "
+                        "in Object Mode (the Compute Reeb Field operator leaves Edit Mode for it and comes back)")
     data = read_object(obj, use_modifiers, depsgraph)
     base_count = len(obj.data.vertices)
-    if len(data.vertices) != base_count:
+    if data.object_vertex_count != base_count:
         raise ReebError(f"modifiers of '{obj.name}' change its vertex count ({base_count} -> "
-                        f"{len(data.vertices)}), so the field cannot be stored on its mesh: apply them, "
+                        f"{data.object_vertex_count}), so the field cannot be stored on its mesh: apply them, "
                         "or turn off Use Modifiers")
     if base_count == 0:
         raise ReebError(f"'{obj.name}' has no vertices")
@@ -149,8 +152,9 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
     else:
         fld = a.field
         _store(obj, _cache_key(data, p, use_modifiers), a.descriptor, _stats(data, a, time.perf_counter() - t0))
-    field_attributes.write_field(obj.data, fld.values)
-    return FieldResult(obj, fld.values, fld.lam, time.perf_counter() - t0)
+    values = data.to_object_vertices(fld.values)
+    field_attributes.write_field(obj.data, values)
+    return FieldResult(obj, values, fld.lam, time.perf_counter() - t0)
 
 
 def object_descriptor(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
@@ -182,8 +186,11 @@ def _stats(data: MeshData, a: ShapeAnalysis, seconds: float) -> dict:
 
 def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                    lam: float | None = None, marker_size: float = 1.0, use_modifiers: bool = False,
-                   paper: bool = False, scene=None, depsgraph=None) -> SkeletonResult:
-    """Build (or rebuild) ``obj``'s skeleton objects; curves, text and metaballs use their evaluated mesh."""
+                   paper: bool = False, scene=None, depsgraph=None, in_renders: bool = False) -> SkeletonResult:
+    """Build (or rebuild) ``obj``'s skeleton objects; curves, text and metaballs use their evaluated mesh.
+
+    The skeleton is drawn in front of the surfaces and left out of renders unless ``in_renders``.
+    """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
     p = parameters(resolution, prune_threshold, lam, paper)
@@ -194,7 +201,8 @@ def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: f
     radius = a.field.radius
     curve, markers = skeleton_objects.build(scene, obj, a.skeleton, a.endpoint_nodes,
                                             bevel=BEVEL_FRACTION * radius,
-                                            marker_radius=MARKER_FRACTION * radius * float(marker_size))
+                                            marker_radius=MARKER_FRACTION * radius * float(marker_size),
+                                            in_renders=in_renders)
     seconds = time.perf_counter() - t0
     _store(obj, _cache_key(data, p, use_modifiers), a.descriptor, _stats(data, a, seconds), fallback=curve)
     return SkeletonResult(obj, curve, markers, a, a.descriptor, seconds)
@@ -208,6 +216,38 @@ def show_field_colours(screen) -> int:
 def clear_skeleton(obj) -> int:
     """Remove ``obj``'s skeleton objects (and the add-on's materials nothing else uses); returns how many."""
     return skeleton_objects.remove_for(obj)
+
+
+def clear_skeleton_objects(objects) -> int:
+    """Remove these skeleton objects (e.g. :func:`orphaned_skeleton_objects`); returns how many."""
+    return skeleton_objects.remove_objects(objects)
+
+
+def orphaned_skeleton_objects() -> list:
+    """Skeleton objects whose source object was deleted."""
+    return skeleton_objects.find_orphans()
+
+
+def clear_data(obj) -> dict:
+    """Remove what the add-on stored for ``obj``: field attributes, descriptor, figures, skeleton objects.
+
+    ``obj`` may be a source or one of its skeleton objects; returns the counts removed,
+    ``{"attributes", "properties", "skeleton_objects"}``. The field stays on a linked mesh
+    (it cannot be changed) and on a mesh in Edit Mode (ReebError: leave Edit Mode first).
+    """
+    source = obj.get("reeb_source") or obj
+    removed = {"attributes": 0, "properties": 0, "skeleton_objects": clear_skeleton(source)}
+    if source.type == "MESH" and writable(source):
+        if in_edit_mode(source) and any(n in source.data.attributes for n in
+                                        (field_attributes.FIELD_ATTRIBUTE, field_attributes.COLOR_ATTRIBUTE)):
+            raise ReebError(f"'{source.name}' is in Edit Mode: its field attributes are removed in Object Mode")
+        removed["attributes"] = field_attributes.remove_field(source.data)
+    if source.library is None:
+        for key in (DESCRIPTOR_PROP, DESCRIPTOR_KEY_PROP, STATS_PROP):
+            if key in source:
+                del source[key]
+                removed["properties"] += 1
+    return removed
 
 
 def skeleton_objects_of(obj) -> list:
@@ -300,10 +340,24 @@ def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = 
                        resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                        lam: float | None = None, use_modifiers: bool = False, paper: bool = False):
     """:func:`find_similar` a shape at a time: yields (i, n, name) as it goes, returns the matches."""
-    from .core import METHODS, rank
-    from .library import indexer
-
     p = parameters(resolution, prune_threshold, lam, paper)
+    query = object_descriptor(obj, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper)
+    return (yield from search_steps(query, library, method, top_k, index_tolerance, p, use_modifiers,
+                                    exclude=[obj]))
+
+
+def search_steps(query: ShapeDescriptor, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
+                 index_tolerance: int | None | str = "auto", p: DescriptorParameters = DescriptorParameters(),
+                 use_modifiers: bool = False, exclude=()):
+    """The ranking of ``library`` against a ``query`` descriptor, as a generator of (i, n, name) steps
+    returning the matches; arguments are checked here (ReebError), before the first step.
+
+    Between steps it holds no Blender data, only names (a collection's members are
+    looked up again at their step, and left out when they were deleted meanwhile), so
+    a caller may run other code, or let the user work, between two steps.
+    """
+    from .core import METHODS
+
     if method not in METHODS:
         raise ReebError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     try:
@@ -312,28 +366,49 @@ def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = 
             index_tolerance = None
     except ValueError as exc:
         raise ReebError(str(exc)) from None
-    query = object_descriptor(obj, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper)
+    ranking = dict(method=method, top_k=top_k, index_tolerance=index_tolerance)
     if isinstance(library, bpy.types.Collection):
-        obs = _collection_shapes(library, exclude=[obj])
-        if not obs:
+        members = [(ob.name, ob.session_uid) for ob in _collection_shapes(library, exclude)]
+        if not members:
             raise ReebError(f"collection '{library.name}' holds no other mesh objects")
-        descs, kept = [], []
-        for i, ob in enumerate(obs):
-            yield i, len(obs), ob.name
-            try:
-                descs.append(object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper))
-                kept.append(ob)
-            except ReebError:
-                continue  # an unusable member is left out of the ranking
-        ranked = rank(query, descs, method=method, top_k=top_k, index_tolerance=index_tolerance)
-        return [Match(kept[r.position].name, r.dissimilarity, library.name, object=kept[r.position], tier=r.tier)
-                for r in ranked]
-    report = yield from index_library_steps(library, p.resolution, p.prune_threshold, p.lam, p.paper)
+        return _collection_steps(query, library.name, members, p, use_modifiers, ranking)
+    return _folder_steps(query, _root_of(library), p, ranking)
+
+
+def _object_named(name: str, session_uid: int):
+    ob = bpy.data.objects.get(name)
+    if ob is not None and ob.session_uid == session_uid:
+        return ob
+    return next((o for o in bpy.data.objects if o.session_uid == session_uid), None)
+
+
+def _collection_steps(query, source: str, members: list, p, use_modifiers: bool, ranking: dict):
+    from .core import rank
+
+    descs, kept = [], []
+    for i, (name, uid) in enumerate(members):
+        yield i, len(members), name
+        ob = _object_named(name, uid)
+        if ob is None:
+            continue  # deleted since the search began
+        try:
+            descs.append(object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper))
+            kept.append((ob.name, uid))
+        except ReebError:
+            continue  # an unusable member is left out of the ranking
+    ranked = rank(query, descs, **ranking)
+    return [Match(kept[r.position][0], r.dissimilarity, source, object=_object_named(*kept[r.position]),
+                  tier=r.tier) for r in ranked]
+
+
+def _folder_steps(query, root: str, p, ranking: dict):
+    from .library import indexer
+
+    report = yield from index_library_steps(root, p.resolution, p.prune_threshold, p.lam, p.paper)
     if report.shapes == 0:
-        raise ReebError(report.nothing_read(_root_of(library)))
+        raise ReebError(report.nothing_read(root))
     try:
-        entries = indexer.query_library(query, _root_of(library), method, top_k, index_tolerance, p,
-                                        db_path=report.db_path)
+        entries = indexer.query_library(query, root, parameters=p, db_path=report.db_path, **ranking)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     return [Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries]
@@ -367,14 +442,23 @@ def match_preview(match: Match, size: int = 96):
     path = match.library_path
     if path.lower().endswith(".blend"):
         return thumbnails.asset_picture(path, match.name, size)
+    try:
+        return thumbnails.render_thumbnail(*_mesh_file_arrays(path), size)
+    except ReebError:
+        return None
+
+
+def _mesh_file_arrays(path: str):
+    """(vertices, triangles) of a mesh file through the library's reader (no importer, nothing in the file)."""
     from .library.mesh_files import MESH_SUFFIXES, read_mesh_file
 
-    if path.lower().endswith(MESH_SUFFIXES):
-        try:
-            return thumbnails.render_thumbnail(*read_mesh_file(path), size)
-        except ValueError:
-            return None
-    return None
+    if not path.lower().endswith(MESH_SUFFIXES):
+        raise ReebError(f"{bpy.path.basename(path)} is not a mesh file this add-on reads "
+                        f"({', '.join(MESH_SUFFIXES)})")
+    try:
+        return read_mesh_file(path)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
 
 
 def _root_of(library) -> str:
@@ -383,15 +467,39 @@ def _root_of(library) -> str:
     return path if os.path.isdir(path) else asset_library_path(str(library))
 
 
-def bring_asset(match: Match, link: bool = True, scene=None):
-    """Link (or append) a matched asset's object into the scene; returns the object."""
-    scene = scene or bpy.context.scene
-    if not match.library_path or not match.library_path.lower().endswith(".blend"):
-        raise ReebError(f"'{match.name}' is not an asset of a .blend library")
-    with bpy.data.libraries.load(match.library_path, link=link, assets_only=True) as (src, dst):
-        if match.name not in src.objects:
-            raise ReebError(f"'{match.name}' is no longer an asset of {match.library_path}")
-        dst.objects = [match.name]
-    ob = dst.objects[0]
-    scene.collection.objects.link(ob)
-    return ob
+def asset_import_method(path: str) -> str:
+    """The Import Method of the asset library (Preferences) holding ``path``; for other folders Blender's
+    default, Append (Reuse Data)."""
+    target = os.path.abspath(path)
+    for lib in bpy.context.preferences.filepaths.asset_libraries:
+        root = os.path.abspath(bpy.path.abspath(lib.path))
+        if lib.path and os.path.commonpath([root, target]) == root:
+            return getattr(lib, "import_method", "APPEND_REUSE")
+    return "APPEND_REUSE"
+
+
+def bring_asset(match: Match, method: str | None = None, collection=None, location=None):
+    """Bring a matched shape into the file; returns (object, reused).
+
+    A .blend asset comes with ``method`` (an Import Method, see
+    :mod:`.blender.asset_links`; None: its asset library's own), a mesh file as
+    a new mesh object of its arrays. Both go to ``collection`` (default: the
+    active one) at ``location`` (default: the 3D cursor); what was brought in
+    before from the same source is used again.
+    """
+    collection = collection or bpy.context.collection or bpy.context.scene.collection
+    location = bpy.context.scene.cursor.location.copy() if location is None else location
+    path = match.library_path
+    if not path:
+        raise ReebError(f"'{match.name}' is an object of this file, not a library shape")
+    if not os.path.exists(path):
+        raise ReebError(f"{path} is gone: search again")
+    if path.lower().endswith(".blend"):
+        method = method or asset_import_method(path)
+        if method not in asset_links.import_methods():
+            raise ReebError(f"this Blender has no import method {method!r}")
+        return asset_links.bring_object(path, match.name, method, collection, location)
+    v, t = _mesh_file_arrays(path)
+    stat = os.stat(path)
+    key = f"{os.path.abspath(path)}|{stat.st_size}|{stat.st_mtime_ns}"
+    return asset_links.place_mesh(match.name, v, t, key, collection, location)

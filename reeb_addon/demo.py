@@ -53,10 +53,8 @@ def build_scene():
 def show(ob, label_drop: float = 1.25):
     """Field, a skeleton drawn to read at thumbnail size, and a label with the name and counts under ``ob``."""
     api.compute_field(ob)
-    result = api.build_skeleton(ob, marker_size=2.4)
+    result = api.build_skeleton(ob, marker_size=2.4, in_renders=True)   # drawn in front, and here rendered
     result.curve.data.bevel_depth *= 2.5          # a tube that reads at 600 px
-    for part in (result.curve, result.markers):
-        part.show_in_front = True                 # drawn over the surface, which stays opaque and bright
     stats = ob["reeb_stats"]
     label(f"{ob.name}\n{_count(stats['endpoints'], 'endpoint')}, {_count(stats['loops'], 'loop')}",
           (ob.location[0], ob.location[1] - 1.2, ob.location[2] - label_drop))

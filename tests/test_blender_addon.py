@@ -34,7 +34,8 @@ def test_field_operator_writes_the_core_field(scene):
     col = me.color_attributes["reeb_field_color"]
     assert col.domain == "POINT" and col.data_type == "FLOAT_COLOR"
     assert me.color_attributes.active_color_name == "reeb_field_color"
-    assert me.color_attributes.render_color_index == me.color_attributes.find("reeb_field_color")
+    # The render colour is the user's (here: none), never the field's.
+    assert me.color_attributes.default_color_name == ""
     rgba = np.empty(len(me.vertices) * 4, np.float32)
     col.data.foreach_get("color", rgba)
     rgba = rgba.reshape(-1, 4)

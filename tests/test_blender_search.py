@@ -230,10 +230,10 @@ def test_asset_operators_find_and_link(scene, library, addon):
     assert bpy.ops.reeb.find_similar() == {"FINISHED"}
     assert s.results[0].name.startswith("torus3") and s.results[0].library_path.endswith("torus3.blend")
     n = len(bpy.data.objects)
-    assert bpy.ops.reeb.import_match(index=0, link=True) == {"FINISHED"}
+    assert bpy.ops.reeb.import_match(index=0, method="LINK") == {"FINISHED"}
     linked = [o for o in bpy.data.objects if o.library is not None]
     assert len(bpy.data.objects) == n + 1 and linked and linked[0].name == s.results[0].name
-    assert bpy.ops.reeb.import_match(index=0, link=False) == {"FINISHED"}
+    assert bpy.ops.reeb.import_match(index=0, method="APPEND") == {"FINISHED"}
     assert any(o.name.startswith(s.results[0].name) and o.library is None for o in bpy.data.objects)
     with pytest.raises(RuntimeError, match="no asset library"):
         s.asset_library = "Nope"

@@ -2,8 +2,10 @@
 
 ``write_field(mesh, values (m,))`` stores the values as a FLOAT point
 attribute and, through a perceptual colour ramp, as a FLOAT_COLOR point
-colour attribute made active and the render colour. Positions and topology
-are not touched.
+colour attribute made the active one (what Solid shading in *Attribute* mode
+shows). The render colour stays the user's: Blender makes a mesh's first
+colour attribute its render colour, so the one before is put back.
+Positions and topology are not touched.
 """
 
 from __future__ import annotations
@@ -63,14 +65,29 @@ def write_field(mesh, values: np.ndarray) -> None:
     values = np.asarray(values, dtype=np.float32)
     if len(values) != len(mesh.vertices):
         raise ValueError(f"{len(values)} field values for {len(mesh.vertices)} vertices")
+    render_colour = mesh.color_attributes.default_color_name
     _fresh_attribute(mesh.attributes, FIELD_ATTRIBUTE, "FLOAT", "POINT")
     # Re-fetch by name: a reference goes stale after another attribute is added.
     mesh.attributes[FIELD_ATTRIBUTE].data.foreach_set("value", values)
     _fresh_attribute(mesh.color_attributes, COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
     mesh.color_attributes[COLOR_ATTRIBUTE].data.foreach_set("color", colour_ramp(values).ravel())
     mesh.color_attributes.active_color_name = COLOR_ATTRIBUTE
-    mesh.color_attributes.render_color_index = mesh.color_attributes.find(COLOR_ATTRIBUTE)
+    if mesh.color_attributes.default_color_name != render_colour:
+        mesh.color_attributes.default_color_name = render_colour
     mesh.update()
+
+
+def remove_field(mesh) -> int:
+    """Remove the field attributes from ``mesh``; returns how many there were."""
+    removed = 0
+    for collection, name in ((mesh.attributes, FIELD_ATTRIBUTE), (mesh.color_attributes, COLOR_ATTRIBUTE)):
+        attribute = collection.get(name)
+        if attribute is not None:
+            collection.remove(attribute)
+            removed += 1
+    if removed:
+        mesh.update()
+    return removed
 
 
 def show_vertex_colours(screen) -> int:

@@ -1,9 +1,17 @@
 """Mesh in: vertex positions and triangles of Blender objects as numpy arrays.
 
 Everything is read through ``foreach_get`` / the attribute API; the user's
-data is never written here. ``read_object`` returns a :class:`MeshData` with
-``vertices`` (m, 3) float64 in the object's local space and ``triangles``
-(F, 3) int32.
+data is never written here (an object in Edit Mode has its edits flushed to
+its mesh with ``update_from_editmode``, which is what leaving Edit Mode does).
+
+* :func:`mesh_arrays` -> ``(vertices (m, 3) float64, triangles (F, 3) int32)``:
+  every face triangulated within itself, whatever mix of triangles, quads and
+  n-gons the mesh holds (:func:`fan_triangles`; meshes with n-gons, which may
+  be concave, through Blender's own triangulation).
+* :func:`read_object` -> :class:`MeshData`: the object's surface in its local
+  space, welded by the project's one rule (:func:`~reeb_addon.core.weld.weld_coincident`)
+  so a scene object gives the descriptor its exported file gives; ``inverse``
+  (m_object,) maps per-vertex results back to the object's own vertices.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ import hashlib
 import bpy
 import numpy as np
 
+from ..core.weld import weld_coincident
 from ..errors import ReebError
 
 # Object types Blender can turn into a mesh (their evaluated mesh is used).
@@ -23,8 +32,19 @@ MESHABLE_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 
 @dataclass
 class MeshData:
+    """Welded vertices (k, 3) float64, triangles (F, 3), and the welded vertex of each object vertex (m,)."""
+
     vertices: np.ndarray
     triangles: np.ndarray
+    inverse: np.ndarray | None = None
+
+    @property
+    def object_vertex_count(self) -> int:
+        return len(self.vertices) if self.inverse is None else len(self.inverse)
+
+    def to_object_vertices(self, values: np.ndarray) -> np.ndarray:
+        """Per-vertex ``values`` (k,) of the welded surface as values (m,) of the object's vertices."""
+        return values if self.inverse is None else np.asarray(values)[self.inverse]
 
     def key(self, *parameters) -> str:
         """Hash of the geometry and the parameters: a cached descriptor is valid while it matches."""
@@ -39,29 +59,68 @@ def is_meshable(obj) -> bool:
     return obj is not None and obj.type in MESHABLE_TYPES
 
 
-def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (m, 3) float64, triangles (F, 3) int32) of a ``bpy.types.Mesh``."""
+def fan_triangles(loop_start: np.ndarray, loop_total: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Triangles (sum(k - 2), 3) of faces given as runs of ``corners``: a fan from each face's first corner.
+
+    Face f has corners ``corners[loop_start[f] : loop_start[f] + loop_total[f]]``;
+    its triangles are (c0, c_j, c_j+1) for j = 1 .. k-2, in face order, so
+    every triangle lies within its own face (right for convex faces: triangles
+    and quads, planar or not, and convex n-gons).
+    """
+    start = np.asarray(loop_start, dtype=np.int64)
+    per_face = np.asarray(loop_total, dtype=np.int64) - 2
+    face = np.repeat(np.arange(len(start)), per_face)
+    first_of_face = np.repeat(np.cumsum(per_face) - per_face, per_face)
+    j = np.arange(len(face)) - first_of_face + 1
+    s = start[face]
+    c = np.asarray(corners)
+    return np.stack([c[s], c[s + j], c[s + j + 1]], axis=1).astype(np.int32, copy=False)
+
+
+def _positions(mesh) -> np.ndarray:
     n = len(mesh.vertices)
     co = np.empty(n * 3, np.float32)
-    if n:
-        mesh.attributes["position"].data.foreach_get("vector", co)
-    n_faces, n_corners = len(mesh.polygons), len(mesh.loops)
-    # Every face has >= 3 corners, so 3 (or 4) corners a face means all triangles (or quads);
-    # then the corner-vertex attribute, in face order, is the answer (100x faster than loop_triangles).
-    if n_faces and n_corners in (3 * n_faces, 4 * n_faces):
-        corners = np.empty(n_corners, np.int32)
-        mesh.attributes[".corner_vert"].data.foreach_get("value", corners)
-        if n_corners == 3 * n_faces:
-            tris = corners.reshape(-1, 3)
-        else:
-            quads = corners.reshape(-1, 4)
-            tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
-        return co.reshape(-1, 3).astype(np.float64), tris
+    position = mesh.attributes.get("position")
+    if n and position is not None and len(position.data) == n:
+        position.data.foreach_get("vector", co)
+    elif n:   # a mesh in Edit Mode has no "position" attribute: its vertices hold the flushed edits
+        mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
+def _corner_vertices(mesh) -> np.ndarray:
+    corners = np.empty(len(mesh.loops), np.int32)
+    corner_vert = mesh.attributes.get(".corner_vert")
+    if corner_vert is not None and len(corner_vert.data) == len(corners):
+        corner_vert.data.foreach_get("value", corners)
+    elif len(corners):
+        mesh.loops.foreach_get("vertex_index", corners)
+    return corners
+
+
+def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (m, 3) float64, triangles (F, 3) int32) of a ``bpy.types.Mesh``; see the module docstring."""
+    vertices = _positions(mesh)
+    n_faces = len(mesh.polygons)
+    if n_faces == 0:
+        return vertices, np.zeros((0, 3), np.int32)
+    loop_total = np.empty(n_faces, np.int32)
+    mesh.polygons.foreach_get("loop_total", loop_total)
+    if loop_total.max() > 4:
+        # An n-gon may be concave (lettering, cut-outs), where a fan leaves its face and overlaps
+        # itself: Blender's own triangulation is right for every polygon.
+        return vertices, _loop_triangles(mesh)
+    loop_start = np.empty(n_faces, np.int32)
+    mesh.polygons.foreach_get("loop_start", loop_start)
+    return vertices, fan_triangles(loop_start, loop_total, _corner_vertices(mesh))
+
+
+def _loop_triangles(mesh) -> np.ndarray:
     mesh.calc_loop_triangles()
     tris = np.empty(len(mesh.loop_triangles) * 3, np.int32)
     if len(tris):
         mesh.loop_triangles.foreach_get("vertices", tris)
-    return co.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3)
+    return tris.reshape(-1, 3)
 
 
 @contextmanager
@@ -76,18 +135,29 @@ def evaluated_mesh(obj, depsgraph=None):
         ev.to_mesh_clear()
 
 
+def in_edit_mode(obj) -> bool:
+    return obj.type == "MESH" and bool(getattr(obj.data, "is_editmode", False))
+
+
 def read_object(obj, use_modifiers: bool = False, depsgraph=None) -> MeshData:
-    """Geometry of ``obj``: its own mesh, or the evaluated one (modifiers, curves, text, metaballs)."""
+    """Geometry of ``obj``, welded: its own mesh (with the current edits in Edit Mode), or the
+    evaluated one (modifiers, curves, text, metaballs)."""
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
     if obj.type == "MESH" and not use_modifiers:
-        v, t = mesh_arrays(obj.data)
-        return MeshData(v, t)
+        if in_edit_mode(obj):
+            obj.update_from_editmode()
+        return welded(*mesh_arrays(obj.data))
     with evaluated_mesh(obj, depsgraph) as mesh:
         if mesh is None:
             raise ReebError(f"'{obj.name}' has no surface to read")
-        v, t = mesh_arrays(mesh)
-    return MeshData(v, t)
+        return welded(*mesh_arrays(mesh))
+
+
+def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:
+    """:class:`MeshData` of the arrays after the one weld rule (the inverse kept for per-vertex results)."""
+    v, t, inverse = weld_coincident(vertices, triangles, return_inverse=True)
+    return MeshData(v, t.astype(np.int32, copy=False), inverse)
 
 
 def writable(obj) -> bool:

@@ -1,8 +1,10 @@
 """Skeleton out: a Reeb skeleton as a curve object with marker spheres.
 
-``build(source, skeleton, endpoint_nodes, bevel, marker_radius)`` makes, in
-the "Reeb Skeletons" collection and parented to ``source`` (so they follow
-its transform, in its local space):
+``build(source, skeleton, endpoint_nodes, bevel, marker_radius, in_renders)``
+makes, in the "Reeb Skeletons" collection and parented to ``source`` (so
+they follow its transform, in its local space), drawn in front of every
+surface (the skeleton runs inside its mesh) and left out of renders unless
+``in_renders``:
 
 * ``"<source> Reeb Skeleton"``: a curve with one POLY spline per branch
   (:meth:`~reeb_addon.core.ReebSkeleton.branches`), bevelled into a tube;
@@ -12,7 +14,8 @@ its transform, in its local space):
 
 Both carry ``["reeb_source"]`` (the source object) and ``["reeb_role"]``; that
 is how ``remove_for`` finds them again, and all it removes, with the
-materials this module made once nothing uses them.
+materials this module made once nothing uses them. When the source is
+deleted the pointer turns empty: ``find_orphans`` lists such objects.
 """
 
 from __future__ import annotations
@@ -80,16 +83,26 @@ def find_for(source) -> list:
     return [ob for ob in bpy.data.objects if ob.get("reeb_source") == source and ob.get("reeb_role")]
 
 
+def find_orphans() -> list:
+    """Objects this module made whose source object is gone."""
+    return [ob for ob in bpy.data.objects if ob.get("reeb_role") and ob.get("reeb_source") is None
+            and ob.library is None]
+
+
 def remove_for(source) -> int:
     """Remove ``source``'s skeleton objects, their data, and our materials left unused; returns the count."""
-    obs = find_for(source)
+    return remove_objects(find_for(source))
+
+
+def remove_objects(obs) -> int:
+    """Remove skeleton objects ``obs``, their data, our materials and collection left unused; returns the count."""
     mats = set()
     for ob in obs:
         data = ob.data
         mats.update(m for m in getattr(data, "materials", []) if m is not None)
         bpy.data.objects.remove(ob)
         if data is not None and data.users == 0:
-            (bpy.data.curves if isinstance(data, bpy.types.Curve) else bpy.data.meshes).remove(data)
+            bpy.data.batch_remove([data])
     for m in mats:
         if m.get(_MADE) and m.users == 0:
             bpy.data.materials.remove(m)
@@ -99,14 +112,16 @@ def remove_for(source) -> int:
     return len(obs)
 
 
-def _tag(ob, source, role):
+def _tag(ob, source, role, in_renders):
     ob["reeb_source"] = source
     ob["reeb_role"] = role
     ob.parent = source
     ob.matrix_parent_inverse.identity()
+    ob.show_in_front = True
+    ob.hide_render = not in_renders
 
 
-def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: float):
+def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: float, in_renders: bool = False):
     """Replace ``source``'s skeleton objects with new ones; returns (curve object, marker object)."""
     remove_for(source)
     coll = collection(scene)
@@ -125,7 +140,7 @@ def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: 
     curve.materials.append(material("Reeb Skeleton"))
     curve_ob = bpy.data.objects.new(curve.name, curve)
     coll.objects.link(curve_ob)
-    _tag(curve_ob, source, "skeleton")
+    _tag(curve_ob, source, "skeleton", in_renders)
 
     junctions = np.setdiff1d(skeleton.junctions, [skeleton.root])
     groups = [np.asarray(endpoint_nodes, dtype=np.int64), junctions, np.array([skeleton.root])]
@@ -147,6 +162,6 @@ def build(scene, source, skeleton, endpoint_nodes, bevel: float, marker_radius: 
         mesh.materials.append(material(name))
     marker_ob = bpy.data.objects.new(mesh.name, mesh)
     coll.objects.link(marker_ob)
-    _tag(marker_ob, source, "markers")
+    _tag(marker_ob, source, "markers", in_renders)
     marker_ob["reeb_marker_counts"] = {"endpoints": len(groups[0]), "junctions": len(groups[1]), "root": 1}
     return curve_ob, marker_ob

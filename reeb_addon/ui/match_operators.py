@@ -1,69 +1,89 @@
 """Similarity search in the UI: Find Similar, Index Library, and acting on a result.
 
 Find Similar and Index Library run in one go from scripts (``execute``). From
-the panel (``invoke``) they run as modal operators: a few files or objects per
-timer tick, with the progress cursor, a status line and the panel's status
-text, and Esc to stop. Stopping closes the work between two files, so the
-index keeps every file completed and the next run picks up the rest.
+the panel (``invoke``) they run as modal operators: steps (a file, an object,
+a preview) per timer tick of at most ``_TICK_SECONDS``, with the progress
+cursor, a status line and the panel's status text, and Esc to stop. Stopping
+closes the work between two steps, so the index keeps every file completed
+and the next run picks up the rest. Between ticks the work holds no Blender
+data, only names (the query's descriptor is taken at ``invoke``); loading a
+file or an undo stops it (``cancel`` ends timer, cursor and status text).
 """
 
 import time
 
 import bpy
-from bpy.props import BoolProperty, IntProperty
+from bpy.app.handlers import persistent
+from bpy.props import EnumProperty, IntProperty
 
 from .. import api
 from ..api import ReebError
-from . import previews
-from .operators import NO_MESH
+from ..blender.asset_links import import_methods
+from . import previews, properties
+from .operators import NO_MESH, one_line
 from .preferences import library_of
 
 # Work per timer tick before the UI gets its turn again.
 _TICK_SECONDS = 0.05
+# Bumped when a file is loaded or an undo step restored: modal work begun before stops at its next event.
+_EPOCH = [0]
 
 
-def _search_arguments(s):
-    return dict(method=s.method, top_k=s.top_k, resolution=s.resolution, prune_threshold=s.prune_threshold,
-                lam=None if s.lam_auto else s.lam, use_modifiers=s.use_modifiers)
+@persistent
+def stop_running_work(*_args):
+    _EPOCH[0] += 1
+
+
+HANDLERS = ("load_pre", "undo_pre")
 
 
 def _index_arguments(s):
     return dict(resolution=s.resolution, prune_threshold=s.prune_threshold, lam=None if s.lam_auto else s.lam)
 
 
-class SteppedWork:
-    """A generator of (i, n, name) steps run in one go (scripts) or a tick at a time (modal, Esc to stop).
+def _failure(exc) -> str:
+    return str(exc) if isinstance(exc, ReebError) else one_line("search", exc)
 
-    Subclasses give ``steps(context)`` (the generator), ``label`` and ``finish(context, value)``.
+
+class SteppedWork:
+    """Work as a generator of (i, n, name) steps, run in one go (scripts) or a tick at a time (modal).
+
+    Subclasses give ``work(context)``: checks and takes what it needs from the
+    context now (ReebError when it cannot start), and returns the generator,
+    whose value at the end is the (level, message) to report. The generator
+    must hold no Blender data between steps (names only).
     """
 
     label = "Working"
+    _timer = None
+    _work = None
+    _progress_started = False
 
     def execute(self, context):
         self.started = time.perf_counter()
         try:
-            steps = self.steps(context)
+            work = self.work(context)
             with ProgressCursor(context) as step:
                 while True:
                     try:
-                        step(*next(steps))
+                        step(*next(work))
                     except StopIteration as done:
-                        value = done.value
-                        break
-        except ReebError as exc:
-            self.report({"ERROR"}, str(exc))
+                        return self._report_end(done.value)
+        except Exception as exc:  # noqa: BLE001 - reported in one line, never a traceback
+            self.report({"ERROR"}, _failure(exc))
             return {"CANCELLED"}
-        return self.finish(context, value)
 
     def invoke(self, context, event):
         if context.window is None:
             return self.execute(context)
         self.started = time.perf_counter()
         try:
-            self._steps = self.steps(context)
-        except ReebError as exc:
-            self.report({"ERROR"}, str(exc))
+            self._work = self.work(context)
+        except Exception as exc:  # noqa: BLE001
+            self.report({"ERROR"}, _failure(exc))
             return {"CANCELLED"}
+        self._epoch = _EPOCH[0]
+        self._scene_name = context.scene.name
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.01, window=context.window)
         self._progress_started = False
@@ -72,47 +92,74 @@ class SteppedWork:
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
+        if self._epoch != _EPOCH[0]:
+            self.cancel(context)
+            self.report({"WARNING"}, f"{self.label} stopped: the file changed (load or undo)")
+            return {"CANCELLED"}
         if event.type == "ESC":
-            self._steps.close()
-            self._end(context)
+            self.cancel(context)
             self.report({"WARNING"}, f"{self.label} stopped; what was done is kept")
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
+        return self.tick(context)
+
+    def tick(self, context):
+        """Run steps for up to ``_TICK_SECONDS``; what ``modal`` does on a timer event."""
         wm = context.window_manager
         until = time.perf_counter() + _TICK_SECONDS
         try:
             while time.perf_counter() < until:
-                i, n, name = next(self._steps)
+                i, n, name = next(self._work)
                 if not self._progress_started:
-                    wm.progress_begin(0, n)
+                    wm.progress_begin(0, max(n, 1))
                     self._progress_started = True
                 wm.progress_update(i + 1)
                 self._say(context, f"{self.label}: {i + 1}/{n} {bpy.path.basename(str(name))} (Esc to stop)")
         except StopIteration as done:
-            self._end(context)
-            return self.finish(context, done.value)
-        except ReebError as exc:
-            self._end(context)
-            self.report({"ERROR"}, str(exc))
+            self._work = None
+            self.cancel(context)
+            return self._report_end(done.value)
+        except Exception as exc:  # noqa: BLE001
+            self.cancel(context)
+            self.report({"ERROR"}, _failure(exc))
             return {"CANCELLED"}
         return {"RUNNING_MODAL"}
 
+    def cancel(self, context):
+        """End the work: close its generator (the index keeps what is done), timer, cursor, status text."""
+        work, self._work = self._work, None
+        if work is not None:
+            try:
+                work.close()
+            except Exception:  # noqa: BLE001 - ending must not fail on a step's cleanup
+                pass
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        if self._progress_started:
+            wm.progress_end()
+            self._progress_started = False
+        scene = bpy.data.scenes.get(getattr(self, "_scene_name", ""))
+        if scene is not None:
+            scene.reeb.status = ""
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
+
+    def _report_end(self, value):
+        level, message = value
+        self.report({level}, message)
+        return {"FINISHED"}
+
     def _say(self, context, text):
-        context.scene.reeb.status = text
+        scene = bpy.data.scenes.get(self._scene_name)
+        if scene is not None:
+            scene.reeb.status = text
         if context.workspace is not None:
             context.workspace.status_text_set(text)
         if context.area is not None:
             context.area.tag_redraw()
-
-    def _end(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        if self._progress_started:
-            wm.progress_end()
-        context.scene.reeb.status = ""
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
 
 
 class ProgressCursor:
@@ -125,7 +172,7 @@ class ProgressCursor:
     def __enter__(self):
         def step(i, n, _name):
             if not self.begun:
-                self.wm.progress_begin(0, n)
+                self.wm.progress_begin(0, max(n, 1))
                 self.begun = True
             self.wm.progress_update(i + 1)
         return step
@@ -143,6 +190,9 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
     label = "Searching"
 
+    method: properties.method()
+    top_k: properties.top_k()
+
     @classmethod
     def poll(cls, context):
         if not api.is_meshable(context.active_object):
@@ -150,29 +200,59 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
             return False
         return True
 
-    def steps(self, context):
+    def work(self, context):
+        """The query's descriptor now; then the search, the result rows and their previews as steps."""
         s = context.scene.reeb
-        return api.find_similar_steps(context.active_object, library_of(s), **_search_arguments(s))
-
-    def finish(self, context, matches):
-        s = context.scene.reeb
+        for name in ("method", "top_k"):             # the panel's choice unless the redo panel set one
+            if not self.properties.is_property_set(name):
+                setattr(self, name, getattr(s, name))
         ob = context.active_object
-        s.results.clear()
-        for m in matches:
-            row = s.results.add()
-            row.name = m.name
-            row.dissimilarity = m.dissimilarity
-            row.tier = m.tier
-            row.source = m.source if m.object is not None else bpy.path.basename(m.library_path)
-            row.object_name = m.object.name if m.object is not None else ""
-            row.library_path = m.library_path
-            row.preview_key = previews.ensure(m)
-        s.result_index = 0
-        s.query_name = ob.name
-        s.result_seconds = time.perf_counter() - self.started
-        self.report({"INFO"}, f"{len(matches)} match(es) for '{ob.name}' in {s.result_seconds:.2f} s" +
-                    (f"; best: {matches[0].name} ({matches[0].dissimilarity:.4f})" if matches else ""))
-        return {"FINISHED"}
+        p = api.parameters(s.resolution, s.prune_threshold, None if s.lam_auto else s.lam)
+        query = api.object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, s.use_modifiers)
+        search = api.search_steps(query, library_of(s), self.method, self.top_k, "auto", p, s.use_modifiers,
+                                  exclude=[ob])
+        return _search_rows_previews(search, context.scene.name, ob.name, self.started)
+
+
+def _search_rows_previews(search, scene_name: str, query_name: str, started: float):
+    matches = yield from search
+    _write_rows(bpy.data.scenes[scene_name].reeb, matches, query_name)
+    for k in range(len(matches)):
+        yield k, len(matches), "preview"
+        results = _results_of(scene_name)
+        if results is None or k >= len(results):
+            break                                    # the scene or its rows changed meanwhile
+        results[k].preview_key = previews.ensure(_row_match(results[k]))
+    s = bpy.data.scenes[scene_name].reeb
+    s.result_seconds = time.perf_counter() - started
+    best = f"; best: {matches[0].name} ({matches[0].dissimilarity:.4f})" if matches else ""
+    return "INFO", f"{len(matches)} match(es) for '{query_name}' in {s.result_seconds:.2f} s{best}"
+
+
+def _results_of(scene_name):
+    scene = bpy.data.scenes.get(scene_name)
+    return scene.reeb.results if scene is not None else None
+
+
+def _write_rows(s, matches, query_name):
+    s.results.clear()
+    for m in matches:
+        row = s.results.add()
+        row.name = m.name
+        row.dissimilarity = m.dissimilarity
+        row.tier = m.tier
+        row.source = m.source if m.object is not None else bpy.path.basename(m.library_path)
+        row.object_name = m.object.name if m.object is not None else ""
+        row.library_path = m.library_path
+        row.preview_key = ""
+    s.result_index = 0
+    s.query_name = query_name
+
+
+def _row_match(row):
+    ob = bpy.data.objects.get(row.object_name) if row.object_name else None
+    return api.Match(row.name, row.dissimilarity, row.source, object=ob, library_path=row.library_path,
+                     tier=row.tier)
 
 
 class REEB_OT_index_library(SteppedWork, bpy.types.Operator):
@@ -195,17 +275,21 @@ class REEB_OT_index_library(SteppedWork, bpy.types.Operator):
             return False
         return True
 
-    def steps(self, context):
+    def work(self, context):
         s = context.scene.reeb
-        return api.index_library_steps(library_of(s), **_index_arguments(s))
+        return self._indexing(api.index_library_steps(library_of(s), **_index_arguments(s)))
 
-    def finish(self, context, report):
-        for path, reason in report.failed.items():
-            self.report({"WARNING"}, f"unreadable: {reason}")
+    def _indexing(self, steps):
+        report = yield from steps
+        if report.failed:
+            first = next(iter(report.failed.values()))
+            more = f" (and {len(report.failed) - 1} more; see the system console)" if len(report.failed) > 1 else ""
+            self.report({"WARNING"}, f"{len(report.failed)} file(s) unreadable: {first}{more}")
+            for reason in report.failed.values():
+                print(f"reeb_addon: unreadable: {reason}")
         for msg in report.messages:
             self.report({"WARNING"}, msg)
-        self.report({"INFO"}, f"{report.summary()} in {time.perf_counter() - self.started:.2f} s")
-        return {"FINISHED"}
+        return "INFO", f"{report.summary()} in {time.perf_counter() - self.started:.2f} s"
 
 
 def _current(context):
@@ -220,6 +304,19 @@ def _chosen(op, context):
     if op.index >= 0:
         context.scene.reeb.result_index = op.index
     return _current(context)
+
+
+def _frame_selected(context):
+    """Frame the selection in the 3D view's main region (the sidebar's region has no view to frame)."""
+    areas = [context.area] if context.area is not None and context.area.type == "VIEW_3D" else \
+        [a for a in (context.screen.areas if context.screen else []) if a.type == "VIEW_3D"]
+    for area in areas:
+        region = next((r for r in area.regions if r.type == "WINDOW"), None)
+        if region is not None:
+            with context.temp_override(area=area, region=region):
+                bpy.ops.view3d.view_selected()
+            return True
+    return False
 
 
 class REEB_OT_select_match(bpy.types.Operator):
@@ -242,44 +339,76 @@ class REEB_OT_select_match(bpy.types.Operator):
         row = _chosen(self, context)
         ob = bpy.data.objects.get(row.object_name) if row and row.object_name else None
         if ob is None or ob.name not in context.view_layer.objects:
-            self.report({"ERROR"}, "That result is not an object of this scene (use Link/Append for assets)")
+            self.report({"ERROR"}, "That result is not an object of this scene (bring library shapes in "
+                                   "with Link, Append or Import)")
             return {"CANCELLED"}
+        if ob.hide_get() or not ob.visible_get():
+            self.report({"WARNING"}, f"'{ob.name}' is hidden: it is selected but not shown")
         for other in context.selected_objects:
             other.select_set(False)
         ob.select_set(True)
         context.view_layer.objects.active = ob
-        if context.area is not None and context.area.type == "VIEW_3D":
-            bpy.ops.view3d.view_selected()
+        try:
+            _frame_selected(context)
+        except RuntimeError as exc:   # a view that cannot frame (e.g. locked to the camera) is no failure
+            self.report({"INFO"}, f"Selected '{ob.name}'; not framed ({str(exc).splitlines()[0][:120]})")
         return {"FINISHED"}
 
 
+_METHOD_NAMES = {"LINK": "Link", "APPEND": "Append", "APPEND_REUSE": "Append (Reuse Data)", "PACK": "Pack"}
+_METHOD_ITEMS = [("LIBRARY", "Library's Import Method", "The Import Method of the asset library (Preferences > "
+                  "File Paths); Append (Reuse Data) for other folders")] + \
+    [(m, _METHOD_NAMES[m], f"{_METHOD_NAMES[m]} the asset") for m in import_methods()]
+
+
+def import_label(row) -> str:
+    """What the import button does for ``row``: the Import Method of its library, or a mesh import."""
+    if not row.library_path.lower().endswith(".blend"):
+        return "Import Mesh"
+    method = api.asset_import_method(row.library_path)
+    return {"LINK": "Link", "APPEND": "Append", "APPEND_REUSE": "Append", "PACK": "Pack"}.get(method, "Import")
+
+
 class REEB_OT_import_match(bpy.types.Operator):
-    """Link (or append) the matched asset into the scene"""
+    """Bring the matched shape into the active collection at the 3D cursor: a .blend asset by its library's
+    Import Method (or the one chosen), a mesh file as a new mesh object"""
 
     bl_idname = "reeb.import_match"
-    bl_label = "Link Match"
+    bl_label = "Import Match"
     bl_options = {"REGISTER", "UNDO"}
 
     index: IntProperty(name="Result", default=-1)
-    link: BoolProperty(name="Link", default=True, description="Link the asset (off: append a local copy)")
+    method: EnumProperty(name="Import Method", items=_METHOD_ITEMS, default="LIBRARY",
+                         description="How a .blend asset comes in")
 
     @classmethod
     def poll(cls, context):
         row = _current(context)
-        if row is None or not row.library_path.lower().endswith(".blend"):
-            cls.poll_message_set("Select a result from a .blend library")
+        if row is None or not row.library_path:
+            cls.poll_message_set("Select a result from an asset library or a folder (collection results are "
+                                 "already in the file: use Select)")
             return False
         return True
 
     def execute(self, context):
         row = _chosen(self, context)
-        try:
-            ob = api.bring_asset(api.Match(row.name, row.dissimilarity, row.source, library_path=row.library_path),
-                                 link=self.link, scene=context.scene)
-        except (ReebError, OSError) as exc:
-            self.report({"ERROR"}, str(exc))
+        if row is None or not row.library_path:
+            self.report({"ERROR"}, "Select a result from an asset library or a folder")
             return {"CANCELLED"}
-        self.report({"INFO"}, f"{'Linked' if self.link else 'Appended'} '{ob.name}'")
+        match = api.Match(row.name, row.dissimilarity, row.source, library_path=row.library_path)
+        try:
+            ob, reused = api.bring_asset(match, None if self.method == "LIBRARY" else self.method,
+                                         collection=context.collection, location=context.scene.cursor.location)
+        except Exception as exc:  # noqa: BLE001 - one line, never a traceback
+            self.report({"ERROR"}, _failure(exc))
+            return {"CANCELLED"}
+        for other in context.selected_objects:
+            other.select_set(False)
+        if ob.name in context.view_layer.objects:
+            ob.select_set(True)
+            context.view_layer.objects.active = ob
+        how = "linked" if ob.library is not None else "in the scene"
+        self.report({"INFO"}, f"'{ob.name}' {how}" + (" (reusing what was brought in before)" if reused else ""))
         return {"FINISHED"}
 
 

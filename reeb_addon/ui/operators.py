@@ -1,4 +1,10 @@
-"""Operators: thin wrappers of :mod:`reeb_addon.api` for the UI, F3 search and ``bpy.ops.reeb.*``."""
+"""Operators: thin wrappers of :mod:`reeb_addon.api` for the UI, F3 search and ``bpy.ops.reeb.*``.
+
+None ends in a traceback: whatever an object raises is reported in one line
+(a warning when other objects worked, else an error) and the rest go on.
+"""
+
+from contextlib import contextmanager
 
 import bpy
 
@@ -43,6 +49,8 @@ class PreferenceDefaults:
                     done.append(fn(ob))
                 except ReebError as exc:
                     errors.append(str(exc))
+                except Exception as exc:  # noqa: BLE001 - an object must never end the operator in a traceback
+                    errors.append(one_line(ob.name, exc))
                 wm.progress_update(i + 1)
         finally:
             wm.progress_end()
@@ -52,6 +60,26 @@ class PreferenceDefaults:
 
     def lam_value(self):
         return None if self.lam_auto else self.lam
+
+
+def one_line(name: str, exc: Exception) -> str:
+    """An unexpected error as one report line naming the object."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    return f"'{name}': {type(exc).__name__}" + (f": {text[:200]}" if text else "")
+
+
+@contextmanager
+def object_mode(context, objects):
+    """Object Mode around the body when any of ``objects`` is in Edit Mode (meshes take new attribute
+    values there only), then Edit Mode again; the edits are kept, as Tab keeps them."""
+    editing = context.mode == "EDIT_MESH" and any(ob.mode == "EDIT" for ob in objects)
+    if editing:
+        bpy.ops.object.mode_set(mode="OBJECT")
+    try:
+        yield
+    finally:
+        if editing:
+            bpy.ops.object.mode_set(mode="EDIT")
 
 
 class REEB_OT_compute_field(PreferenceDefaults, bpy.types.Operator):
@@ -64,16 +92,17 @@ class REEB_OT_compute_field(PreferenceDefaults, bpy.types.Operator):
     lam_auto: properties.lam_auto()
     lam: properties.lam()
     use_modifiers: properties.use_modifiers()
+    resolution: properties.resolution()
+    prune_threshold: properties.prune_threshold()
 
     def execute(self, context):
         self.fill_defaults(context)
         obs = selected_meshables(context)
-        prefs = preferences(context)
-        skeleton_args = {} if prefs is None else {"resolution": prefs.resolution,
-                                                  "prune_threshold": prefs.prune_threshold}
-        done, _ = self.run_each(context, obs, lambda ob: api.compute_field(
-            ob, self.lam_value(), self.use_modifiers, depsgraph=context.evaluated_depsgraph_get(),
-            **skeleton_args))
+        with object_mode(context, obs):
+            depsgraph = context.evaluated_depsgraph_get()
+            done, _ = self.run_each(context, obs, lambda ob: api.compute_field(
+                ob, self.lam_value(), self.use_modifiers, depsgraph=depsgraph, resolution=self.resolution,
+                prune_threshold=self.prune_threshold))
         if not done:
             return {"CANCELLED"}
         api.show_field_colours(context.screen)
@@ -99,7 +128,7 @@ class REEB_OT_build_skeleton(PreferenceDefaults, bpy.types.Operator):
         depsgraph = context.evaluated_depsgraph_get()
         done, _ = self.run_each(context, sources, lambda ob: api.build_skeleton(
             ob, self.resolution, self.prune_threshold, self.lam_value(), self.marker_size,
-            self.use_modifiers, scene=context.scene, depsgraph=depsgraph))
+            self.use_modifiers, scene=context.scene, depsgraph=depsgraph, in_renders=self.in_renders))
         if not done:
             return {"CANCELLED"}
         last = done[-1]
@@ -124,7 +153,11 @@ class REEB_OT_clear_skeleton(bpy.types.Operator):
 
     def execute(self, context):
         sources = {ob.get("reeb_source") or ob for ob in context.selected_objects}
-        removed = sum(api.clear_skeleton(ob) for ob in sources if ob is not None)
+        try:
+            removed = sum(api.clear_skeleton(ob) for ob in sources if ob is not None)
+        except Exception as exc:  # noqa: BLE001
+            self.report({"ERROR"}, one_line("selection", exc))
+            return {"CANCELLED"}
         if not removed:
             self.report({"WARNING"}, "No Reeb skeleton to clear in the selection")
             return {"CANCELLED"}
@@ -132,4 +165,36 @@ class REEB_OT_clear_skeleton(bpy.types.Operator):
         return {"FINISHED"}
 
 
-CLASSES = (REEB_OT_compute_field, REEB_OT_build_skeleton, REEB_OT_clear_skeleton)
+class REEB_OT_clear_data(bpy.types.Operator):
+    """Remove everything the add-on stored for the selected objects (field attributes, descriptor, figures,
+    skeleton), and skeletons whose source object was deleted"""
+
+    bl_idname = "reeb.clear_data"
+    bl_label = "Clear Reeb Data"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        sources = {ob.get("reeb_source") or ob for ob in context.selected_objects} - {None}
+        totals = {"attributes": 0, "properties": 0, "skeleton_objects": 0}
+        errors = []
+        for ob in sources:
+            try:
+                for key, n in api.clear_data(ob).items():
+                    totals[key] += n
+            except Exception as exc:  # noqa: BLE001
+                errors.append(str(exc) if isinstance(exc, ReebError) else one_line(ob.name, exc))
+        orphans = api.orphaned_skeleton_objects()
+        totals["skeleton_objects"] += api.clear_skeleton_objects(orphans)
+        for msg in errors:
+            self.report({"WARNING"}, msg)
+        if not any(totals.values()):
+            self.report({"WARNING"} if not errors else {"ERROR"}, "No Reeb data in the selection, and no "
+                        "skeleton whose source is gone")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Removed {totals['attributes']} field attribute(s), {totals['properties']} stored "
+                              f"value(s), {totals['skeleton_objects']} skeleton object(s) "
+                              f"({len(orphans)} orphaned)")
+        return {"FINISHED"}
+
+
+CLASSES = (REEB_OT_compute_field, REEB_OT_build_skeleton, REEB_OT_clear_skeleton, REEB_OT_clear_data)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import bpy
 
 from .. import api
+from .match_operators import import_label
 
 
 class _ReebPanel:
@@ -38,17 +39,16 @@ class VIEW3D_PT_reeb(_ReebPanel, bpy.types.Panel):
 
 
 FIELD_SETTINGS = ("lam_auto", "lam", "use_modifiers")
-SKELETON_SETTINGS = ("resolution", "prune_threshold", "marker_size") + FIELD_SETTINGS
+# The field operator stores the descriptor on the way, with the panel's resolution and pruning.
+FIELD_OPERATOR_SETTINGS = FIELD_SETTINGS + ("resolution", "prune_threshold")
+SKELETON_SETTINGS = ("resolution", "prune_threshold", "marker_size", "in_renders") + FIELD_SETTINGS
 
 
-def _settings_and_button(layout, settings, names, idname, icon):
-    """The scene settings ``names`` as fields, then the operator's button carrying their values."""
+def _split(layout):
+    """Labels beside their fields, no animation dots: these are settings, not animatable properties."""
     layout.use_property_split = True
-    for name in names:
-        row = layout.row()
-        row.active = name != "lam" or not settings.lam_auto
-        row.prop(settings, name)
-    return _button(layout, settings, names, idname, icon)
+    layout.use_property_decorate = False
+    return layout
 
 
 def _button(layout, settings, names, idname, icon, **kw):
@@ -63,7 +63,12 @@ class VIEW3D_PT_reeb_field(_ReebPanel, bpy.types.Panel):
     bl_parent_id = "VIEW3D_PT_reeb"
 
     def draw(self, context):
-        _settings_and_button(self.layout, context.scene.reeb, FIELD_SETTINGS, "reeb.compute_field", "COLOR")
+        layout, s = _split(self.layout), context.scene.reeb
+        for name in FIELD_SETTINGS:
+            row = layout.row()
+            row.active = name != "lam" or not s.lam_auto
+            row.prop(s, name)
+        _button(layout, s, FIELD_OPERATOR_SETTINGS, "reeb.compute_field", "COLOR")
 
 
 class VIEW3D_PT_reeb_skeleton(_ReebPanel, bpy.types.Panel):
@@ -71,14 +76,14 @@ class VIEW3D_PT_reeb_skeleton(_ReebPanel, bpy.types.Panel):
     bl_parent_id = "VIEW3D_PT_reeb"
 
     def draw(self, context):
-        layout = self.layout
+        layout = _split(self.layout)
         s = context.scene.reeb
-        layout.use_property_split = True
-        for name in SKELETON_SETTINGS[:3]:
+        for name in SKELETON_SETTINGS[:4]:
             layout.prop(s, name)
         row = layout.row(align=True)
         _button(row, s, SKELETON_SETTINGS, "reeb.build_skeleton", "OUTLINER_OB_CURVE")
         row.operator("reeb.clear_skeleton", text="", icon="TRASH")
+        layout.operator("reeb.clear_data", icon="X")
 
 
 LIBRARY_PROPERTY = {"COLLECTION": "library_collection", "FOLDER": "library_folder"}
@@ -90,8 +95,7 @@ class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
 
     def draw(self, context):
         s = context.scene.reeb
-        layout = self.layout
-        layout.use_property_split = True
+        layout = _split(self.layout)
         layout.prop(s, "library_kind")
         if s.library_kind == "ASSET_LIBRARY":
             layout.prop_search(s, "asset_library", context.preferences.filepaths, "asset_libraries")
@@ -100,7 +104,8 @@ class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
         layout.prop(s, "method")
         layout.prop(s, "top_k")
         row = layout.row(align=True)
-        row.operator("reeb.find_similar", icon="VIEWZOOM")
+        op = row.operator("reeb.find_similar", icon="VIEWZOOM")
+        op.method, op.top_k = s.method, s.top_k
         if s.library_kind != "COLLECTION":
             row.operator("reeb.index_library", text="", icon="FILE_REFRESH")
         if s.status:
@@ -116,10 +121,9 @@ def _draw_results(layout, s):
         layout.label(text="· endpoint count outside the index: listed after the others", icon="INFO")
     row = layout.row(align=True)
     row.operator("reeb.select_match", icon="RESTRICT_SELECT_OFF")
-    op = row.operator("reeb.import_match", text="Link", icon="LINKED")
-    op.link = True
-    op = row.operator("reeb.import_match", text="Append", icon="APPEND_BLEND")
-    op.link = False
+    current = s.results[s.result_index] if 0 <= s.result_index < len(s.results) else None
+    label = import_label(current) if current is not None and current.library_path else "Import"
+    row.operator("reeb.import_match", text=label, icon="IMPORT")
 
 
 class VIEW3D_MT_reeb(bpy.types.Menu):
@@ -130,8 +134,8 @@ class VIEW3D_MT_reeb(bpy.types.Menu):
 
     def draw(self, context):
         layout = self.layout
-        for idname in ("reeb.compute_field", "reeb.build_skeleton", "reeb.clear_skeleton", "reeb.find_similar",
-                       "reeb.index_library"):
+        for idname in ("reeb.compute_field", "reeb.build_skeleton", "reeb.clear_skeleton", "reeb.clear_data",
+                       "reeb.find_similar", "reeb.index_library"):
             layout.operator(idname)
 
 

@@ -4,7 +4,6 @@ import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from .. import api
-from ..core.parameters import DEFAULT_METHOD
 from . import properties
 
 # The add-on's module: this file is <addon>.reeb_addon.ui.preferences.
@@ -18,6 +17,7 @@ class ReebPreferences(bpy.types.AddonPreferences):
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
+        layout.use_property_decorate = False
         layout.label(text="Defaults for operators run from scripts or F3 search")
         col = layout.column()
         col.prop(self, "resolution")
@@ -28,6 +28,7 @@ class ReebPreferences(bpy.types.AddonPreferences):
         sub.prop(self, "lam")
         col.prop(self, "use_modifiers")
         col.prop(self, "marker_size")
+        col.prop(self, "in_renders")
 
 
 class ReebMatchResult(bpy.types.PropertyGroup):
@@ -57,12 +58,7 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
                                         "(Preferences > File Paths)"),
         "library_folder": StringProperty(name="Folder", subtype="DIR_PATH",
                                          description="Folder of shapes (indexed incrementally)"),
-        "method": EnumProperty(name="Method", items=[
-            ("fused", "Fused", "Reeb-path profiles, Laplace-Beltrami spectrum and surface distribution together: "
-             "ranks whole classes best, and posed characters close to themselves"),
-            ("paper", "Paper", "Greedy endpoint correspondence of the paper (Algorithm 2)"),
-            ("optimal", "Optimal", "Minimum-cost correspondence with a cost for unmatched endpoints"),
-        ], default=DEFAULT_METHOD),
+        "method": properties.method(),
         "top_k": properties.top_k(),
         "results": bpy.props.CollectionProperty(type=ReebMatchResult),
         "result_index": IntProperty(default=0),

@@ -4,9 +4,9 @@ Preferences, scene settings and operators all declare their parameters
 through these functions, so a default or a bound is written once.
 """
 
-from bpy.props import BoolProperty, FloatProperty, IntProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
-from ..core.parameters import LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K
+from ..core.parameters import DEFAULT_METHOD, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K
 
 
 def resolution():
@@ -39,6 +39,20 @@ def marker_size():
                          "radius)", default=1.0, min=0.01, soft_max=5.0)
 
 
+def in_renders():
+    return BoolProperty(name="Show in Renders", description="Render the skeleton and its markers too (they "
+                        "are always drawn in front in the viewport)", default=False)
+
+
+def method():
+    return EnumProperty(name="Method", items=[
+        ("fused", "Fused", "Reeb-path profiles, Laplace-Beltrami spectrum and surface distribution together: "
+         "ranks whole classes best, and posed characters close to themselves"),
+        ("paper", "Paper", "Greedy endpoint correspondence of the paper (Algorithm 2)"),
+        ("optimal", "Optimal", "Minimum-cost correspondence with a cost for unmatched endpoints"),
+    ], default=DEFAULT_METHOD)
+
+
 def top_k():
     return IntProperty(name="Results", description=TOP_K.description, default=int(TOP_K.default),
                        min=int(TOP_K.minimum), max=int(TOP_K.soft_max))
@@ -47,4 +61,4 @@ def top_k():
 def skeleton_parameters() -> dict:
     """The parameters shared by preferences, scene settings and the skeleton operator."""
     return {"resolution": resolution(), "prune_threshold": prune_threshold(), "lam_auto": lam_auto(), "lam": lam(),
-            "use_modifiers": use_modifiers(), "marker_size": marker_size()}
+            "use_modifiers": use_modifiers(), "marker_size": marker_size(), "in_renders": in_renders()}

@@ -19,9 +19,15 @@ def register():
         _REGISTERED.append(cls)
     preferences.register_properties()
     bpy.types.VIEW3D_MT_object.append(panels.object_menu)
+    for name in match_operators.HANDLERS:
+        getattr(bpy.app.handlers, name).append(match_operators.stop_running_work)
 
 
 def unregister():
+    for name in match_operators.HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if match_operators.stop_running_work in handlers:
+            handlers.remove(match_operators.stop_running_work)
     bpy.types.VIEW3D_MT_object.remove(panels.object_menu)
     previews.clear()
     preferences.unregister_properties()
