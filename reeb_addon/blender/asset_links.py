@@ -81,7 +81,7 @@ def _earlier_copy(key: str):
 
 
 def _put(ob, collection, location):
-    if ob.name not in collection.objects:
+    if collection not in ob.users_collection:     # (names alone are ambiguous: linked and local may share one)
         collection.objects.link(ob)
     if location is not None and ob.library is None:
         ob.location = location

@@ -404,7 +404,7 @@ class REEB_OT_import_match(bpy.types.Operator):
             return {"CANCELLED"}
         for other in context.selected_objects:
             other.select_set(False)
-        if ob.name in context.view_layer.objects:
+        if any(o == ob for o in context.view_layer.objects):   # not when the collection is excluded
             ob.select_set(True)
             context.view_layer.objects.active = ob
         how = "linked" if ob.library is not None else "in the scene"
