@@ -76,6 +76,13 @@ class SteppedWork:
     def invoke(self, context, event):
         if context.window is None:
             return self.execute(context)
+        started = self.begin(context)
+        if started == {"RUNNING_MODAL"}:
+            context.window_manager.modal_handler_add(self)
+        return started
+
+    def begin(self, context):
+        """What ``invoke`` does before handing the operator to the window manager: the work, its timer."""
         self.started = time.perf_counter()
         try:
             self._work = self.work(context)
@@ -84,15 +91,13 @@ class SteppedWork:
             return {"CANCELLED"}
         self._epoch = _EPOCH[0]
         self._scene_name = context.scene.name
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.01, window=context.window)
+        self._timer = context.window_manager.event_timer_add(0.01, window=context.window)
         self._progress_started = False
-        wm.modal_handler_add(self)
         self._say(context, f"{self.label}…")
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        if self._epoch != _EPOCH[0]:
+        if self.stale():
             self.cancel(context)
             self.report({"WARNING"}, f"{self.label} stopped: the file changed (load or undo)")
             return {"CANCELLED"}
@@ -103,6 +108,10 @@ class SteppedWork:
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
         return self.tick(context)
+
+    def stale(self) -> bool:
+        """Whether a file was loaded or an undo step restored since the work began."""
+        return self._epoch != _EPOCH[0]
 
     def tick(self, context):
         """Run steps for up to ``_TICK_SECONDS``; what ``modal`` does on a timer event."""
