@@ -63,18 +63,23 @@ def fan_triangles(loop_start: np.ndarray, loop_total: np.ndarray, corners: np.nd
     """Triangles (sum(k - 2), 3) of faces given as runs of ``corners``: a fan from each face's first corner.
 
     Face f has corners ``corners[loop_start[f] : loop_start[f] + loop_total[f]]``;
-    its triangles are (c0, c_j, c_j+1) for j = 1 .. k-2, in face order, so
+    its triangles are (c0, c_j, c_j+1) for j = 1 .. k-2, face after face, so
     every triangle lies within its own face (right for convex faces: triangles
     and quads, planar or not, and convex n-gons).
     """
+    total = np.asarray(loop_total)
+    c = np.asarray(corners, dtype=np.int32)
+    k = int(total[0]) if len(total) else 3
+    if len(total) and (total == k).all() and len(c) == k * len(total):
+        # One face size (all triangles, or all quads): the runs are rows of a (faces, k) array.
+        rows = c.reshape(-1, k)
+        return np.stack([np.repeat(rows[:, :1], k - 2, 1), rows[:, 1:-1], rows[:, 2:]], -1).reshape(-1, 3)
     start = np.asarray(loop_start, dtype=np.int64)
-    per_face = np.asarray(loop_total, dtype=np.int64) - 2
-    face = np.repeat(np.arange(len(start)), per_face)
-    first_of_face = np.repeat(np.cumsum(per_face) - per_face, per_face)
-    j = np.arange(len(face)) - first_of_face + 1
-    s = start[face]
-    c = np.asarray(corners)
-    return np.stack([c[s], c[s + j], c[s + j + 1]], axis=1).astype(np.int32, copy=False)
+    per_face = total.astype(np.int64) - 2
+    first = np.repeat(start, per_face)                                   # c0 of each triangle's face
+    j = np.arange(len(first)) - np.repeat(np.cumsum(per_face) - per_face, per_face)  # 0 .. k-3 in its face
+    second = first + j + 1
+    return np.stack([c[first], c[second], c[second + 1]], axis=1)
 
 
 def _positions(mesh) -> np.ndarray:
@@ -104,14 +109,14 @@ def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
     n_faces = len(mesh.polygons)
     if n_faces == 0:
         return vertices, np.zeros((0, 3), np.int32)
-    loop_total = np.empty(n_faces, np.int32)
-    mesh.polygons.foreach_get("loop_total", loop_total)
-    if loop_total.max() > 4:
+    # Faces are stored as consecutive runs of corners, so each face's size is the gap to the next start.
+    loop_start = np.empty(n_faces, np.int32)
+    mesh.polygons.foreach_get("loop_start", loop_start)
+    loop_total = np.diff(loop_start, append=np.int32(len(mesh.loops)))
+    if loop_total.max() > 4 or loop_total.min() < 3:
         # An n-gon may be concave (lettering, cut-outs), where a fan leaves its face and overlaps
         # itself: Blender's own triangulation is right for every polygon.
         return vertices, _loop_triangles(mesh)
-    loop_start = np.empty(n_faces, np.int32)
-    mesh.polygons.foreach_get("loop_start", loop_start)
     return vertices, fan_triangles(loop_start, loop_total, _corner_vertices(mesh))
 
 
@@ -155,9 +160,25 @@ def read_object(obj, use_modifiers: bool = False, depsgraph=None) -> MeshData:
 
 
 def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:
-    """:class:`MeshData` of the arrays after the one weld rule (the inverse kept for per-vertex results)."""
+    """:class:`MeshData` of the arrays after the one weld rule (the inverse kept for per-vertex results).
+
+    Most scene meshes share every corner already: a sort of one 64-bit hash per
+    position (about 10x cheaper than the exact weld's sort of 24-byte rows)
+    shows that no two positions can be equal, and the arrays are then the weld's
+    answer as they are. Any equal hash goes to the exact weld.
+    """
+    if not _may_have_duplicates(vertices):
+        return MeshData(vertices, triangles, None)
     v, t, inverse = weld_coincident(vertices, triangles, return_inverse=True)
     return MeshData(v, t.astype(np.int32, copy=False), inverse)
+
+
+def _may_have_duplicates(vertices: np.ndarray) -> bool:
+    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)   # -0.0 is 0.0
+    h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F) \
+        ^ bits[:, 2] * np.uint64(0x165667B19E3779F9)
+    h.sort()
+    return bool(len(h) > 1 and (h[1:] == h[:-1]).any())
 
 
 def writable(obj) -> bool:
