@@ -177,12 +177,13 @@ class REEB_OT_clear_data(bpy.types.Operator):
         sources = {ob.get("reeb_source") or ob for ob in context.selected_objects} - {None}
         totals = {"attributes": 0, "properties": 0, "skeleton_objects": 0}
         errors = []
-        for ob in sources:
-            try:
-                for key, n in api.clear_data(ob).items():
-                    totals[key] += n
-            except Exception as exc:  # noqa: BLE001
-                errors.append(str(exc) if isinstance(exc, ReebError) else one_line(ob.name, exc))
+        with object_mode(context, sources):          # attributes are removed from meshes in Object Mode
+            for ob in sources:
+                try:
+                    for key, n in api.clear_data(ob).items():
+                        totals[key] += n
+                except Exception as exc:  # noqa: BLE001
+                    errors.append(str(exc) if isinstance(exc, ReebError) else one_line(ob.name, exc))
         orphans = api.orphaned_skeleton_objects()
         totals["skeleton_objects"] += api.clear_skeleton_objects(orphans)
         for msg in errors:
