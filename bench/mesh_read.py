@@ -6,8 +6,9 @@ For a size x size quad torus (all quads), the same torus with every other
 quad cut into two triangles (a mix), and its triangle + pentagon version
 (n-gons): milliseconds (best of 3, bpy background mode) of
 ``mesh_arrays`` (what ``read_object`` uses), of Blender's own triangulation
-(``calc_loop_triangles`` + ``foreach_get``) and of the weld, with the ratio
-of ``mesh_arrays`` to loop_triangles measured in the same run.
+(``calc_loop_triangles`` + ``foreach_get``), of the exact weld and of
+``read_object``'s weld (a hash sort first, the exact weld only where positions
+may repeat), with the ratios measured in the same run.
 """
 
 from __future__ import annotations
@@ -15,20 +16,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from perf_blender import best_of  # noqa: E402
 
-def best_of(fn, repeat=3):
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return 1000 * best
+
+def best_ms(fn):
+    return 1000 * best_of(fn)[0]
 
 
 def torus_faces(n: int, kind: str):
@@ -70,23 +68,25 @@ def polygon_mesh(verts, faces):
 def main():
     import bpy  # noqa: F401
 
-    from reeb_addon.blender.mesh_io import _loop_triangles, mesh_arrays
+    from reeb_addon.blender.mesh_io import _loop_triangles, mesh_arrays, welded
     from reeb_addon.core.weld import weld_coincident
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--size", type=int, default=250)
     args = ap.parse_args()
-    print("| mesh | vertices | faces | mesh_arrays ms | loop_triangles ms | weld ms | mesh_arrays / loop_triangles |")
-    print("|---|--:|--:|--:|--:|--:|--:|")
+    print("| mesh | vertices | faces | mesh_arrays ms | loop_triangles ms | exact weld ms | read_object's weld ms |"
+          " mesh_arrays / loop_triangles | read_object's weld / exact weld |")
+    print("|---|--:|--:|--:|--:|--:|--:|--:|--:|")
     for kind in ("quads", "mixed", "ngons"):
         verts, faces = torus_faces(args.size, kind)
         me = polygon_mesh(verts, faces)
-        t_read = best_of(lambda: mesh_arrays(me))
-        t_loop = best_of(lambda: _loop_triangles(me))
+        t_read = best_ms(lambda: mesh_arrays(me))
+        t_loop = best_ms(lambda: _loop_triangles(me))
         v, t = mesh_arrays(me)
-        t_weld = best_of(lambda: weld_coincident(v, t, return_inverse=True))
+        t_weld = best_ms(lambda: weld_coincident(v, t, return_inverse=True))
+        t_check = best_ms(lambda: welded(v, t))
         print(f"| {kind} | {len(verts):,} | {len(faces):,} | {t_read:.1f} | {t_loop:.1f} | {t_weld:.1f} | "
-              f"{t_read / t_loop:.2f} |")
+              f"{t_check:.1f} | {t_read / t_loop:.2f} | {t_check / t_weld:.2f} |")
 
 
 if __name__ == "__main__":
