@@ -313,10 +313,17 @@ class _Probe:
     log = {}
 
 
-def _probe_operator(base, plan):
-    class REEB_OT_probe(base):
+def _probe_operator(base, plan, ui):
+    """An operator with Find Similar's own work and SteppedWork's methods (not a subclass of the registered
+    class: Blender 5.2 breaks a registered operator when a subclass of it is unregistered)."""
+    properties = ui.properties
+
+    class REEB_OT_probe(ui.match_operators.SteppedWork, bpy.types.Operator):
         bl_idname = "reeb.probe_" + base.bl_idname.split(".")[1]
         bl_label = "Probe"
+        label = base.label
+        work = base.work
+        __annotations__ = {"method": properties.method(), "top_k": properties.top_k()}
 
         def execute(self, context):
             _Probe.log.clear()
@@ -355,7 +362,7 @@ def test_modal_search_survives_deletion_and_cancels_cleanly(sidebar, addon):
     runs = {"finish": ["tick", "delete"] + ["tick%d" % k for k in range(40)],
             "cancel": ["tick", "cancel"], "undo": ["tick", "undo", "cancel"]}
     for name, plan in runs.items():
-        probe = _probe_operator(base, plan)
+        probe = _probe_operator(base, plan, addon.ui)
         bpy.utils.register_class(probe)
         try:
             assert sidebar(probe.bl_idname) == {"FINISHED"}
