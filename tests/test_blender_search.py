@@ -74,7 +74,7 @@ def test_asset_library_query_ranks_the_asset_first(scene, library, addon):
     report = api.index_library(library["name"])
     assert len(report.indexed) == len(FAMILIES) and not report.failed
     assert report.shapes == sum(len(m) for m in FAMILIES.values())
-    assert os.path.exists(os.path.join(library["root"], ".reeb_index.sqlite"))
+    assert os.path.exists(report.db_path)
     for name in ("quad_2", "hand_1", "biped_0"):
         q = _query_object(library["members"], name)
         for method in ("paper", "optimal"):
@@ -141,7 +141,7 @@ def test_corrupt_index_is_set_aside_and_rebuilt(scene, library, addon):
     report = api.index_library(library["name"])
     assert any("unreadable" in m for m in report.messages)
     assert len(report.indexed) >= len(FAMILIES)
-    assert [f for f in os.listdir(library["root"]) if ".corrupt-" in f]
+    assert [f for f in os.listdir(os.path.dirname(db)) if ".corrupt-" in f]
 
 
 def test_index_killed_mid_transaction_keeps_completed_files(tmp_path):
