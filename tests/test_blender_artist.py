@@ -377,3 +377,26 @@ def test_modal_search_survives_deletion_and_cancels_cleanly(sidebar, addon):
             assert all(addon.ui.previews.pixels(r.preview_key) is not None for r in s.results)
         if name == "undo":
             assert log["stale"] is True
+
+
+def test_split_vertices_are_welded_and_the_field_maps_back(sidebar, addon):
+    """A mesh whose faces do not share corners (as glTF files come in): read welded by the one rule, and
+    the field written back on every one of the object's own vertices."""
+    from reeb_addon.blender.mesh_io import read_object
+    from reeb_addon.core.weld import weld_coincident
+
+    v, t = meshes.articulated("figure3", 2000)
+    split_v = v[t.ravel()]                                  # three own corners a triangle
+    split_t = np.arange(len(split_v)).reshape(-1, 3)
+    ob = mesh_object("Split", split_v, split_t)
+    data = read_object(ob)
+    want_v, want_t = weld_coincident(positions(ob).astype(np.float64), split_t)
+    assert np.array_equal(data.vertices, want_v) and np.array_equal(data.triangles, want_t)
+    assert len(data.vertices) == len(v) and data.object_vertex_count == len(split_v)
+    whole = mesh_object("Whole", v, t)
+    assert read_object(whole).inverse is None and np.array_equal(read_object(whole).vertices, positions(whole))
+    select_only(ob)
+    assert sidebar("reeb.compute_field") == {"FINISHED"}
+    field = _field(ob)
+    assert np.allclose(field, mixture_distance(positions(whole).astype(np.float64)).values[t.ravel()], atol=1e-5)
+    assert addon.api.stats_of(ob)["loops"] == 0

@@ -109,10 +109,15 @@ def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
     n_faces = len(mesh.polygons)
     if n_faces == 0:
         return vertices, np.zeros((0, 3), np.int32)
+    n_corners = len(mesh.loops)
+    if n_corners == 3 * n_faces:
+        # Every face has >= 3 corners, so 3 corners a face on average means all triangles (4 on average
+        # proves nothing: a triangle and a pentagon make 8); the corners in face order are the answer.
+        return vertices, _corner_vertices(mesh).reshape(-1, 3)
     # Faces are stored as consecutive runs of corners, so each face's size is the gap to the next start.
     loop_start = np.empty(n_faces, np.int32)
     mesh.polygons.foreach_get("loop_start", loop_start)
-    loop_total = np.diff(loop_start, append=np.int32(len(mesh.loops)))
+    loop_total = np.diff(loop_start, append=np.int32(n_corners))
     if loop_total.max() > 4 or loop_total.min() < 3:
         # An n-gon may be concave (lettering, cut-outs), where a fan leaves its face and overlaps
         # itself: Blender's own triangulation is right for every polygon.
@@ -163,7 +168,7 @@ def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:
     """:class:`MeshData` of the arrays after the one weld rule (the inverse kept for per-vertex results).
 
     Most scene meshes share every corner already: a sort of one 64-bit hash per
-    position (about 10x cheaper than the exact weld's sort of 24-byte rows)
+    position (several times cheaper than the exact weld's sort of 24-byte rows)
     shows that no two positions can be equal, and the arrays are then the weld's
     answer as they are. Any equal hash goes to the exact weld.
     """
@@ -175,10 +180,19 @@ def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:
 
 def _may_have_duplicates(vertices: np.ndarray) -> bool:
     bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)   # -0.0 is 0.0
-    h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F) \
-        ^ bits[:, 2] * np.uint64(0x165667B19E3779F9)
+    h = _mix(bits[:, 0])
+    h = _mix(h ^ bits[:, 1])
+    h = _mix(h ^ bits[:, 2])
     h.sort()
     return bool(len(h) > 1 and (h[1:] == h[:-1]).any())
+
+
+def _mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser: every input bit reaches every output bit (float32 values widened to
+    float64 have 29 zero low bits, which a plain multiply would keep)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
 
 
 def writable(obj) -> bool:
