@@ -13,6 +13,8 @@ run perf_core bench/perf_core.py
 run perf_search bench/perf_search.py
 run perf_fused bench/perf_fused.py
 run perf_blender bench/perf_blender.py
+run mesh_read bench/mesh_read.py
+run search_steps bench/search_steps.py --files 300
 run peers bench/peers.py
 run retrieval bench/retrieval.py
 run fusion_weights bench/fusion_weights.py --fresh
