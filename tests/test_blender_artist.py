@@ -400,3 +400,64 @@ def test_split_vertices_are_welded_and_the_field_maps_back(sidebar, addon):
     field = _field(ob)
     assert np.allclose(field, mixture_distance(positions(whole).astype(np.float64)).values[t.ravel()], atol=1e-5)
     assert addon.api.stats_of(ob)["loops"] == 0
+
+
+class _ButtonLayout:
+    """Stands in for the panel's layout and keeps what each button would pass to its operator."""
+
+    def __init__(self):
+        self.buttons = {}
+        self.use_property_split = self.use_property_decorate = False
+        self.active = True
+
+    def operator(self, idname, **_kw):
+        props = self.buttons.setdefault(idname, {})
+
+        class Props:
+            def __setattr__(self, name, value):
+                props[name] = value
+
+        return Props()
+
+    def __getattr__(self, name):  # prop(), row(), label() ...
+        return lambda *a, **kw: self
+
+
+def test_field_button_takes_the_panels_resolution_not_the_preferences(sidebar, addon):
+    import json
+
+    prefs = bpy.context.preferences.addons[addon.ui.preferences.ADDON_ID].preferences
+    s = bpy.context.scene.reeb
+    s.resolution, s.prune_threshold = 14, 0.02
+    prefs.resolution = 30
+    try:
+        ob = mesh_object("Figure", *meshes.articulated("figure4", 3000))
+        select_only(ob)
+        layout = _ButtonLayout()
+        addon.ui.panels.VIEW3D_PT_reeb_field.draw(type("P", (), {"layout": layout})(), bpy.context)
+        props = layout.buttons["reeb.compute_field"]
+        assert props["resolution"] == 14 and props["prune_threshold"] == pytest.approx(0.02)
+        assert sidebar("reeb.compute_field", **props) == {"FINISHED"}
+        assert json.loads(ob["reeb_descriptor"])["resolution"] == 14
+    finally:
+        prefs.resolution = 22
+
+
+def test_many_unreadable_files_are_one_warning(sidebar, addon, tmp_path, capfd):
+    folder = tmp_path / "junk"
+    folder.mkdir()
+    for k in range(6):
+        (folder / f"broken_{k}.obj").write_text("not an obj\nf 1 2 99\n")
+    v, t = meshes.articulated("figure4", 2000)
+    ob = mesh_object("good", v, t)
+    select_only(ob)
+    bpy.ops.wm.obj_export(filepath=str(folder / "good.obj"), export_selected_objects=True, export_materials=False)
+    s = bpy.context.scene.reeb
+    s.library_kind, s.library_folder = "FOLDER", str(folder)
+    capfd.readouterr()
+    assert sidebar("reeb.index_library") == {"FINISHED"}
+    out = capfd.readouterr()
+    text = out.out + out.err
+    warnings = [ln for ln in text.splitlines() if "unreadable:" in ln and "file(s) unreadable" in ln]
+    assert len(warnings) == 1 and "6 file(s) unreadable" in warnings[0] and "and 5 more" in warnings[0]
+    assert sum("reeb_addon: unreadable:" in ln for ln in text.splitlines()) == 6   # each one named
