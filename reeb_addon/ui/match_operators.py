@@ -167,8 +167,9 @@ class SteppedWork:
             scene.reeb.status = text
         if context.workspace is not None:
             context.workspace.status_text_set(text)
-        if context.area is not None:
-            context.area.tag_redraw()
+        for area in (context.screen.areas if context.screen is not None else ()):
+            if area.type == "VIEW_3D":       # the sidebar shows the status line (a modal has no area of its own)
+                area.tag_redraw()
 
 
 class ProgressCursor:
