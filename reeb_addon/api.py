@@ -31,9 +31,10 @@ from .errors import ReebError
 
 __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
-    "clear_data", "clear_skeleton_objects", "orphaned_skeleton_objects", "object_descriptor", "skeleton_objects_of", "stats_of", "Match",
-    "find_similar", "find_similar_steps", "search_steps", "index_library", "index_library_steps", "bring_asset",
-    "show_field_colours", "parameters", "is_meshable", "match_preview",
+    "clear_data", "clear_skeleton_objects", "orphaned_skeleton_objects", "object_descriptor",
+    "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps", "search_steps",
+    "index_library", "index_library_steps", "bring_asset", "asset_import_method", "show_field_colours",
+    "parameters", "is_meshable", "match_preview",
 ]
 
 DESCRIPTOR_PROP = "reeb_descriptor"
