@@ -244,6 +244,10 @@ def test_find_select_link_twice_and_import_methods(sidebar, addon, tmp_path):
         lib.import_method = "APPEND"                                # a new copy each time
         assert sidebar("reeb.import_match", index=0) == {"FINISHED"}
         assert len({o.data for o in set_coll.objects if o.library is None}) == 2
+        if bpy.app.version >= (5, 1, 0):      # Pack: linked data kept inside the open file (an archive library)
+            assert sidebar("reeb.import_match", index=1, method="PACK") == {"FINISHED"}
+            packed = [o for o in bpy.data.objects if o.library is not None and o.name == s.results[1].name]
+            assert packed and packed[0].library.is_archive
     finally:
         bpy.context.preferences.filepaths.asset_libraries.remove(lib)
 
