@@ -465,3 +465,35 @@ def test_many_unreadable_files_are_one_warning(sidebar, addon, tmp_path, capfd):
     warnings = [ln for ln in text.splitlines() if "unreadable:" in ln and "file(s) unreadable" in ln]
     assert len(warnings) == 1 and "6 file(s) unreadable" in warnings[0] and "and 5 more" in warnings[0]
     assert sum("reeb_addon: unreadable:" in ln for ln in text.splitlines()) == 6   # each one named
+
+
+def test_mesh_file_result_becomes_a_mesh_object_at_the_cursor(sidebar, addon, tmp_path):
+    folder = tmp_path / "objs"
+    folder.mkdir()
+    for k, n in enumerate((4, 6)):
+        ob = mesh_object(f"shape{n}", *shapes.figure(n, 0.2, spacing=0.09, seed=k))
+        select_only(ob)
+        bpy.ops.wm.obj_export(filepath=str(folder / f"shape{n}.obj"), export_selected_objects=True,
+                              export_materials=False, forward_axis="Y", up_axis="Z")
+        bpy.data.objects.remove(ob)
+    query = mesh_object("query", *shapes.figure(4, 0.3, spacing=0.09, seed=3))
+    select_only(query)
+    s = bpy.context.scene.reeb
+    s.library_kind, s.library_folder = "FOLDER", str(folder)
+    assert sidebar("reeb.find_similar") == {"FINISHED"}
+    assert s.results[0].name == "shape4"
+    before = _id_snapshot()
+    bpy.context.scene.cursor.location = (0.0, -4.0, 1.0)
+    for _ in range(2):
+        assert sidebar("reeb.import_match", index=0) == {"FINISHED"}
+    after = _id_snapshot()
+    new = [bpy.data.objects[n] for n in set(after["objects"]) - set(before["objects"])]
+    assert len(new) == 2 and new[0].data == new[1].data and len(after["meshes"]) == len(before["meshes"]) + 1
+    from reeb_addon.library.mesh_files import read_mesh_file
+
+    v, _ = read_mesh_file(str(folder / "shape4.obj"))
+    assert len(new[0].data.vertices) == len(v)
+    assert all(tuple(o.location) == pytest.approx((0.0, -4.0, 1.0)) for o in new)
+    assert bpy.context.view_layer.objects.active in new and not query.select_get()
+    assert {k: after[k] for k in after if k not in ("objects", "meshes")} == \
+        {k: before[k] for k in before if k not in ("objects", "meshes")}
