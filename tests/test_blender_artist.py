@@ -55,6 +55,8 @@ def test_edit_mode_objects_are_read_with_their_edits(sidebar, addon):
     for vert in bm.verts:                      # stretched along x: the field changes with it
         vert.co.x *= 3.0
     bmesh.update_edit_mesh(ob.data)
+    with pytest.raises(addon.api.ReebError, match="Edit Mode"):     # a script is told why, not given a traceback
+        addon.api.compute_field(ob)
     assert sidebar("reeb.compute_field") == {"FINISHED"}
     assert ob.mode == "EDIT"                   # back where the artist was
     bpy.ops.object.mode_set(mode="OBJECT")
