@@ -31,7 +31,7 @@ from .errors import ReebError
 
 __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
-    "clear_data", "clear_skeleton_objects", "orphaned_skeleton_objects", "object_descriptor",
+    "clear_data", "clear_orphaned_skeletons", "object_descriptor",
     "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps", "search_steps",
     "index_library", "index_library_steps", "bring_asset", "asset_import_method", "show_field_colours",
     "parameters", "is_meshable", "match_preview",
@@ -215,27 +215,20 @@ def show_field_colours(screen) -> int:
 
 
 def clear_skeleton(obj) -> int:
-    """Remove ``obj``'s skeleton objects (and the add-on's materials nothing else uses); returns how many."""
-    return skeleton_objects.remove_for(obj)
+    """Remove ``obj``'s skeleton objects (and the add-on's materials nothing else uses) and its rig (with
+    the rig's modifier and vertex groups); returns how many objects."""
+    return armature_objects.remove_for(obj) + skeleton_objects.remove_for(obj)
 
 
-def clear_skeleton_objects(objects) -> int:
-    """Remove these skeleton objects (e.g. :func:`orphaned_skeleton_objects`); returns how many."""
-    return skeleton_objects.remove_objects(objects)
-
-
-def orphaned_skeleton_objects() -> list:
-    """Skeleton objects whose source object was deleted."""
-    return skeleton_objects.find_orphans()
+def clear_orphaned_skeletons() -> int:
+    """Remove the skeleton objects whose source object was deleted; returns how many."""
+    return skeleton_objects.remove_objects(skeleton_objects.find_orphans())
 
 
 def clear_data(obj) -> dict:
-    """Remove what the add-on stored for ``obj``: field attributes, descriptor, figures, skeleton objects.
-
-    ``obj`` may be a source or one of its skeleton objects; returns the counts removed,
-    ``{"attributes", "properties", "skeleton_objects"}``. The field stays on a linked mesh
-    (it cannot be changed) and on a mesh in Edit Mode (ReebError: leave Edit Mode first).
-    """
+    """Remove what the add-on stored for ``obj`` (a source or one of its skeleton objects): field
+    attributes, descriptor, figures, skeleton objects, rig; returns the counts removed, ``{"attributes",
+    "properties", "skeleton_objects"}``. A linked mesh keeps its field; in Edit Mode: ReebError."""
     source = obj.get("reeb_source") or obj
     removed = {"attributes": 0, "properties": 0, "skeleton_objects": clear_skeleton(source)}
     if source.type == "MESH" and writable(source):
@@ -312,12 +305,23 @@ def index_library_steps(library, resolution: int = DEFAULT_RESOLUTION,
     from .library import indexer
 
     p = parameters(resolution, prune_threshold, lam, paper)
+    root = _root_of(library)
     try:
-        run = indexer.IndexRun(_root_of(library), p)
+        run = indexer.IndexRun(root, p, db_path=_index_path(root))
+        yield from run.steps()     # the folder walk and the hashing are steps too: Esc is answered at once
     except ValueError as exc:
         raise ReebError(str(exc)) from None
-    yield from run.steps()
     return run.report
+
+
+def _index_path(root: str) -> str | None:
+    """The index beside the library when the add-on's preference asks for it, else None (the user's cache)."""
+    from .library import indexer
+
+    addon = bpy.context.preferences.addons.get(__package__.rsplit(".", 1)[0]) if "." in __package__ else None
+    if addon is not None and getattr(addon.preferences, "index_beside_library", False):
+        return indexer.beside_index_path(root)
+    return None
 
 
 def index_library(library, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
@@ -465,29 +469,25 @@ def _mesh_file_arrays(path: str):
 def _root_of(library) -> str:
     """A folder given as such, or the folder of the asset library of that name."""
     path = bpy.path.abspath(str(library))
-    return path if os.path.isdir(path) else asset_library_path(str(library))
+    if os.path.isdir(path):
+        return path
+    if bpy.context.preferences.filepaths.asset_libraries.get(str(library)) is None and \
+            (os.sep in str(library) or "/" in str(library) or os.path.exists(path)):
+        from .library.file_problems import shown
+
+        what = "is a file, not a folder" if os.path.exists(path) else "does not exist"
+        raise ReebError(f"library folder {shown(path)} {what}")
+    return asset_library_path(str(library))
 
 
-def asset_import_method(path: str) -> str:
-    """The Import Method of the asset library (Preferences) holding ``path``; for other folders Blender's
-    default, Append (Reuse Data)."""
-    target = os.path.abspath(path)
-    for lib in bpy.context.preferences.filepaths.asset_libraries:
-        root = os.path.abspath(bpy.path.abspath(lib.path))
-        if lib.path and os.path.commonpath([root, target]) == root:
-            return getattr(lib, "import_method", "APPEND_REUSE")
-    return "APPEND_REUSE"
+asset_import_method = asset_links.library_import_method
 
 
 def bring_asset(match: Match, method: str | None = None, collection=None, location=None):
-    """Bring a matched shape into the file; returns (object, reused).
-
-    A .blend asset comes with ``method`` (an Import Method, see
-    :mod:`.blender.asset_links`; None: its asset library's own), a mesh file as
-    a new mesh object of its arrays. Both go to ``collection`` (default: the
-    active one) at ``location`` (default: the 3D cursor); what was brought in
-    before from the same source is used again.
-    """
+    """Bring a matched shape into ``collection`` (default: the active one) at ``location`` (default: the
+    3D cursor), reusing what came from the same source before; returns (object, reused). A .blend asset
+    comes by ``method`` (an Import Method, :mod:`.blender.asset_links`; None: its library's own), a
+    mesh file as a new mesh object of its arrays."""
     collection = collection or bpy.context.collection or bpy.context.scene.collection
     location = bpy.context.scene.cursor.location.copy() if location is None else location
     path = match.library_path
@@ -504,3 +504,95 @@ def bring_asset(match: Match, method: str | None = None, collection=None, locati
     stat = os.stat(path)
     key = f"{os.path.abspath(path)}|{stat.st_size}|{stat.st_mtime_ns}"
     return asset_links.place_mesh(match.name, v, t, key, collection, location)
+
+
+# --- the rig: the pruned skeleton as an armature (issue 18) ------------------------------------
+
+from .blender import armature_objects  # noqa: E402  (a block of its own, kept apart for merges)
+from .core.parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH  # noqa: E402
+from .core.rig import band_weights, rig_layout, weights_within_bands  # noqa: E402
+
+__all__ += ["build_armature", "rig_of", "WEIGHT_MODES"]
+
+# weights= of build_armature (True is "AUTO", False "NONE"): the operator's choices.
+WEIGHT_MODES = {
+    "AUTO": ("Automatic", "Blender's automatic (heat) weights kept to each band's bones; where they fail, "
+             "weights from the Reeb bands"),
+    "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),
+    "NONE": ("None", "Bones only: no vertex groups, no modifier"),
+}
+
+
+def _weight_mode(weights) -> str:
+    if weights is True or weights is False or weights is None:
+        return "AUTO" if weights else "NONE"
+    mode = str(weights).upper()
+    if mode not in WEIGHT_MODES:
+        raise ReebError(f"weights must be True, False or one of {', '.join(WEIGHT_MODES)}, got {weights!r}")
+    return mode
+
+
+def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weights=True,
+                   resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                   lam: float | None = None, paper: bool = False, scene=None, view_layer=None):
+    """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
+
+    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
+    (Blender's automatic weights kept to the bones of each vertex's band and its neighbours, else ours
+    from the Reeb bands), "REEB" (ours), False / "NONE"; with
+    weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
+    ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none"). Positions, faces and
+    attributes of the mesh are never changed; the rest pose leaves it where it was.
+    """
+    if not is_meshable(obj):
+        raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
+    mode = _weight_mode(weights)
+    try:
+        per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
+    p = parameters(resolution, prune_threshold, lam, paper)
+    if bpy.context.mode != "OBJECT":
+        raise ReebError("a rig is built in Object Mode: leave the current mode first")
+    if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
+        why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
+        raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
+    data = read_object(obj, obj.type != "MESH")
+    a = _analyse(obj, data, p)
+    try:
+        layout = rig_layout(a.skeleton, per_branch)
+    except ValueError as exc:
+        raise ReebError(f"'{obj.name}': {exc}") from None
+    if mode != "NONE":
+        armature_objects.check_group_names(obj, layout.names)
+    scene = scene or bpy.context.scene
+    view_layer = view_layer or bpy.context.view_layer
+    rig = armature_objects.build(scene, view_layer, obj, layout)
+    if mode != "NONE":
+        ours, vertex_node = _object_weights(obj, data, a, layout)
+        heat = armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO" else None
+        if heat is None:
+            armature_objects.write_weights(obj, rig, layout.names, ours, "reeb")
+        else:
+            kept = weights_within_bands(a.skeleton, layout, heat, ours, vertex_node)
+            armature_objects.write_weights(obj, rig, layout.names, kept, "heat")
+        armature_objects.add_modifier(obj, rig)
+    return rig
+
+
+def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
+    """Our weights (m, n_bones) and the skeleton node (m,) of each of the object's own vertices (the
+    analysis may have welded some)."""
+    w = band_weights(a.skeleton, layout, data.vertices, a.field)
+    node = a.skeleton.vertex_node
+    inverse = getattr(data, "inverse", None)
+    if inverse is not None:
+        w, node = w[inverse], node[inverse]
+    if w.shape[0] != len(obj.data.vertices):
+        raise ReebError(f"'{obj.name}': the skeleton's vertices do not match the mesh's")
+    return w, node
+
+
+def rig_of(obj):
+    """``obj``'s rig (an armature object), or None."""
+    return armature_objects.find_for(obj)

@@ -74,7 +74,7 @@ def test_asset_library_query_ranks_the_asset_first(scene, library, addon):
     report = api.index_library(library["name"])
     assert len(report.indexed) == len(FAMILIES) and not report.failed
     assert report.shapes == sum(len(m) for m in FAMILIES.values())
-    assert os.path.exists(report.db_path)
+    assert os.path.exists(report.db_path) and ".reeb_index.sqlite" not in os.listdir(library["root"])
     for name in ("quad_2", "hand_1", "biped_0"):
         q = _query_object(library["members"], name)
         for method in ("paper", "optimal"):

@@ -66,7 +66,7 @@ class SteppedWork:
             with ProgressCursor(context) as step:
                 while True:
                     try:
-                        step(*next(work))
+                        step(*next(work))   # (i, n, name)
                     except StopIteration as done:
                         return self._report_end(done.value)
         except Exception as exc:  # noqa: BLE001 - reported in one line, never a traceback
@@ -119,12 +119,12 @@ class SteppedWork:
         until = time.perf_counter() + _TICK_SECONDS
         try:
             while time.perf_counter() < until:
-                i, n, name = next(self._work)
+                step = next(self._work)
                 if not self._progress_started:
-                    wm.progress_begin(0, max(n, 1))
+                    wm.progress_begin(0, _PROGRESS_UNITS)
                     self._progress_started = True
-                wm.progress_update(i + 1)
-                self._say(context, f"{self.label}: {i + 1}/{n} {bpy.path.basename(str(name))} (Esc to stop)")
+                wm.progress_update(_progress(step))
+                self._say(context, f"{self.label}: {_step_text(step)} (Esc to stop)")
         except StopIteration as done:
             self._work = None
             self.cancel(context)
@@ -172,6 +172,22 @@ class SteppedWork:
                 area.tag_redraw()
 
 
+_PROGRESS_UNITS = 1000
+
+
+def _progress(step) -> int:
+    """The cursor's position for a step (i, n, name): a share of the work (n is 0 while folders are listed)."""
+    i, n, _name = step
+    return int(_PROGRESS_UNITS * min(i + 1, n) / n) if n > 0 else 0
+
+
+def _step_text(step) -> str:
+    i, n, name = step
+    phase = getattr(step, "phase", "")             # the library's steps say listing / checking / describing
+    count = f"{i + 1}/{n}" if n > 0 else f"{i + 1}"
+    return " ".join(part for part in (phase, count, bpy.path.basename(str(name))) if part)
+
+
 class ProgressCursor:
     """The progress cursor for work run in one go (harmless in background mode)."""
 
@@ -180,11 +196,11 @@ class ProgressCursor:
         self.begun = False
 
     def __enter__(self):
-        def step(i, n, _name):
+        def step(*values):
             if not self.begun:
-                self.wm.progress_begin(0, max(n, 1))
+                self.wm.progress_begin(0, _PROGRESS_UNITS)
                 self.begun = True
-            self.wm.progress_update(i + 1)
+            self.wm.progress_update(_progress(values))
         return step
 
     def __exit__(self, *exc):

@@ -184,8 +184,8 @@ class REEB_OT_clear_data(bpy.types.Operator):
                         totals[key] += n
                 except Exception as exc:  # noqa: BLE001
                     errors.append(str(exc) if isinstance(exc, ReebError) else one_line(ob.name, exc))
-        orphans = api.orphaned_skeleton_objects()
-        totals["skeleton_objects"] += api.clear_skeleton_objects(orphans)
+        orphans = api.clear_orphaned_skeletons()
+        totals["skeleton_objects"] += orphans
         for msg in errors:
             self.report({"WARNING"}, msg)
         if not any(totals.values()):
@@ -194,7 +194,7 @@ class REEB_OT_clear_data(bpy.types.Operator):
             return {"CANCELLED"}
         self.report({"INFO"}, f"Removed {totals['attributes']} field attribute(s), {totals['properties']} stored "
                               f"value(s), {totals['skeleton_objects']} skeleton object(s) "
-                              f"({len(orphans)} orphaned)")
+                              f"({orphans} orphaned)")
         return {"FINISHED"}
 
 
