@@ -17,7 +17,8 @@ run mesh_read bench/mesh_read.py
 run search_steps bench/search_steps.py --files 300
 run peers bench/peers.py
 run retrieval bench/retrieval.py
-run fusion_weights bench/fusion_weights.py --fresh
+run spectrum_proxy bench/spectrum_proxy.py
+run index_size bench/index_size.py
 run robustness bench/robustness.py
 run gallery bench/gallery.py
 run search_picture bench/search_picture.py

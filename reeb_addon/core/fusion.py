@@ -1,53 +1,81 @@
-"""The fused dissimilarity: Reeb-path profiles + Laplace–Beltrami spectrum + extrinsic distribution.
+"""The fused dissimilarity: Reeb-path profiles + Laplace–Beltrami spectrum + heat kernel + extrinsic
+distribution, each on the scale of the library's own neighbourhoods.
 
-Each channel of :mod:`.channels` has its own distance:
+Each channel of :mod:`.channels` has its own distance d_c:
 
 * ``paths`` - :func:`~.path_profiles.profile_distances`: the optimal assignment
   of endpoint profiles (an unmatched one costs its norm) plus the loop-count
   difference; the paper's idea with more than three numbers per endpoint;
 * ``spectrum`` - :func:`~.spectrum.spectrum_distances`, mean |log ratio| of
-  normalized eigenvalues: intrinsic, so nearly blind to pose;
+  normalized eigenvalues, and ``hks`` - :func:`~.heat_kernel.hks_distances`,
+  L1 between heat-kernel-signature histograms: intrinsic, so nearly blind to pose;
 * ``sh`` - L2 between spherical-harmonic energies, and ``d2`` - L1 between D2
   histograms: extrinsic, for rigid shapes.
 
-``D = W · Σ_c w_c d_c / τ_c / Σ_c w_c`` over the channels both shapes have
-(a NaN channel, e.g. the spectrum of a surface without area, is left out and
-the weights of the others renormalized; W = Σ of all weights). ``τ_c``
-(:data:`TYPICAL`) puts the channels on one scale: the median of the channel's
-distance over all pairs of the bench's generated set, fixed in code, never
-re-tuned per query. The weights (:data:`WEIGHTS`) are fixed in code too,
-chosen by leave-one-out retrieval on the bench's sets (``bench/fusion_weights.py``
-says how; README "Methods" gives the figures). D is symmetric, zero for equal
-descriptors, and each channel is invariant to rotation, translation and scale.
+**Local scaling** (no fitted scale or weight)::
+
+    D(q, x) = Σ_c w_c d_c(q, x) / sqrt(σ_c(q) σ_c(x))  /  Σ_c w_c
+
+over the channels both shapes have (a NaN channel, e.g. the spectrum of a
+surface without area, is left out and the weights of the others
+renormalized), with equal weights (:data:`WEIGHTS`). σ_c(x), a shape's
+*local scale* in channel c, is its distance to its k-th nearest neighbour in
+that channel (k = :data:`LOCAL_SCALE_K`) among the other shapes of the
+library at a distance > 0 (so the shape itself and exact copies do not
+count). For ``paths``, whose exact distance is an assignment, the k-th is
+taken among the :data:`PATH_CANDIDATES` shapes of smallest lower bound (a
+bounded cost; it can only be at or above the true k-th neighbour's).
+:meth:`FusedTable.library_scales` computes σ for every shape, and
+the index stores it (refreshed whenever the library changes). The query's σ
+comes from its own distances to the library, computed by the search anyway.
+A channel thus counts by how it orders the library around each shape, not by
+its units: a channel in which a class is tight gets its say there. D is
+symmetric between library shapes, zero for equal descriptors, and each
+channel is invariant to rotation, translation and scale.
+
+Libraries of at most k shapes, and two descriptors compared alone
+(:func:`fused_dissimilarity` without a library), have no neighbourhoods: σ is
+then :data:`PAIR_SCALES`, the median pair distance of each channel on the
+bench's generated 21-class set (the only fixed numbers left, used nowhere
+else). Libraries of more than :data:`SCALE_REFERENCE` shapes take σ among
+that many evenly spaced reference shapes (the cost is N x reference).
 
 :class:`FusedTable` holds N descriptors as arrays; :meth:`FusedTable.nearest`
 is the exact top-k by branch and bound: every channel but ``paths`` is one
 vectorised pass, ``paths`` has a cheap lower bound (|Σ‖p‖ − Σ‖q‖| by the
-triangle inequality, plus the loop term) and exact assignments are computed
-in order of the bound until no bound can beat the k-th best.
+triangle inequality, plus the loop term; divided by the entry's scale it
+stays a lower bound, since D grows with each channel) and exact assignments
+are computed in order of the bound until no bound can beat the k-th best.
+The query's own scales are found the same way as the library's.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from typing import NamedTuple
 
-from .channels import CHANNEL_SIZES
+import numpy as np
+from scipy.spatial.distance import cdist
+
+from .channels import CHANNEL_SIZES, VECTOR_CHANNELS
+from .extrinsic import d2_distances, sh_distances
+from .heat_kernel import HKS_TIMES, hks_distances
 from .kernels import rows_by_count
-from .path_profiles import LOOP_COST, profile_distances
+from .path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from .spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
-__all__ = ["CHANNELS", "TYPICAL", "WEIGHTS", "combine_rows", "channel_distances", "fused_dissimilarity",
-           "FusedTable"]
+__all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
+           "channel_distances", "fused_dissimilarity", "FusedTable"]
 
-CHANNELS = ("paths", "spectrum", "sh", "d2")
-# Median distance per channel over the pairs of the bench's 21-class set (bench/fusion_weights.py).
-TYPICAL = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637}
-# Leave-one-out on the bench's two sets (bench/fusion_weights.py, weights on the grid 0, 0.5, 1, 2, 3):
-# the best vector was (0, 2, 3, 0) (mean of NN, FT, mAP over both sets 0.9845); this one scores 0.9841
-# and keeps every channel in the sum: the generated classes differ in global shape, where the spectrum
-# and SH suffice, while real libraries hold classes alike in outline and different in structure.
-WEIGHTS = {"paths": 0.5, "spectrum": 2.0, "sh": 3.0, "d2": 0.5}
+CHANNELS = ("paths",) + VECTOR_CHANNELS
+WEIGHTS = {c: 1.0 for c in CHANNELS}
+LOCAL_SCALE_K = 5
+SCALE_REFERENCE = 1024
+PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
+# Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
+# once: only for pairs and libraries of <= k shapes, never for a library search.
+PAIR_SCALES = {"paths": 5.086, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
+_DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
 
 def _channels_of(d):
@@ -57,21 +85,74 @@ def _channels_of(d):
     return c
 
 
-def combine_rows(distances: dict, weights: dict = WEIGHTS, typical: dict = TYPICAL) -> np.ndarray:
-    """The fused D of per-channel distances, any shape: ``{channel: array}`` -> array.
+def combine_rows(distances: dict, scales: dict, weights: dict = WEIGHTS) -> np.ndarray:
+    """The fused D of per-channel distances, any shape: ``{channel: array}``, each divided by
+    ``scales[channel]`` (the geometric mean of both shapes' local scales, broadcastable) -> array.
 
     NaN channels are left out and the other weights renormalized; NaN where no channel is left.
     The one place the channels are combined (the search, its bound, the benches).
     """
-    total = sum(weights.values())
     part = wsum = 0.0
     for c in CHANNELS:
-        d = np.asarray(distances[c], dtype=np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.asarray(distances[c], dtype=np.float64) / scales[c]
         ok = np.isfinite(d) & (weights[c] > 0)
-        part = part + np.where(ok, weights[c] * np.where(ok, d, 0.0) / typical[c], 0.0)
+        part = part + np.where(ok, weights[c] * np.where(ok, d, 0.0), 0.0)
         wsum = wsum + np.where(ok, weights[c], 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(wsum > 0, total * part / wsum, np.nan)
+        return np.where(wsum > 0, part / wsum, np.nan)
+
+
+def kth_positive(values, k: int = LOCAL_SCALE_K) -> float:
+    """The k-th smallest finite value > 0 of ``values`` (the largest when fewer; NaN if none)."""
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x) & (x > 0)]
+    if len(x) == 0:
+        return float("nan")
+    k = min(k, len(x))
+    return float(np.partition(x, k - 1)[k - 1])
+
+
+def kth_positive_rows(d: np.ndarray, k: int = LOCAL_SCALE_K) -> np.ndarray:
+    """:func:`kth_positive` of every row of ``d`` (N, M) -> (N,)."""
+    d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
+    if d.shape[1] == 0:
+        return np.full(len(d), np.nan)
+    have = np.isfinite(d).sum(axis=1)
+    kth = np.partition(d, min(k, d.shape[1]) - 1, axis=1)[:, min(k, d.shape[1]) - 1]
+    largest = np.where(np.isfinite(d), d, -np.inf).max(axis=1)
+    return np.where(have >= k, kth, np.where(have > 0, largest, np.nan))
+
+
+def _block_distances(channel: str, rows: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """(B, R) distances of ``rows`` (B, size) to ``ref`` (R, size) in a vector channel, as its own distance
+    function gives them (:data:`_DISTANCES`), by scipy's compiled pairwise distances: sh is L2, d2 and hks
+    L1, the spectrum L1 of the log eigenvalues over their count where every eigenvalue is there (a row
+    with a missing one goes through the channel's own function)."""
+    if channel == "sh":
+        return cdist(rows, ref, "euclidean")
+    if channel != "spectrum":
+        total = cdist(rows, ref, "cityblock")
+        return total / len(HKS_TIMES) if channel == "hks" else total
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lr, lf = np.log(rows.astype(np.float64)), np.log(ref.astype(np.float64))
+    out = cdist(np.nan_to_num(lr), np.nan_to_num(lf), "cityblock") / rows.shape[1]
+    whole_r, whole_f = np.isfinite(lr).all(axis=1), np.isfinite(lf).all(axis=1)
+    for b in np.flatnonzero(~whole_r):
+        out[b] = spectrum_distances(ref, rows[b])
+    if not whole_f.all():
+        partial = np.flatnonzero(~whole_f)
+        for b in np.flatnonzero(whole_r):
+            out[b, partial] = spectrum_distances(ref[partial], rows[b])
+    return out
+
+
+class Query(NamedTuple):
+    """One shape's channels as the table compares them (float32 like the table)."""
+
+    vectors: dict
+    profiles: np.ndarray
+    loops: int
 
 
 def channel_distances(a, b) -> dict:
@@ -79,30 +160,38 @@ def channel_distances(a, b) -> dict:
     return {c: float(d[0]) for c, d in FusedTable.from_descriptors([b]).channel_rows(a).items()}
 
 
-def fused_dissimilarity(a, b, weights: dict = WEIGHTS) -> float:
-    """The fused D between two descriptors with channels, as the search computes it; see the module docstring."""
-    return float(FusedTable.from_descriptors([b], weights).dissimilarities(a)[0])
+def fused_dissimilarity(a, b, library: "FusedTable | None" = None, weights: dict = WEIGHTS) -> float:
+    """The fused D between two descriptors; σ from ``library`` (a FusedTable holding neither, or both:
+    their local scales are taken from their distances to it) or :data:`PAIR_SCALES` without one."""
+    rows = FusedTable.from_descriptors([b]).channel_rows(a)
+    if library is None or len(library) <= LOCAL_SCALE_K:
+        return float(combine_rows(rows, PAIR_SCALES, weights)[0])
+    sa, sb = library.query_scales(a), library.query_scales(b)
+    return float(combine_rows(rows, {c: np.sqrt(sa[c] * sb[c]) for c in CHANNELS}, weights)[0])
 
 
 class FusedTable:
     """N descriptors with channels packed for ranking by the fused D.
 
-    spectrum (N, k), sh (N, S), d2 (N, B), loops (N,), profile_norm (N,) Σ‖row‖ of each
-    shape's profiles, and the profiles grouped by endpoint count {n: (positions (G,), (G, n, P))}.
+    One (N, size) float32 array per vector channel (spectrum, sh, d2, hks), loops (N,),
+    profile_norm (N,) Σ‖row‖ of each shape's profiles, the profiles grouped by endpoint count
+    {n: (positions (G,), (G, n, P))}, and ``scales`` (N, len(CHANNELS)) the local scale σ of each
+    shape per channel (given, e.g. read from the index, or computed on first use).
     The arrays are float32 (a million shapes then take about 1 GB, not 2).
     """
 
-    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS):
-        """From ``vectors`` (N, k + S + B) (spectrum | sh | d2, as :meth:`ShapeChannels.vector`),
-        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P)."""
-        width, k, s, b = CHANNEL_SIZES
-        vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, k + s + b)
+    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None):
+        """From ``vectors`` (N, Σ sizes) (the vector channels side by side, as :meth:`ShapeChannels.vector`),
+        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C)."""
+        width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
+        vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, sum(sizes))
         profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
         self.counts = np.asarray(counts, dtype=np.int64)
         if (self.counts < 0).any() or self.counts.sum() != len(profiles) or len(self.counts) != len(vectors):
             raise ValueError("packed fused channels do not match their counts")
         self.weights = weights
-        self.spectrum, self.sh, self.d2 = vectors[:, :k], vectors[:, k:k + s], vectors[:, k + s:]
+        edges = np.cumsum((0,) + sizes)
+        self.columns = {c: vectors[:, lo:hi] for c, lo, hi in zip(VECTOR_CHANNELS, edges[:-1], edges[1:])}
         self.loops = np.asarray(loops, dtype=np.int64)
         owner = np.repeat(np.arange(len(self.counts)), self.counts)
         row_norm = np.sqrt(np.einsum("ij,ij->i", profiles, profiles))   # a third of linalg.norm's time here
@@ -112,6 +201,10 @@ class FusedTable:
         self.row_in_group = np.zeros(len(self.counts), np.int64)
         for pos, _ in self.groups.values():
             self.row_in_group[pos] = np.arange(len(pos))
+        self._starts = np.r_[0, np.cumsum(self.counts)]
+        if scales is not None:
+            scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
+        self._scales = scales
 
     @classmethod
     def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":
@@ -124,17 +217,32 @@ class FusedTable:
     def __len__(self) -> int:
         return len(self.loops)
 
-    def _fixed_rows(self, query, at=slice(None)) -> dict:
-        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
-        c = _channels_of(query)
-        f32 = np.float32
-        return {"spectrum": spectrum_distances(self.spectrum[at], c.spectrum),
-                "sh": np.linalg.norm(self.sh[at] - c.sh.astype(f32)[None], axis=1).astype(np.float64),
-                "d2": np.abs(self.d2[at] - c.d2.astype(f32)[None]).sum(axis=1).astype(np.float64)}
+    # -- one query's distances ----------------------------------------------------------------
 
-    def _path_distances(self, query, positions) -> np.ndarray:
-        """Exact path-channel distances of the entries at ``positions`` (in that order)."""
+    def _query(self, query) -> Query:
+        if isinstance(query, Query):
+            return query
         c = _channels_of(query)
+        # The query in the table's float32 too, so a shape is at distance 0 from itself.
+        return Query({name: getattr(c, name).astype(np.float32) for name in VECTOR_CHANNELS},
+                     c.profiles.astype(np.float32), int(query.n_loops))
+
+    def entry(self, i: int) -> Query:
+        """Entry ``i`` as a query."""
+        return Query({c: col[i] for c, col in self.columns.items()},
+                     self.profiles[self._starts[i]:self._starts[i + 1]], int(self.loops[i]))
+
+    def _fixed_rows(self, q: Query, at=slice(None)) -> dict:
+        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
+        return {c: _DISTANCES[c](self.columns[c][at], q.vectors[c]) for c in VECTOR_CHANNELS}
+
+    def _path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
+        lower = np.abs(self.profile_norm[at] - np.sqrt(np.einsum("ij,ij->i", q.profiles, q.profiles)).sum())
+        return lower + LOOP_COST * np.abs(self.loops[at] - q.loops)
+
+    def _path_distances(self, q: Query, positions, tight_bound: bool = False) -> np.ndarray:
+        """Exact path-channel distances of the entries at ``positions`` (in that order); with
+        ``tight_bound`` a lower bound of them instead (each row's nearest partner or its miss cost)."""
         positions = np.asarray(positions, dtype=np.int64)
         out = np.empty(len(positions))
         counts = self.counts[positions]
@@ -142,41 +250,161 @@ class FusedTable:
             idx = np.flatnonzero(counts == n)
             at = positions[idx]
             stack = self.groups[int(n)][1][self.row_in_group[at]]
-            # The query in the table's float32 too, so a shape is at distance 0 from itself.
-            out[idx] = profile_distances(c.profiles.astype(np.float32), stack, query.n_loops, self.loops[at])
+            if tight_bound:
+                out[idx] = assignment_lower_bounds(q.profiles, stack) + LOOP_COST * np.abs(self.loops[at] - q.loops)
+            else:
+                out[idx] = profile_distances(q.profiles, stack, q.loops, self.loops[at])
         return out
 
     def channel_rows(self, query) -> dict:
         """{channel: (N,) distance of ``query`` to every entry}, every channel exact."""
-        rows = self._fixed_rows(query)
-        rows["paths"] = self._path_distances(query, np.arange(len(self)))
+        q = self._query(query)
+        rows = self._fixed_rows(q)
+        rows["paths"] = self._path_distances(q, np.arange(len(self)))
         return rows
+
+    # -- local scales -------------------------------------------------------------------------
+
+    def _scales_against(self, q: Query, fixed: dict, pool: np.ndarray) -> dict:
+        """{channel: σ} of ``q`` among the entries ``pool`` (``fixed``: its vector-channel rows there)."""
+        out = {c: kth_positive(fixed[c]) for c in VECTOR_CHANNELS}
+        # Paths: exact distances to the PATH_CANDIDATES entries of smallest lower bound only (a bounded
+        # cost per shape; their k-th can only be at or above the true k-th neighbour's).
+        bound = self._path_bounds(q, pool)
+        near = np.argsort(bound, kind="stable")[:PATH_CANDIDATES]
+        out["paths"] = kth_positive(self._path_distances(q, pool[near]))
+        # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
+        return {c: PAIR_SCALES[c] if np.isnan(s) else s for c, s in out.items()}
+
+    def _reference(self) -> np.ndarray:
+        n = len(self)
+        return np.arange(n) if n <= SCALE_REFERENCE else np.linspace(0, n - 1, SCALE_REFERENCE).astype(np.int64)
+
+    def query_scales(self, query) -> dict:
+        """{channel: σ} of ``query`` in this library (:data:`PAIR_SCALES` for a library of <= k shapes)."""
+        if len(self) <= LOCAL_SCALE_K:
+            return dict(PAIR_SCALES)
+        q, pool = self._query(query), self._reference()
+        return self._scales_against(q, self._fixed_rows(q, pool), pool)
+
+    @property
+    def scales(self) -> np.ndarray:
+        """(N, len(CHANNELS)) local scale of every entry, computed on first use unless given."""
+        if self._scales is None:
+            self._scales = self.library_scales()
+        return self._scales
+
+    def library_scales(self) -> np.ndarray:
+        """(N, len(CHANNELS)) σ of every entry among the others (the reference shapes past SCALE_REFERENCE).
+
+        The vector channels a block of entries at a time against every reference shape (one array
+        pass per block); the paths, whose distance is an assignment, by :meth:`_path_scales`.
+        """
+        n = len(self)
+        out = np.empty((n, len(CHANNELS)))
+        if n <= LOCAL_SCALE_K:
+            out[:] = [PAIR_SCALES[c] for c in CHANNELS]
+            return out
+        pool = self._reference()
+        for j, c in enumerate(CHANNELS):
+            if c != "paths":
+                out[:, j] = self._block_scales(c, pool)
+        out[:, CHANNELS.index("paths")] = self._path_scales(pool)
+        fallback = np.array([PAIR_SCALES[c] for c in CHANNELS])
+        return np.where(np.isnan(out), fallback[None, :], out)
+
+    def _block_scales(self, channel: str, pool: np.ndarray, block: int = 64) -> np.ndarray:
+        """(N,) the k-th positive distance of every entry to the entries ``pool`` in one vector channel."""
+        col = self.columns[channel]
+        ref = col[pool]
+        out = np.empty(len(col))
+        for lo in range(0, len(col), block):
+            rows = col[lo:lo + block]
+            d = _block_distances(channel, rows, ref)
+            out[lo:lo + block] = kth_positive_rows(d)
+        return out
+
+    def _path_scales(self, pool: np.ndarray, block: int = 2048) -> np.ndarray:
+        """(N,) σ_paths of every entry, as :meth:`_scales_against` finds it for one, all entries at once:
+        the lower bound against every reference shape a block of entries at a time, then the exact
+        distances to each entry's PATH_CANDIDATES nearest by bound as pairs, grouped by endpoint counts."""
+        n, pick = len(self), min(PATH_CANDIDATES, len(pool))
+        near = np.empty((n, pick), np.int64)
+        for lo in range(0, n, block):
+            hi = min(n, lo + block)
+            bound = np.abs(self.profile_norm[lo:hi, None] - self.profile_norm[None, pool]) + \
+                LOOP_COST * np.abs(self.loops[lo:hi, None] - self.loops[None, pool])
+            near[lo:hi] = pool[np.argsort(bound, axis=1, kind="stable")[:, :pick]]
+        first = np.repeat(np.arange(n), pick)
+        return kth_positive_rows(self._paired_path_distances(first, near.ravel()).reshape(n, pick))
+
+    def _paired_path_distances(self, first: np.ndarray, second: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """Exact path-channel distances of the entry pairs (first[i], second[i]) -> (len(first),)."""
+        out = np.empty(len(first))
+        n1, n2 = self.counts[first], self.counts[second]
+        order = np.lexsort((n2, n1))
+        edges = np.flatnonzero(np.diff(n1[order]) | np.diff(n2[order])) + 1
+        for same in np.split(order, edges):
+            for lo in range(0, len(same), chunk):
+                at = same[lo:lo + chunk]
+                a, b = first[at], second[at]
+                qa = self.groups[int(n1[at[0]])][1][self.row_in_group[a]]
+                sb = self.groups[int(n2[at[0]])][1][self.row_in_group[b]]
+                out[at] = profile_distances(qa, sb, self.loops[a], self.loops[b])
+        return out
+
+    def _pair_scales(self, query_scales: dict, at=slice(None)) -> dict:
+        if len(self) <= LOCAL_SCALE_K:
+            return dict(PAIR_SCALES)
+        return {c: np.sqrt(query_scales[c] * self.scales[at, j]) for j, c in enumerate(CHANNELS)}
+
+    # -- ranking ------------------------------------------------------------------------------
 
     def dissimilarities(self, query) -> np.ndarray:
         """(N,) fused D of ``query`` against every entry."""
-        return combine_rows(self.channel_rows(query), self.weights)
+        q = self._query(query)
+        return combine_rows(self.channel_rows(q), self._pair_scales(self.query_scales(q)), self.weights)
 
     def nearest(self, query, k: int, candidates=None):
         """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
 
         The bound is the fused D with the paths channel at its lower bound (D grows with each channel).
         """
-        c = _channels_of(query)
+        q = self._query(query)
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
-        fixed = self._fixed_rows(query, pool)
-        q = c.profiles.astype(np.float32)
-        lower = np.abs(self.profile_norm[pool] - np.sqrt(np.einsum("ij,ij->i", q, q)).sum())
-        lower += LOOP_COST * np.abs(self.loops[pool] - query.n_loops)
-        bound = combine_rows({**fixed, "paths": lower}, self.weights)
+        scales = self._pair_scales(self.query_scales(q), pool)
+        fixed = self._fixed_rows(q, pool)
+        bound = combine_rows({**fixed, "paths": self._path_bounds(q, pool)}, scales, self.weights)
+
+        best = []            # every D computed so far: its k-th only falls as the search goes on
 
         def exact(chunk):
+            pair = {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()}
             rows = {name: d[chunk] for name, d in fixed.items()}
-            rows["paths"] = self._path_distances(query, pool[chunk])
-            return combine_rows(rows, self.weights)
+            out = np.full(len(chunk), np.inf)
+            # A tighter bound on the chunk first: an entry whose bound exceeds the k-th best so far
+            # cannot be among the k best, so its assignment is never solved (inf marks it).
+            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[chunk], tight_bound=True)}, pair,
+                                 self.weights)
+            order = np.argsort(tight, kind="stable")
+            for lo in range(0, len(order), max(4 * k, 64)):       # by the tight bound, the k-th updated as we go
+                kth = np.partition(best, k - 1)[k - 1] if len(best) >= k else np.inf
+                solve = order[lo:lo + max(4 * k, 64)]
+                solve = solve[~(tight[solve] > kth)]
+                if len(solve) == 0:
+                    break
+                part = {name: d[solve] for name, d in rows.items()}
+                part["paths"] = self._path_distances(q, pool[chunk][solve])
+                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, self.weights)
+                best.extend(out[solve].tolist())
+            return out
 
-        found, dist = top_k_by_bound(bound, exact, k)
+        # Chunks of 1,024: the tight bound is vectorised per chunk, and few chunks keep Python out of the way.
+        found, dist = top_k_by_bound(bound, exact, k, step=1024)
+        keep = np.isfinite(dist)
+        found, dist = found[keep], dist[keep]
         best_pos = pool[found]
         top = np.lexsort((best_pos, dist))[:k]
         return [(int(best_pos[i]), float(dist[i])) for i in top]
