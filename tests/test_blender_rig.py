@@ -185,11 +185,13 @@ def test_blender_weights_are_kept_to_the_bands_not_replaced(addon):
 
 def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
     """A triangle soup (every triangle with its own three vertices, as some exporters write): Blender's
-    heat weighting finds no solution there, so the Reeb bands weight every vertex."""
+    heat weighting finds no solution there, so the Reeb bands weight every vertex. The corners are moved
+    apart by 1e-5 of the size, so the weld rule (exactly equal positions are one vertex) leaves it a soup."""
     api = addon.api
     bpy.ops.wm.read_homefile(use_empty=True)
     v, t = meshes.articulated("figure4", 4000)
-    ob = mesh_object("Soup", v[t].reshape(-1, 3), np.arange(3 * len(t)).reshape(-1, 3))
+    corners = v[t].reshape(-1, 3) + np.random.default_rng(0).normal(0.0, 1e-5, (3 * len(t), 3))
+    ob = mesh_object("Soup", corners, np.arange(3 * len(t)).reshape(-1, 3))
     before = geometry_bytes(ob)
     rig = api.build_armature(ob, weights=True)
     assert rig["reeb_rig_weights"] == "reeb"
