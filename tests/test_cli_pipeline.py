@@ -296,6 +296,27 @@ def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, sig
     assert report.shapes == 8 and len(report.indexed) < 8 and report.unchanged >= 1
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads worker processes from /proc")
+def test_workers_leave_when_their_parent_is_killed(tmp_path):
+    """SIGKILL gives the parent no chance to stop its pool: the workers notice and leave by themselves."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for i in range(8):
+        write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.05, seed=i))
+    proc = subprocess.Popen([sys.executable, "-m", "reeb_addon", "index", str(lib), "--jobs", "2"], cwd=ROOT,
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    workers, deadline, line = set(), time.time() + 300, ""
+    while "[1/" not in line and time.time() < deadline:
+        line = proc.stderr.readline()
+        workers |= _children(proc.pid)
+    assert "[1/" in line and workers
+    proc.kill()
+    proc.wait(timeout=60)
+    time.sleep(5)
+    assert not [pid for pid in workers if _alive(pid)]
+    proc.stderr.close()
+
+
 def test_a_pool_run_ends_without_leaked_semaphores(tmp_path):
     lib = _library(tmp_path / "lib", 6)
     run = _cli("index", lib, "--jobs", "2")

@@ -40,6 +40,8 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
+import time
 
 from ..core.parameters import DescriptorParameters
 from .file_problems import EnvironmentProblem, shown_name
@@ -77,9 +79,19 @@ def describe_file(path: str, parameters: tuple) -> FileResult:
     return FileResult(path, [(name, d.to_bytes()) for name, d in shapes])
 
 
-def _ignore_interrupts() -> None:
-    """Worker start-up: Ctrl-C reaches the whole process group; the parent stops the workers itself."""
+def _worker_start() -> None:
+    """Worker start-up: Ctrl-C reaches the whole process group, and the parent stops the workers
+    itself; a parent that dies without stopping them (SIGKILL, a crash) is noticed within a second,
+    and the worker leaves rather than living on with its pipes (a caller reading them would wait)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def leave_with_the_parent():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=leave_with_the_parent, name="reeb-parent-watch", daemon=True).start()
 
 
 def _without_blender_script_folders() -> None:
@@ -124,7 +136,7 @@ class ProcessDescriber:
 
     def _pool(self, size: int):
         return ProcessPoolExecutor(size, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_ignore_interrupts)
+                                   initializer=_worker_start)
 
     def run(self, paths, parameters: DescriptorParameters):
         paths = list(paths)
