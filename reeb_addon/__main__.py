@@ -1,7 +1,7 @@
 """Command line for batch work.
 
     python -m reeb_addon index LIBRARY-DIR [--jobs N | --dask ADDRESS] [--resolution 22] [--prune 0.01]
-    python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method paper] [--json]
+    python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method fused|paper|optimal] [--json]
     python -m reeb_addon demo [--output demo_out]
 
 Mesh files (OBJ, PLY, STL, OFF, glTF) are read without Blender (numpy, scipy
@@ -330,7 +330,10 @@ def _index_or_query(args, parameters, describer):
     if args.command == "index":
         report = _indexed(args, args.library, parameters, describer)
         return [f"{report.db_path}: {report.summary()}"]
+    from .library.file_problems import shown
+
     name, query = _query_descriptor(args.shape, parameters, args.object)
+    name = shown(name)                   # a name that is not UTF-8 text, shown as its bytes
     report = _indexed(args, args.library, parameters, describer)
     tol = "auto" if args.tolerance is None else (None if args.tolerance < 0 else args.tolerance)
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
@@ -371,7 +374,8 @@ def _print_problems(report):
     for path, reason in sorted(report.failed.items()):
         print(f"unreadable: {reason} [{shown(path)}]", file=sys.stderr)
     for path, reason in sorted(report.not_read.items()):
-        print(f"not read this time (not the file's fault; read again next run): {reason}", file=sys.stderr)
+        print(f"not read this time (nothing recorded against the file: a later run reads it once the cause "
+              f"is gone): {reason}", file=sys.stderr)
 
 
 def _exit(code: int) -> None:
@@ -386,5 +390,10 @@ def _exit(code: int) -> None:
     sys.exit(code)
 
 
-if __name__ == "__main__":
+def run() -> None:
+    """The ``reeb-addon`` console command: :func:`main`, then the same exit as ``python -m reeb_addon``."""
     _exit(main())
+
+
+if __name__ == "__main__":
+    run()

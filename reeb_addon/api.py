@@ -22,19 +22,21 @@ import time
 
 import bpy
 
-from .blender import asset_links, field_attributes, skeleton_objects, thumbnails
+from .blender import armature_objects, asset_links, field_attributes, skeleton_objects, thumbnails
+from .blender.asset_links import import_methods
 from .blender.mesh_io import MeshData, in_edit_mode, is_meshable, read_object, writable
 from .core import ShapeAnalysis, ShapeDescriptor, analyse
-from .core.parameters import (DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
-                              DEFAULT_TOP_K, TOP_K, DescriptorParameters)
+from .core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD,
+                              DEFAULT_RESOLUTION, DEFAULT_TOP_K, TOP_K, DescriptorParameters)
+from .core.rig import band_weights, rig_layout, weights_within_bands
 from .errors import ReebError
 
 __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
     "clear_data", "clear_orphaned_skeletons", "object_descriptor",
     "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps", "search_steps",
-    "index_library", "index_library_steps", "bring_asset", "asset_import_method", "show_field_colours",
-    "parameters", "is_meshable", "match_preview",
+    "index_library", "index_library_steps", "bring_asset", "asset_import_method", "import_methods",
+    "show_field_colours", "parameters", "is_meshable", "match_preview", "build_armature", "rig_of", "WEIGHT_MODES",
 ]
 
 DESCRIPTOR_PROP = "reeb_descriptor"
@@ -506,13 +508,7 @@ def bring_asset(match: Match, method: str | None = None, collection=None, locati
     return asset_links.place_mesh(match.name, v, t, key, collection, location)
 
 
-# --- the rig: the pruned skeleton as an armature (issue 18) ------------------------------------
-
-from .blender import armature_objects  # noqa: E402  (a block of its own, kept apart for merges)
-from .core.parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH  # noqa: E402
-from .core.rig import band_weights, rig_layout, weights_within_bands  # noqa: E402
-
-__all__ += ["build_armature", "rig_of", "WEIGHT_MODES"]
+# --- the rig: the pruned skeleton as an armature ------------------------------------------------
 
 # weights= of build_armature (True is "AUTO", False "NONE"): the operator's choices.
 WEIGHT_MODES = {

@@ -16,6 +16,7 @@ import pytest
 
 from file_helpers import write_off
 from reeb_addon import shapes
+from reeb_addon.core.fusion import channel_distances
 from reeb_addon.core.parameters import DescriptorParameters, canonical
 from reeb_addon.library import describers, indexer
 from reeb_addon.library.store import ShapeIndex
@@ -193,7 +194,7 @@ def test_an_environment_problem_is_never_recorded_as_a_property_of_the_file(tmp_
               "from reeb_addon.__main__ import main; raise SystemExit(main(sys.argv[1:]))")
     run = subprocess.run([sys.executable, "-c", no_bpy, "index", str(lib)], cwd=ROOT, env=ENV,
                          capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0 and "needs Blender's bpy module" in run.stderr and "not the file's fault" in run.stderr
+    assert run.returncode == 0 and "needs Blender's bpy module" in run.stderr and "nothing recorded against the file" in run.stderr
     report = indexer.IndexRun(str(lib)).report
     with ShapeIndex(report.db_path, DescriptorParameters().signature) as idx:
         assert str(blend) not in idx.known_files() and str(blend) not in idx.failures()
@@ -454,7 +455,23 @@ def test_a_glb_of_split_corners_and_nodes_gives_the_off_files_descriptor(tmp_pat
     ((_, from_glb),) = file_shapes(str(tmp_path / "shape.glb"), DescriptorParameters())
     assert from_glb.n_endpoints == from_off.n_endpoints and from_glb.n_loops == from_off.n_loops
     assert np.allclose(from_glb.features, from_off.features, atol=1e-9)
-    assert np.allclose(from_glb.channels.spectrum, from_off.channels.spectrum, atol=1e-9)
+    # The faces came in another order: every channel is the same all the same (D = 0).
+    assert all(d == pytest.approx(0.0, abs=1e-9) for d in channel_distances(from_glb, from_off).values())
     report = indexer.index_library(str(tmp_path))
     assert report.shapes == 2 and not report.failed
-    assert "bpy" not in sys.modules or _has_bpy()           # glTF read without importing Blender
+    reads = subprocess.run([sys.executable, "-c", "import sys; from reeb_addon.library.mesh_files import "
+                            f"read_mesh_file; read_mesh_file({str(tmp_path / 'shape.glb')!r}); "
+                            "sys.exit('bpy' in sys.modules)"], cwd=ROOT, env=ENV, timeout=300)
+    assert reads.returncode == 0                              # glTF read without importing Blender
+
+
+def test_wal_only_where_the_cache_is_on_a_local_disk():
+    """A studio's home folder (and its cache) may be on a network share, where SQLite's WAL is unsafe."""
+    from reeb_addon.library.indexer import _on_network_file_system
+
+    mounts = ("/dev/sda1 / ext4 rw 0 0\n"
+              "server:/export/home /home nfs4 rw,relatime 0 0\n"
+              "/dev/sdb1 /home/local xfs rw 0 0\n")
+    assert _on_network_file_system("/home/anna/.cache/reeb_addon", mounts)
+    assert not _on_network_file_system("/home/local/.cache", mounts)
+    assert not _on_network_file_system("/var/tmp", mounts)

@@ -88,7 +88,7 @@ def test_the_wheel_holds_the_package_and_nothing_else(wheel):
                for f in fs if f.endswith(".py")}
     assert {n for n in names if n.startswith("reeb_addon/")} == sources     # every module, no cache
     entry_points = zipfile.ZipFile(wheel).read(dist_info + "entry_points.txt").decode()
-    assert "reeb-addon = reeb_addon.__main__:main" in entry_points
+    assert "reeb-addon = reeb_addon.__main__:run" in entry_points
 
 
 def test_the_wheel_declares_the_dependencies_extras_and_licence(wheel):

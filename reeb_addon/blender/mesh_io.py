@@ -23,7 +23,7 @@ import hashlib
 import bpy
 import numpy as np
 
-from ..core.weld import weld_coincident
+from ..core.weld import may_have_coincident, weld_coincident
 from ..errors import ReebError
 
 # Object types Blender can turn into a mesh (their evaluated mesh is used).
@@ -167,32 +167,13 @@ def read_object(obj, use_modifiers: bool = False, depsgraph=None) -> MeshData:
 def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:
     """:class:`MeshData` of the arrays after the one weld rule (the inverse kept for per-vertex results).
 
-    Most scene meshes share every corner already: a sort of one 64-bit hash per
-    position (several times cheaper than the exact weld's sort of 24-byte rows)
-    shows that no two positions can be equal, and the arrays are then the weld's
-    answer as they are. Any equal hash goes to the exact weld.
+    Most scene meshes share every corner already (:func:`~reeb_addon.core.weld.may_have_coincident`
+    shows it cheaply): the arrays are then the weld's answer as they are, with no inverse to apply.
     """
-    if not _may_have_duplicates(vertices):
+    if not may_have_coincident(vertices):
         return MeshData(vertices, triangles, None)
     v, t, inverse = weld_coincident(vertices, triangles, return_inverse=True)
     return MeshData(v, t.astype(np.int32, copy=False), inverse)
-
-
-def _may_have_duplicates(vertices: np.ndarray) -> bool:
-    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64)   # -0.0 is 0.0
-    h = _mix(bits[:, 0])
-    h = _mix(h ^ bits[:, 1])
-    h = _mix(h ^ bits[:, 2])
-    h.sort()
-    return bool(len(h) > 1 and (h[1:] == h[:-1]).any())
-
-
-def _mix(z: np.ndarray) -> np.ndarray:
-    """SplitMix64's finaliser: every input bit reaches every output bit (float32 values widened to
-    float64 have 29 zero low bits, which a plain multiply would keep)."""
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
 
 
 def writable(obj) -> bool:

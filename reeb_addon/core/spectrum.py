@@ -169,8 +169,7 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
     size = float((hi - lo).max())
     if size <= 0 or not np.isfinite(size):
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
-    if _has_coincident(v[used]):
-        v, t = weld_coincident(v, t)      # the package's one weld rule (a soup, UV seams): exact positions
+    v, t = weld_coincident(v, t)          # the package's one weld rule (a soup, UV seams): exact positions
     # Clustering contracts short edges itself; below the QEM limit they are joined here.
     joined = None if int(used.sum()) > QEM_LIMIT else _short_edge_clusters(v, t, size * _JOIN_LENGTH)
     if joined is not None:
@@ -240,16 +239,6 @@ def _clustered(v, t, used, lo, target, area):
             break
         cell *= np.sqrt(n / target)
     return _collapse(v, t, cluster)
-
-
-def _has_coincident(v) -> bool:
-    """Whether two rows of ``v`` (m, 3) may be equal: a sort of one 64-bit hash of the exact bits per row
-    (a few times cheaper than the weld's sort of whole rows; a collision only costs the weld)."""
-    bits = np.ascontiguousarray(v + 0.0).view(np.uint64).reshape(-1, 3)      # + 0.0: -0.0 is 0.0
-    with np.errstate(over="ignore"):
-        key = (bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)) ^ bits[:, 2]
-    key.sort()
-    return bool((key[1:] == key[:-1]).any())
 
 
 def _short_edge_clusters(v, t, length):

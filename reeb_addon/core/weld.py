@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["weld_coincident", "geometric_order"]
+__all__ = ["weld_coincident", "may_have_coincident", "geometric_order"]
 
 # A direction along no axis of a mesh (no simple ratio of components): the projection that orders.
 _ORDER_DIRECTION = np.array([0.5773502691896258, 0.6123724356957945, 0.5400617248673217])
@@ -38,9 +38,12 @@ def weld_coincident(vertices: np.ndarray, triangles: np.ndarray, return_inverse:
     inverse is the identity).
     """
     v = np.ascontiguousarray(vertices, dtype=np.float64) + 0.0   # -0.0 and 0.0 are one position
-    rows = v.view(np.dtype((np.void, 24))).ravel()
-    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    if len(first) == len(v):
+    if may_have_coincident(v):
+        rows = v.view(np.dtype((np.void, 24))).ravel()
+        _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    else:
+        first = None
+    if first is None or len(first) == len(v):
         out = np.asarray(vertices, dtype=np.float64), np.asarray(triangles, dtype=np.int64)
         return (*out, np.arange(len(v), dtype=np.int64)) if return_inverse else out
     order = np.argsort(first, kind="stable")
@@ -49,6 +52,27 @@ def weld_coincident(vertices: np.ndarray, triangles: np.ndarray, return_inverse:
     to_welded = new_id[inverse.ravel()]
     out = v[first[order]], to_welded[np.asarray(triangles)]
     return (*out, to_welded) if return_inverse else out
+
+
+def may_have_coincident(vertices: np.ndarray) -> bool:
+    """Whether two rows of ``vertices`` (m, 3) may be at exactly one position: a sort of one 64-bit hash
+    of each row's bits, several times cheaper than the weld's sort of 24-byte rows. Most meshes share
+    every corner already and stop here; an equal hash (a duplicate, or rarely a collision) goes on to
+    the exact weld."""
+    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64).reshape(-1, 3)
+    h = _mix(bits[:, 0])
+    h = _mix(h ^ bits[:, 1])
+    h = _mix(h ^ bits[:, 2])
+    h.sort()
+    return bool(len(h) > 1 and (h[1:] == h[:-1]).any())
+
+
+def _mix(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser: every input bit reaches every output bit (float32 values widened to
+    float64 have 29 zero low bits, which a plain multiply would keep)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
 
 
 def geometric_order(vertices: np.ndarray, triangles: np.ndarray):

@@ -130,8 +130,31 @@ def _platform_cache() -> str:
 
 
 def in_local_cache(db_path: str) -> bool:
-    """Whether an index is in the user's own cache folder (local disk: WAL is safe there)."""
-    return os.path.dirname(os.path.abspath(db_path)) == os.path.abspath(cache_dir())
+    """Whether an index is in the user's own cache folder on a local disk (WAL is safe there only:
+    a studio's home folders, and so their caches, can be on a network share)."""
+    folder = os.path.dirname(os.path.abspath(db_path))
+    return folder == os.path.abspath(cache_dir()) and not _on_network_file_system(folder)
+
+
+# File system types of /proc/mounts on which SQLite's WAL (shared memory across hosts) is unsafe.
+_NETWORK_FILE_SYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "afs", "ceph", "glusterfs", "lustre", "9p",
+                         "fuse.sshfs", "fuse.glusterfs", "fuse.cephfs", "beegfs", "gpfs")
+
+
+def _on_network_file_system(folder: str, mounts: str | None = None) -> bool:
+    """Linux: the type of the mount holding ``folder`` (the longest mount point above it) in
+    ``mounts`` (the text of /proc/mounts, read when not given) is a network file system. Elsewhere,
+    or when /proc/mounts cannot be read, False (the local-disk default)."""
+    if mounts is None:
+        try:
+            with open("/proc/mounts", encoding="utf-8", errors="replace") as fh:
+                mounts = fh.read()
+        except OSError:
+            return False
+    table = [line.split()[1:3] for line in mounts.splitlines() if len(line.split()) >= 3]
+    real = os.path.realpath(folder)
+    holding = [(point, kind) for point, kind in table if real == point or real.startswith(point.rstrip("/") + "/")]
+    return bool(holding) and max(holding, key=lambda m: len(m[0]))[1] in _NETWORK_FILE_SYSTEMS
 
 
 # -- one run ----------------------------------------------------------------------------------

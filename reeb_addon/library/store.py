@@ -124,7 +124,8 @@ def check_index_path(path: str) -> None:
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise IndexPathError(f"the folder of the index {path} does not exist")
-    if os.path.exists(path) and not (path.endswith(INDEX_SUFFIX) or is_our_index(path)):
+    made_by_someone = os.path.exists(path) and os.path.getsize(path) > 0     # an empty file is a new index
+    if made_by_someone and not (path.endswith(INDEX_SUFFIX) or is_our_index(path)):
         raise IndexPathError(f"{path} is not an index of this tool, and is left as it is: give a new file "
                              f"name, an existing index, or a name ending in {INDEX_SUFFIX}")
 

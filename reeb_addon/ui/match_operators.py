@@ -18,7 +18,6 @@ from bpy.props import EnumProperty, IntProperty
 
 from .. import api
 from ..api import ReebError
-from ..blender.asset_links import import_methods
 from . import previews, properties
 from .operators import NO_MESH, one_line
 from .preferences import library_of
@@ -384,7 +383,7 @@ class REEB_OT_select_match(bpy.types.Operator):
 _METHOD_NAMES = {"LINK": "Link", "APPEND": "Append", "APPEND_REUSE": "Append (Reuse Data)", "PACK": "Pack"}
 _METHOD_ITEMS = [("LIBRARY", "Library's Import Method", "The Import Method of the asset library (Preferences > "
                   "File Paths); Append (Reuse Data) for other folders")] + \
-    [(m, _METHOD_NAMES[m], f"{_METHOD_NAMES[m]} the asset") for m in import_methods()]
+    [(m, _METHOD_NAMES[m], f"{_METHOD_NAMES[m]} the asset") for m in api.import_methods()]
 
 
 def import_label(row) -> str:
