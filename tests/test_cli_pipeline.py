@@ -270,21 +270,27 @@ def _alive(pid):
         return False
 
 
-@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads worker processes from /proc")
-@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, signum, code):
+def _pool_run_busy(tmp_path):
+    """``index --jobs 2`` on 8 files, once one file is described (the workers busy with others):
+    (the library, the process, the pids of its children)."""
     lib = tmp_path / "lib"
     lib.mkdir()
     for i in range(8):
         write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.05, seed=i))
     proc = subprocess.Popen([sys.executable, "-m", "reeb_addon", "index", str(lib), "--jobs", "2"], cwd=ROOT,
                             env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    workers, deadline = set(), time.time() + 300
-    line = ""
-    while "[1/" not in line and time.time() < deadline:  # one file described: workers are busy with others
+    workers, deadline, line = set(), time.time() + 300, ""
+    while "[1/" not in line and time.time() < deadline:
         line = proc.stderr.readline()
         workers |= _children(proc.pid)
     assert "[1/" in line and workers
+    return lib, proc, workers
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads worker processes from /proc")
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, signum, code):
+    lib, proc, workers = _pool_run_busy(tmp_path)
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err
@@ -300,22 +306,11 @@ def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, sig
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads worker processes from /proc")
 def test_workers_leave_when_their_parent_is_killed(tmp_path):
     """SIGKILL gives the parent no chance to stop its pool: the workers notice and leave by themselves."""
-    lib = tmp_path / "lib"
-    lib.mkdir()
-    for i in range(8):
-        write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.1 * (i % 3), spacing=0.05, seed=i))
-    proc = subprocess.Popen([sys.executable, "-m", "reeb_addon", "index", str(lib), "--jobs", "2"], cwd=ROOT,
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    workers, deadline, line = set(), time.time() + 300, ""
-    while "[1/" not in line and time.time() < deadline:
-        line = proc.stderr.readline()
-        workers |= _children(proc.pid)
-    assert "[1/" in line and workers
+    _, proc, workers = _pool_run_busy(tmp_path)
     proc.kill()
-    proc.wait(timeout=60)
+    proc.communicate(timeout=60)          # the pipes close once no worker holds them
     time.sleep(5)
     assert not [pid for pid in workers if _alive(pid)]
-    proc.stderr.close()
 
 
 def test_a_pool_run_ends_without_leaked_semaphores(tmp_path):
