@@ -332,3 +332,20 @@ def test_off_with_mixed_polygons_comments_and_a_one_line_header(tmp_path):
     (tmp_path / "short.off").write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n")
     with pytest.raises(MeshFileError, match="short.off: .*truncated"):
         read_mesh_file(str(tmp_path / "short.off"))
+
+
+@pytest.mark.parametrize("extras", ["", " 255 0 0", " 0.5 0.25 1.0"])
+def test_off_face_rows_read_the_same_whatever_follows_the_corners(tmp_path, extras):
+    """Mixed polygon sizes with nothing after the corners, integer colours, or float colours: the three
+    ways the reader takes (row starts alone, tokens with C-read numbers, tokens decoded digit by digit)
+    give the same fan of triangles."""
+    rng = np.random.default_rng(4)
+    v = rng.random((40, 3))
+    sizes = rng.integers(3, 8, 60)
+    faces = [rng.choice(40, k, replace=False) for k in sizes]
+    rows = "".join(f"{len(f)} {' '.join(map(str, f))}{extras}\n" for f in faces)
+    vertex_rows = "".join(f"{a!r} {b!r} {c!r}\n" for a, b, c in v.tolist())
+    (tmp_path / "m.off").write_text(f"OFF\n40 {len(faces)} 0\n" + vertex_rows + rows)
+    got_v, got_t = read_mesh_file(str(tmp_path / "m.off"), weld=False)
+    want = np.array([[f[0], f[j], f[j + 1]] for f in faces for j in range(1, len(f) - 1)])
+    assert np.array_equal(got_v, v) and np.array_equal(got_t, want)

@@ -8,9 +8,11 @@ any size, mixed in one file, are fanned into triangles from their first corner
 (k - 2 triangles each); faces of fewer than 3 corners carry no surface.
 
 Speed (a 1M-vertex file in about a second): comments and blank lines are
-removed with one regular expression each, only when the file has them; the
-vertex rows go to numpy's C text reader (``np.loadtxt``, correctly rounded, so
-a file written with ``repr`` gives back the same floats); the face rows are cut
+removed with one regular expression each, only when the file has them; rows
+of one width (the common case) go through numpy's C number reader in one
+pass (``np.fromstring`` with a separator, correctly rounded, so a file written
+with ``repr`` gives back the same floats), other vertex rows through its text
+reader (``np.loadtxt``); face rows of mixed sizes are cut
 into tokens and the integers decoded from their digits with array operations,
 so no Python loop runs per row whatever the mix of polygon sizes.
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import io
 import re
+import warnings
 
 import numpy as np
 
@@ -80,9 +83,35 @@ def _header(data: bytes):
     return n_vertices, n_faces, at
 
 
+def _numbers(text: bytes, dtype) -> np.ndarray | None:
+    """Every whitespace-separated number of ``text`` by numpy's C reader (correctly rounded), or None
+    where a token is not a number of that type (numpy warns there, and will raise)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        try:
+            return np.fromstring(text, dtype=dtype, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+
+
+def _rows_of_one_width(flat: np.ndarray | None, text: bytes, n: int) -> np.ndarray | None:
+    """``flat`` as n rows of one width when the text's first and last rows have that many tokens."""
+    if flat is None or n == 0 or flat.size % n:
+        return None
+    width = flat.size // n
+    body = text.strip()
+    first, last = body[:body.find(b"\n") % (len(body) + 1)], body[body.rfind(b"\n") + 1:]
+    if body.count(b"\n") + 1 != n or len(first.split()) != width or len(last.split()) != width:
+        return None
+    return flat.reshape(n, width)
+
+
 def _vertex_rows(text: bytes, n: int) -> np.ndarray:
     if n == 0:
         return np.zeros((0, 3))
+    rows = _rows_of_one_width(_numbers(text, np.float64), text, n)     # the common case, in one C pass
+    if rows is not None and rows.shape[1] >= 3:
+        return np.ascontiguousarray(rows[:, :3])
     try:
         v = np.loadtxt(io.BytesIO(text), dtype=np.float64, usecols=(0, 1, 2), ndmin=2, comments=None)
     except ValueError as exc:
@@ -93,24 +122,31 @@ def _vertex_rows(text: bytes, n: int) -> np.ndarray:
 
 
 def _face_rows(text: bytes, n: int):
-    """(per-face corner count k (n,), flat corner indices (sum k,)): one size in C, mixed sizes by tokens."""
+    """(per-face corner count k (n,), flat corner indices (sum k,)): rows of one size by numpy's C number
+    reader alone, any other mix by tokens (with the numbers from that reader where all are integers)."""
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    try:
-        rows = np.loadtxt(io.BytesIO(text), dtype=np.int64, ndmin=2, comments=None)
-    except ValueError:            # rows of different lengths, or colours that are not integers
-        return _mixed_face_rows(text, n)
-    if len(rows) != n:
-        raise _BlankLines
-    k = rows[:, 0]
-    if len(k) and (k == k[0]).all() and 0 <= k[0] < rows.shape[1]:
-        return k, rows[:, 1:1 + int(k[0])].ravel()
-    return _mixed_face_rows(text, n)
+    flat = _numbers(text, np.int64)
+    rows = _rows_of_one_width(flat, text, n)
+    if rows is not None:
+        k = rows[:, 0]
+        if (k == k[0]).all() and 0 <= k[0] < rows.shape[1]:
+            return k, rows[:, 1:1 + int(k[0])].ravel()
+    return _mixed_face_rows(text, n, flat)
 
 
-def _mixed_face_rows(text: bytes, n: int):
-    """:func:`_face_rows` for any mix of polygon sizes and trailing values: the tokens of every row at once."""
+def _mixed_face_rows(text: bytes, n: int, flat: np.ndarray | None):
+    """:func:`_face_rows` for any mix of polygon sizes and trailing values: the tokens of every row at once.
+
+    ``flat``: every token as an integer, when all are (else None: colours; the counts and indices are
+    then decoded from their digits)."""
     buf = np.frombuffer(text, np.uint8)
+    if flat is not None:
+        k = _leading_counts(buf, n)
+        if k is not None and (k >= 0).all() and int((k + 1).sum()) == len(flat):   # corners only, no extras
+            first = np.cumsum(k + 1) - (k + 1)
+            within = np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
+            return k, flat[np.repeat(first + 1, k) + within]
     space = buf <= 32
     starts = np.flatnonzero(~space & np.concatenate(([True], space[:-1])))
     stops = np.flatnonzero(~space & np.concatenate((space[1:], [True]))) + 1
@@ -119,15 +155,36 @@ def _mixed_face_rows(text: bytes, n: int):
     first = np.concatenate(([0], np.cumsum(per_row)[:-1]))
     if len(per_row) > n or (per_row == 0).any():
         raise _BlankLines
-    k = _integers(buf, starts[first], stops[first])
+    if flat is not None and len(flat) != len(starts):
+        flat = None
+    token = (lambda at: flat[at]) if flat is not None else (lambda at: _integers(buf, starts[at], stops[at]))
+    k = token(first)
     if (k < 0).any():
         raise ValueError("a face with a negative corner count")
     if (per_row < k + 1).any():
         raise ValueError(f"a face of {int(k[np.argmax(per_row < k + 1)])} corners lists fewer indices")
     # Token positions of every face's corners: first + 1 .. first + k, for all faces at once.
     within = np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
-    corner_tokens = np.repeat(first + 1, k) + within
-    return k, _integers(buf, starts[corner_tokens], stops[corner_tokens])
+    return k, token(np.repeat(first + 1, k) + within)
+
+
+def _leading_counts(buf: np.ndarray, n: int, widest: int = 4) -> np.ndarray | None:
+    """The first number of each of the n rows (a face's corner count), read where each row starts:
+    one pass for the row starts, then a few digits; None when a row does not start with a short number."""
+    starts = np.concatenate(([0], np.flatnonzero(buf == 10)[:n - 1] + 1))
+    if len(starts) != n or starts[-1] >= len(buf):
+        return None
+    padded = np.concatenate((buf, np.full(widest + 1, 32, np.uint8)))
+    stops = np.full(n, -1, np.int64)
+    for j in range(1, widest + 1):
+        ends_here = (stops < 0) & (padded[starts + j] <= 32)
+        stops[ends_here] = starts[ends_here] + j
+    if (stops < 0).any():
+        return None
+    try:
+        return _integers(padded, starts, stops)
+    except ValueError:
+        return None
 
 
 def _integers(buf: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
