@@ -23,7 +23,7 @@ import hashlib
 import bpy
 import numpy as np
 
-from ..core.weld import may_have_coincident, weld_coincident
+from ..core.weld import weld_coincident
 from ..errors import ReebError
 
 # Object types Blender can turn into a mesh (their evaluated mesh is used).
@@ -167,12 +167,12 @@ def read_object(obj, use_modifiers: bool = False, depsgraph=None) -> MeshData:
 def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:
     """:class:`MeshData` of the arrays after the one weld rule (the inverse kept for per-vertex results).
 
-    Most scene meshes share every corner already (:func:`~reeb_addon.core.weld.may_have_coincident`
-    shows it cheaply): the arrays are then the weld's answer as they are, with no inverse to apply.
+    Most scene meshes share every corner already (the weld's hash check shows it cheaply): the
+    arrays are then the weld's answer as they are, with no inverse to apply.
     """
-    if not may_have_coincident(vertices):
-        return MeshData(vertices, triangles, None)
     v, t, inverse = weld_coincident(vertices, triangles, return_inverse=True)
+    if len(v) == len(vertices):
+        return MeshData(vertices, triangles, None)
     return MeshData(v, t.astype(np.int32, copy=False), inverse)
 
 
