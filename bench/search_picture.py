@@ -12,8 +12,8 @@ its rank and D; matches of the query's own class are green, others grey.
 Prints, per row, how many of the top 5 are of the query's class (the README's
 caption is written from those numbers). Writes ``<out>/search.png``; a second picture, ``<out>/scene.png``, shows the
 scene as an artist sees it after the three operators: the query with its
-field and skeleton beside its best match, highlighted the same way, and the
-rest of the library in grey.
+field and skeleton beside its best match (field and skeleton too), and the
+next matches coloured the same way (green: the query's class, grey: another).
 """
 
 from __future__ import annotations
@@ -70,6 +70,15 @@ def place(name, v, t, location, rgba):
     ob.location = location
     ob.color = rgba
     return ob
+
+
+def paint(ob, rgba):
+    """A plain colour attribute on ``ob``: the scene is rendered in attribute-colour mode (the
+    fields of the query and its best match), where an object colour would not show."""
+    mesh = ob.data
+    mesh.color_attributes.new("class colour", "FLOAT_COLOR", "POINT")
+    mesh.color_attributes["class colour"].data.foreach_set("color", np.tile(rgba, len(mesh.vertices)))
+    mesh.color_attributes.active_color_name = "class colour"
 
 
 def search_rows(items, descs, queries, k=5):
@@ -140,7 +149,8 @@ def main():
 
 
 def _artist_scene(items, descs, query):
-    """The query with field and skeleton, its best match highlighted, the library around it in grey."""
+    """The query and its best match with field and skeleton, the next matches green (the query's
+    class) or grey (another)."""
     import bpy
 
     from reeb_addon import demo
@@ -160,6 +170,7 @@ def _artist_scene(items, descs, query):
             ob.name = f"best, D = {r.dissimilarity:.3g}"
             demo.show(ob, label_drop=1.05)
         else:
+            paint(ob, SAME_RGBA if cls == q_class else OTHER_RGBA)
             demo.label(f"{name}\nD = {r.dissimilarity:.3g}", (ob.location[0], -1.2, -1.05), size=0.2)
 
 
