@@ -52,6 +52,28 @@ def scene(addon):
     return bpy.context.scene
 
 
+REAL_MESHES = os.path.join(ROOT, "bench", "data", "cgal", "data", "meshes")
+
+
+@pytest.fixture(scope="session")
+def real_mesh():
+    """``real_mesh(name)`` -> (vertices (m, 3), triangles (F, 3)) of one of the bench's real meshes
+    (Debian's libcgal-demo, bench/real_meshes.py), read as the bench reads them. A missing one fails the
+    test, with how to fetch it: tools/test.sh fetches them before its stages."""
+    from reeb_addon.library.mesh_files import read_mesh_file
+
+    def read(name):
+        path = os.path.join(REAL_MESHES, f"{name}.off")
+        if not os.path.exists(path):
+            pytest.fail(f"the bench's real mesh {path} is missing: fetch them with `bash tools/test.sh` (its first "
+                        "step) or `.venv/bin/python -c 'import sys; sys.path.insert(0, \"bench\"); import "
+                        "real_meshes; real_meshes.load()'` (apt-get download libcgal-demo into bench/data)",
+                        pytrace=False)
+        return read_mesh_file(path)
+
+    return read
+
+
 _SESSION = {}
 
 

@@ -15,8 +15,33 @@ source tools/env.sh
 
 stage() { echo "== $*" >&2; }
 
+# The bench's real meshes (Debian's libcgal-demo, a 24 MB package, bench/real_meshes.py) for the tests that
+# rig one (tests/conftest.py, fixture real_mesh): fetched once into bench/data, before every stage.
+REAL_MESHES=bench/data/cgal/data/meshes
+fetch_real_meshes() {
+    if [ -f "$REAL_MESHES/hand.off" ] && [ -f "$REAL_MESHES/elephant.off" ]; then
+        return
+    fi
+    stage "the bench's real meshes: apt-get download libcgal-demo"
+    rm -rf bench/data/cgal bench/data/pkg          # a fetch cut short leaves a part of the folders
+    if ! apt-cache show libcgal-demo >/dev/null 2>&1; then   # a fresh machine may have no package lists yet
+        if [ "$(id -u)" = 0 ]; then
+            apt-get update -qq || true
+        elif sudo -n true 2>/dev/null; then
+            sudo apt-get update -qq || true
+        fi
+    fi
+    if ! .venv/bin/python -c 'import sys; sys.path.insert(0, "bench"); import real_meshes; real_meshes.load(())' \
+            || [ ! -f "$REAL_MESHES/hand.off" ]; then
+        echo "could not fetch the bench's real meshes into $REAL_MESHES (apt-get download libcgal-demo, from" \
+             "Debian's archive: needs its package lists, apt-get update, and the network); the rig's tests need them" >&2
+        exit 2
+    fi
+}
+
 stage "bpy 5.0.1"
 venv_setup .venv requirements-test.txt
+fetch_real_meshes
 .venv/bin/python -m pytest -q "$@"
 [ $# -eq 0 ] || exit 0
 
