@@ -47,9 +47,28 @@ def geodesic_nearest(vertices, triangles, sources):
     return np.argmin(dijkstra(g, directed=False, indices=sources), axis=0)
 
 
+def band_chains(layout, skeleton):
+    """(m,) chain of each vertex's band (its skeleton node; -1 the root bone's), and {chain: the chains
+    hanging from it, itself included}."""
+    node_chain = layout.chain[np.asarray(layout.node_bones.argmax(axis=1)).ravel()]
+    node_chain[np.diff(layout.node_bones.indptr) == 0] = -1
+    first = {int(c): int(np.flatnonzero(layout.chain == c)[0]) for c in np.unique(layout.chain[1:])}
+    parent = {c: int(layout.chain[layout.parents[b]]) for c, b in first.items()}
+    below = {c: {c} for c in first}
+    for c in first:
+        p = parent[c]
+        while p >= 0:
+            below[p].add(c)
+            p = parent[p]
+    return node_chain[skeleton.vertex_node], below
+
+
 def check(ob, rig, analysis, triangles):
-    """The test's figures for one rigged object."""
+    """The test's figures for one rigged object, and two that tell the weights from the measure: how many
+    moved vertices lie outside the bands of the bent chain and the chains hanging from it (the weights'
+    leaks), and where along the chain (0 its junction, 1 its tip) the vertices counted against it lie."""
     from reeb_addon.blender.armature_objects import evaluated_positions
+    from reeb_addon.core.rig import rig_layout
 
     v = np.empty(3 * len(ob.data.vertices), np.float32)
     ob.data.vertices.foreach_get("co", v)
@@ -67,7 +86,10 @@ def check(ob, rig, analysis, triangles):
     nearest = np.argmin(np.linalg.norm(rest[:, None] - ends[None], axis=-1), axis=1)
     at_ends = np.argmin(np.linalg.norm(rest[None] - ends[:, None], axis=-1), axis=1)
     along = geodesic_nearest(rest.astype(np.float64), triangles, at_ends)
-    shares, surface = [], []
+    layout = rig_layout(s, 3)
+    vertex_chain, below = band_chains(layout, s)
+    along_chain = layout.node_distance[s.vertex_node]
+    shares, surface, outside, place = [], [], 0, []
     for chain in limbs.values():
         end = int(np.argmin(np.linalg.norm(ends - np.array(rig.data.bones[chain[-1]].tail_local), axis=1)))
         pb = rig.pose.bones[chain[0]]
@@ -76,6 +98,13 @@ def check(ob, rig, analysis, triangles):
         moved = np.linalg.norm(evaluated_positions(ob) - rest, axis=1) > 0.01 * size
         pb.rotation_euler = (0.0, 0.0, 0.0)
         shares.append((nearest[moved] == end).mean() if moved.any() else 0.0)
+        c = int(layout.chain[layout.names.index(chain[0])])
+        outside += int((~np.isin(vertex_chain[moved], list(below[c]))).sum())
+        bones = layout.chain_bones(c)
+        start = layout.node_distance[layout.chain_start[c]]
+        length = np.linalg.norm(layout.tails[bones] - layout.heads[bones], axis=1).sum()
+        if shares[-1] < 0.9:
+            place.append((along_chain[moved & (nearest != end)] - start) / length)
         surface.append((along[moved] == end).mean() if moved.any() else 0.0)
         if os.environ.get("RIG_DETAIL"):
             print("   ", chain[0], ends[end].round(3), int(moved.sum()), round(shares[-1], 3),
@@ -84,7 +113,8 @@ def check(ob, rig, analysis, triangles):
                 endpoints=len(ends), tip_gap=tip_gap / size, inside=inside, rest_error=rest_error,
                 worst_limb=min(shares) if shares else float("nan"), limbs_over_90=sum(x >= 0.9 for x in shares),
                 worst_surface=min(surface) if surface else float("nan"),
-                surface_over_90=sum(x >= 0.9 for x in surface))
+                surface_over_90=sum(x >= 0.9 for x in surface), outside=outside,
+                against_place=float(np.median(np.concatenate(place))) if place else float("nan"))
 
 
 def bone_mesh(name, rig, material):
@@ -203,8 +233,9 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     meshes = real_meshes.load(tuple(dict.fromkeys(args.meshes + [args.picture])))
     print("| mesh | vertices | weights | bones | chains | endpoints | tip gap / size | bones inside "
-          "| rest error / size | limbs >= 90 % (space) | worst | limbs >= 90 % (surface) | worst |")
-    print("|---|--:|---|--:|--:|--:|--:|---|--:|--:|--:|--:|--:|")
+          "| rest error / size | limbs >= 90 % (space) | worst | limbs >= 90 % (surface) | worst "
+          "| moved outside the limb's bands | counted against, place along the limb |")
+    print("|---|--:|---|--:|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|--:|")
     for name in args.meshes:
         if name not in meshes:
             continue
@@ -214,10 +245,12 @@ def main():
             rig = api.build_armature(ob, weights=weights)
             a = analyse(read_object(ob).vertices, meshes[name][1])
             c = check(ob, rig, a, meshes[name][1])
+            place = "–" if np.isnan(c["against_place"]) else f"{c['against_place']:.2f}"
             print(f"| {name} | {len(ob.data.vertices):,} | {rig['reeb_rig_weights']} | {c['bones']} | {c['chains']} "
                   f"| {c['endpoints']} | {c['tip_gap']:.1e} | {'yes' if c['inside'] else 'NO'} | "
                   f"{c['rest_error']:.1e} | {c['limbs_over_90']} of {c['endpoints']} | {c['worst_limb']:.2f} | "
-                  f"{c['surface_over_90']} of {c['endpoints']} | {c['worst_surface']:.2f} |")
+                  f"{c['surface_over_90']} of {c['endpoints']} | {c['worst_surface']:.2f} | {c['outside']} "
+                  f"| {place} |")
             sys.stdout.flush()
     if args.picture in meshes:
         path, used = picture(args.picture, meshes[args.picture], args.out)
