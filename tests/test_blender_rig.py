@@ -158,8 +158,8 @@ def test_rig_of_a_real_hand_bends_one_finger_at_a_time(addon, real_mesh, weights
 @pytest.mark.parametrize("weights", ["AUTO", "REEB"])
 def test_rig_of_a_real_elephant_bends_one_limb_at_a_time_along_its_surface(addon, real_mesh, weights):
     """A character: the measure along the surface. In space one leg fails it (0.83), and not by its weights:
-    every vertex it moves lies in its own bands, but its upper half is nearer in space to the hanging
-    trunk's tip than to its foot (bench/rig_picture.py prints both measures)."""
+    every vertex it moves lies in its own bands, but its upper half is nearer in space to the tip of a limb
+    that hangs beside it than to its foot (bench/rig_picture.py prints both measures)."""
     v, t = real_mesh("elephant")
     ob = _rig_by_operator(("elephant", v, t), bones_per_branch=3, weights=weights)
     rig = addon.api.rig_of(ob)
