@@ -47,22 +47,6 @@ def geodesic_nearest(vertices, triangles, sources):
     return np.argmin(dijkstra(g, directed=False, indices=sources), axis=0)
 
 
-def band_chains(layout, skeleton):
-    """(m,) chain of each vertex's band (its skeleton node; -1 the root bone's), and {chain: the chains
-    hanging from it, itself included}."""
-    node_chain = layout.chain[np.asarray(layout.node_bones.argmax(axis=1)).ravel()]
-    node_chain[np.diff(layout.node_bones.indptr) == 0] = -1
-    first = {int(c): int(np.flatnonzero(layout.chain == c)[0]) for c in np.unique(layout.chain[1:])}
-    parent = {c: int(layout.chain[layout.parents[b]]) for c, b in first.items()}
-    below = {c: {c} for c in first}
-    for c in first:
-        p = parent[c]
-        while p >= 0:
-            below[p].add(c)
-            p = parent[p]
-    return node_chain[skeleton.vertex_node], below
-
-
 def check(ob, rig, analysis, triangles):
     """The test's figures for one rigged object, and two that tell the weights from the measure: how many
     moved vertices lie outside the bands of the bent chain and the chains hanging from it (the weights'
@@ -87,7 +71,7 @@ def check(ob, rig, analysis, triangles):
     at_ends = np.argmin(np.linalg.norm(rest[None] - ends[:, None], axis=-1), axis=1)
     along = geodesic_nearest(rest.astype(np.float64), triangles, at_ends)
     layout = rig_layout(s, 3)
-    vertex_chain, below = band_chains(layout, s)
+    vertex_chain = layout.node_chain()[s.vertex_node]
     along_chain = layout.node_distance[s.vertex_node]
     shares, surface, outside, place = [], [], 0, []
     for chain in limbs.values():
@@ -99,7 +83,7 @@ def check(ob, rig, analysis, triangles):
         pb.rotation_euler = (0.0, 0.0, 0.0)
         shares.append((nearest[moved] == end).mean() if moved.any() else 0.0)
         c = int(layout.chain[layout.names.index(chain[0])])
-        outside += int((~np.isin(vertex_chain[moved], list(below[c]))).sum())
+        outside += int((~np.isin(vertex_chain[moved], layout.chains_below(c))).sum())
         bones = layout.chain_bones(c)
         start = layout.node_distance[layout.chain_start[c]]
         length = np.linalg.norm(layout.tails[bones] - layout.heads[bones], axis=1).sum()

@@ -77,8 +77,9 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
     """Point 4 of the rig's issue on a rigged object of triangles ``t``: chains = the branches of the pruned
     skeleton (3 bones each), each endpoint at its chain's tip, the bones the core's layout and inside the
     mesh's bounds, every vertex weighted, the rest pose exact, and bending a limb's chain by 90 degrees
-    moves (by more than 1 % of the size) vertices at least 90 % of which are nearer to that limb's endpoint
-    than to any other: in space, or ``along_surface`` (Dijkstra over the mesh's edges)."""
+    moves (by more than 1 % of the size) vertices of that limb's bands only (no weight leaks onto other
+    limbs or the body), at least 90 % of them nearer to that limb's endpoint than to any other: in space,
+    or ``along_surface`` (Dijkstra over the mesh's edges); ``along_surface=None`` leaves that share out."""
     v = positions(ob)
     s = analyse(v.astype(np.float64), t).skeleton
     chains = _chains(rig)
@@ -114,7 +115,10 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
     rest = positions(ob)
     assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
     # Bending one limb moves that limb's vertices only.
-    if along_surface:
+    band_chain = layout.node_chain()[s.vertex_node]
+    if along_surface is None:
+        nearest = None
+    elif along_surface:
         at_ends = np.argmin(np.linalg.norm(rest[None] - ends[:, None], axis=-1), axis=1)
         nearest = _geodesic_nearest(rest.astype(np.float64), t, at_ends)
     else:
@@ -127,7 +131,8 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
         moved = np.linalg.norm(evaluated_positions(ob) - rest, axis=1) > 0.01 * size
         pose_bone.rotation_euler = (0.0, 0.0, 0.0)
         assert moved.sum() >= 10, name                          # a finger moves 20 of the hand's 1,197
-        assert (nearest[moved] == end).mean() >= 0.9, name
+        assert np.isin(band_chain[moved], layout.chains_below(layout.chain[layout.names.index(chain[0].name)])).all()
+        assert nearest is None or (nearest[moved] == end).mean() >= 0.9, name
     assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
 
 
@@ -165,6 +170,19 @@ def test_rig_of_a_real_elephant_bends_one_limb_at_a_time_along_its_surface(addon
     rig = addon.api.rig_of(ob)
     assert rig["reeb_rig_weights"] == {"AUTO": "heat", "REEB": "reeb"}[weights]
     _assert_rig_of_the_skeleton(ob, rig, t, along_surface=True)
+
+
+@pytest.mark.parametrize("weights", ["AUTO", "REEB"])
+def test_rig_of_the_real_man_bends_only_the_limb_it_turns(addon, real_mesh, weights):
+    """The man, whose hands hang beside his thighs: every vertex a limb's chain moves lies in that limb's
+    bands. Neither nearest-endpoint share holds for all his limbs (in space 1 of 7, along the surface 5
+    of 7 reach 90 %: his upper thighs are nearer to a hand's tip, or to a short branch's at his hips, than
+    to his feet; docs/BENCHMARKS.md), so it is left out here. Blender finds no heat solution on him."""
+    v, t = real_mesh("man")
+    ob = _rig_by_operator(("man", v, t), bones_per_branch=3, weights=weights)
+    rig = addon.api.rig_of(ob)
+    assert rig["reeb_rig_weights"] == "reeb"
+    _assert_rig_of_the_skeleton(ob, rig, t, along_surface=None)
 
 
 def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):

@@ -91,6 +91,30 @@ def test_chains_hang_from_the_chain_arriving_at_their_start():
     assert _depth_ok(rig.parents) and list(rig.parents).count(-1) == 1
 
 
+def test_the_chains_below_a_chain_and_the_chain_of_each_node():
+    v, t = meshes.articulated("figure4", 8000)
+    s = analyse(v, t).skeleton
+    rig = rig_layout(s, 3)
+    n = len(rig.chain_kind)
+    for c in range(n):
+        # d hangs below c when walking up from d's first bone reaches c's bones.
+        walk = {d for d in range(n) if any(rig.chain[b] == c for b in _ancestors(rig.parents, rig.chain_bones(d)[0]))}
+        assert set(rig.chains_below(c).tolist()) == {c} | walk
+    node_chain = rig.node_chain()
+    assert node_chain.shape == (s.n_nodes,) and node_chain[s.root] == -1
+    tips = rig.chain_end >= 0
+    assert np.array_equal(node_chain[rig.chain_end[tips]], np.flatnonzero(tips))     # a chain's tip is its own
+    for k in range(s.n_nodes):                      # the chain of a bone that carries the node's weight
+        assert node_chain[k] in rig.chain[rig.node_bones[k].indices]
+
+def _ancestors(parents, b):
+    out = []
+    while b >= 0:
+        out.append(b)
+        b = parents[b]
+    return out
+
+
 def test_rolls_are_one_reference_axis_per_chain():
     v, t = meshes.articulated("figure6", 8000)
     s = analyse(v, t).skeleton

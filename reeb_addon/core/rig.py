@@ -94,6 +94,23 @@ class RigLayout:
         """Bones of chain ``c``, from its start to its tip."""
         return np.flatnonzero(self.chain == c)
 
+    def node_chain(self) -> np.ndarray:
+        """(k,) the chain each skeleton node weights most (a chain's start: the chain arriving there),
+        -1 for the root bone's nodes and nodes of no bone."""
+        out = self.chain[np.asarray(self.node_bones.argmax(axis=1)).ravel()]
+        out[np.diff(self.node_bones.indptr) == 0] = -1
+        return out
+
+    def chains_below(self, c: int) -> np.ndarray:
+        """Chain ``c`` and every chain hanging from it, sorted."""
+        first = np.searchsorted(self.chain, np.arange(len(self.chain_kind)))     # bones are chain by chain
+        parent = self.chain[self.parents[first]]
+        below = {int(c)}
+        for d in np.argsort(first).tolist():   # parents come before their children
+            if int(parent[d]) in below:
+                below.add(d)
+        return np.array(sorted(below), dtype=np.int64)
+
     def chain_of_endpoint(self, node: int) -> int:
         """The chain whose tip is skeleton node ``node`` (an endpoint), or -1."""
         hit = np.flatnonzero(self.chain_end == node)
