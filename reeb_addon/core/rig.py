@@ -4,6 +4,8 @@
 ``band_weights(skeleton, layout, vertices (m, 3), field (m,))`` -> scipy.sparse CSR (m, n), rows summing to 1;
 ``weights_within_bands(skeleton, layout, weights (m, n), fallback, vertex_node (m,))`` keeps other weights
 (Blender's automatic ones) to the bones :func:`band_support` allows each vertex.
+``layout.node_chain()`` (k,) and ``layout.chains_below(c)`` say which chain each band belongs to and
+which chains bend with chain c (bending c moves the vertices of their bands only: tested).
 
 Bones
 -----
