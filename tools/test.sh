@@ -19,7 +19,7 @@ stage() { echo "== $*" >&2; }
 # rig one (tests/conftest.py, fixture real_mesh): fetched once into bench/data, before every stage.
 REAL_MESHES=bench/data/cgal/data/meshes
 fetch_real_meshes() {
-    if [ -f "$REAL_MESHES/hand.off" ] && [ -f "$REAL_MESHES/elephant.off" ]; then
+    if [ -f "$REAL_MESHES/hand.off" ] && [ -f "$REAL_MESHES/elephant.off" ] && [ -f "$REAL_MESHES/man.off" ]; then
         return
     fi
     stage "the bench's real meshes: apt-get download libcgal-demo"
