@@ -16,14 +16,14 @@ source tools/env.sh
 stage() { echo "== $*" >&2; }
 
 # The bench's real meshes (Debian's libcgal-demo, a 24 MB package, bench/real_meshes.py) for the tests that
-# rig one (tests/conftest.py, fixture real_mesh): fetched once into bench/data, before every stage.
+# rig one (tests/conftest.py, fixture real_mesh): fetched once into bench/data, before the stages.
 REAL_MESHES=bench/data/cgal/data/meshes
 fetch_real_meshes() {
     if [ -f "$REAL_MESHES/hand.off" ] && [ -f "$REAL_MESHES/elephant.off" ] && [ -f "$REAL_MESHES/man.off" ]; then
         return
     fi
     stage "the bench's real meshes: apt-get download libcgal-demo"
-    rm -rf bench/data/cgal bench/data/pkg          # a fetch cut short leaves a part of the folders
+    rm -rf bench/data/cgal bench/data/pkg bench/data/libcgal-demo_*.deb    # what a fetch cut short leaves
     if ! apt-cache show libcgal-demo >/dev/null 2>&1; then   # a fresh machine may have no package lists yet
         if [ "$(id -u)" = 0 ]; then
             apt-get update -qq || true
