@@ -4,6 +4,8 @@
 ``band_weights(skeleton, layout, vertices (m, 3), field (m,))`` -> scipy.sparse CSR (m, n), rows summing to 1;
 ``weights_within_bands(skeleton, layout, weights (m, n), fallback, vertex_node (m,))`` keeps other weights
 (Blender's automatic ones) to the bones :func:`band_support` allows each vertex.
+``layout.node_chain()`` (k,) and ``layout.chains_below(c)`` say which chain each band belongs to and
+which chains bend with chain c (bending c moves the vertices of their bands only: tested).
 
 Bones
 -----
@@ -93,6 +95,23 @@ class RigLayout:
     def chain_bones(self, c: int) -> np.ndarray:
         """Bones of chain ``c``, from its start to its tip."""
         return np.flatnonzero(self.chain == c)
+
+    def node_chain(self) -> np.ndarray:
+        """(k,) the chain each skeleton node weights most (a chain's start: the chain arriving there),
+        -1 for the root bone's nodes and nodes of no bone."""
+        out = self.chain[np.asarray(self.node_bones.argmax(axis=1)).ravel()]
+        out[np.diff(self.node_bones.indptr) == 0] = -1
+        return out
+
+    def chains_below(self, c: int) -> np.ndarray:
+        """Chain ``c`` and every chain hanging from it, sorted."""
+        first = np.searchsorted(self.chain, np.arange(len(self.chain_kind)))     # bones are chain by chain
+        parent = self.chain[self.parents[first]]
+        below = {int(c)}
+        for d in np.argsort(first).tolist():   # parents come before their children
+            if int(parent[d]) in below:
+                below.add(d)
+        return np.array(sorted(below), dtype=np.int64)
 
     def chain_of_endpoint(self, node: int) -> int:
         """The chain whose tip is skeleton node ``node`` (an endpoint), or -1."""
