@@ -48,7 +48,7 @@ CHANNEL_NAMES = {"paths": "Reeb paths alone", "spectrum": "Laplace-Beltrami spec
 # The release before: fixed per-channel scales and weights fitted on gen and pose (no hks).
 PREVIOUS_SCALES = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637, "hks": 1.0}
 PREVIOUS_WEIGHTS = {"paths": 0.5, "spectrum": 2.0, "sh": 3.0, "d2": 0.5, "hks": 0.0}
-_CODE = ("spectrum", "heat_kernel", "channels", "path_profiles", "extrinsic", "descriptor", "skeleton", "field")
+_CODE = ("spectrum", "heat_kernel", "channels", "path_profiles", "intrinsic_field", "extrinsic", "descriptor", "skeleton", "field")
 
 
 def rankings(dist: np.ndarray, first=None) -> np.ndarray:

@@ -205,20 +205,27 @@ def test_heat_kernel_histograms_see_pose_less_than_kind(classes):
     assert hks_distances(b[None], a)[0] < min(hks_distances(o[None], a)[0] for o in others)
 
 
-def test_version_2_descriptors_are_read_without_the_heat_kernel(classes):
+def test_version_2_and_3_descriptors_are_read_without_channels(classes):
+    """Their path profiles were built on the paper's field and do not compare with version 4's: the
+    descriptor is kept (features, counts), its channels dropped, so the fused method describes it again."""
     d = describe(*classes["cup"][0])
     c = d.channels
     head = bytearray(d.to_bytes()[:40 + 24 * d.n_endpoints])
-    head[4] = 2
-    v2 = bytes(head) + np.array(CHANNEL_SIZES[:4], "<u2").tobytes() + b"".join(
-        np.ascontiguousarray(x, "<f8").tobytes() for x in (c.profiles, c.spectrum, c.sh, c.d2))
-    back = ShapeDescriptor.from_bytes(v2)
-    assert np.isnan(back.channels.hks).all() and np.array_equal(back.channels.spectrum, c.spectrum)
-    as_json = d.to_dict()
-    as_json["version"] = 2
-    del as_json["channels"]["hks"]
-    assert np.isnan(ShapeDescriptor.from_dict(as_json).channels.hks).all()
-    assert np.isfinite(dissimilarity(back, d, "fused"))             # the other channels still speak
+    old_profiles = np.zeros((d.n_endpoints, CHANNEL_SIZES[0]))          # as many as the features, then
+    for version, sizes, parts in ((2, CHANNEL_SIZES[:4], (c.spectrum, c.sh, c.d2)),
+                                  (3, CHANNEL_SIZES, (c.spectrum, c.sh, c.d2, c.hks))):
+        head[4] = version
+        old = bytes(head) + np.array(sizes, "<u2").tobytes() + b"".join(
+            np.ascontiguousarray(x, "<f8").tobytes() for x in (old_profiles, *parts))
+        back = ShapeDescriptor.from_bytes(old)
+        assert back.channels is None and np.array_equal(back.features, d.features), version
+        with pytest.raises(ValueError, match="length"):
+            ShapeDescriptor.from_bytes(old[:-8])
+        as_json = d.to_dict()
+        as_json["version"] = version
+        assert ShapeDescriptor.from_dict(as_json).channels is None
+    with pytest.raises(ValueError, match="channels"):
+        dissimilarity(back, d, "fused")
 
 
 def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered():

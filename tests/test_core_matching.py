@@ -203,7 +203,8 @@ def test_descriptor_round_trips():
     blob = d.to_bytes()
     width, *sizes = CHANNEL_SIZES
     n_sh = sizes[1]
-    assert len(blob) == 40 + 24 * d.n_endpoints + 2 * len(CHANNEL_SIZES) + 8 * (width * d.n_endpoints + sum(sizes))
+    n_profiles = len(d.channels.profiles)          # the intrinsic skeleton's endpoints, a count of their own
+    assert len(blob) == 40 + 24 * d.n_endpoints + 2 * len(CHANNEL_SIZES) + 4 + 8 * (width * n_profiles + sum(sizes))
     e = ShapeDescriptor.from_bytes(blob)
     assert np.array_equal(e.channels.profiles, d.channels.profiles)
     assert np.array_equal(e.channels.spectrum, d.channels.spectrum, equal_nan=True)

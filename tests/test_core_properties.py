@@ -8,6 +8,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from reeb_addon.core import ShapeDescriptor, analyse, describe, dissimilarity
+from reeb_addon.core.channels import CHANNEL_SIZES
 
 # Every ValueError the core may raise for bad input names one of these reasons.
 DOCUMENTED = (
@@ -75,7 +76,7 @@ def test_any_mesh_gives_every_channel_or_a_documented_error(mesh):
     finally:
         assert np.array_equal(v, before[0], equal_nan=True) and np.array_equal(t, before[1])
     c = d.channels
-    assert np.isfinite(c.profiles).all() and c.profiles.shape[0] == d.n_endpoints
+    assert np.isfinite(c.profiles).all() and c.profiles.shape[1:] == (CHANNEL_SIZES[0],)
     for x in (c.spectrum, c.sh, c.d2):
         assert not np.isinf(x).any() and (x[np.isfinite(x)] >= 0).all()
     assert ShapeDescriptor.from_bytes(d.to_bytes()) == d

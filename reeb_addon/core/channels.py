@@ -1,10 +1,13 @@
 """The channels of the fused descriptor, computed for one mesh (see :mod:`.fusion` for their distances).
 
-``shape_channels(vertices (m, 3), triangles (F, 3), skeleton, endpoint_nodes (n,))``
+``shape_channels(vertices (m, 3), triangles (F, 3), resolution, prune_threshold)``
 -> :class:`ShapeChannels`:
 
-* ``profiles`` (n, PROFILE_SIZE): the Reeb-path profile of each endpoint, in
-  the descriptor's endpoint order (:mod:`.path_profiles`);
+* ``profiles`` (n, PROFILE_SIZE): the Reeb-path profile of each endpoint
+  (:mod:`.path_profiles`) of the pruned skeleton of the *intrinsic* field
+  (:mod:`.intrinsic_field`: biharmonic distance on the spectrum's proxy, from
+  the spectrum's eigenpairs), in its canonical endpoint order; n is that
+  skeleton's endpoint count, not the paper's (the descriptor's ``features``);
 * ``spectrum`` (SPECTRUM_SIZE,): the normalized Laplace–Beltrami eigenvalues
   (:mod:`.spectrum`); NaN where the surface has none;
 * ``sh`` (SHELLS * (LMAX + 1),) and ``d2`` (D2_BINS,): the extrinsic
@@ -27,7 +30,8 @@ from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_e
 from .kernels import triangle_areas
 from .weld import geometric_order
 from .heat_kernel import HKS_SIZE, heat_kernel_histograms
-from .path_profiles import PROFILE_SIZE, path_profiles
+from .intrinsic_field import intrinsic_profiles
+from .path_profiles import PROFILE_SIZE
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
@@ -45,9 +49,9 @@ class ShapeChannels:
     d2: np.ndarray
     hks: np.ndarray
 
-    def checked(self, n_endpoints: int) -> "ShapeChannels":
-        sizes = (self.profiles.shape,) + tuple(len(getattr(self, name)) for name in VECTOR_CHANNELS)
-        want = ((n_endpoints, CHANNEL_SIZES[0]),) + CHANNEL_SIZES[1:]
+    def checked(self) -> "ShapeChannels":
+        sizes = (self.profiles.shape[1:],) + tuple(len(getattr(self, name)) for name in VECTOR_CHANNELS)
+        want = ((CHANNEL_SIZES[0],),) + CHANNEL_SIZES[1:]
         if sizes != want:
             raise ValueError(f"descriptor channels have sizes {sizes}, expected {want}")
         if not np.isfinite(self.profiles).all():
@@ -63,8 +67,9 @@ class ShapeChannels:
         return np.concatenate([getattr(self, name) for name in VECTOR_CHANNELS])
 
 
-def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) -> ShapeChannels:
-    """The channels of one mesh and its pruned skeleton; see the module docstring.
+def shape_channels(vertices, triangles, resolution, prune_threshold, areas=None) -> ShapeChannels:
+    """The channels of one mesh (its paths' skeleton with ``resolution`` bands and ``prune_threshold``);
+    see the module docstring.
 
     ``areas``: the (F,) triangle areas, when the caller has them (``analyse`` does, from its mesh
     arrays): the three surface channels then share them instead of computing them three times.
@@ -76,7 +81,7 @@ def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) ->
     areas = areas[order]
     pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
     return ShapeChannels(
-        profiles=path_profiles(skeleton, endpoint_nodes),
+        profiles=intrinsic_profiles(pairs, resolution, prune_threshold),
         spectrum=normalized_spectrum(pairs),
         sh=spherical_harmonic_energy(vertices, triangles, area=areas),
         d2=d2_histogram(vertices, triangles, area=areas),

@@ -6,10 +6,15 @@
 endpoint features (n, 3), a few counts, the parameters used and, for the
 ``"fused"`` method, the channels of :mod:`.channels` (computed by default),
 with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
-``from_bytes``) round trips. Version 2 of both forms added the channels and
-version 3 the heat-kernel one; versions 1 (no channels) and 2 (no ``hks``:
-read as NaN, "no information", which the fused distance leaves out) are still read. ``from_*`` treat their input as untrusted: they
-check it and raise ValueError, they never evaluate or unpickle.
+``from_bytes``) round trips. Version 2 of both forms added the channels,
+version 3 the heat-kernel one and version 4 path profiles of the intrinsic
+field's skeleton (:mod:`.intrinsic_field`), as many as that skeleton has
+endpoints (the binary form stores their count). Versions 1-3 are still read,
+without channels: the profiles of 2 and 3 were built on the paper's field and
+do not compare with version 4's, so the fused method describes such shapes
+again (an index of the previous schema is left as it is). ``from_*`` treat
+their input as untrusted: they check it and raise ValueError, they never
+evaluate or unpickle.
 
 The field is computed over the vertices that triangles use, so a stray
 vertex (left over from modelling) cannot move the centroid or stretch the
@@ -37,11 +42,11 @@ from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
-_VERSION = 3
-_READS = (1, 2, 3)
+_VERSION = 4
+_READS = (1, 2, 3, 4)
 _HEADER = struct.Struct("<4sBBHddIIII")
-_CHANNEL_HEADER = struct.Struct("<" + "H" * len(CHANNEL_SIZES))
-_CHANNEL_HEADER_V2 = struct.Struct("<HHHH")         # version 2: no hks
+_CHANNEL_HEADER = struct.Struct("<" + "H" * len(CHANNEL_SIZES) + "I")   # channel sizes, then the profile count
+_OLD_CHANNEL_HEADERS = {2: struct.Struct("<HHHH"), 3: struct.Struct("<HHHHH")}   # profiles as many as features
 _FLAG_PAPER, _FLAG_LAM_AUTO, _FLAG_REFINE, _FLAG_CHANNELS = 1, 2, 4, 8
 _MAX_ENDPOINTS = 1_000_000
 
@@ -106,12 +111,11 @@ class ShapeDescriptor:
             raise ValueError(f"unsupported descriptor version {data.get('version')!r}")
         try:
             feats = np.asarray(data["features"], dtype=np.float64).reshape(-1, 3)
-            channels = data.get("channels")
+            channels = data.get("channels") if data["version"] >= 4 else None
             if channels is not None:
                 channels = ShapeChannels(
-                    profiles=_json_array(channels["profiles"]).reshape(len(feats), CHANNEL_SIZES[0]),
-                    **{k: _json_array(channels[k]) for k in VECTOR_CHANNELS if k != "hks"},
-                    hks=_json_array(channels["hks"]) if data["version"] >= 3 else np.full(CHANNEL_SIZES[4], np.nan))
+                    profiles=_json_array(channels["profiles"]).reshape(-1, CHANNEL_SIZES[0]),
+                    **{k: _json_array(channels[k]) for k in VECTOR_CHANNELS})
             out = cls(
                 features=feats,
                 n_nodes=_count(data["n_nodes"]),
@@ -137,7 +141,7 @@ class ShapeDescriptor:
         out = head + np.ascontiguousarray(self.features, dtype="<f8").tobytes()
         if self.channels is not None:
             c = self.channels
-            out += _CHANNEL_HEADER.pack(*CHANNEL_SIZES) + b"".join(
+            out += _CHANNEL_HEADER.pack(*CHANNEL_SIZES, len(c.profiles)) + b"".join(
                 np.ascontiguousarray(getattr(c, x), dtype="<f8").tobytes() for x in ("profiles",) + VECTOR_CHANNELS)
         return out
 
@@ -156,7 +160,7 @@ class ShapeDescriptor:
             raise ValueError("descriptor bytes have the wrong length")
         feats = np.frombuffer(blob, dtype="<f8", offset=_HEADER.size, count=3 * n).reshape(n, 3).astype(np.float64)
         channels = _channels_from_bytes(blob, end, n, version) if flags & _FLAG_CHANNELS else None
-        if channels is None and len(blob) != end:
+        if not flags & _FLAG_CHANNELS and len(blob) != end:
             raise ValueError("descriptor bytes have the wrong length")
         return cls(features=feats, n_nodes=nn, n_edges=ne, n_loops=nl, resolution=res, prune_threshold=thr,
                    lam=lam, lam_auto=bool(flags & _FLAG_LAM_AUTO), paper=bool(flags & _FLAG_PAPER),
@@ -166,7 +170,7 @@ class ShapeDescriptor:
         if not np.isfinite(self.features).all():
             raise ValueError("descriptor features must be finite")
         if self.channels is not None:
-            self.channels.checked(len(self.features))
+            self.channels.checked()
         if self.resolution < 1 or not math.isfinite(self.prune_threshold) or self.prune_threshold < 0:
             raise ValueError("descriptor parameters are out of range")
         return self
@@ -178,23 +182,26 @@ class ShapeDescriptor:
         return hash(self.to_bytes())
 
 
-def _channels_from_bytes(blob: bytes, offset: int, n: int, version: int) -> ShapeChannels:
-    header, want = (_CHANNEL_HEADER, CHANNEL_SIZES) if version >= 3 else (_CHANNEL_HEADER_V2, CHANNEL_SIZES[:4])
+def _channels_from_bytes(blob: bytes, offset: int, n: int, version: int) -> ShapeChannels | None:
+    """The channels after the features (``n`` rows); those of versions 2 and 3 are checked and dropped."""
+    header = _OLD_CHANNEL_HEADERS.get(version, _CHANNEL_HEADER)
     if len(blob) < offset + header.size:
         raise ValueError("descriptor bytes are truncated")
     sizes = header.unpack_from(blob, offset)
-    if sizes != want:
-        raise ValueError(f"descriptor channels have sizes {sizes}, this version reads {want}")
+    if version >= 4:
+        sizes, n = sizes[:-1], sizes[-1]
+    if sizes != CHANNEL_SIZES[:len(sizes)]:
+        raise ValueError(f"descriptor channels have sizes {sizes}, this version reads {CHANNEL_SIZES}")
     counts = (n * sizes[0],) + sizes[1:]
     offset += header.size
-    if len(blob) != offset + 8 * sum(counts):
+    if n > _MAX_ENDPOINTS or len(blob) != offset + 8 * sum(counts):
         raise ValueError("descriptor bytes have the wrong length")
+    if version < 4:
+        return None
     parts = []
     for count in counts:
         parts.append(np.frombuffer(blob, dtype="<f8", offset=offset, count=count).astype(np.float64))
         offset += 8 * count
-    if version < 3:
-        parts.append(np.full(CHANNEL_SIZES[4], np.nan))
     return ShapeChannels(parts[0].reshape(n, sizes[0]), *parts[1:])
 
 
@@ -267,7 +274,7 @@ def analyse(
     t3 = time.perf_counter()
     feats, ends = endpoint_features(pruned, return_nodes=True)
     t4 = time.perf_counter()
-    extra = shape_channels(v, tri, pruned, ends, areas=mesh.areas.finish()) if channels else None
+    extra = shape_channels(v, tri, resolution, prune_threshold, areas=mesh.areas.finish()) if channels else None
     t5 = time.perf_counter()
     desc = ShapeDescriptor(
         features=feats,

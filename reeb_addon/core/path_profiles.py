@@ -3,18 +3,27 @@
 The paper's three numbers per endpoint (Section 4.3.1) say where a limb ends,
 not how long or how thick it is, or where it branches. Here every endpoint of
 the pruned skeleton gets the shortest path to the root (Dijkstra, Euclidean
-edge lengths, as in Section 4.3.1) and, along it, sampled at the arc-length
-fractions 0, 1/K, ..., (K-1)/K from the endpoint:
+edge lengths, as in Section 4.3.1) and, along it, sampled where the field has
+dropped by the fractions 0, 1/K, ..., (K-1)/K of its drop from the endpoint
+to the root (a band node's field is its band's middle level, a joint node's
+its level, the root's 0):
 
 * the area carried so far: the area of the path's nodes from the endpoint up
   to that point, over the surface area (a limb's thickness is its slope);
-* the distance to the centroid c, in units of √(surface area);
+* the length of the path so far (Euclidean, between node positions), in
+  units of √(surface area);
 
-plus the whole path's length in units of √(surface area): 1 + 2K numbers
-(:data:`PROFILE_SIZE`), all ratios of areas and lengths, so invariant to
-rotation, translation and scale.
+plus the endpoint's field value times ``field_length``, the length the
+field's range stands for: 1 + 2K numbers (:data:`PROFILE_SIZE`), all ratios
+of areas and lengths, so invariant to rotation, translation and scale. The
+descriptor builds the skeleton on the intrinsic biharmonic field
+(:mod:`.intrinsic_field`, which gives ``field_length``), so the samples and
+the first K + 1 numbers are intrinsic: a bent limb keeps its endpoint and
+them; only the node polyline's length bends a little with it (descriptor
+version 4; version 3 sampled the distance to the centroid in space along the
+paper's field, at fractions of the arc length).
 
-``path_profiles(skeleton, endpoint_nodes)`` -> (n, PROFILE_SIZE), one row per
+``path_profiles(skeleton, endpoint_nodes, field_length)`` -> (n, PROFILE_SIZE), one row per
 endpoint in the order given (the canonical order of
 :func:`~.features.endpoint_features`). Two shapes are compared as the
 ``"optimal"`` method compares endpoint features: the minimum-cost assignment
@@ -28,7 +37,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from .matching import optimal_dissimilarities
-from .skeleton import ReebSkeleton
+from .skeleton import NODE_BAND, NODE_ROOT, ReebSkeleton
 
 __all__ = ["path_profiles", "profile_distances", "assignment_lower_bounds", "PROFILE_SAMPLES", "PROFILE_SIZE",
            "LOOP_COST"]
@@ -39,8 +48,11 @@ PROFILE_SIZE = 1 + 2 * PROFILE_SAMPLES
 LOOP_COST = 0.5
 
 
-def path_profiles(skeleton: ReebSkeleton, endpoint_nodes) -> np.ndarray:
-    """(n, PROFILE_SIZE) profiles of the endpoints' paths to the root; see the module docstring."""
+def path_profiles(skeleton: ReebSkeleton, endpoint_nodes, field_length: float) -> np.ndarray:
+    """(n, PROFILE_SIZE) profiles of the endpoints' paths to the root; see the module docstring.
+
+    ``field_length``: the length the skeleton's field range [0, 1] stands for, in units of √(surface area).
+    """
     ends = np.asarray(endpoint_nodes, dtype=np.int64)
     out = np.zeros((len(ends), PROFILE_SIZE))
     total = float(skeleton.area.sum())
@@ -49,20 +61,27 @@ def path_profiles(skeleton: ReebSkeleton, endpoint_nodes) -> np.ndarray:
     unit = np.sqrt(total)
     _, pred = dijkstra(skeleton.adjacency(weighted=True), directed=False, indices=skeleton.root,
                        return_predecessors=True)
-    centroid = skeleton.positions[skeleton.root]
+    level = node_levels(skeleton)
     fractions = np.arange(PROFILE_SAMPLES) / PROFILE_SAMPLES
     for row, end in enumerate(ends):
         path = _path_to_root(pred, int(end), skeleton.root)
-        pos = skeleton.positions[path]
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))])
-        length = arc[-1]
-        carried = np.cumsum(skeleton.area[path]) / total
-        to_centre = np.linalg.norm(pos - centroid, axis=1) / unit
-        at = fractions * length
-        out[row, 0] = length / unit
-        out[row, 1:1 + PROFILE_SAMPLES] = np.interp(at, arc, carried)
-        out[row, 1 + PROFILE_SAMPLES:] = np.interp(at, arc, to_centre)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(skeleton.positions[path], axis=0), axis=1))])
+        drop = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(level[path])))])
+        # Samples at fractions of the field's drop from the endpoint to the root (of the arc where it has none).
+        along = drop / drop[-1] if drop[-1] > 0 else arc / max(arc[-1], 1e-300)
+        out[row, 0] = level[end] * field_length
+        out[row, 1:1 + PROFILE_SAMPLES] = np.interp(fractions, along, np.cumsum(skeleton.area[path]) / total)
+        out[row, 1 + PROFILE_SAMPLES:] = np.interp(fractions, along, arc / unit)
     return out
+
+
+def node_levels(skeleton: ReebSkeleton) -> np.ndarray:
+    """(k,) the field at each node: a band node's band middle, a joint node's level, the root's 0."""
+    levels = skeleton.levels
+    band = np.clip(skeleton.band, 0, len(levels) - 2)
+    out = np.where(skeleton.kind == NODE_BAND, 0.5 * (levels[band] + levels[band + 1]),
+                   levels[np.clip(skeleton.band, 0, len(levels) - 1)])
+    return np.where(skeleton.kind == NODE_ROOT, 0.0, out)
 
 
 def _path_to_root(pred: np.ndarray, node: int, root: int) -> np.ndarray:

@@ -84,13 +84,16 @@ class Eigenpairs:
     """The smallest eigenpairs of the unit-area proxy's operator.
 
     values (c,) ascending, the first ``n_parts`` zero (one per loose part); vectors (p, c),
-    M-orthonormal; mass (p,) the lumped mass of each proxy vertex (sums to 1).
+    M-orthonormal; mass (p,) the lumped mass of each proxy vertex (sums to 1); vertices (p, 3) and
+    triangles (q, 3) the unit-area proxy itself (the paths channel's intrinsic field is built on it).
     """
 
     values: np.ndarray
     vectors: np.ndarray
     mass: np.ndarray
     n_parts: int
+    vertices: np.ndarray | None = None
+    triangles: np.ndarray | None = None
 
 
 def laplace_spectrum(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertices: int = PROXY_VERTICES,
@@ -136,7 +139,7 @@ def laplace_eigenpairs(vertices, triangles, k: int = SPECTRUM_SIZE, proxy_vertic
             return None
     values, vectors = found
     order = np.argsort(values)
-    return Eigenpairs(values[order], vectors[:, order], mass.diagonal().copy(), n_parts)
+    return Eigenpairs(values[order], vectors[:, order], mass.diagonal().copy(), n_parts, pv, pt)
 
 
 def spectrum_distances(rows, query) -> np.ndarray:

@@ -20,8 +20,9 @@ content changed loses its descriptors under every set (they describe the old
 content) and is described again under each set when that set is next used.
 
 ``features`` is the raw little-endian float64 (n, 3) array, ``channels`` the
-fused descriptor's (spectrum | sh | d2) row and ``profiles`` its (n, P) path
-profiles (empty without channels), so a query loads every shape with one
+fused descriptor's (spectrum | sh | d2 | hks) row and ``profiles`` its (n, P) path
+profiles (empty without channels; n is the endpoint count of the paths' own
+intrinsic skeleton, packed as ``f_profile_counts``), so a query loads every shape with one
 SELECT and one ``np.frombuffer`` per column; ``descriptor`` is
 :meth:`ShapeDescriptor.to_bytes`. **Packed columns:** the first query after a
 change gathers every shape of its parameter set into one row of ``packed``
@@ -72,7 +73,7 @@ from ..core import DescriptorTable, FusedTable, ShapeDescriptor
 from ..core.channels import CHANNEL_SIZES
 from ..core.fusion import CHANNELS
 
-SCHEMA_VERSION = 3                    # 3: only faults of a file's content are recorded; heat-kernel channel; local scales
+SCHEMA_VERSION = 4                    # 3: faults of content only; heat kernel; local scales. 4: intrinsic path profiles
 INDEX_SUFFIX = ".reeb_index.sqlite"
 INDEX_NAME = INDEX_SUFFIX             # the file name of an index kept beside its library (opt-in)
 APPLICATION_ID = 0x52454542           # "REEB": SQLite's header field naming the application of a file
@@ -101,7 +102,8 @@ CREATE TABLE IF NOT EXISTS packed (
     set_id INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
     name TEXT NOT NULL, part INTEGER NOT NULL, data BLOB NOT NULL, PRIMARY KEY (set_id, name, part));
 """
-_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles", "g_scales")  # in this order
+_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles", "f_profile_counts",
+           "g_scales")  # in this order
 _PACKED_PART = 64 << 20
 
 
@@ -436,8 +438,11 @@ class ShapeIndex:
         for c in (4, 5):
             blob = b"".join(r[c] for r in rows) if fused else b""
             floats.append(np.frombuffer(blob, dtype="<f8").astype("<f4").tobytes())
+        # The paths' skeleton is not the paper's: its profiles have a count of their own.
+        row_bytes = 8 * CHANNEL_SIZES[0]
+        profile_counts = np.fromiter((len(r[5]) // row_bytes for r in rows), dtype="<i8", count=n) if fused else []
         del rows
-        packed = (*ints, *floats)
+        packed = (*ints, *floats, np.asarray(profile_counts, "<i8").tobytes())
         return packed + (_local_scales(self._unpacked(packed + (b"",))[0]),)
 
     def _store_packed(self, packed: tuple) -> None:
@@ -450,7 +455,7 @@ class ShapeIndex:
                 for part, lo in enumerate(range(0, max(len(blob), 1), _PACKED_PART))])
 
     def _unpacked(self, row) -> tuple[DescriptorTable, np.ndarray]:
-        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b, scales_b = row
+        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b, profile_counts_b, scales_b = row
         if not (len(ids_b) == len(counts_b) == len(loops_b)) or len(ids_b) % 8:
             raise ValueError(f"index {self.db_path} holds malformed packed rows")
         ids, counts, loops = (np.frombuffer(b, dtype="<i8").astype(np.int64) for b in (ids_b, counts_b, loops_b))
@@ -462,7 +467,10 @@ class ShapeIndex:
         if len(vectors_b):
             width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
             vectors = self._checked(vectors_b, "<f4", n * sum(sizes), "channel", finite=False)
-            profiles = self._checked(profiles_b, "<f4", width * total, "profile")
+            profile_counts = self._checked(profile_counts_b, "<i8", n, "profile count").astype(np.int64)
+            if (profile_counts < 0).any():
+                raise ValueError(f"index {self.db_path} holds malformed profile count rows")
+            profiles = self._checked(profiles_b, "<f4", width * int(profile_counts.sum()), "profile")
             if (vectors < 0).any() or (vectors == np.inf).any():   # NaN (no information) is allowed
                 raise ValueError(f"index {self.db_path} holds malformed channel rows")
             scales = None                                            # none yet: while packing
@@ -470,7 +478,8 @@ class ShapeIndex:
                 scales = self._checked(scales_b, "<f8", n * len(CHANNELS), "scale").reshape(n, -1)
                 if not (scales > 0).all():
                     raise ValueError(f"index {self.db_path} holds malformed scale rows")
-            fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width), scales=scales)
+            fused = FusedTable(vectors.reshape(n, -1), loops, profile_counts, profiles.reshape(-1, width),
+                               scales=scales)
         return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
 
     def _checked(self, blob, dtype, count: int, what: str, finite: bool = True) -> np.ndarray:

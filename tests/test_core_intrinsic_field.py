@@ -1,0 +1,95 @@
+"""The paths channel's intrinsic field (biharmonic distance on the spectrum's proxy) and its skeleton:
+the formula, the centre, and what it is for: a bent limb keeps its endpoint and its profile."""
+
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from reeb_addon import shapes
+from reeb_addon.core import analyse, describe
+from reeb_addon.core.intrinsic_field import intrinsic_field, intrinsic_profiles, intrinsic_skeleton
+from reeb_addon.core.path_profiles import PROFILE_SIZE, path_profiles, profile_distances
+from reeb_addon.core.spectrum import laplace_eigenpairs
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
+import real_poses  # noqa: E402  (the bench's re-posing along a mesh's own skeleton)
+
+
+def _profile_distance(a, b) -> float:
+    return float(profile_distances(a, b[None], 0, [0])[0])
+
+
+def _paper_profiles(a) -> np.ndarray:
+    """The same profiles on the paper's skeleton; its field's range stands for the enclosing sphere's radius."""
+    return path_profiles(a.skeleton, a.endpoint_nodes, a.field.radius / np.sqrt(a.skeleton.area.sum()))
+
+
+def test_the_field_is_the_biharmonic_distance_from_the_vertex_of_least_mean_squared_distance():
+    v, t = shapes.figure(3, 0.3, spacing=0.09)
+    pairs = laplace_eigenpairs(v, t, proxy_vertices=1500)
+    assert len(pairs.vertices) < 2500           # small enough for the full pair matrix below
+    values, centres, top = intrinsic_field(pairs)
+    lam, phi = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
+    e = phi / lam                                                  # d_B(x, y) = |e(x) - e(y)|
+    sq = (e ** 2).sum(axis=1)
+    d2 = sq[:, None] + sq[None, :] - 2 * e @ e.T                   # (p, p) squared biharmonic distances
+    mean_sq = d2 @ pairs.mass
+    assert len(centres) == 1 and centres[0] == np.argmin(mean_sq)
+    direct = np.sqrt(np.maximum(d2[centres[0]], 0))
+    assert top == pytest.approx(direct.max(), rel=1e-6)
+    assert np.allclose(values, direct / direct.max(), atol=1e-6)
+    assert values[centres[0]] == 0 and values.max() == pytest.approx(1.0) and values.min() >= 0
+
+
+def test_each_loose_part_gets_its_own_centre():
+    a, ta = shapes.figure(4, 0.0, spacing=0.08)
+    b = a + np.array([10.0, 0, 0])
+    v, t = np.concatenate([a, b]), np.concatenate([ta, ta + len(a)])
+    pairs = laplace_eigenpairs(v, t)
+    values, centres, _ = intrinsic_field(pairs)
+    assert pairs.n_parts == 2 and len(centres) == 2
+    assert np.allclose(values[centres], 0)
+    assert (pairs.vertices[centres, 0] < pairs.vertices[:, 0].mean()).sum() == 1     # one in each part
+
+
+@pytest.mark.parametrize("limbs", [4, 6])
+def test_bent_limbs_keep_the_paths_endpoints_and_profiles_where_the_papers_field_does_not(limbs):
+    """The same character bent along its own skeleton (bench/real_poses.py's re-posing: the same
+    triangles, each limb turned up to 60 degrees about its junction), moved and scaled: the intrinsic
+    skeleton keeps its endpoint count, and its path profiles move by at most 20 % of their size; on the
+    paper's field the endpoint count changes and the same profiles move, on average, 1.5 times as far."""
+    v, t = shapes.figure(limbs, 0.0, spacing=0.05)
+    straight = analyse(v, t, channels=True)
+    reference, paper_reference = straight.descriptor.channels.profiles, _paper_profiles(straight)
+    size = np.linalg.norm(reference, axis=1).sum()
+    paper_size = np.linalg.norm(paper_reference, axis=1).sum()
+    limb_list = real_poses.limbs(straight.skeleton, straight.endpoint_nodes)
+    rng = np.random.default_rng(5)
+    moves, paper_counts, paper_moves = [], [], []
+    for _ in range(4):
+        bent = shapes.random_similarity(real_poses.repose(v, straight.skeleton, limb_list, rng), rng, (0.1, 10))
+        a = analyse(bent, t, channels=True)
+        profiles = a.descriptor.channels.profiles
+        assert len(profiles) == len(reference) == limbs + 1            # every limb and the head
+        moves.append(_profile_distance(reference, profiles) / size)
+        paper_counts.append(len(a.endpoint_nodes))
+        paper_moves.append(_profile_distance(paper_reference, _paper_profiles(a)) / paper_size)
+    assert max(moves) <= 0.2
+    assert set(paper_counts) != {len(straight.endpoint_nodes)}
+    assert np.mean(paper_moves) > 1.5 * np.mean(moves)
+
+
+def test_the_paths_channel_is_invariant_to_rotation_translation_and_scale():
+    v, t = shapes.figure(4, 0.5, spacing=0.05)
+    rng = np.random.default_rng(3)
+    a = describe(v, t).channels.profiles
+    for _ in range(2):
+        b = describe(shapes.random_similarity(v, rng, (1e-3, 1e3)), t).channels.profiles
+        assert len(b) == len(a) and _profile_distance(a, b) <= 0.05 * np.linalg.norm(a, axis=1).sum()
+
+
+def test_no_eigenpairs_no_paths():
+    assert intrinsic_skeleton(None, 22, 0.01) is None
+    assert intrinsic_profiles(None, 22, 0.01).shape == (0, PROFILE_SIZE)
