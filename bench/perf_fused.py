@@ -7,8 +7,10 @@ time of ``analyse`` (field, skeleton, pruning, the paper's features) and of
 ``describe`` with every channel (the fused descriptor), each channel's share,
 their ratio, and the peak memory of one ``describe`` (tracemalloc, numpy's
 allocations included). The spectrum column is the eigenpairs on the QEM proxy
-and the heat-kernel histograms from them. Targets: fused <= 12x analyse at 50k
-vertices and <= 6x at 1M; peak memory at 1M <= 1.5 GB.
+and the heat-kernel histograms from them; the paths column the intrinsic field
+and its skeleton's profiles from those eigenpairs (core/intrinsic_field.py),
+with its own ratio to analyse (target <= 1x at 50k). Targets: fused <= 12x
+analyse at 50k vertices and <= 6x at 1M; peak memory at 1M <= 1.5 GB.
 """
 
 from __future__ import annotations
@@ -25,9 +27,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from perf_core import genus2_of, torus_of  # noqa: E402
 from perf_search import best_of  # noqa: E402
-from reeb_addon.core import analyse  # noqa: E402
+from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
 from reeb_addon.core.extrinsic import d2_histogram, spherical_harmonic_energy  # noqa: E402
 from reeb_addon.core.heat_kernel import heat_kernel_histograms  # noqa: E402
+from reeb_addon.core.intrinsic_field import intrinsic_profiles  # noqa: E402
 from reeb_addon.core.spectrum import laplace_eigenpairs  # noqa: E402
 
 TARGET_RATIO = {50_000: 12.0, 1_000_000: 6.0}
@@ -38,8 +41,9 @@ def main():
     ap.add_argument("--sizes", type=int, nargs="+", default=[50_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    print("| mesh | vertices | analyse ms | fused ms | spectrum + HKS ms | SH + D2 ms | ratio | target | peak MiB |")
-    print("|---|--:|--:|--:|--:|--:|--:|---|--:|")
+    print("| mesh | vertices | analyse ms | fused ms | spectrum + HKS ms | SH + D2 ms | paths ms | paths / analyse | "
+          "ratio | target | peak MiB |")
+    print("|---|--:|--:|--:|--:|--:|--:|--:|--:|---|--:|")
     for n in args.sizes:
         for name, make in (("torus", torus_of), ("genus-2", genus2_of)):
             v, t = make(n)
@@ -47,6 +51,9 @@ def main():
             t_fused = best_of(lambda: analyse(v, t, channels=True), args.repeat)
             t_spec = best_of(lambda: heat_kernel_histograms(laplace_eigenpairs(v, t)), args.repeat)
             t_ext = best_of(lambda: (spherical_harmonic_energy(v, t), d2_histogram(v, t)), args.repeat)
+            pairs = laplace_eigenpairs(v, t)
+            t_paths = best_of(lambda: intrinsic_profiles(pairs, DEFAULT_RESOLUTION, DEFAULT_PRUNE_THRESHOLD),
+                              args.repeat)
             tracemalloc.start()
             analyse(v, t, channels=True)
             _, peak = tracemalloc.get_traced_memory()
@@ -57,7 +64,8 @@ def main():
             if n >= 1_000_000 and peak > 1.5 * 2**30:
                 verdict += ", over 1.5 GB"
             print(f"| {name} | {len(v):,} | {1000 * t_analyse:.1f} | {1000 * t_fused:.1f} | {1000 * t_spec:.1f} | "
-                  f"{1000 * t_ext:.1f} | {ratio:.2f} | {verdict} | {peak / 2**20:.0f} |")
+                  f"{1000 * t_ext:.1f} | {1000 * t_paths:.1f} | {t_paths / t_analyse:.2f} | {ratio:.2f} | {verdict} | "
+                  f"{peak / 2**20:.0f} |")
             sys.stdout.flush()
 
 

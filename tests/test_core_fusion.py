@@ -45,7 +45,7 @@ def test_every_channel_has_its_size_and_survives_both_forms(classes):
     d = describe(v, t)
     width, k, n_sh, n_d2, n_hks = CHANNEL_SIZES
     c = d.channels
-    assert c.profiles.shape == (d.n_endpoints, width)
+    assert c.profiles.shape == (6, width)          # the intrinsic skeleton's own endpoints: five fingers, the wrist
     assert (len(c.spectrum), len(c.sh), len(c.d2), len(c.hks)) == (k, n_sh, n_d2, n_hks)
     assert np.isfinite(c.spectrum).all() and (c.spectrum > 0).all()
     assert np.allclose(c.hks.reshape(len(HKS_TIMES), -1).sum(axis=1), 1.0)      # one histogram per time

@@ -23,10 +23,10 @@ minimising ``Σ_i φ_i(x)² / λ_i²``: intrinsic, found in one pass.
 
 **Field.** ``f(x) = d_B(x, c) / max_y d_B(y, c)`` in [0, 1] (c the centre of
 x's part), the intrinsic counterpart of the paper's normalised mixture
-distance; :data:`~.parameters.DEFAULT_RESOLUTION` bands and the descriptor's
-pruning threshold then give the skeleton, as for the paper's field, but on the
-proxy's 4,000 vertices (cheap; the bands are taken of an intrinsic function,
-so the proxy's vertex positions matter for the node positions only).
+distance; the descriptor's R bands and pruning threshold then give the
+skeleton, as for the paper's field, but on the proxy's 4,000 vertices (cheap;
+the bands are taken of an intrinsic function, so the proxy's vertex positions
+matter for the node positions only).
 
 **Length.** The profiles' first number is the endpoint's d_B from the centre
 as a length (:data:`BIHARMONIC_UNIT` times d_B on the unit-area surface):
