@@ -74,7 +74,7 @@ SCALE_REFERENCE = 1024
 PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
-PAIR_SCALES = {"paths": 5.086, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
+PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
 _DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
 
