@@ -23,9 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_energy
+from .extrinsic import D2_BINS, LMAX, SHELLS, extrinsic_channels
 from .kernels import triangle_areas
-from .weld import geometric_order
 from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .path_profiles import PROFILE_SIZE, path_profiles
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
@@ -71,14 +70,13 @@ def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) ->
     """
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
-    # Faces in an order of the geometry's: the proxy and the samples depend on the surface alone.
-    triangles, order = geometric_order(vertices, triangles)
-    areas = areas[order]
+    # Neither depends on the order of the faces: the samples need none, the proxy puts its own in order.
     pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
+    sh, d2 = extrinsic_channels(vertices, triangles, area=areas)
     return ShapeChannels(
         profiles=path_profiles(skeleton, endpoint_nodes),
         spectrum=normalized_spectrum(pairs),
-        sh=spherical_harmonic_energy(vertices, triangles, area=areas),
-        d2=d2_histogram(vertices, triangles, area=areas),
+        sh=sh,
+        d2=d2,
         hks=heat_kernel_histograms(pairs),
     )

@@ -11,11 +11,12 @@ shapes (cups, tables, chairs), invariant to rotation, translation and scale.
   histogram of distances between random pairs of surface points, divided by
   their mean. (D2_BINS,), sums to 1; compared with the L1 distance (:func:`d2_distances`).
 
-Both sample the surface area-uniformly with a fixed seed, so the same mesh
-always gives the same numbers (an index built twice holds the same bytes);
-:func:`~.channels.shape_channels` hands them the triangles in
-:func:`~.weld.geometric_order`, so the numbers do not depend on how a file
-ordered its faces either.
+Both sample the surface area-uniformly (:func:`surface_samples`) in a way that
+needs no order: each triangle draws its own share of the samples from a hash of
+its corners' positions, so the same surface gives the same numbers however a
+file ordered its faces, their corners or its vertices, and an index built twice
+holds the same bytes. :func:`extrinsic_channels` computes both from one set of
+samples (SH from all of them, D2 from pairs of its two halves).
 Degenerate input (no area) gives NaN, which the fused distance treats as "no
 information" for the channel.
 """
@@ -27,10 +28,11 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import sph_harm_y
 
-from .kernels import triangle_areas
+from .kernels import flat_ranges, triangle_areas
+from .weld import mix_bits, position_hashes
 
-__all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "sh_distances", "d2_distances", "SHELLS",
-           "LMAX", "D2_BINS"]
+__all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "extrinsic_channels", "sh_distances",
+           "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
 
 SHELLS = 8
 LMAX = 8
@@ -40,12 +42,19 @@ _GRID = (24, 48)
 _MAX_RADIUS = 2.5       # shells cover radii up to this many mean radii
 _D2_MAX_RATIO = 3.0
 _SEED = 20120101
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)     # 2^64 / golden ratio: consecutive sample numbers far apart
 
 
 def surface_samples(v, t, n: int, seed: int = _SEED, area=None) -> np.ndarray:
-    """(n, 3) points uniformly distributed over the surface (area-weighted), or None without area.
+    """(about n, 3) points distributed area-uniformly over the surface, or None without area.
 
-    ``area``: the (F,) triangle areas when the caller has them already.
+    Triangle i of area a_i draws ``floor(n a_i / A + u_i)`` samples (randomised rounding: the
+    expected count is n a_i / A, the total n within a few √n), with u_i uniform from a hash of its
+    corners' positions (a sum of :func:`~.weld.position_hashes`, so any order of the corners gives
+    it); sample j of the triangle sits at barycentric coordinates from a hash of (triangle, j),
+    its corners taken in the order of their hashes. The points come sorted by their own hash.
+    Nothing depends on the order of the triangles, their corners or the vertices, and no pass
+    over the faces sorts anything. ``area``: the (F,) triangle areas when the caller has them already.
     """
     v = np.asarray(v, dtype=np.float64)
     t = np.asarray(t, dtype=np.int64).reshape(-1, 3)
@@ -53,11 +62,35 @@ def surface_samples(v, t, n: int, seed: int = _SEED, area=None) -> np.ndarray:
     total = area.sum()
     if not (total > 0 and np.isfinite(total)):
         return None
-    rng = np.random.default_rng(seed)
-    tri = np.searchsorted(np.cumsum(area), rng.random(n) * total, side="right").clip(0, len(t) - 1)
-    r1, r2 = np.sqrt(rng.random(n)), rng.random(n)
-    a, b, c = v[t[tri, 0]], v[t[tri, 1]], v[t[tri, 2]]
-    return (1 - r1)[:, None] * a + (r1 * (1 - r2))[:, None] * b + (r1 * r2)[:, None] * c
+    salt = mix_bits(np.array([seed], dtype=np.uint64))[0]
+    vertex_hash = position_hashes(v)
+    corner_hash = [vertex_hash[t[:, i]] for i in range(3)]
+    triangle_hash = (corner_hash[0] + corner_hash[1] + corner_hash[2]) ^ salt      # wraps: a symmetric sum
+    count = np.floor(area * (n / total) + _unit_floats(mix_bits(triangle_hash))).astype(np.int64)
+    drawn = np.flatnonzero(count > 0)
+    owner, j = flat_ranges(np.zeros(len(drawn), np.int64), count[drawn])
+    sample_hash = mix_bits(triangle_hash[drawn][owner] + (j.astype(np.uint64) + np.uint64(1)) * _GOLDEN)
+    r1 = np.sqrt(_unit_floats(sample_hash))
+    r2 = _unit_floats(mix_bits(sample_hash))
+    corners = _by_hash(t[drawn], np.stack([h[drawn] for h in corner_hash], 1))[owner]
+    a, b, c = v[corners[:, 0]], v[corners[:, 1]], v[corners[:, 2]]
+    points = (1 - r1)[:, None] * a + (r1 * (1 - r2))[:, None] * b + (r1 * r2)[:, None] * c
+    return points[np.argsort(sample_hash)] if len(points) else None
+
+
+def _by_hash(t: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The rows of ``t`` (s, 3), each in increasing order of its ``h`` (s, 3): a three-element sorting network."""
+    t, h = t.copy(), h.copy()
+    for i, j in ((0, 1), (1, 2), (0, 1)):
+        swap = h[:, i] > h[:, j]
+        t[swap, i], t[swap, j] = t[swap, j], t[swap, i]
+        h[swap, i], h[swap, j] = h[swap, j], h[swap, i]
+    return t
+
+
+def _unit_floats(h: np.ndarray) -> np.ndarray:
+    """Uniform floats in [0, 1) from the top 53 bits of 64-bit hashes."""
+    return (h >> np.uint64(11)).astype(np.float64) * 2.0 ** -53
 
 
 @lru_cache(maxsize=1)
@@ -73,7 +106,22 @@ def _basis():
 
 def spherical_harmonic_energy(v, t, samples: int = _SAMPLES, area=None) -> np.ndarray:
     """(SHELLS * (LMAX + 1),) energies per shell and degree; see the module docstring."""
-    p = surface_samples(v, t, samples, area=area)
+    return _sh_of_points(surface_samples(v, t, samples, area=area))
+
+
+def d2_histogram(v, t, pairs: int = _SAMPLES // 2, area=None) -> np.ndarray:
+    """(D2_BINS,) histogram of pair distances over their mean; see the module docstring."""
+    return _d2_of_points(surface_samples(v, t, 2 * pairs, seed=_SEED + 1, area=area))
+
+
+def extrinsic_channels(v, t, area=None) -> tuple[np.ndarray, np.ndarray]:
+    """(SH energies, D2 histogram) from one set of about _SAMPLES surface samples (the pairs of D2:
+    its two halves, which the samples' hash order makes random pairs)."""
+    points = surface_samples(v, t, _SAMPLES, area=area)
+    return _sh_of_points(points), _d2_of_points(points)
+
+
+def _sh_of_points(p) -> np.ndarray:
     if p is None:
         return np.full(SHELLS * (LMAX + 1), np.nan)
     p = p - p.mean(axis=0)
@@ -88,7 +136,7 @@ def spherical_harmonic_energy(v, t, samples: int = _SAMPLES, area=None) -> np.nd
     it = np.minimum((theta / np.pi * _GRID[0]).astype(int), _GRID[0] - 1)
     ip = np.minimum((phi / (2 * np.pi) * _GRID[1]).astype(int), _GRID[1] - 1)
     f = np.bincount((shell * _GRID[0] + it) * _GRID[1] + ip, minlength=SHELLS * _GRID[0] * _GRID[1])
-    f = f.reshape((SHELLS,) + _GRID) / samples
+    f = f.reshape((SHELLS,) + _GRID) / len(p)
     # A bin's value is a density on the sphere: divide by the bin's solid angle.
     th = (np.arange(_GRID[0]) + 0.5) * np.pi / _GRID[0]
     f = f / np.sin(th)[None, :, None]
@@ -99,12 +147,11 @@ def spherical_harmonic_energy(v, t, samples: int = _SAMPLES, area=None) -> np.nd
     return feats.ravel() / np.linalg.norm(feats)
 
 
-def d2_histogram(v, t, pairs: int = _SAMPLES // 2, area=None) -> np.ndarray:
-    """(D2_BINS,) histogram of pair distances over their mean; see the module docstring."""
-    p = surface_samples(v, t, 2 * pairs, seed=_SEED + 1, area=area)
-    if p is None:
+def _d2_of_points(p) -> np.ndarray:
+    half = 0 if p is None else len(p) // 2
+    if half == 0:
         return np.full(D2_BINS, np.nan)
-    d = np.linalg.norm(p[:pairs] - p[pairs:], axis=1)
+    d = np.linalg.norm(p[:half] - p[half:2 * half], axis=1)
     mean = d.mean()
     if not mean > 0:
         return np.full(D2_BINS, np.nan)

@@ -61,8 +61,8 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
-from .kernels import triangle_areas, weak_components
-from .weld import weld_coincident
+from .kernels import shifted_inverse, triangle_areas, weak_components
+from .weld import geometric_order, weld_coincident
 
 __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
            "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE", "PROXY_VERTICES"]
@@ -161,33 +161,45 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
 
     Meshes at or under ``target`` vertices only get their coincident vertices joined.
     """
-    used = np.zeros(len(v), bool)
-    used[t.ravel()] = True
-    if not used.any():
+    used = _used(len(v), t)
+    n_used = int(used.sum())
+    if n_used == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
-    lo, hi = v[used].min(axis=0), v[used].max(axis=0)
+    inside = v if n_used == len(v) else v[used]
+    lo, hi = inside.min(axis=0), inside.max(axis=0)
     size = float((hi - lo).max())
     if size <= 0 or not np.isfinite(size):
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    n_input = len(v)
     v, t = weld_coincident(v, t)          # the package's one weld rule (a soup, UV seams): exact positions
-    # Clustering contracts short edges itself; below the QEM limit they are joined here.
-    joined = None if int(used.sum()) > QEM_LIMIT else _short_edge_clusters(v, t, size * _JOIN_LENGTH)
-    if joined is not None:
-        v, t = _collapse(v, t, joined)
-    else:
-        t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
-    used = np.zeros(len(v), bool)
-    used[t.ravel()] = True
-    n_used = int(used.sum())
+    if len(v) != n_input:
+        n_used = int(_used(len(v), t).sum())
     if n_used > QEM_LIMIT:
-        v, t = _clustered(v, t, used, lo, QEM_INPUT, area)
+        # Clustering contracts short edges and drops folded triangles itself.
+        v, t = _clustered(v, t, n_used, lo, QEM_INPUT, area)
         n_used = len(np.unique(t))
+    else:
+        joined = _short_edges_joined(v, t, size * _JOIN_LENGTH)
+        if joined is not None:
+            v, t = joined
+        else:
+            t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
+        n_used = int(_used(len(v), t).sum())
     if n_used <= target:
         return v, t
     # QEM's error thresholds are absolute: decimate in units of the bounding box, so scale and place
-    # do not change the collapses (at 1e-3 they had left a table open).
+    # do not change the collapses (at 1e-3 they had left a table open); and the triangles in an
+    # order of the geometry's, so the order a file gave its faces does not either.
+    t = geometric_order(v, t)[0]
     pv, pt = _decimated((v - lo) / size, t, n_used, int(round(len(t) * target / n_used)))
     return pv * size + lo, pt
+
+
+def _used(n: int, t) -> np.ndarray:
+    """(n,) bool: which of n vertices the triangles ``t`` use."""
+    used = np.zeros(n, bool)
+    used[t.ravel()] = True
+    return used
 
 
 def _decimated(v, t, n_used: int, faces: int):
@@ -226,9 +238,9 @@ def _closed_euler(t) -> int | None:
     return len(np.unique(a)) - len(starts) + len(t)
 
 
-def _clustered(v, t, used, lo, target, area):
-    """Vertex clustering that keeps the connectivity, to about ``target`` vertices (see the module docstring)."""
-    n_used = int(used.sum())
+def _clustered(v, t, n_used, lo, target, area):
+    """Vertex clustering that keeps the connectivity, to about ``target`` vertices (see the module docstring);
+    ``n_used``: how many of the vertices ``v`` the triangles ``t`` use."""
     if area is None:
         area = triangle_areas(v, t).sum()
     cell = np.sqrt(2.0 * area / target)         # a surface meets ~A / cell² cells, ~2 vertices each
@@ -238,20 +250,47 @@ def _clustered(v, t, used, lo, target, area):
         if 0.5 * target <= n <= 2.0 * target:
             break
         cell *= np.sqrt(n / target)
-    return _collapse(v, t, cluster)
+    return _collapse(v, t, cluster, count)
 
 
-def _short_edge_clusters(v, t, length):
-    """(m,) cluster of each vertex joining the ends of every edge shorter than ``length``; None if none is.
+def _short_edges_joined(v, t, length):
+    """(v, t) with the ends of every edge shorter than ``length`` joined, as :func:`_collapse` would join
+    them; None if no edge is that short.
 
     Lengths, not grid cells: which vertices join does not depend on the mesh's orientation or place.
+    Only the few vertices on short edges are grouped and only their triangles can fold or repeat,
+    so the rest of the mesh is passed through.
     """
-    a, b = t.ravel(), t[:, [1, 2, 0]].ravel()
-    d = v[a] - v[b]
-    short = np.einsum("ij,ij->i", d, d) < length * length
+    corner = [v[t[:, i]] for i in range(3)]
+    short = np.stack([np.einsum("ij,ij->i", d, d) for d in (corner[1] - corner[0], corner[2] - corner[1],
+                                                              corner[0] - corner[2])], 1) < length * length
     if not short.any():
         return None
-    return weak_components(len(v), a[short], b[short])[1]
+    rows, sides = np.nonzero(short)
+    a, b = t[rows, sides], t[rows, (sides + 1) % 3]
+    ends, local = np.unique(np.r_[a, b], return_inverse=True)
+    _, group = weak_components(len(ends), local[:len(a)], local[len(a):])
+    # A cluster is named by its least vertex, and clusters are numbered in that order (as a
+    # traversal of all the vertices in index order would number them).
+    least = np.full(len(ends), len(v), np.int64)
+    np.minimum.at(least, group, ends)
+    rep = np.arange(len(v))
+    rep[ends] = least[group]
+    is_rep = rep == np.arange(len(v))
+    cluster = (np.cumsum(is_rep) - 1)[rep]
+    # Centroids: the others stay where they are; a group's sum runs in index order, as a bincount's.
+    pos = v[is_rep]
+    members = cluster[ends]
+    size = np.bincount(members, minlength=len(pos))[members]
+    for i in range(3):
+        pos[:, i][members] = np.bincount(members, weights=v[ends, i], minlength=len(pos))[members] / size
+    moved = np.zeros(len(v), bool)
+    moved[ends] = True
+    touched = moved[t].any(axis=1)
+    kept = _distinct_triangles(cluster[t[touched]], len(pos))
+    keep = ~touched
+    keep[np.flatnonzero(touched)[kept]] = True
+    return pos, cluster[t[keep]]
 
 
 def _cell_keys(v, lo, cell):
@@ -279,24 +318,28 @@ def _clusters(n, t, cell_key):
     return weak_components(n, t.ravel(), heads.ravel(), returns=True)
 
 
-def _collapse(v, t, cluster):
-    """Cluster centroids and the triangles between three different clusters, each once."""
-    _, dense = np.unique(cluster, return_inverse=True)
-    dense = dense.ravel()
-    n = int(dense.max()) + 1
-    count = np.bincount(dense, minlength=n).astype(float)
-    pos = np.stack([np.bincount(dense, weights=v[:, i], minlength=n) for i in range(3)], 1) / count[:, None]
-    ct = dense[t]
-    ok = (ct[:, 0] != ct[:, 1]) & (ct[:, 1] != ct[:, 2]) & (ct[:, 2] != ct[:, 0])
-    ct = ct[ok]
-    if len(ct):
-        s = np.sort(ct, axis=1)
-        if n < 1 << 20:             # one int64 key per triangle: a 1-D unique, several times faster
-            first = np.unique((s[:, 0] * n + s[:, 1]) * n + s[:, 2], return_index=True)[1]
-        else:
-            first = np.unique(s, axis=0, return_index=True)[1]
-        ct = ct[np.sort(first)]
-    return pos, ct
+def _collapse(v, t, cluster, n):
+    """Cluster centroids and the triangles between three different clusters, each once.
+
+    ``cluster`` (m,): dense labels in [0, n), each used (as :func:`~.kernels.weak_components` gives them).
+    """
+    count = np.bincount(cluster, minlength=n).astype(float)
+    pos = np.stack([np.bincount(cluster, weights=v[:, i], minlength=n) for i in range(3)], 1) / count[:, None]
+    ct = cluster[t]
+    return pos, ct[_distinct_triangles(ct, n)]
+
+
+def _distinct_triangles(ct, n):
+    """(kept,) ascending rows of ``ct`` (q, 3) with three different labels in [0, n), each triangle once."""
+    rows = np.flatnonzero((ct[:, 0] != ct[:, 1]) & (ct[:, 1] != ct[:, 2]) & (ct[:, 2] != ct[:, 0]))
+    if len(rows) == 0:
+        return rows
+    s = np.sort(ct[rows], axis=1)
+    if n < 1 << 20:             # one int64 key per triangle: a 1-D unique, several times faster
+        first = np.unique((s[:, 0] * n + s[:, 1]) * n + s[:, 2], return_index=True)[1]
+    else:
+        first = np.unique(s, axis=0, return_index=True)[1]
+    return rows[np.sort(first)]
 
 
 def _main_parts(v, t):
@@ -344,7 +387,7 @@ def _smallest_eigenpairs(stiffness, mass, count):
         # A fixed start vector: ARPACK's default is random, and the same mesh must give the same bytes.
         start = np.random.default_rng(0).random(n)
         values, vectors = eigsh(stiffness, k=count, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
-                                v0=start)
+                                v0=start, OPinv=shifted_inverse(stiffness, mass, _SHIFT))
     except (ArpackNoConvergence, ArpackError, RuntimeError):
         return None
     return np.asarray(values, dtype=np.float64), np.asarray(vectors, dtype=np.float64)

@@ -15,15 +15,20 @@ input vertex, so per-vertex results map back to the input by ``values[inverse]``
 order (F,))``: the triangles sorted by where they are, each turned (cyclically,
 so its orientation is kept) to start at the same corner, and ``order`` the
 permutation taken (``areas[order]`` follows it). Formats and importers order
-faces as they like; what samples or decimates the surface in this order (the
-extrinsic channels, the spectrum's proxy) then depends on the surface alone.
+faces as they like; what decimates the surface in this order (the spectrum's
+proxy) then depends on the surface alone.
+
+``position_hashes(vertices (m, 3))`` -> (m,) uint64: a 64-bit hash of each
+vertex's position (its coordinates' bits), the same wherever the vertex is
+listed; what draws samples from it (the extrinsic channels' samples) needs no
+order at all.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["weld_coincident", "may_have_coincident", "geometric_order"]
+__all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes", "mix_bits"]
 
 # A direction along no axis of a mesh (no simple ratio of components): the projection that orders.
 _ORDER_DIRECTION = np.array([0.5773502691896258, 0.6123724356957945, 0.5400617248673217])
@@ -59,15 +64,20 @@ def may_have_coincident(vertices: np.ndarray) -> bool:
     of each row's bits, several times cheaper than the weld's sort of 24-byte rows. Most meshes share
     every corner already and stop here; an equal hash (a duplicate, or rarely a collision) goes on to
     the exact weld."""
-    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64).reshape(-1, 3)
-    h = _mix(bits[:, 0])
-    h = _mix(h ^ bits[:, 1])
-    h = _mix(h ^ bits[:, 2])
+    h = position_hashes(vertices)
     h.sort()
     return bool(len(h) > 1 and (h[1:] == h[:-1]).any())
 
 
-def _mix(z: np.ndarray) -> np.ndarray:
+def position_hashes(vertices: np.ndarray) -> np.ndarray:
+    """(m,) uint64 hash of each row of ``vertices`` (m, 3) from its coordinates' bits (-0.0 is 0.0)."""
+    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64).reshape(-1, 3)
+    h = mix_bits(bits[:, 0])
+    h = mix_bits(h ^ bits[:, 1])
+    return mix_bits(h ^ bits[:, 2])
+
+
+def mix_bits(z: np.ndarray) -> np.ndarray:
     """SplitMix64's finaliser: every input bit reaches every output bit (float32 values widened to
     float64 have 29 zero low bits, which a plain multiply would keep)."""
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
@@ -79,12 +89,13 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
     Key of a vertex: its projection on a fixed direction. Each triangle starts at its corner of least
-    key; triangles go by the sum of their corners' keys (ties, i.e. equal sums, stay as given).
+    key; triangles go by the sum of their corners' keys (equal sums, which an irrational direction
+    makes rare, in the sort's own order: a stable sort would keep the input's, no better).
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     key = np.asarray(vertices, dtype=np.float64) @ _ORDER_DIRECTION          # (m,)
     corner_keys = key[t]                                                      # (F, 3)
-    order = np.argsort(corner_keys.sum(axis=1), kind="stable")
+    order = np.argsort(corner_keys.sum(axis=1))
     first = np.argmin(corner_keys, axis=1)[order]
     # One gather: row order[i] of t, its corners from `first` on (a small table of the three turns).
     return t.ravel()[order[:, None] * 3 + _TURNS[first]], order
