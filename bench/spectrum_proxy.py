@@ -39,7 +39,7 @@ def topology(t):
 def clustering_proxy(v, t, target=2500):
     used = np.zeros(len(v), bool)
     used[t.ravel()] = True
-    return S._clustered(v, t, used, v[used].min(axis=0), target, None)
+    return S._clustered(v, t, int(used.sum()), v[used].min(axis=0), target, None)
 
 
 def spectrum_of(pv, pt):

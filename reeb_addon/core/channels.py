@@ -28,6 +28,7 @@ from .kernels import triangle_areas
 from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .path_profiles import PROFILE_SIZE, path_profiles
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
+from .threads import in_background
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 
@@ -71,8 +72,9 @@ def shape_channels(vertices, triangles, skeleton, endpoint_nodes, areas=None) ->
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
     # Neither depends on the order of the faces: the samples need none, the proxy puts its own in order.
+    extrinsic = in_background(extrinsic_channels, vertices, triangles, areas)   # numpy work, beside the proxy's
     pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
-    sh, d2 = extrinsic_channels(vertices, triangles, area=areas)
+    sh, d2 = extrinsic.result()
     return ShapeChannels(
         profiles=path_profiles(skeleton, endpoint_nodes),
         spectrum=normalized_spectrum(pairs),

@@ -7,7 +7,8 @@ endpoint features (n, 3), a few counts, the parameters used and, for the
 ``"fused"`` method, the channels of :mod:`.channels` (computed by default),
 with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
 ``from_bytes``) round trips. Version 2 of both forms added the channels and
-version 3 the heat-kernel one; versions 1 (no channels) and 2 (no ``hks``:
+version 3 the heat-kernel one; version 4 has version 3's layout, with surface samples and a proxy
+that need no face order (other values); versions 1 (no channels) and 2 (no ``hks``:
 read as NaN, "no information", which the fused distance leaves out) are still read. ``from_*`` treat their input as untrusted: they
 check it and raise ValueError, they never evaluate or unpickle.
 
@@ -37,8 +38,8 @@ from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
-_VERSION = 3
-_READS = (1, 2, 3)
+_VERSION = 4
+_READS = (1, 2, 3, 4)
 _HEADER = struct.Struct("<4sBBHddIIII")
 _CHANNEL_HEADER = struct.Struct("<" + "H" * len(CHANNEL_SIZES))
 _CHANNEL_HEADER_V2 = struct.Struct("<HHHH")         # version 2: no hks

@@ -207,3 +207,4 @@ def shifted_inverse(stiffness, mass, shift: float) -> LinearOperator:
     except RuntimeError:
         lu = splu(shifted)
     return LinearOperator(shifted.shape, matvec=lu.solve, dtype=np.float64)
+

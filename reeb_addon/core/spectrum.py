@@ -73,6 +73,7 @@ QEM_LIMIT = 120_000
 QEM_INPUT = 40_000
 MIN_PART_AREA = 0.005
 _AGGRESSION = (7.0, 5.0, 3.0)    # fast_simplification's default first, then gentler collapses
+_ORDER_SALTS = (0, 1)            # the triangle orders QEM is tried in (see _decimated)
 _MAX_PARTS = 64
 _DENSE_VERTICES = 700
 _JOIN_LENGTH = 2.0 ** -20   # edges shorter than this fraction of the bounding box are joined first
@@ -188,9 +189,7 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
     if n_used <= target:
         return v, t
     # QEM's error thresholds are absolute: decimate in units of the bounding box, so scale and place
-    # do not change the collapses (at 1e-3 they had left a table open); and the triangles in an
-    # order of the geometry's, so the order a file gave its faces does not either.
-    t = geometric_order(v, t)[0]
+    # do not change the collapses (at 1e-3 they had left a table open).
     pv, pt = _decimated((v - lo) / size, t, n_used, int(round(len(t) * target / n_used)))
     return pv * size + lo, pt
 
@@ -203,16 +202,23 @@ def _used(n: int, t) -> np.ndarray:
 
 
 def _decimated(v, t, n_used: int, faces: int):
-    """QEM to about ``faces`` triangles; gentler where a closed input's proxy would not stay closed.
+    """QEM to about ``faces`` triangles; gentler, then in another order, where a closed input's proxy
+    would not stay closed.
 
+    QEM takes the triangles in :func:`~.weld.geometric_order` (so the order a file gave its faces
+    does not change the collapses); which collapses leave a non-manifold edge depends on that order
+    as much as on the aggression, so the second round of aggressions takes another such order.
     A proxy that is closed with the input's V − F/2 (its Euler characteristic if closed) is taken at
     once; only otherwise is the input itself checked, so the common case costs no pass over its edges.
     """
     if not 4 <= faces < len(t):
         return v, t
     input_closed = None
-    for aggression in _AGGRESSION:
-        pv, pt = fast_simplification.simplify(v, t, target_count=faces, agg=aggression)
+    ordered = {salt: None for salt in _ORDER_SALTS}
+    for salt, aggression in ((salt, a) for salt in _ORDER_SALTS for a in _AGGRESSION):
+        if ordered[salt] is None:
+            ordered[salt] = geometric_order(v, t, salt)[0]
+        pv, pt = fast_simplification.simplify(v, ordered[salt], target_count=faces, agg=aggression)
         euler = _closed_euler(pt)
         if euler is not None and 2 * euler == 2 * n_used - len(t):
             break

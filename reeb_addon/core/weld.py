@@ -12,9 +12,9 @@ the skeleton and the descriptor depend on the geometry only.
 input vertex, so per-vertex results map back to the input by ``values[inverse]``.
 
 ``geometric_order(vertices (m, 3), triangles (F, 3))`` -> ``(triangles (F, 3),
-order (F,))``: the triangles sorted by where they are, each turned (cyclically,
-so its orientation is kept) to start at the same corner, and ``order`` the
-permutation taken (``areas[order]`` follows it). Formats and importers order
+order (F,))``: the triangles sorted by a hash of their corners' positions, each
+turned (cyclically, so its orientation is kept) to start at the same corner, and
+``order`` the permutation taken (``areas[order]`` follows it). Formats and importers order
 faces as they like; what decimates the surface in this order (the spectrum's
 proxy) then depends on the surface alone.
 
@@ -30,8 +30,6 @@ import numpy as np
 
 __all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes", "mix_bits"]
 
-# A direction along no axis of a mesh (no simple ratio of components): the projection that orders.
-_ORDER_DIRECTION = np.array([0.5773502691896258, 0.6123724356957945, 0.5400617248673217])
 _TURNS = np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]])
 
 
@@ -85,17 +83,20 @@ def mix_bits(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-def geometric_order(vertices: np.ndarray, triangles: np.ndarray):
+def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
-    Key of a vertex: its projection on a fixed direction. Each triangle starts at its corner of least
-    key; triangles go by the sum of their corners' keys (equal sums, which an irrational direction
-    makes rare, in the sort's own order: a stable sort would keep the input's, no better).
+    Key of a triangle: a hash of its corners' :func:`position_hashes` (their wrapping sum, which
+    no order of the corners changes) and ``salt`` (another salt, another such order); triangles go by key, each turned (cyclically) to start at its
+    corner of least hash. The order is unrelated to where triangles are: QEM's passes take the
+    triangles in this order, and an order that sweeps across the surface (by a projection) had
+    them collapse unevenly, a torus's proxy 3 % from the full spectrum against 0.1-0.4 % in a
+    random-like order.
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    key = np.asarray(vertices, dtype=np.float64) @ _ORDER_DIRECTION          # (m,)
-    corner_keys = key[t]                                                      # (F, 3)
-    order = np.argsort(corner_keys.sum(axis=1))
-    first = np.argmin(corner_keys, axis=1)[order]
+    corner_hash = position_hashes(vertices)[t]                                # (F, 3)
+    key = mix_bits((corner_hash[:, 0] + corner_hash[:, 1] + corner_hash[:, 2]) ^ np.uint64(salt))
+    order = np.argsort(key)
+    first = np.argmin(corner_hash, axis=1)[order]
     # One gather: row order[i] of t, its corners from `first` on (a small table of the three turns).
     return t.ravel()[order[:, None] * 3 + _TURNS[first]], order
