@@ -7,7 +7,9 @@ time of ``analyse`` (field, skeleton, pruning, the paper's features) and of
 ``describe`` with every channel (the fused descriptor), each channel's share,
 their ratio, and the peak memory of one ``describe`` (tracemalloc, numpy's
 allocations included). The spectrum column is the eigenpairs on the QEM proxy
-and the heat-kernel histograms from them. Targets: fused <= 12x analyse at 50k
+and the heat-kernel histograms from them; the SH + D2 column, both from one set
+of surface samples, runs beside the spectrum inside ``describe`` (a second
+thread), so the two columns add up to more than the channels' share. Targets: fused <= 12x analyse at 50k
 vertices and <= 6x at 1M; peak memory at 1M <= 1.5 GB.
 """
 
@@ -26,7 +28,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from perf_core import genus2_of, torus_of  # noqa: E402
 from perf_search import best_of  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
-from reeb_addon.core.extrinsic import d2_histogram, spherical_harmonic_energy  # noqa: E402
+from reeb_addon.core.extrinsic import extrinsic_channels  # noqa: E402
 from reeb_addon.core.heat_kernel import heat_kernel_histograms  # noqa: E402
 from reeb_addon.core.spectrum import laplace_eigenpairs  # noqa: E402
 
@@ -46,7 +48,7 @@ def main():
             t_analyse = best_of(lambda: analyse(v, t), args.repeat)
             t_fused = best_of(lambda: analyse(v, t, channels=True), args.repeat)
             t_spec = best_of(lambda: heat_kernel_histograms(laplace_eigenpairs(v, t)), args.repeat)
-            t_ext = best_of(lambda: (spherical_harmonic_energy(v, t), d2_histogram(v, t)), args.repeat)
+            t_ext = best_of(lambda: extrinsic_channels(v, t), args.repeat)
             tracemalloc.start()
             analyse(v, t, channels=True)
             _, peak = tracemalloc.get_traced_memory()

@@ -236,3 +236,31 @@ def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered
     for how, other in carried.items():
         distances = channel_distances(base, other)
         assert all(d == pytest.approx(0.0, abs=1e-9) for d in distances.values()), (how, distances)
+
+
+def test_surface_samples_follow_the_area_and_need_no_order():
+    """Two triangles of areas 1 and 3: the samples fall 1 : 3, inside them, about n in all; the faces
+    permuted and their corners rolled give the same samples in the same order."""
+    from reeb_addon.core.extrinsic import surface_samples
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 2, 0], [5, 0, 0], [8, 0, 0], [5, 2, 0]], float)
+    t = np.array([[0, 1, 2], [3, 4, 5]])
+    n = 40_000
+    p = surface_samples(v, t, n)
+    assert abs(len(p) - n) <= len(t)                       # randomised rounding: within one per triangle
+    left = p[:, 0] < 2.5
+    assert (left.sum() / len(p)) == pytest.approx(0.25, abs=0.01)
+    q = p[left]
+    assert (q[:, 0] >= 0).all() and (q[:, 1] >= 0).all() and (q[:, 0] + q[:, 1] / 2 <= 1 + 1e-12).all()
+    again = surface_samples(v, np.roll(t[::-1], 1, axis=1), n)
+    assert np.array_equal(p, again)
+
+
+def test_near_duplicate_vertices_are_joined_and_their_folded_triangles_dropped():
+    v, t = shapes.torus(1.0, 0.35, 40, 20)                      # 800 vertices: no decimation
+    t = np.asarray(t, np.int64)
+    v = v.copy()
+    v[t[0, 1]] = v[t[0, 0]] + 1e-9                               # an edge far under 2^-20 of the box
+    pv, pt = surface_proxy(v, t)
+    assert len(pv) == len(v) - 1 and len(pt) == len(t) - 2      # the two triangles on that edge fold
+    assert _closed_euler(pt) == _closed_euler(t) == 0

@@ -139,3 +139,19 @@ def test_an_error_on_the_worker_while_the_field_runs_is_reported_not_waited_for(
     with pytest.raises(MemoryError, match="no room"):
         analyse(v, t)
 
+
+
+def test_shifted_inverse_solves_the_shifted_system_and_gives_eigsh_its_eigenvalues():
+    from scipy.sparse.linalg import eigsh
+
+    from reeb_addon.core.spectrum import cotangent_operator
+
+    v, t = shapes.torus(1.0, 0.35, 40, 20)
+    stiffness, mass = cotangent_operator(v, np.asarray(t, np.int64))
+    op = kernels.shifted_inverse(stiffness, mass, -0.01)
+    b = np.random.default_rng(0).random(len(v))
+    assert np.allclose((stiffness + 0.01 * mass) @ op.matvec(b), b, atol=1e-10)
+    start = np.random.default_rng(1).random(len(v))
+    plain = eigsh(stiffness, k=8, M=mass, sigma=-0.01, which="LM", v0=start)[0]
+    tuned = eigsh(stiffness, k=8, M=mass, sigma=-0.01, which="LM", v0=start, OPinv=op)[0]
+    assert np.allclose(np.sort(tuned), np.sort(plain), rtol=1e-8, atol=1e-10)

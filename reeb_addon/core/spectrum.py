@@ -14,7 +14,8 @@ themselves (:class:`Eigenpairs`), which the heat-kernel channel
 The operator is the linear finite-element one: cotangent stiffness ``L`` and
 lumped (barycentric) mass ``M``, and ``L x = λ M x`` is solved by
 ``scipy.sparse.linalg.eigsh`` in shift-invert mode around a small negative
-shift (``L + εM`` is positive definite, so its factorisation never fails).
+shift (``L + εM`` is positive definite, so its factorisation never fails; it is
+factorised as such, :func:`~.kernels.shifted_inverse`).
 
 The proxy (:func:`surface_proxy`)
 ---------------------------------
@@ -28,9 +29,13 @@ Exactly coincident vertices (a triangle soup, UV seams) are joined first
 than 2^-20 of the bounding box
 (the near-duplicates of polygonisers, whose slivers would make the operator
 singular); by edge length, so a rotation cannot change which are joined.
+QEM takes the triangles in :func:`~.weld.geometric_order` (a hash of their
+corners' positions), so the order a file gave its faces does not change the
+collapses, and each pass collapses evenly over the surface.
 Where the input is a closed manifold, a proxy that is not (non-manifold or
 open edges, or another Euler characteristic) is made again with gentler
-collapses (:data:`_AGGRESSION`), so the proxy stays watertight where the input is.
+collapses (:data:`_AGGRESSION`), then in a second such order, so the proxy stays
+watertight where the input is.
 
 Meshes of more than :data:`QEM_LIMIT` vertices would take seconds in QEM
 alone, so they are first reduced to about :data:`QEM_INPUT` vertices by

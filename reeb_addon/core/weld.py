@@ -89,9 +89,8 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     Key of a triangle: a hash of its corners' :func:`position_hashes` (their wrapping sum, which
     no order of the corners changes) and ``salt`` (another salt, another such order); triangles go by key, each turned (cyclically) to start at its
     corner of least hash. The order is unrelated to where triangles are: QEM's passes take the
-    triangles in this order, and an order that sweeps across the surface (by a projection) had
-    them collapse unevenly, a torus's proxy 3 % from the full spectrum against 0.1-0.4 % in a
-    random-like order.
+    triangles in this order, and orders that sweep across the surface (by a projection) had
+    them collapse unevenly: a 20k torus's proxy 1.0-2.9 % from its full spectrum, 0.14 % in this one.
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     corner_hash = position_hashes(vertices)[t]                                # (F, 3)
