@@ -26,13 +26,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .extrinsic import D2_BINS, LMAX, SHELLS, d2_histogram, spherical_harmonic_energy
+from .extrinsic import D2_BINS, LMAX, SHELLS, extrinsic_channels
 from .kernels import triangle_areas
-from .weld import geometric_order
 from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .intrinsic_field import intrinsic_profiles
 from .path_profiles import PROFILE_SIZE
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
+from .threads import in_background
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 
@@ -76,14 +76,14 @@ def shape_channels(vertices, triangles, resolution, prune_threshold, areas=None)
     """
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
-    # Faces in an order of the geometry's: the proxy and the samples depend on the surface alone.
-    triangles, order = geometric_order(vertices, triangles)
-    areas = areas[order]
+    # Neither depends on the order of the faces: the samples need none, the proxy puts its own in order.
+    extrinsic = in_background(extrinsic_channels, vertices, triangles, areas)   # numpy work, beside the proxy's
     pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
+    sh, d2 = extrinsic.result()
     return ShapeChannels(
         profiles=intrinsic_profiles(pairs, resolution, prune_threshold),
         spectrum=normalized_spectrum(pairs),
-        sh=spherical_harmonic_energy(vertices, triangles, area=areas),
-        d2=d2_histogram(vertices, triangles, area=areas),
+        sh=sh,
+        d2=d2,
         hks=heat_kernel_histograms(pairs),
     )

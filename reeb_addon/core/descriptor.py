@@ -9,7 +9,8 @@ with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
 ``from_bytes``) round trips. Version 2 of both forms added the channels,
 version 3 the heat-kernel one and version 4 path profiles of the intrinsic
 field's skeleton (:mod:`.intrinsic_field`), as many as that skeleton has
-endpoints (the binary form stores their count). Versions 1-3 are still read,
+endpoints (the binary form stores their count), and surface samples and a
+spectrum proxy that need no face order. Versions 1-3 are still read,
 without channels: the profiles of 2 and 3 were built on the paper's field and
 do not compare with version 4's, so the fused method describes such shapes
 again (an index of the previous schema is left as it is). ``from_*`` treat

@@ -12,21 +12,28 @@ the skeleton and the descriptor depend on the geometry only.
 input vertex, so per-vertex results map back to the input by ``values[inverse]``.
 
 ``geometric_order(vertices (m, 3), triangles (F, 3))`` -> ``(triangles (F, 3),
-order (F,))``: the triangles sorted by where they are, each turned (cyclically,
-so its orientation is kept) to start at the same corner, and ``order`` the
-permutation taken (``areas[order]`` follows it). Formats and importers order
-faces as they like; what samples or decimates the surface in this order (the
-extrinsic channels, the spectrum's proxy) then depends on the surface alone.
+order (F,))``: the triangles sorted by a hash of their corners' positions, each
+turned (cyclically, so its orientation is kept) to start at the same corner, and
+``order`` the permutation taken (``areas[order]`` follows it). Formats and importers order
+faces as they like; what decimates the surface in this order (the spectrum's
+proxy) then depends on the surface alone.
+
+``position_hashes(vertices (m, 3))`` -> (m,) uint64: a 64-bit hash of each
+vertex's position (its coordinates' bits), the same wherever the vertex is
+listed (the weld's exact test). ``frame_hashes(vertices (m, 3))`` -> (m,) uint64:
+a hash of each vertex's position in the mesh's own frame, quantised, so a moved or
+scaled copy of the mesh hashes alike (its coordinates' bits all differ); the
+triangle order and what draws samples from it (the extrinsic channels' samples)
+use these, so they depend on neither listing order nor placement or size.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["weld_coincident", "may_have_coincident", "geometric_order"]
+__all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes", "frame_hashes",
+           "mix_bits"]
 
-# A direction along no axis of a mesh (no simple ratio of components): the projection that orders.
-_ORDER_DIRECTION = np.array([0.5773502691896258, 0.6123724356957945, 0.5400617248673217])
 _TURNS = np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]])
 
 
@@ -59,15 +66,41 @@ def may_have_coincident(vertices: np.ndarray) -> bool:
     of each row's bits, several times cheaper than the weld's sort of 24-byte rows. Most meshes share
     every corner already and stop here; an equal hash (a duplicate, or rarely a collision) goes on to
     the exact weld."""
-    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64).reshape(-1, 3)
-    h = _mix(bits[:, 0])
-    h = _mix(h ^ bits[:, 1])
-    h = _mix(h ^ bits[:, 2])
+    h = position_hashes(vertices)
     h.sort()
     return bool(len(h) > 1 and (h[1:] == h[:-1]).any())
 
 
-def _mix(z: np.ndarray) -> np.ndarray:
+def position_hashes(vertices: np.ndarray) -> np.ndarray:
+    """(m,) uint64 hash of each row of ``vertices`` (m, 3) from its coordinates' bits (-0.0 is 0.0)."""
+    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64).reshape(-1, 3)
+    h = mix_bits(bits[:, 0])
+    h = mix_bits(h ^ bits[:, 1])
+    return mix_bits(h ^ bits[:, 2])
+
+
+# Cells of the frame hashes: 2^-24 of the mesh's radius. A moved or scaled copy's coordinates in the
+# frame differ from the original's by rounding (~1e-16 relative), which moves a value into another cell
+# only within that distance of a cell's edge: about one coordinate in 10^8.
+_FRAME_CELLS = float(2 ** 24)
+
+
+def frame_hashes(vertices: np.ndarray) -> np.ndarray:
+    """(m,) uint64 hash of each vertex of ``vertices`` (m, 3) from its position relative to the vertices'
+    mean, over their largest distance from it, in cells of :data:`_FRAME_CELLS` per radius."""
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    if len(v) == 0:
+        return np.zeros(0, np.uint64)
+    centred = v - v.mean(axis=0)
+    radius = np.sqrt(np.einsum("ij,ij->i", centred, centred).max())
+    scale = _FRAME_CELLS / radius if radius > 0 and np.isfinite(radius) else 1.0
+    cells = np.rint(centred * scale).astype(np.int64).view(np.uint64)
+    h = mix_bits(cells[:, 0])
+    h = mix_bits(h ^ cells[:, 1])
+    return mix_bits(h ^ cells[:, 2])
+
+
+def mix_bits(z: np.ndarray) -> np.ndarray:
     """SplitMix64's finaliser: every input bit reaches every output bit (float32 values widened to
     float64 have 29 zero low bits, which a plain multiply would keep)."""
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
@@ -75,16 +108,19 @@ def _mix(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-def geometric_order(vertices: np.ndarray, triangles: np.ndarray):
+def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
-    Key of a vertex: its projection on a fixed direction. Each triangle starts at its corner of least
-    key; triangles go by the sum of their corners' keys (ties, i.e. equal sums, stay as given).
+    Key of a triangle: a hash of its corners' :func:`frame_hashes` (their wrapping sum, which
+    no order of the corners changes) and ``salt`` (another salt, another such order); triangles go by key, each turned (cyclically) to start at its
+    corner of least hash. The order is unrelated to where triangles are: QEM's passes take the
+    triangles in this order, and orders that sweep across the surface (by a projection) had
+    them collapse unevenly: a 20k torus's proxy 1.0-2.9 % from its full spectrum, 0.14 % in this one.
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    key = np.asarray(vertices, dtype=np.float64) @ _ORDER_DIRECTION          # (m,)
-    corner_keys = key[t]                                                      # (F, 3)
-    order = np.argsort(corner_keys.sum(axis=1), kind="stable")
-    first = np.argmin(corner_keys, axis=1)[order]
+    corner_hash = frame_hashes(vertices)[t]                                   # (F, 3)
+    key = mix_bits((corner_hash[:, 0] + corner_hash[:, 1] + corner_hash[:, 2]) ^ np.uint64(salt))
+    order = np.argsort(key)
+    first = np.argmin(corner_hash, axis=1)[order]
     # One gather: row order[i] of t, its corners from `first` on (a small table of the three turns).
     return t.ravel()[order[:, None] * 3 + _TURNS[first]], order
