@@ -1,7 +1,8 @@
 """Command line for batch work.
 
     python -m reeb_addon index LIBRARY-DIR [--jobs N | --dask ADDRESS] [--resolution 22] [--prune 0.01]
-    python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method fused|paper|optimal] [--json]
+    python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method fused|paper|optimal]
+                               [--rerank | --no-rerank] [--json]
     python -m reeb_addon demo [--output demo_out]
 
 Mesh files (OBJ, PLY, STL, OFF, glTF) are read without Blender (numpy, scipy
@@ -26,8 +27,8 @@ import time
 
 from . import __version__
 from .core.index import METHODS
-from .core.parameters import (DEFAULT_METHOD, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K,
-                              DescriptorParameters)
+from .core.parameters import (DEFAULT_METHOD, DEFAULT_RERANK, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION,
+                              TOP_K, DescriptorParameters)
 
 EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM, EXIT_PIPE = 2, 130, 143, 141
 
@@ -196,6 +197,9 @@ def _parser():
     p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=None,
                          help="endpoint-count index tolerance (-1: none; default: 2 for paper and optimal, "
                               "none for fused)")
+    p_query.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=None,
+                         help="re-order the best results by the library's own neighbourhoods (fused only; "
+                              f"default {'on' if DEFAULT_RERANK else 'off'})")
     _index_args(p_query)
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _settings_args(p_query)
@@ -214,6 +218,8 @@ def main(argv=None) -> int:
             check_index_path(args.index)
         except IndexPathError as exc:
             ap.error(f"--index: {exc}")
+    if getattr(args, "rerank", None) and args.method != "fused":
+        ap.error(f"--rerank: re-ranking by the library's neighbourhoods is for the fused method, not {args.method}")
     with _signals_stop_the_run(), _stdout_to_stderr():
         outcome = _run_reporting(args)
     if isinstance(outcome, int):
@@ -336,17 +342,18 @@ def _index_or_query(args, parameters, describer):
     name = shown(name)                   # a name that is not UTF-8 text, shown as its bytes
     report = _indexed(args, args.library, parameters, describer)
     tol = "auto" if args.tolerance is None else (None if args.tolerance < 0 else args.tolerance)
+    rerank = (DEFAULT_RERANK if args.rerank is None else args.rerank) and args.method == "fused"
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
-                                    db_path=report.db_path)
+                                    db_path=report.db_path, rerank=rerank)
     if args.json:
-        return [json.dumps({"query": name, "endpoints": query.n_endpoints, "method": args.method,
+        return [json.dumps({"query": name, "endpoints": query.n_endpoints, "method": args.method, "rerank": rerank,
                             "index_tolerance": _tolerance_used(tol, args.method),
                             "order": "by tier, then dissimilarity; tier 0: endpoint count within the "
                                      "tolerance of the query's, tier 1: the others",
                             "matches": [{"rank": i + 1, "name": m.name, "file": m.path, "tier": m.tier,
                                          "dissimilarity": m.dissimilarity} for i, m in enumerate(matches)]},
                            indent=2)]
-    return _table(name, query, args.method, tol, matches)
+    return _table(name, query, args.method, tol, matches, rerank)
 
 
 def _tolerance_used(tol, method):
@@ -355,9 +362,10 @@ def _tolerance_used(tol, method):
     return tol
 
 
-def _table(name, query, method, tol, matches):
+def _table(name, query, method, tol, matches, rerank=False):
     tol = _tolerance_used(tol, method)
-    lines = [f"query {name} ({query.n_endpoints} endpoints), method {method}"]
+    lines = [f"query {name} ({query.n_endpoints} endpoints), method {method}"
+             + (", re-ranked by the library's neighbourhoods" if rerank else "")]
     tier = None
     for i, m in enumerate(matches):
         if tol is not None and m.tier != tier:

@@ -343,19 +343,18 @@ def _drain(steps, progress):
 
 
 def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-                       index_tolerance: int | None | str = "auto",
-                       resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
-                       lam: float | None = None, use_modifiers: bool = False, paper: bool = False):
+                       index_tolerance: int | None | str = "auto", resolution: int = DEFAULT_RESOLUTION,
+                       prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
+                       use_modifiers: bool = False, paper: bool = False, rerank: bool | None = None):
     """:func:`find_similar` a shape at a time: yields (i, n, name) as it goes, returns the matches."""
     p = parameters(resolution, prune_threshold, lam, paper)
     query = object_descriptor(obj, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper)
-    return (yield from search_steps(query, library, method, top_k, index_tolerance, p, use_modifiers,
-                                    exclude=[obj]))
+    return (yield from search_steps(query, library, method, top_k, index_tolerance, p, use_modifiers, [obj], rerank))
 
 
 def search_steps(query: ShapeDescriptor, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                  index_tolerance: int | None | str = "auto", p: DescriptorParameters = DescriptorParameters(),
-                 use_modifiers: bool = False, exclude=()):
+                 use_modifiers: bool = False, exclude=(), rerank: bool | None = None):
     """The ranking of ``library`` against a ``query`` descriptor, as a generator of (i, n, name) steps
     returning the matches; arguments are checked here (ReebError), before the first step.
 
@@ -373,7 +372,9 @@ def search_steps(query: ShapeDescriptor, library, method: str = DEFAULT_METHOD, 
             index_tolerance = None
     except ValueError as exc:
         raise ReebError(str(exc)) from None
-    ranking = dict(method=method, top_k=top_k, index_tolerance=index_tolerance)
+    if rerank and method != "fused":
+        raise ReebError(f"re-ranking by the library's neighbourhoods is for the fused method, not {method!r}")
+    ranking = dict(method=method, top_k=top_k, index_tolerance=index_tolerance, rerank=rerank)
     if isinstance(library, bpy.types.Collection):
         members = [(ob.name, ob.session_uid) for ob in _collection_shapes(library, exclude)]
         if not members:
@@ -422,20 +423,19 @@ def _folder_steps(query, root: str, p, ranking: dict):
 
 
 def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-                 index_tolerance: int | None | str = "auto",
-                 resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
-                 lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
-                 progress=None) -> list[Match]:
+                 index_tolerance: int | None | str = "auto", resolution: int = DEFAULT_RESOLUTION,
+                 prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
+                 use_modifiers: bool = False, paper: bool = False, progress=None, rerank: bool | None = None):
     """Rank the shapes of ``library`` by their dissimilarity to ``obj``, best first (by tier, then D).
 
     ``library``: a ``bpy.types.Collection`` of this file (nested collections
     included; descriptors cached on the objects), the name of an asset library
     from the Preferences, or a folder (indexed incrementally first).
     ``index_tolerance``: the paper's endpoint-count index (None or -1: none; "auto": 2 for the
-    endpoint methods, none for "fused").
+    endpoint methods, none for "fused"). ``rerank``: fused only, D re-ranked by the library (core/rerank.py).
     """
     return _drain(find_similar_steps(obj, library, method, top_k, index_tolerance, resolution, prune_threshold,
-                                     lam, use_modifiers, paper), progress)
+                                     lam, use_modifiers, paper, rerank), progress)
 
 
 def match_preview(match: Match, size: int = 96):

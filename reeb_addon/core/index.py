@@ -33,7 +33,8 @@ from . import matching
 from .fusion import FusedTable, fused_dissimilarity
 from .matching import feature_array, optimal_dissimilarities, paper_dissimilarities
 from .path_profiles import assignment_lower_bounds
-from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_TOP_K, PAPER_METHOD
+from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_RERANK, DEFAULT_TOP_K, PAPER_METHOD, RERANK_DEPTH
+from .rerank import rerank as reranked
 from .kernels import rows_by_count
 from .topk import top_k_by_bound
 
@@ -164,14 +165,19 @@ def _check_method(method):
 
 
 def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
-         index_tolerance: int | None | str = "auto"):
+         index_tolerance: int | None | str = "auto", rerank: bool | None = None):
     """Rank ``library`` (descriptors, feature arrays or a DescriptorTable) against ``query``.
 
     Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
     ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0);
-    ``"auto"``: 2 for the endpoint methods, none for ``"fused"``.
+    ``"auto"``: 2 for the endpoint methods, none for ``"fused"``. ``rerank``: re-order each tier's
+    best by the library's neighbourhood graph (:mod:`.rerank`; D is then the re-ranked d*); fused
+    only; None: :data:`~.parameters.DEFAULT_RERANK` for ``"fused"``.
     """
     _check_method(method)
+    if rerank and method != "fused":
+        raise ValueError(f"re-ranking uses the fused method's neighbourhoods, not the {method!r} method's")
+    rerank = (DEFAULT_RERANK if rerank is None else bool(rerank)) and method == "fused"
     if index_tolerance == "auto":
         index_tolerance = None if method == "fused" else DEFAULT_INDEX_TOLERANCE
     if isinstance(library, DescriptorTable):
@@ -187,13 +193,19 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
     if top_k < 1 or len(table) == 0:
         return []
     nq = len(feature_array(query))
+
+    def nearest(k, counts=None):
+        if not rerank:
+            return table.nearest(query, method, k, counts)
+        found = table.nearest(query, method, max(k, RERANK_DEPTH), counts)
+        return reranked([p for p, _ in found], [d for _, d in found], table.fused.graph)[:k]
+
     if index_tolerance is None:
-        return [Ranked(p, d) for p, d in table.nearest(query, method, top_k)]
+        return [Ranked(p, d) for p, d in nearest(top_k)]
     near = {n for n in table.groups if abs(n - nq) <= index_tolerance}
-    result = [Ranked(p, d, TIER_INDEXED) for p, d in table.nearest(query, method, top_k, counts=near)]
+    result = [Ranked(p, d, TIER_INDEXED) for p, d in nearest(top_k, near)]
     if len(result) < top_k:
-        result += [Ranked(p, d, TIER_OUTSIDE) for p, d in
-                   table.nearest(query, method, top_k - len(result), counts=set(table.groups) - near)]
+        result += [Ranked(p, d, TIER_OUTSIDE) for p, d in nearest(top_k - len(result), set(table.groups) - near)]
     return result
 
 

@@ -31,7 +31,8 @@ import math
 
 __all__ = ["Bound", "canonical", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
-           "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH"]
+           "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH", "RERANK_NEIGHBOURS",
+           "RERANK_WEIGHT", "RERANK_ALPHA", "RERANK_DEPTH", "DEFAULT_RERANK"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,17 @@ INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
 
 # The rig (core/rig.py): bones in each chain, one chain per branch of the pruned skeleton.
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
+
+# Re-ranking of the fused method's top results by the library's neighbourhood graph (core/rerank.py).
+# The index stores RERANK_NEIGHBOURS.maximum neighbours per shape; k, λ and the on/off default were chosen
+# leave-one-set-out (bench/fusion_weights.py, docs/BENCHMARKS.md).
+RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 10, None,
+                          "k of the k-reciprocal neighbour graph the diffusion runs on")
+RERANK_WEIGHT = Bound("re-ranking weight", 0.1, 0.0, 1.0, None,
+                      "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
+RERANK_ALPHA = 0.9                     # how far the diffusion spreads along the graph (Zhou et al. 2004's α)
+RERANK_DEPTH = 50                      # how many of the best results are re-ordered (at least the number asked for)
+DEFAULT_RERANK = False
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)

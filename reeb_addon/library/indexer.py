@@ -368,13 +368,14 @@ def index_library(root: str, parameters: DescriptorParameters = DescriptorParame
 def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                   index_tolerance: int | None | str = "auto",
                   parameters: DescriptorParameters = DescriptorParameters(),
-                  db_path: str | None = None) -> list[Entry]:
-    """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first)."""
+                  db_path: str | None = None, rerank: bool | None = None) -> list[Entry]:
+    """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first); ``rerank``: by the
+    neighbour graph the index stores (:func:`~reeb_addon.core.rank`)."""
     db_path = db_path or default_index_path(root)
     if not os.path.exists(db_path):
         raise ValueError(f"{shown(root)} has no index yet: index it first")
     with ShapeIndex(db_path, parameters.signature, readonly=True) as idx:
         table, ids = idx.table()
-        ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance)
+        ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance, rerank=rerank)
         entries = idx.entries_for(ids[[r.position for r in ranked]])
     return [Entry(e.path, e.name, r.dissimilarity, r.tier) for e, r in zip(entries, ranked)]

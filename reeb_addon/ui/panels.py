@@ -102,10 +102,12 @@ class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
         else:
             layout.prop(s, LIBRARY_PROPERTY[s.library_kind])
         layout.prop(s, "method")
+        if s.method == "fused":
+            layout.prop(s, "rerank")
         layout.prop(s, "top_k")
         row = layout.row(align=True)
         op = row.operator("reeb.find_similar", icon="VIEWZOOM")
-        op.method, op.top_k = s.method, s.top_k
+        op.method, op.top_k, op.rerank = s.method, s.top_k, s.rerank
         if s.library_kind != "COLLECTION":
             row.operator("reeb.index_library", text="", icon="FILE_REFRESH")
         if s.status:

@@ -68,6 +68,7 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
                                          description="Folder of shapes (indexed incrementally)"),
         "method": properties.method(),
         "top_k": properties.top_k(),
+        "rerank": properties.rerank(),
         "results": bpy.props.CollectionProperty(type=ReebMatchResult),
         "result_index": IntProperty(default=0),
         "query_name": StringProperty(name="Query"),

@@ -6,7 +6,7 @@ through these functions, so a default or a bound is written once.
 
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
-from ..core.parameters import DEFAULT_METHOD, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K
+from ..core.parameters import DEFAULT_METHOD, DEFAULT_RERANK, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K
 
 
 def resolution():
@@ -56,6 +56,12 @@ def method():
 def top_k():
     return IntProperty(name="Results", description=TOP_K.description, default=int(TOP_K.default),
                        min=int(TOP_K.minimum), max=int(TOP_K.soft_max))
+
+
+def rerank():
+    return BoolProperty(name="Re-rank by Library", description="Fused method: re-order the best results by the "
+                        "library's own neighbourhoods (shapes whose nearest neighbours agree with the query's "
+                        "move up)", default=DEFAULT_RERANK)
 
 
 def skeleton_parameters() -> dict:
