@@ -83,7 +83,6 @@ def _label(choice) -> str:
 
 def leave_one_set_out(sets) -> dict:
     """{held-out set: the (k, λ, α) or OFF chosen on the others}; prints the tables."""
-    from fusion_weights import score
     from retrieval import fused_matrix, rankings
 
     choices = grid()
@@ -91,7 +90,7 @@ def leave_one_set_out(sets) -> dict:
     for name, d in sets.items():
         dist = fused_matrix(d["mats"], d["scales"])
         graph = whole_set_graph(dist)
-        scores[name] = np.array([score(rankings(dist), d["labels"]) if c is OFF else
+        scores[name] = np.array([_score_order(rankings(dist), d["labels"]) if c is OFF else
                                  _score_order(reranked_orders(dist, *c, graph=graph), d["labels"]) for c in choices])
     print("\n**Re-ranking, leave one set out** (score: mean of NN, FT, mAP; k in "
           f"{K_GRID}, λ in {WEIGHT_GRID}, α in {ALPHA_GRID}, or off; the default is k "

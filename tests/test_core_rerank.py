@@ -10,7 +10,7 @@ from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, rank
 from reeb_addon.core.fusion import CHANNELS, combine_rows
 from reeb_addon.core.parameters import RERANK_DEPTH
-from reeb_addon.core.rerank import GRAPH_K, NeighbourGraph, library_graph, rerank
+from reeb_addon.core.rerank import GRAPH_K, NeighbourGraph, library_graph, neighbour_graph, rerank
 from reeb_addon.library import indexer
 from reeb_addon.library.store import ShapeIndex
 
@@ -72,7 +72,7 @@ def library():
 
 def test_library_graph_is_each_shapes_exact_nearest_others(library):
     table = FusedTable.from_descriptors(library)
-    graph = table.graph
+    graph = neighbour_graph(table)
     n = len(library)
     assert graph.positions.shape == (n, GRAPH_K)
     for i in range(n):

@@ -27,7 +27,7 @@ taken among the :data:`PATH_CANDIDATES` shapes of smallest lower bound (a
 bounded cost; it can only be at or above the true k-th neighbour's).
 :meth:`FusedTable.library_scales` computes σ for every shape, and
 the index stores it (refreshed whenever the library changes; so is each shape's
-:attr:`FusedTable.graph` of nearest neighbours, for :mod:`.rerank`). The query's σ
+nearest neighbours, :func:`.rerank.neighbour_graph`). The query's σ
 comes from its own distances to the library, computed by the search anyway.
 A channel thus counts by how it orders the library around each shape, not by
 its units: a channel in which a class is tight gets its say there. D is
@@ -184,7 +184,7 @@ class FusedTable:
     def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None, graph=None):
         """From ``vectors`` (N, Σ sizes) (the vector channels side by side, as :meth:`ShapeChannels.vector`),
         ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C),
-        ``graph`` the library's :class:`~.rerank.NeighbourGraph` (for re-ranking; computed on first use)."""
+        ``graph`` the library's :class:`~.rerank.NeighbourGraph` (for re-ranking; None: not computed yet)."""
         width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
         vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, sum(sizes))
         profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
@@ -207,7 +207,7 @@ class FusedTable:
         if scales is not None:
             scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
         self._scales = scales
-        self._graph = graph
+        self.graph = graph          # the library's neighbour graph, set by .rerank.neighbour_graph when first used
 
     @classmethod
     def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":
@@ -296,15 +296,6 @@ class FusedTable:
         if self._scales is None:
             self._scales = self.library_scales()
         return self._scales
-
-    @property
-    def graph(self):
-        """Every entry's nearest others by D (:func:`.rerank.library_graph`), computed on first use unless given."""
-        if self._graph is None:
-            from .rerank import library_graph
-
-            self._graph = library_graph(self)
-        return self._graph
 
     def library_scales(self) -> np.ndarray:
         """(N, len(CHANNELS)) σ of every entry among the others (the reference shapes past SCALE_REFERENCE).

@@ -85,11 +85,11 @@ BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain o
 # leave-one-set-out (bench/fusion_weights.py, docs/BENCHMARKS.md).
 RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 10, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
-RERANK_WEIGHT = Bound("re-ranking weight", 0.1, 0.0, 1.0, None,
+RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
 RERANK_ALPHA = 0.9                     # how far the diffusion spreads along the graph (Zhou et al. 2004's α)
 RERANK_DEPTH = 50                      # how many of the best results are re-ordered (at least the number asked for)
-DEFAULT_RERANK = False
+DEFAULT_RERANK = True                  # for the fused method on every user-facing surface, as DEFAULT_METHOD
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)

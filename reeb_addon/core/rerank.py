@@ -41,11 +41,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .fusion import CHANNELS, _block_distances, combine_rows
 from .parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
+from .path_profiles import LOOP_COST
 
-__all__ = ["GRAPH_K", "NeighbourGraph", "library_graph", "rerank", "empty_graph"]
+__all__ = ["GRAPH_K", "NeighbourGraph", "library_graph", "neighbour_graph", "rerank", "empty_graph"]
 
 GRAPH_K = int(RERANK_NEIGHBOURS.maximum)    # neighbours stored per shape: the largest k a query may use
+GRAPH_CANDIDATES = 4 * GRAPH_K              # exact distances per shape while the graph is built
 
 
 class NeighbourGraph(NamedTuple):
@@ -59,38 +62,43 @@ def empty_graph(n: int, k: int = GRAPH_K) -> NeighbourGraph:
     return NeighbourGraph(np.full((n, k), -1, np.int64), np.full((n, k), np.inf))
 
 
+def neighbour_graph(table) -> NeighbourGraph:
+    """The graph of a :class:`~.fusion.FusedTable`: the one it was given (read from the index), else
+    :func:`library_graph` computed once and kept on the table."""
+    if table.graph is None:
+        table.graph = library_graph(table)
+    return table.graph
+
+
 def library_graph(table, k: int = GRAPH_K) -> NeighbourGraph:
-    """The k nearest other shapes of every shape of a :class:`~.fusion.FusedTable` by fused D, exact.
+    """The k nearest other shapes of every shape of a :class:`~.fusion.FusedTable` by fused D.
 
     A block of shapes at a time: every vector channel against the whole library in one pass, the paths
-    at their lower bound (so the combined bound is <= D), the exact D for each shape's 2k + 2 candidates
-    of smallest bound; a shape whose k-th exact D is above the bound of the first shape left out is
-    searched again by :meth:`FusedTable.nearest` (exact by branch and bound).
+    at their lower bound (so the combined bound is <= D), then the exact D for each shape's
+    :data:`GRAPH_CANDIDATES` candidates of smallest bound, the k nearest of which are kept: exact in
+    libraries of at most GRAPH_CANDIDATES + 1 shapes, and wherever the bound ranks the true neighbours
+    among the candidates (the paths' lower bound, like their local scale in :mod:`.fusion`, bounds the
+    cost: an exact search per shape would cost a query each).
     """
     n = len(table)
     graph = empty_graph(n, k)
     width = min(k, n - 1)
     if width < 1:
         return graph
-    pick = min(n - 1, 2 * k + 2)
+    pick = min(n - 1, GRAPH_CANDIDATES)
     block = max(1, min(256, (1 << 20) // n))
     for lo in range(0, n, block):
         rows = np.arange(lo, min(n, lo + block))
-        cand, dist, unsure = _block_neighbours(table, rows, pick, width)
+        cand, dist = _block_neighbours(table, rows, pick)
         order = np.lexsort((cand, dist), axis=-1)[:, :width]
         graph.positions[rows, :width] = np.take_along_axis(cand, order, 1)
         graph.distances[rows, :width] = np.take_along_axis(dist, order, 1)
-        for i in rows[unsure]:
-            _search_one(table, int(i), width, graph)
     graph.positions[~np.isfinite(graph.distances)] = -1
     return graph
 
 
-def _block_neighbours(table, rows: np.ndarray, pick: int, width: int):
-    """(candidates (B, pick), their exact D (B, pick), whether a shape left out could be nearer (B,))."""
-    from .fusion import CHANNELS, _block_distances, combine_rows
-    from .path_profiles import LOOP_COST
-
+def _block_neighbours(table, rows: np.ndarray, pick: int):
+    """(candidates (B, pick) of smallest bound, their exact D (B, pick))."""
     scales = table.scales
     fixed = {c: _block_distances(c, col[rows], col) for c, col in table.columns.items()}
     fixed["paths"] = np.abs(table.profile_norm[rows, None] - table.profile_norm[None, :]) + \
@@ -99,28 +107,12 @@ def _block_neighbours(table, rows: np.ndarray, pick: int, width: int):
     bound = combine_rows(fixed, pair, table.weights)
     bound = np.where(np.isfinite(bound), bound, np.inf)
     bound[np.arange(len(rows)), rows] = np.inf                      # a shape is not its own neighbour
-    n = bound.shape[1]
-    if pick < n - 1:
-        part = np.argpartition(bound, pick, axis=1)
-        cand, next_bound = part[:, :pick], np.take_along_axis(bound, part[:, pick:pick + 1], 1)[:, 0]
-    else:
-        cand, next_bound = np.argsort(bound, axis=1, kind="stable")[:, :pick], np.full(len(rows), np.inf)
+    cand = np.argsort(bound, axis=1, kind="stable")[:, :pick] if pick >= bound.shape[1] - 1 else \
+        np.argpartition(bound, pick, axis=1)[:, :pick]
     fixed["paths"] = table._paired_path_distances(np.repeat(rows, pick), cand.ravel()).reshape(cand.shape)
     exact = combine_rows({c: np.take_along_axis(d, cand, 1) if c != "paths" else d for c, d in fixed.items()},
                          {c: np.take_along_axis(s, cand, 1) for c, s in pair.items()}, table.weights)
-    exact = np.where(np.isfinite(exact), exact, np.inf)
-    # Every shape left out has D >= its bound >= next_bound: past the k-th found, the k found are exact.
-    kth = np.partition(exact, width - 1, axis=1)[:, width - 1]
-    return cand, exact, kth > next_bound
-
-
-def _search_one(table, i: int, width: int, graph: NeighbourGraph) -> None:
-    """Entry ``i``'s neighbours by the exact branch-and-bound search (itself left out)."""
-    found = [(p, d) for p, d in table.nearest(table.entry(i), width + 1) if p != i][:width]
-    graph.positions[i, :width] = -1
-    graph.distances[i, :width] = np.inf
-    for j, (p, d) in enumerate(found):
-        graph.positions[i, j], graph.distances[i, j] = p, d
+    return cand, np.where(np.isfinite(exact) & (cand != rows[:, None]), exact, np.inf)
 
 
 def rerank(positions, distances, graph: NeighbourGraph, k: int = int(RERANK_NEIGHBOURS.default),

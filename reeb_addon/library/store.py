@@ -72,7 +72,7 @@ import numpy as np
 from ..core import DescriptorTable, FusedTable, ShapeDescriptor
 from ..core.channels import CHANNEL_SIZES
 from ..core.fusion import CHANNELS
-from ..core.rerank import GRAPH_K, NeighbourGraph
+from ..core.rerank import GRAPH_K, NeighbourGraph, neighbour_graph
 
 SCHEMA_VERSION = 3                    # 3: only faults of a file's content are recorded; heat-kernel channel; local scales
 INDEX_SUFFIX = ".reeb_index.sqlite"
@@ -205,7 +205,7 @@ def _neighbour_graph(table: DescriptorTable) -> tuple[bytes, bytes]:
     the set's columns like the local scales, so a write refreshes them; empty without channels."""
     if table.fused is None:
         return b"", b""
-    graph = table.fused.graph
+    graph = neighbour_graph(table.fused)
     return (np.ascontiguousarray(graph.positions, "<i4").tobytes(),
             np.ascontiguousarray(graph.distances, "<f4").tobytes())
 
