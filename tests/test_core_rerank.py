@@ -139,3 +139,31 @@ def test_the_index_stores_the_graph_and_refreshes_it_on_add_remove_change(tmp_pa
     query = describe(*shapes.hand(5, 0.3, 0.1, spacing=0.07, seed=1))
     found = indexer.query_library(query, str(lib), method="fused", top_k=3, rerank=True)
     assert found[0].name == "s8" and len(found) == 3
+
+
+def test_the_command_line_query_reranks_by_default_and_says_so(tmp_path, capsys):
+    import json
+
+    from reeb_addon.__main__ import main
+
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for i in range(6):
+        write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 3, 0.2 * (i % 2), spacing=0.1, seed=i))
+    query = tmp_path / "q.off"
+    write_off(query, *shapes.figure(2, 0.0, spacing=0.1, seed=0))
+    db = str(tmp_path / "x.reeb_index.sqlite")
+    outs = {}
+    for flag in ("--rerank", "--no-rerank", None):
+        args = ["query", str(query), "--library", str(lib), "--index", db, "--json", "--top", "4"]
+        assert main(args + ([flag] if flag else [])) == 0
+        outs[flag] = json.loads(capsys.readouterr().out)
+    assert outs["--rerank"]["rerank"] is True and outs["--no-rerank"]["rerank"] is False
+    assert outs[None] == outs["--rerank"]                          # on by default for the fused method
+    for out in outs.values():
+        assert out["matches"][0]["name"] == "s0"
+        d = [m["dissimilarity"] for m in out["matches"]]
+        assert d == sorted(d)
+    with pytest.raises(SystemExit) as stop:
+        main(["query", str(query), "--library", str(lib), "--index", db, "--method", "paper", "--rerank"])
+    assert stop.value.code == 2 and "fused" in capsys.readouterr().err
