@@ -15,7 +15,9 @@
   the library's neighbour graph (core/rerank.py), its ratio to the fused query
   without re-ranking in the same run; the graph is what the index stores
   ("neighbour graph": computing it, timed at the first size, O(N²); at larger
-  sizes the first size's graph is repeated, like the scales);
+  sizes the first size's graph is repeated, like the scales: the index builds
+  none past core/rerank.py's GRAPH_MAX_SHAPES, so the 1M row is what a query
+  with a graph would cost, not what the add-on does there);
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
   (the packed columns), against the floor of reading and joining the same bytes;

@@ -16,7 +16,10 @@ no endpoint index. "fused, weights from the other sets" takes, for each set,
 the weight vector that bench/fusion_weights.py chooses on the *other* two (no
 constant chosen on the set it is reported on). "fused, previous" is the
 release before this one: fixed scales and weights fitted on ``gen`` and
-``pose``, without the heat-kernel channel.
+``pose``, without the heat-kernel channel. "fused + re-ranking" re-orders each
+query's best 50 by diffusion on the set's neighbour graph without the query
+(core/rerank.py, bench/rerank_sets.py), with the default k, λ, α and with those
+bench/rerank_sets.py chooses on the other two sets.
 
 Descriptors are cached in ``<out>/descriptors-<set>-<code>.npz`` (the binary
 form of each, read back with ``allow_pickle=False``; ``<code>`` is a hash of
@@ -150,7 +153,7 @@ def load_sets(args):
     return out
 
 
-def methods_of(data, cross_weights):
+def methods_of(data, cross_weights, rerank_choice=None):
     descs, mats, scales = data["descs"], data["mats"], data["scales"]
     counts = np.array([d.n_endpoints for d in descs])
     indexed = np.abs(counts[:, None] - counts[None, :]) <= 2
@@ -162,13 +165,29 @@ def methods_of(data, cross_weights):
         "fused, previous (fitted scales and weights)":
             rankings(_nan_last(combine_rows(mats, PREVIOUS_SCALES, PREVIOUS_WEIGHTS))),
     }
+    out.update(rerank_rows(fused_matrix(mats, scales), rerank_choice))
     for c in CHANNELS:
         out[CHANNEL_NAMES[c]] = rankings(_nan_last(mats[c]))
     return out
 
 
+def rerank_rows(dist, choice) -> dict:
+    """The fused default re-ranked by the library's graph (core/rerank.py; the query left out of it):
+    with the default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py)."""
+    from rerank_sets import reranked_orders
+
+    from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
+
+    default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA)
+    out = {"fused + re-ranking (default: k 5, λ 0.05, α 0.9)": reranked_orders(dist, *default)}
+    out["fused + re-ranking, chosen on the other sets"] = rankings(dist) if choice is None else \
+        reranked_orders(dist, *choice)                          # None: the other sets chose it off
+    return out
+
+
 def main():
     import fusion_weights
+    import rerank_sets
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--per-class", type=int, default=10)
@@ -179,13 +198,14 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     sets = load_sets(args)
     chosen = fusion_weights.leave_one_set_out(sets)
+    rerank_chosen = rerank_sets.leave_one_set_out(sets)
     curves = {}
     for name, data in sets.items():
         labels = data["labels"]
         print(f"\n**{name}**: {len(labels)} shapes in {len(set(labels))} classes\n")
         print("| method | NN | FT | ST | E | DCG | mAP |")
         print("|---|--:|--:|--:|--:|--:|--:|")
-        for method, order in methods_of(data, chosen[name]).items():
+        for method, order in methods_of(data, chosen[name], rerank_chosen[name]).items():
             m, curve = measures(order, labels, curve=True)
             curves[(name, method)] = curve
             print(f"| {method} | " + " | ".join(f"{m[k]:.3f}" for k in ("NN", "FT", "ST", "E", "DCG", "mAP")) + " |")

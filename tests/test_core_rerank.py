@@ -167,3 +167,13 @@ def test_the_command_line_query_reranks_by_default_and_says_so(tmp_path, capsys)
     with pytest.raises(SystemExit) as stop:
         main(["query", str(query), "--library", str(lib), "--index", db, "--method", "paper", "--rerank"])
     assert stop.value.code == 2 and "fused" in capsys.readouterr().err
+
+
+def test_a_library_past_the_graph_limit_is_ranked_by_d_alone(library, monkeypatch):
+    from reeb_addon.core import rerank as rerank_module
+
+    monkeypatch.setattr(rerank_module, "GRAPH_MAX_SHAPES", len(library) - 1)
+    table = FusedTable.from_descriptors(library)
+    assert neighbour_graph(table) is None
+    assert rank(library[5], library, method="fused", top_k=6, rerank=True) == \
+        rank(library[5], library, method="fused", top_k=6)

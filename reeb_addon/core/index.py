@@ -172,7 +172,8 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
     ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0);
     ``"auto"``: 2 for the endpoint methods, none for ``"fused"``. ``rerank``: re-order each tier's
     best by the library's neighbourhood graph (:mod:`.rerank`; D is then the re-ranked d*); fused
-    only; None: :data:`~.parameters.DEFAULT_RERANK` for ``"fused"`` (the user-facing surfaces' default).
+    only; None: :data:`~.parameters.DEFAULT_RERANK` for ``"fused"`` (the user-facing surfaces' default);
+    a library past :data:`~.rerank.GRAPH_MAX_SHAPES` has no graph and is ranked by D alone.
     """
     _check_method(method)
     if rerank and method != "fused":
@@ -194,11 +195,13 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
         return []
     nq = len(feature_array(query))
 
+    graph = neighbour_graph(table.fused) if rerank else None    # None: a library too big for a graph
+
     def nearest(k, counts=None):
-        if not rerank:
+        if graph is None:
             return table.nearest(query, method, k, counts)
         found = table.nearest(query, method, max(k, RERANK_DEPTH), counts)
-        return reranked([p for p, _ in found], [d for _, d in found], neighbour_graph(table.fused))[:k]
+        return reranked([p for p, _ in found], [d for _, d in found], graph)[:k]
 
     if index_tolerance is None:
         return [Ranked(p, d) for p, d in nearest(top_k)]

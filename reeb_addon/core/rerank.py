@@ -32,7 +32,8 @@ that are far from the query but joined to it by a chain of mutual near neighbour
 a clump of another class that happens to be near the query, but has its own neighbours nearer than
 the query, receives none: the library's structure, which one pairwise distance cannot see. A query
 costs one (M + 1)-square solve on top of the search; the graph costs about N searches' worth of
-vector work when the index is packed (O(N²): seconds at 10k shapes, hours at 1M).
+vector work when the index is packed (O(N²): under a minute at 10k shapes), so libraries of more than
+GRAPH_MAX_SHAPES get no graph and are not re-ranked.
 """
 
 from __future__ import annotations
@@ -45,10 +46,13 @@ from .fusion import CHANNELS, _block_distances, combine_rows
 from .parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 from .path_profiles import LOOP_COST
 
-__all__ = ["GRAPH_K", "NeighbourGraph", "library_graph", "neighbour_graph", "rerank", "empty_graph"]
+__all__ = ["GRAPH_K", "GRAPH_MAX_SHAPES", "NeighbourGraph", "library_graph", "neighbour_graph", "rerank", "empty_graph"]
 
 GRAPH_K = int(RERANK_NEIGHBOURS.maximum)    # neighbours stored per shape: the largest k a query may use
 GRAPH_CANDIDATES = 4 * GRAPH_K              # exact distances per shape while the graph is built
+# The graph costs O(N²) vector work (about a minute at 10k shapes): a larger library gets none, and its
+# queries are not re-ranked (their D as the search found it).
+GRAPH_MAX_SHAPES = 20_000
 
 
 class NeighbourGraph(NamedTuple):
@@ -62,10 +66,10 @@ def empty_graph(n: int, k: int = GRAPH_K) -> NeighbourGraph:
     return NeighbourGraph(np.full((n, k), -1, np.int64), np.full((n, k), np.inf))
 
 
-def neighbour_graph(table) -> NeighbourGraph:
+def neighbour_graph(table) -> NeighbourGraph | None:
     """The graph of a :class:`~.fusion.FusedTable`: the one it was given (read from the index), else
-    :func:`library_graph` computed once and kept on the table."""
-    if table.graph is None:
+    :func:`library_graph` computed once and kept on the table; None past GRAPH_MAX_SHAPES."""
+    if table.graph is None and len(table) <= GRAPH_MAX_SHAPES:
         table.graph = library_graph(table)
     return table.graph
 

@@ -368,9 +368,9 @@ def index_library(root: str, parameters: DescriptorParameters = DescriptorParame
 def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                   index_tolerance: int | None | str = "auto",
                   parameters: DescriptorParameters = DescriptorParameters(),
-                  db_path: str | None = None, rerank: bool | None = None) -> list[Entry]:
+                  db_path: str | None = None, rerank: bool | None = False) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first); ``rerank``: by the
-    neighbour graph the index stores (:func:`~reeb_addon.core.rank`)."""
+    neighbour graph the index stores (:func:`~reeb_addon.core.rank`; None: the surfaces' default)."""
     db_path = db_path or default_index_path(root)
     if not os.path.exists(db_path):
         raise ValueError(f"{shown(root)} has no index yet: index it first")

@@ -203,9 +203,9 @@ def _neighbour_graph(table: DescriptorTable) -> tuple[bytes, bytes]:
     """Every shape's GRAPH_K nearest others by fused D (:func:`~reeb_addon.core.rerank.library_graph`):
     their positions in the packed order (int32, -1: none) and distances (float32, inf: none), packed with
     the set's columns like the local scales, so a write refreshes them; empty without channels."""
-    if table.fused is None:
+    graph = None if table.fused is None else neighbour_graph(table.fused)
+    if graph is None:                           # no channels, or a library too big for a graph
         return b"", b""
-    graph = neighbour_graph(table.fused)
     return (np.ascontiguousarray(graph.positions, "<i4").tobytes(),
             np.ascontiguousarray(graph.distances, "<f4").tobytes())
 
