@@ -179,7 +179,7 @@ def rerank_rows(dist, choice) -> dict:
     from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 
     default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA)
-    out = {"fused + re-ranking (default: k 5, λ 0.05, α 0.9)": reranked_orders(dist, *default)}
+    out = {"fused + re-ranking (k 5, λ 0.05, α 0.9)": reranked_orders(dist, *default)}
     out["fused + re-ranking, chosen on the other sets"] = rankings(dist) if choice is None else \
         reranked_orders(dist, *choice)                          # None: the other sets chose it off
     return out

@@ -329,7 +329,7 @@ def _probe_operator(base, plan, ui):
         bl_label = "Probe"
         label = base.label
         work = base.work
-        __annotations__ = {"method": properties.method(), "top_k": properties.top_k()}
+        __annotations__ = {"method": properties.method(), "top_k": properties.top_k(), "rerank": properties.rerank()}
 
         def execute(self, context):
             _Probe.log.clear()

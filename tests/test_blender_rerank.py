@@ -34,7 +34,7 @@ def test_find_similar_with_reranking_from_the_sidebar(sidebar, addon, tmp_path):
         write_off(folder / f"f{i}.off", *shapes.figure(2 + i % 4, 0.15 * (i // 4), spacing=0.1, seed=i))
     s = bpy.context.scene.reeb
     s.library_kind, s.library_folder, s.top_k = "FOLDER", str(folder), 5
-    assert s.method == "fused" and s.rerank is True                 # the default of core/parameters.py
+    assert s.method == "fused" and s.rerank is False                # the default of core/parameters.py
     query = mesh_object("Query", *shapes.figure(3, 0.0, spacing=0.1, seed=1))
     select_only(query)
     rows = {}

@@ -141,7 +141,7 @@ def test_the_index_stores_the_graph_and_refreshes_it_on_add_remove_change(tmp_pa
     assert found[0].name == "s8" and len(found) == 3
 
 
-def test_the_command_line_query_reranks_by_default_and_says_so(tmp_path, capsys):
+def test_the_command_line_query_reranks_when_asked_and_says_so(tmp_path, capsys):
     import json
 
     from reeb_addon.__main__ import main
@@ -159,7 +159,7 @@ def test_the_command_line_query_reranks_by_default_and_says_so(tmp_path, capsys)
         assert main(args + ([flag] if flag else [])) == 0
         outs[flag] = json.loads(capsys.readouterr().out)
     assert outs["--rerank"]["rerank"] is True and outs["--no-rerank"]["rerank"] is False
-    assert outs[None] == outs["--rerank"]                          # on by default for the fused method
+    assert outs[None] == outs["--no-rerank"]                       # off by default (core/parameters.py)
     for out in outs.values():
         assert out["matches"][0]["name"] == "s0"
         d = [m["dissimilarity"] for m in out["matches"]]

@@ -81,15 +81,15 @@ INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
 
 # Re-ranking of the fused method's top results by the library's neighbourhood graph (core/rerank.py).
-# The index stores RERANK_NEIGHBOURS.maximum neighbours per shape; k, λ and the on/off default were chosen
-# leave-one-set-out (bench/fusion_weights.py, docs/BENCHMARKS.md).
+# The index stores RERANK_NEIGHBOURS.maximum neighbours per shape; k, λ and α were chosen
+# leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default: see docs/METHOD.md.
 RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 10, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
 RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
 RERANK_ALPHA = 0.9                     # how far the diffusion spreads along the graph (Zhou et al. 2004's α)
 RERANK_DEPTH = 50                      # how many of the best results are re-ordered (at least the number asked for)
-DEFAULT_RERANK = True                  # for the fused method on every user-facing surface, as DEFAULT_METHOD
+DEFAULT_RERANK = False                 # helps the bench sets, but moves a re-posed source below a sibling (docs/METHOD.md)
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
