@@ -14,7 +14,6 @@ held-out set the choice with the best mean score on the *other two* is reported 
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import os
 import sys
@@ -122,16 +121,9 @@ def _score_order(order, labels) -> float:
 
 
 def main():
-    from retrieval import load_sets
+    from retrieval import load_sets, set_arguments
 
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--per-class", type=int, default=10)
-    ap.add_argument("--poses", type=int, default=9)
-    ap.add_argument("--real-poses", type=int, default=9)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
-    args = ap.parse_args()
-    os.makedirs(args.out, exist_ok=True)
-    leave_one_set_out(load_sets(args))
+    leave_one_set_out(load_sets(set_arguments(__doc__)))
 
 
 if __name__ == "__main__":

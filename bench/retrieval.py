@@ -185,17 +185,23 @@ def rerank_rows(dist, choice) -> dict:
     return out
 
 
-def main():
-    import fusion_weights
-    import rerank_sets
-
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def set_arguments(description: str):
+    """The command line of the benches on these sets (the sets' sizes, the cache folder), parsed."""
+    ap = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--per-class", type=int, default=10)
     ap.add_argument("--poses", type=int, default=9)
     ap.add_argument("--real-poses", type=int, default=9)
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
+    return args
+
+
+def main():
+    import fusion_weights
+    import rerank_sets
+
+    args = set_arguments(__doc__)
     sets = load_sets(args)
     chosen = fusion_weights.leave_one_set_out(sets)
     rerank_chosen = rerank_sets.leave_one_set_out(sets)

@@ -8,23 +8,9 @@ bpy = pytest.importorskip("bpy")
 from blender_helpers import mesh_object, select_only  # noqa: E402
 from file_helpers import write_off  # noqa: E402
 from reeb_addon import shapes  # noqa: E402
+from test_blender_artist import sidebar  # noqa: E402,F401  (the factory file's sidebar, as an artist clicks it)
 
 pytestmark = pytest.mark.blender
-
-
-@pytest.fixture
-def sidebar(addon):
-    bpy.ops.wm.read_homefile()
-    window = bpy.context.window
-    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
-    region = next(r for r in area.regions if r.type == "UI")
-
-    def click(idname, **props):
-        group, name = idname.split(".")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-            return getattr(getattr(bpy.ops, group), name)(**props)
-
-    return click
 
 
 def test_find_similar_with_reranking_from_the_sidebar(sidebar, addon, tmp_path):

@@ -15,6 +15,7 @@ from reeb_addon.library import indexer
 from reeb_addon.library.store import ShapeIndex
 
 from file_helpers import write_off
+from test_core_local_scales import library  # noqa: F401  (16 shapes of 4 classes, randomly moved and scaled)
 
 
 def _graph_of(dist: np.ndarray, k: int = GRAPH_K) -> NeighbourGraph:
@@ -58,16 +59,6 @@ def test_rerank_is_a_deterministic_permutation_with_ties_by_distance_then_positi
     tied = rerank([4, 2, 3], [1.0, 1.0, 1.0], NeighbourGraph(np.full((5, GRAPH_K), -1), np.full((5, GRAPH_K), np.inf)))
     assert [p for p, _ in tied] == [2, 3, 4]           # nothing to tell them apart: by position
     assert rerank(pos, query_d, graph, weight=1.0) == [(int(p), float(query_d[p])) for p in np.argsort(query_d)]
-
-
-@pytest.fixture(scope="module")
-def library():
-    rng = np.random.default_rng(5)
-    makers = [lambda i: shapes.figure(2, 0.15 * i, spacing=0.09, seed=i),
-              lambda i: shapes.figure(4, 0.15 * i, spacing=0.09, seed=20 + i),
-              lambda i: shapes.hand(5, 0.3, 0.15 * i, spacing=0.06, seed=i),
-              lambda i: shapes.genus_surface(1 + i % 2, spacing=0.09, hole=0.4 + 0.03 * i)]
-    return [describe(shapes.random_similarity(v, rng, (0.5, 2.0)), t) for make in makers for v, t in map(make, range(4))]
 
 
 def test_library_graph_is_each_shapes_exact_nearest_others(library):
