@@ -131,6 +131,13 @@ def test_the_index_stores_the_graph_and_refreshes_it_on_add_remove_change(tmp_pa
     found = indexer.query_library(query, str(lib), method="fused", top_k=3, rerank=True)
     assert found[0].name == "s8" and len(found) == 3
 
+    # An index packed before the graph existed (same schema): the next index run packs it again.
+    with sqlite3.connect(db) as conn:
+        conn.execute("DELETE FROM packed WHERE name IN ('h_graph', 'i_graph_distances')")
+    indexer.index_library(str(lib))
+    again, fresh = _stored_graph(db, signature)
+    assert _same(again, stored) and _same(again, fresh)
+
 
 def test_the_command_line_query_reranks_when_asked_and_says_so(tmp_path, capsys):
     import json
