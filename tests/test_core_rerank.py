@@ -59,6 +59,10 @@ def test_rerank_is_a_deterministic_permutation_with_ties_by_distance_then_positi
     tied = rerank([4, 2, 3], [1.0, 1.0, 1.0], NeighbourGraph(np.full((5, GRAPH_K), -1), np.full((5, GRAPH_K), np.inf)))
     assert [p for p, _ in tied] == [2, 3, 4]           # nothing to tell them apart: by position
     assert rerank(pos, query_d, graph, weight=1.0) == [(int(p), float(query_d[p])) for p in np.argsort(query_d)]
+    with pytest.raises(ValueError, match="re-ranking weight"):
+        rerank(pos, query_d, graph, weight=1.5)
+    with pytest.raises(ValueError, match="alpha"):
+        rerank(pos, query_d, graph, alpha=1.0)
 
 
 def test_library_graph_is_each_shapes_exact_nearest_others(library):

@@ -130,6 +130,9 @@ def rerank(positions, distances, graph: NeighbourGraph, k: int = int(RERANK_NEIG
     first = np.lexsort((pos, d))
     pos, d = pos[first], d[first]
     k = min(int(RERANK_NEIGHBOURS.check(k, integer=True)), graph.positions.shape[1])
+    weight = RERANK_WEIGHT.check(weight)
+    if not 0.0 <= alpha < 1.0:
+        raise ValueError(f"the diffusion's alpha must be in [0, 1), got {alpha!r}")
     affinity = _affinities(pos, d, graph, k)
     reach = _diffusion(affinity, alpha)[1:]
     share = reach / reach.max() if reach.max() > 0 else reach
