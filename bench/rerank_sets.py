@@ -1,13 +1,18 @@
-"""Leave-one-set-out: does re-ranking by diffusion on the library's neighbourhood graph (core/rerank.py)
-help, and with which k, λ and α?
+"""Leave-one-set-out: does re-ranking by diffusion on a neighbourhood graph (core/rerank.py) help, with
+which k, λ and α, and is the graph of the query's own results as good as the library's?
 
     .venv/bin/python bench/rerank_sets.py [--per-class 10] [--poses 9] [--real-poses 9]
 
-The three sets of bench/retrieval.py (descriptors cached there), every shape querying all the others. The
-query's own entry is never in the graph that re-ranks it: the graph of the whole set keeps GRAPH_K + 1
-neighbours per shape, and for query i each list has i removed and keeps its first GRAPH_K (what the
-library graph would be without i: it is exact, so removing a shape only moves the others up). The query's
-best RERANK_DEPTH results are re-ordered, as the search does; the rest follow in their fused order.
+The three sets of bench/retrieval.py (descriptors cached there), every shape querying all the others; the
+query's best RERANK_DEPTH results are re-ordered, as the search does, and the rest follow in their fused
+order. Two graphs, same affinity rule, diffusion and d*:
+
+* **results** (what the add-on does): each result's k nearest among the query's results, from their
+  (M, M) fused D (core/rerank.py's ``rerank``);
+* **library** (the earlier design, kept here for comparison only): each result's k nearest among the
+  whole set without the query (the set's graph keeps GRAPH_K + 1 neighbours per shape, and for query i
+  each list has i removed and keeps its first GRAPH_K: what the library's exact graph would be without i).
+
 Each (k, λ, α) of the grid, and re-ranking off, is scored per set (mean of NN, FT and mAP); for each
 held-out set the choice with the best mean score on the *other two* is reported on the held-out one.
 """
@@ -17,6 +22,7 @@ from __future__ import annotations
 import itertools
 import os
 import sys
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,12 +30,21 @@ sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_DEPTH, RERANK_NEIGHBOURS, RERANK_WEIGHT  # noqa: E402
-from reeb_addon.core.rerank import GRAPH_K, NeighbourGraph, rerank  # noqa: E402
+from reeb_addon.core.rerank import diffused_order, rerank  # noqa: E402
 
 K_GRID = (3, 5, 10)
 WEIGHT_GRID = (0.05, 0.1, 0.3)
 ALPHA_GRID = (0.5, 0.9, 0.99)
 OFF = None
+GRAPH_K = int(RERANK_NEIGHBOURS.maximum)      # neighbours per shape of the library graph: the largest k
+VARIANTS = ("results", "library")
+
+
+class NeighbourGraph(NamedTuple):
+    """positions (N, K) of each shape's nearest others (-1: none), distances (N, K) (inf: none)."""
+
+    positions: np.ndarray
+    distances: np.ndarray
 
 
 def whole_set_graph(dist: np.ndarray, width: int = GRAPH_K + 1) -> NeighbourGraph:
@@ -55,11 +70,31 @@ def graph_without(graph: NeighbourGraph, i: int) -> NeighbourGraph:
     return NeighbourGraph(np.where(gone, -1, pos), np.where(gone, np.inf, near))
 
 
-def reranked_orders(dist: np.ndarray, k: int, weight: float, alpha: float,
+def library_rerank(pos, d, graph: NeighbourGraph, k: int, weight: float, alpha: float) -> list:
+    """core/rerank.py's rule with each result's k nearest taken from the library ``graph``."""
+    first = np.lexsort((pos, d))
+    pos, d = np.asarray(pos)[first], np.asarray(d)[first]
+    m = len(pos)
+    near, near_d = graph.positions[pos, :k], graph.distances[pos, :k]
+    sorted_pos, sorted_rank = np.sort(pos), np.argsort(pos, kind="stable")
+    where = np.minimum(np.searchsorted(sorted_pos, near), m - 1)
+    hit = (near >= 0) & (sorted_pos[where] == near)
+    edges = np.zeros((m, m))
+    rows = np.repeat(np.arange(m)[:, None], k, axis=1)
+    edges[rows[hit], sorted_rank[where][hit]] = np.exp(-near_d[hit])
+    edges = np.where((edges > 0) & (edges.T > 0), edges, 0.0)
+    to_query = np.where((np.arange(m) < k) & (d <= near_d[:, k - 1]), np.exp(-d), 0.0)
+    affinity = np.zeros((m + 1, m + 1))
+    affinity[1:, 1:], affinity[0, 1:], affinity[1:, 0] = edges, to_query, to_query
+    return diffused_order(pos, d, affinity, weight, alpha)
+
+
+def reranked_orders(dist: np.ndarray, k: int, weight: float, alpha: float, variant: str = "results",
                     graph: NeighbourGraph | None = None) -> np.ndarray:
     """(N, N-1) leave-one-out order of the others for every query, its best RERANK_DEPTH re-ranked."""
     n = len(dist)
-    graph = whole_set_graph(dist) if graph is None else graph
+    if variant == "library" and graph is None:
+        graph = whole_set_graph(dist)
     out = np.empty((n, n - 1), np.int64)
     for i in range(n):
         row = dist[i].copy()
@@ -67,8 +102,11 @@ def reranked_orders(dist: np.ndarray, k: int, weight: float, alpha: float,
         order = np.lexsort((np.arange(n), row))
         order = order[order != i]
         top = order[:RERANK_DEPTH]
-        again = [p for p, _ in rerank(top, row[top], graph_without(graph, i), k, weight, alpha)]
-        out[i] = np.r_[again, order[RERANK_DEPTH:]]
+        if variant == "library":
+            again = library_rerank(top, row[top], graph_without(graph, i), k, weight, alpha)
+        else:
+            again = rerank(top, row[top], dist[np.ix_(top, top)], k, weight, alpha)
+        out[i] = np.r_[[p for p, _ in again], order[RERANK_DEPTH:]]
     return out
 
 
@@ -81,17 +119,30 @@ def _label(choice) -> str:
 
 
 def leave_one_set_out(sets) -> dict:
-    """{held-out set: the (k, λ, α) or OFF chosen on the others}; prints the tables."""
+    """{held-out set: the (k, λ, α) or OFF chosen on the others for the results' graph}; prints the tables
+    of both graphs."""
     from retrieval import fused_matrix, rankings
 
     choices = grid()
-    scores = {}
+    scores = {v: {} for v in VARIANTS}
     for name, d in sets.items():
         dist = fused_matrix(d["mats"], d["scales"])
-        graph = whole_set_graph(dist)
-        scores[name] = np.array([_score_order(rankings(dist), d["labels"]) if c is OFF else
-                                 _score_order(reranked_orders(dist, *c, graph=graph), d["labels"]) for c in choices])
-    print("\n**Re-ranking, leave one set out** (score: mean of NN, FT, mAP; k in "
+        graph, off = whole_set_graph(dist), _score_order(rankings(dist), d["labels"])
+        for v in VARIANTS:
+            scores[v][name] = np.array([off if c is OFF else _score_order(
+                reranked_orders(dist, *c, variant=v, graph=graph), d["labels"]) for c in choices])
+    chosen = {v: _print_folds(v, scores[v], choices, sets) for v in VARIANTS}
+    print("\nScore per set of every choice (results' graph / library graph):\n")
+    print("| choice | " + " | ".join(sets) + " |")
+    print("|---|" + "--:|" * len(sets))
+    for j, c in enumerate(choices):
+        print(f"| {_label(c)} | " + " | ".join(
+            f"{scores['results'][n][j]:.3f} / {scores['library'][n][j]:.3f}" for n in sets) + " |")
+    return chosen["results"]
+
+
+def _print_folds(variant: str, scores: dict, choices: list, sets) -> dict:
+    print(f"\n**Re-ranking on the {variant} graph, leave one set out** (score: mean of NN, FT, mAP; k in "
           f"{K_GRID}, λ in {WEIGHT_GRID}, α in {ALPHA_GRID}, or off; the default is k "
           f"{int(RERANK_NEIGHBOURS.default)}, λ {RERANK_WEIGHT.default}, α {RERANK_ALPHA})\n")
     print("| held-out set | chosen on the others | their score there | held-out score, chosen | "
@@ -105,11 +156,6 @@ def leave_one_set_out(sets) -> dict:
         chosen[held] = choices[best]
         print(f"| {held} | {_label(choices[best])} | {train[best]:.3f} | {scores[held][best]:.3f} | "
               f"{scores[held][0]:.3f} | {scores[held][default]:.3f} |")
-    print("\nScore per set of every choice:\n")
-    print("| choice | " + " | ".join(sets) + " |")
-    print("|---|" + "--:|" * len(sets))
-    for j, c in enumerate(choices):
-        print(f"| {_label(c)} | " + " | ".join(f"{scores[n][j]:.3f}" for n in sets) + " |")
     return chosen
 
 

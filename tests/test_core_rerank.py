@@ -1,5 +1,6 @@
-"""Re-ranking by the library's neighbourhood graph (core/rerank.py): what it improves, the graph the
-index stores of it and refreshes, and the order rules of a re-ranked query."""
+"""Re-ranking by the neighbourhood graph of a query's own results (core/rerank.py): what it improves,
+the distances it is built from, an index that stores nothing for it, and the order rules of a re-ranked
+query."""
 
 import sqlite3
 
@@ -10,20 +11,12 @@ from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, rank
 from reeb_addon.core.fusion import CHANNELS, combine_rows
 from reeb_addon.core.parameters import RERANK_DEPTH
-from reeb_addon.core.rerank import GRAPH_K, NeighbourGraph, library_graph, neighbour_graph, rerank
+from reeb_addon.core.rerank import rerank, result_distances
 from reeb_addon.library import indexer
-from reeb_addon.library.store import ShapeIndex
+from reeb_addon.library.store import _PACKED, ShapeIndex
 
 from file_helpers import write_off
 from test_core_local_scales import library  # noqa: F401  (16 shapes of 4 classes, randomly moved and scaled)
-
-
-def _graph_of(dist: np.ndarray, k: int = GRAPH_K) -> NeighbourGraph:
-    """Every point's k nearest others in a full distance matrix, ties by position."""
-    n = len(dist)
-    d = np.where(np.eye(n, dtype=bool), np.inf, dist)
-    order = np.lexsort((np.broadcast_to(np.arange(n), d.shape), d), axis=-1)[:, :k]
-    return NeighbourGraph(order, np.take_along_axis(d, order, 1))
 
 
 def _chain_and_clump():
@@ -40,7 +33,8 @@ def _chain_and_clump():
 def test_rerank_brings_a_chain_of_one_class_ahead_of_a_nearer_clump():
     query_d, library, labels = _chain_and_clump()
     before = np.lexsort((np.arange(len(query_d)), query_d))
-    after = [p for p, _ in rerank(before, query_d[before], _graph_of(library), k=5, weight=0.1, alpha=0.9)]
+    after = [p for p, _ in rerank(before, query_d[before], library[np.ix_(before, before)], k=5,
+                                  weight=0.1, alpha=0.9)]
     class_a_first = lambda order: int((labels[np.asarray(order)[:8]] == 0).sum())   # noqa: E731
     assert class_a_first(before) == 3                   # the clump comes before most of the chain by D
     assert class_a_first(after) >= 6
@@ -48,15 +42,15 @@ def test_rerank_brings_a_chain_of_one_class_ahead_of_a_nearer_clump():
 
 def test_rerank_is_a_deterministic_permutation_with_ties_by_distance_then_position():
     query_d, library, _ = _chain_and_clump()
-    graph = _graph_of(library)
+    graph = library + np.diag(np.full(len(library), np.inf))
     pos = np.arange(len(query_d))
     shuffled = np.random.default_rng(3).permutation(len(pos))
     one = rerank(pos, query_d, graph)
-    two = rerank(pos[shuffled], query_d[shuffled], graph)
+    two = rerank(pos[shuffled], query_d[shuffled], graph[np.ix_(shuffled, shuffled)])
     assert one == two and sorted(p for p, _ in one) == pos.tolist()
     star = [d for _, d in one]
     assert star == sorted(star)
-    tied = rerank([4, 2, 3], [1.0, 1.0, 1.0], NeighbourGraph(np.full((5, GRAPH_K), -1), np.full((5, GRAPH_K), np.inf)))
+    tied = rerank([4, 2, 3], [1.0, 1.0, 1.0], np.full((3, 3), np.inf))
     assert [p for p, _ in tied] == [2, 3, 4]           # nothing to tell them apart: by position
     assert rerank(pos, query_d, graph, weight=1.0) == [(int(p), float(query_d[p])) for p in np.argsort(query_d)]
     with pytest.raises(ValueError, match="re-ranking weight"):
@@ -65,18 +59,16 @@ def test_rerank_is_a_deterministic_permutation_with_ties_by_distance_then_positi
         rerank(pos, query_d, graph, alpha=1.0)
 
 
-def test_library_graph_is_each_shapes_exact_nearest_others(library):
+def test_result_distances_are_the_exact_fused_d_among_the_results(library):
     table = FusedTable.from_descriptors(library)
-    graph = neighbour_graph(table)
-    n = len(library)
-    assert graph.positions.shape == (n, GRAPH_K)
-    for i in range(n):
+    pos = np.random.default_rng(1).permutation(len(library))[:11]
+    among = result_distances(table, pos)
+    assert among.shape == (11, 11) and np.isinf(np.diag(among)).all()
+    for a, i in enumerate(pos):
         pair = {c: np.sqrt(table.scales[i, j] * table.scales[:, j]) for j, c in enumerate(CHANNELS)}
-        d = combine_rows(table.channel_rows(library[i]), pair)
-        d[i] = np.inf
-        want = np.lexsort((np.arange(n), d))[:GRAPH_K]
-        assert graph.positions[i].tolist() == want.tolist()
-        assert np.allclose(graph.distances[i], d[want])
+        d = combine_rows(table.channel_rows(library[i]), pair)[pos]
+        d[a] = np.inf
+        assert np.allclose(among[a], d, rtol=1e-6)
 
 
 def test_rank_reranks_the_fused_best_only_and_keeps_its_rules(library):
@@ -92,55 +84,38 @@ def test_rank_reranks_the_fused_best_only_and_keeps_its_rules(library):
         rank(library[0], library, method="paper", top_k=5, rerank=True)
 
 
-def _stored_graph(db, parameters):
-    """The graph the index holds, and the graph computed afresh from the same packed table."""
-    with ShapeIndex(db, parameters, readonly=True) as idx:
-        table, _ = idx.table()
-    fused = table.fused
-    fresh = FusedTable(fused.vectors, fused.loops, fused.counts, fused.profiles, scales=fused.scales)
-    return fused.graph, library_graph(fresh)
-
-
-def _same(a: NeighbourGraph, b: NeighbourGraph) -> bool:
-    return a.positions.shape == b.positions.shape and np.array_equal(a.positions, b.positions) and \
-        np.allclose(a.distances, b.distances, rtol=1e-5)
-
-
-def test_the_index_stores_the_graph_and_refreshes_it_on_add_remove_change(tmp_path):
+def test_the_index_stores_nothing_for_reranking_and_reads_an_index_that_did(tmp_path):
     from reeb_addon.core.parameters import DescriptorParameters
 
     lib = tmp_path / "lib"
     lib.mkdir()
     for i in range(8):
         write_off(lib / f"s{i}.off", *shapes.figure(2 + i % 4, 0.2 * (i % 3), spacing=0.1, seed=i))
+    write_off(lib / "s8.off", *shapes.hand(5, 0.3, 0.1, spacing=0.07, seed=1))
     db = indexer.index_library(str(lib)).db_path
-    signature = DescriptorParameters().signature
     with sqlite3.connect(db) as conn:
         names = {r[0] for r in conn.execute("SELECT DISTINCT name FROM packed")}
-    assert {"h_graph", "i_graph_distances"} <= names       # written by the indexer, not by the first query
-    stored, fresh = _stored_graph(db, signature)
-    assert _same(stored, fresh) and (stored.positions[:, :7] >= 0).all()
-    edits = {"added": lambda: write_off(lib / "s8.off", *shapes.hand(5, 0.3, 0.1, spacing=0.07, seed=1)),
-             "removed": lambda: (lib / "s3.off").unlink(),
-             "changed": lambda: write_off(lib / "s5.off", *shapes.genus_surface(2, spacing=0.1, hole=0.4))}
-    for what, edit in edits.items():
-        before = stored
-        edit()
-        indexer.index_library(str(lib))
-        stored, fresh = _stored_graph(db, signature)
-        assert _same(stored, fresh), what
-        assert not _same(stored, before), what
-
+    assert names == set(_PACKED) and not any("graph" in n for n in names)    # packing writes no graph
     query = describe(*shapes.hand(5, 0.3, 0.1, spacing=0.07, seed=1))
     found = indexer.query_library(query, str(lib), method="fused", top_k=3, rerank=True)
     assert found[0].name == "s8" and len(found) == 3
 
-    # An index packed before the graph existed (same schema): the next index run packs it again.
+    # An index packed by the earlier re-ranking, with each shape's neighbours in two more columns, reads
+    # the same (the columns are ignored, and dropped with the packed row at the next change).
+    signature = DescriptorParameters().signature
+    with ShapeIndex(db, signature, readonly=True) as idx:
+        table, ids = idx.table()
     with sqlite3.connect(db) as conn:
-        conn.execute("DELETE FROM packed WHERE name IN ('h_graph', 'i_graph_distances')")
+        conn.executemany("INSERT INTO packed SELECT set_id, ?, 0, ? FROM packed WHERE name = 'a_ids'",
+                         [("h_graph", b"\xff" * 360), ("i_graph_distances", b"\x00" * 360)])
+    with ShapeIndex(db, signature, readonly=True) as idx:
+        again, again_ids = idx.table()
+    assert np.array_equal(ids, again_ids) and np.array_equal(again.fused.vectors, table.fused.vectors)
+    assert indexer.query_library(query, str(lib), method="fused", top_k=3, rerank=True) == found
+    (lib / "s3.off").unlink()
     indexer.index_library(str(lib))
-    again, fresh = _stored_graph(db, signature)
-    assert _same(again, stored) and _same(again, fresh)
+    with sqlite3.connect(db) as conn:
+        assert {r[0] for r in conn.execute("SELECT DISTINCT name FROM packed")} == set(_PACKED)
 
 
 def test_the_command_line_query_reranks_when_asked_and_says_so(tmp_path, capsys):
@@ -171,11 +146,11 @@ def test_the_command_line_query_reranks_when_asked_and_says_so(tmp_path, capsys)
     assert stop.value.code == 2 and "fused" in capsys.readouterr().err
 
 
-def test_a_library_past_the_graph_limit_is_ranked_by_d_alone(library, monkeypatch):
-    from reeb_addon.core import rerank as rerank_module
-
-    monkeypatch.setattr(rerank_module, "GRAPH_MAX_SHAPES", len(library) - 1)
+def test_rank_reranks_by_the_results_own_distances(library):
     table = FusedTable.from_descriptors(library)
-    assert neighbour_graph(table) is None
-    assert rank(library[5], library, method="fused", top_k=6, rerank=True) == \
-        rank(library[5], library, method="fused", top_k=6)
+    found = table.nearest(library[5], RERANK_DEPTH)
+    pos, d = [p for p, _ in found], [x for _, x in found]
+    want = rerank(pos, d, result_distances(table, pos))[:6]
+    got = rank(library[5], library, method="fused", top_k=6, rerank=True)
+    assert [r.position for r in got] == [p for p, _ in want]
+    assert [r.dissimilarity for r in got] == pytest.approx([x for _, x in want])

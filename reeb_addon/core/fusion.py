@@ -26,8 +26,7 @@ count). For ``paths``, whose exact distance is an assignment, the k-th is
 taken among the :data:`PATH_CANDIDATES` shapes of smallest lower bound (a
 bounded cost; it can only be at or above the true k-th neighbour's).
 :meth:`FusedTable.library_scales` computes σ for every shape, and
-the index stores it (refreshed whenever the library changes; so is each shape's
-nearest neighbours, :func:`.rerank.neighbour_graph`). The query's σ
+the index stores it (refreshed whenever the library changes). The query's σ
 comes from its own distances to the library, computed by the search anyway.
 A channel thus counts by how it orders the library around each shape, not by
 its units: a channel in which a class is tight gets its say there. D is
@@ -181,10 +180,9 @@ class FusedTable:
     The arrays are float32 (a million shapes then take about 1 GB, not 2).
     """
 
-    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None, graph=None):
+    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None):
         """From ``vectors`` (N, Σ sizes) (the vector channels side by side, as :meth:`ShapeChannels.vector`),
-        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C),
-        ``graph`` the library's :class:`~.rerank.NeighbourGraph` (for re-ranking; None: not computed yet)."""
+        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C)."""
         width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
         vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, sum(sizes))
         profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
@@ -207,7 +205,6 @@ class FusedTable:
         if scales is not None:
             scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
         self._scales = scales
-        self.graph = graph          # the library's neighbour graph, set by .rerank.neighbour_graph when first used
 
     @classmethod
     def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":

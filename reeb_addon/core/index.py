@@ -34,7 +34,7 @@ from .fusion import FusedTable, fused_dissimilarity
 from .matching import feature_array, optimal_dissimilarities, paper_dissimilarities
 from .path_profiles import assignment_lower_bounds
 from .parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_RERANK, DEFAULT_TOP_K, PAPER_METHOD, RERANK_DEPTH
-from .rerank import neighbour_graph, rerank as reranked
+from .rerank import rerank as reranked, result_distances
 from .kernels import rows_by_count
 from .topk import top_k_by_bound
 
@@ -171,9 +171,8 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
     Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
     ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0);
     ``"auto"``: 2 for the endpoint methods, none for ``"fused"``. ``rerank``: re-order each tier's
-    best by the library's neighbourhood graph (:mod:`.rerank`; D is then the re-ranked d*); fused
-    only; None: :data:`~.parameters.DEFAULT_RERANK` for ``"fused"`` (the user-facing surfaces' default);
-    a library past :data:`~.rerank.GRAPH_MAX_SHAPES` has no graph and is ranked by D alone.
+    best by the neighbourhood graph of those results (:mod:`.rerank`; D is then the re-ranked d*); fused
+    only; None: :data:`~.parameters.DEFAULT_RERANK` for ``"fused"`` (the user-facing surfaces' default).
     """
     _check_method(method)
     if rerank and method != "fused":
@@ -195,13 +194,12 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
         return []
     nq = len(feature_array(query))
 
-    graph = neighbour_graph(table.fused) if rerank else None    # None: a library too big for a graph
-
     def nearest(k, counts=None):
-        if graph is None:
+        if not rerank:
             return table.nearest(query, method, k, counts)
         found = table.nearest(query, method, max(k, RERANK_DEPTH), counts)
-        return reranked([p for p, _ in found], [d for _, d in found], graph)[:k]
+        positions = [p for p, _ in found]
+        return reranked(positions, [d for _, d in found], result_distances(table.fused, positions))[:k]
 
     if index_tolerance is None:
         return [Ranked(p, d) for p, d in nearest(top_k)]

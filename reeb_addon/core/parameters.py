@@ -80,9 +80,9 @@ INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
 # The rig (core/rig.py): bones in each chain, one chain per branch of the pruned skeleton.
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
 
-# Re-ranking of the fused method's top results by the library's neighbourhood graph (core/rerank.py).
-# The index stores RERANK_NEIGHBOURS.maximum neighbours per shape; k, λ and α were chosen
-# leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default: see docs/METHOD.md.
+# Re-ranking of the fused method's top results by the neighbourhood graph among them (core/rerank.py).
+# k, λ and α were chosen leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default:
+# see docs/METHOD.md.
 RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 10, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
 RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,

@@ -370,7 +370,7 @@ def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHO
                   parameters: DescriptorParameters = DescriptorParameters(),
                   db_path: str | None = None, rerank: bool | None = False) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first); ``rerank``: by the
-    neighbour graph the index stores (:func:`~reeb_addon.core.rank`; None: the surfaces' default)."""
+    neighbourhoods of the best results (:func:`~reeb_addon.core.rank`; None: the surfaces' default)."""
     db_path = db_path or default_index_path(root)
     if not os.path.exists(db_path):
         raise ValueError(f"{shown(root)} has no index yet: index it first")

@@ -28,8 +28,7 @@ change gathers every shape of its parameter set into one row of ``packed``
 (little-endian blobs per column, in parts of at most 64 MiB, as SQLite
 limits a blob to 1 GB; channels and profiles in float32, as the ranking uses them,
 with each shape's profile norm, and each shape's local scale per fused channel
-(:mod:`~reeb_addon.core.fusion`) and its nearest neighbours (the graph re-ranking uses,
-:mod:`~reeb_addon.core.rerank`), computed there over the whole set) and later queries
+(:mod:`~reeb_addon.core.fusion`), computed there over the whole set) and later queries
 read those alone (a million shapes in well under a second,
 where a row per shape takes seconds); any write to a set's shapes drops its
 packed row in the same transaction. Nothing read back is ever unpickled or
@@ -72,7 +71,6 @@ import numpy as np
 from ..core import DescriptorTable, FusedTable, ShapeDescriptor
 from ..core.channels import CHANNEL_SIZES
 from ..core.fusion import CHANNELS
-from ..core.rerank import GRAPH_K, NeighbourGraph, neighbour_graph
 
 SCHEMA_VERSION = 3                    # 3: only faults of a file's content are recorded; heat-kernel channel; local scales
 INDEX_SUFFIX = ".reeb_index.sqlite"
@@ -103,8 +101,7 @@ CREATE TABLE IF NOT EXISTS packed (
     set_id INTEGER NOT NULL REFERENCES parameter_sets(id) ON DELETE CASCADE,
     name TEXT NOT NULL, part INTEGER NOT NULL, data BLOB NOT NULL, PRIMARY KEY (set_id, name, part));
 """
-_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles", "g_scales",  # in this order
-           "h_graph", "i_graph_distances")
+_PACKED = ("a_ids", "b_counts", "c_loops", "d_features", "e_channels", "f_profiles", "g_scales")  # in this order
 _PACKED_PART = 64 << 20
 
 
@@ -197,17 +194,6 @@ def _local_scales(table: DescriptorTable) -> bytes:
     if table.fused is None:
         return b""
     return np.ascontiguousarray(table.fused.scales, "<f8").tobytes()
-
-
-def _neighbour_graph(table: DescriptorTable) -> tuple[bytes, bytes]:
-    """Every shape's GRAPH_K nearest others by fused D (:func:`~reeb_addon.core.rerank.library_graph`):
-    their positions in the packed order (int32, -1: none) and distances (float32, inf: none), packed with
-    the set's columns like the local scales, so a write refreshes them; empty without channels."""
-    graph = None if table.fused is None else neighbour_graph(table.fused)
-    if graph is None:                           # no channels, or a library too big for a graph
-        return b"", b""
-    return (np.ascontiguousarray(graph.positions, "<i4").tobytes(),
-            np.ascontiguousarray(graph.distances, "<f4").tobytes())
 
 
 def file_state(path: str, with_hash: bool = True) -> FileState:
@@ -418,8 +404,6 @@ class ShapeIndex:
         """
         parts = self.conn.execute("SELECT name, data FROM packed WHERE set_id = ? ORDER BY name, part",
                                   (self.set_id,)).fetchall()
-        if parts and not self.readonly and {name for name, _ in parts} != set(_PACKED):
-            parts = None         # packed by a version without the neighbour graph: packed again here
         if parts:
             joined: dict = {}
             for name, data in parts:
@@ -434,8 +418,7 @@ class ShapeIndex:
 
     def pack(self) -> None:
         """Gather this set's shapes into its packed row unless it is there (the writer, at the end of a run)."""
-        names = {r[0] for r in self.conn.execute("SELECT DISTINCT name FROM packed WHERE set_id = ?", (self.set_id,))}
-        if names != set(_PACKED):
+        if self.conn.execute("SELECT 1 FROM packed WHERE set_id = ? LIMIT 1", (self.set_id,)).fetchone() is None:
             self._store_packed(self._gathered())
 
     def count(self) -> int:
@@ -455,8 +438,7 @@ class ShapeIndex:
             floats.append(np.frombuffer(blob, dtype="<f8").astype("<f4").tobytes())
         del rows
         packed = (*ints, *floats)
-        table = self._unpacked(packed + (b"",) * (len(_PACKED) - len(packed)))[0]
-        return packed + (_local_scales(table), *_neighbour_graph(table))
+        return packed + (_local_scales(self._unpacked(packed + (b"",))[0]),)
 
     def _store_packed(self, packed: tuple) -> None:
         with self.conn:
@@ -468,7 +450,7 @@ class ShapeIndex:
                 for part, lo in enumerate(range(0, max(len(blob), 1), _PACKED_PART))])
 
     def _unpacked(self, row) -> tuple[DescriptorTable, np.ndarray]:
-        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b, scales_b, graph_b, graph_d_b = row
+        ids_b, counts_b, loops_b, feats_b, vectors_b, profiles_b, scales_b = row
         if not (len(ids_b) == len(counts_b) == len(loops_b)) or len(ids_b) % 8:
             raise ValueError(f"index {self.db_path} holds malformed packed rows")
         ids, counts, loops = (np.frombuffer(b, dtype="<i8").astype(np.int64) for b in (ids_b, counts_b, loops_b))
@@ -488,21 +470,8 @@ class ShapeIndex:
                 scales = self._checked(scales_b, "<f8", n * len(CHANNELS), "scale").reshape(n, -1)
                 if not (scales > 0).all():
                     raise ValueError(f"index {self.db_path} holds malformed scale rows")
-            fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width), scales=scales,
-                               graph=self._graph(graph_b, graph_d_b, n))
+            fused = FusedTable(vectors.reshape(n, -1), loops, counts, profiles.reshape(-1, width), scales=scales)
         return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
-
-    def _graph(self, positions_b, distances_b, n: int) -> NeighbourGraph | None:
-        """The stored neighbour graph, checked (None before it is computed: while packing)."""
-        if not len(positions_b) and not len(distances_b):
-            return None
-        positions = self._checked(positions_b, "<i4", n * GRAPH_K, "neighbour").reshape(n, GRAPH_K)
-        distances = self._checked(distances_b, "<f4", n * GRAPH_K, "neighbour distance", finite=False)
-        distances = distances.reshape(n, GRAPH_K)
-        if (positions < -1).any() or (positions >= n).any() or np.isnan(distances).any() or (distances < 0).any() \
-                or ((positions < 0) != np.isinf(distances)).any():
-            raise ValueError(f"index {self.db_path} holds malformed neighbour rows")
-        return NeighbourGraph(positions.astype(np.int64), distances.astype(np.float64))
 
     def _checked(self, blob, dtype, count: int, what: str, finite: bool = True) -> np.ndarray:
         if len(blob) != np.dtype(dtype).itemsize * count:
