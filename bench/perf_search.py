@@ -11,13 +11,10 @@
   per channel, core/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
   at larger sizes the first size's scales are repeated, as the channels are
-  synthetic anyway); "fused+rerank" is the fused query re-ranked by diffusion on
-  the library's neighbour graph (core/rerank.py), its ratio to the fused query
-  without re-ranking in the same run; the graph is what the index stores
-  ("neighbour graph": computing it, timed at the first size, O(N²); at larger
-  sizes the first size's graph is repeated, like the scales: the index builds
-  none past core/rerank.py's GRAPH_MAX_SHAPES, so the 1M row is what a query
-  with a graph would cost, not what the add-on does there);
+  synthetic anyway); "fused+rerank" is the fused query whose best 50 are re-ranked
+  by diffusion on the graph of those results (core/rerank.py: their 50 × 50
+  fused D, then one 51 × 51 solve; nothing precomputed), its ratio to the fused
+  query without re-ranking in the same run;
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
   (the packed columns), against the floor of reading and joining the same bytes;
@@ -41,7 +38,6 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
 from reeb_addon.core.channels import CHANNEL_SIZES  # noqa: E402
 from reeb_addon.core.heat_kernel import HKS_TIMES  # noqa: E402
-from reeb_addon.core.rerank import NeighbourGraph, neighbour_graph  # noqa: E402
 
 TARGETS = {10_000: 0.050, 1_000_000: 2.0}
 
@@ -90,7 +86,7 @@ def _split(vec):
     return np.split(vec, edges)
 
 
-def bench_query(n, rng, scales=None, graph=None):
+def bench_query(n, rng, scales=None):
     counts, feats = synthetic(n, rng)
     vectors, loops, profiles = synthetic_channels(counts, rng)
     fused = FusedTable(vectors, loops, counts, profiles)
@@ -99,12 +95,6 @@ def bench_query(n, rng, scales=None, graph=None):
         scales = fused.library_scales()
         print(f"| local scales  | {n:>9,d} | {1000 * (time.perf_counter() - t0):9.1f} |         |         |")
     fused = FusedTable(vectors, loops, counts, profiles, scales=np.resize(scales, (n, scales.shape[1])))
-    if graph is None:
-        t0 = time.perf_counter()
-        graph = neighbour_graph(fused)
-        print(f"| neighbour graph | {n:>7,d} | {1000 * (time.perf_counter() - t0):9.1f} |         |         |")
-    fused = FusedTable(vectors, loops, counts, profiles, scales=fused.scales,
-                       graph=NeighbourGraph(*(np.resize(a, (n, a.shape[1])) for a in graph)))
     table = DescriptorTable.from_packed(counts, feats, fused=fused)
     query = _query_descriptor(rng, fused)
     floor = best_of(lambda: np.linalg.norm(feats, axis=1))
@@ -123,7 +113,7 @@ def bench_query(n, rng, scales=None, graph=None):
     verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
     print(f"| query fused+rerank | {n:>6,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}"
           f" ({t / plain:.2f}x the fused query)")
-    return (counts, feats, vectors, loops, profiles), scales, graph
+    return (counts, feats, vectors, loops, profiles), scales
 
 
 def bench_load(n, counts, feats, vectors, loops, profiles):
@@ -204,9 +194,9 @@ def main():
     rng = np.random.default_rng(0)
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
-    scales = graph = None
+    scales = None
     for n in args.sizes:
-        arrays, scales, graph = bench_query(n, rng, scales, graph)
+        arrays, scales = bench_query(n, rng, scales)
         if n in args.load_sizes:
             bench_load(n, *arrays)
     if args.files:

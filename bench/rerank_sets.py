@@ -32,7 +32,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_DEPTH, RERANK_NEIGHBOURS, RERANK_WEIGHT  # noqa: E402
 from reeb_addon.core.rerank import diffused_order, rerank  # noqa: E402
 
-K_GRID = (3, 5, 10)
+K_GRID = (3, 5, 10, 20)
 WEIGHT_GRID = (0.05, 0.1, 0.3)
 ALPHA_GRID = (0.5, 0.9, 0.99)
 OFF = None

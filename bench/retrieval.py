@@ -17,7 +17,7 @@ the weight vector that bench/fusion_weights.py chooses on the *other* two (no
 constant chosen on the set it is reported on). "fused, previous" is the
 release before this one: fixed scales and weights fitted on ``gen`` and
 ``pose``, without the heat-kernel channel. "fused + re-ranking" re-orders each
-query's best 50 by diffusion on the set's neighbour graph without the query
+query's best 50 by diffusion on the neighbour graph of those 50
 (core/rerank.py, bench/rerank_sets.py), with the default k, λ, α and with those
 bench/rerank_sets.py chooses on the other two sets.
 
@@ -172,14 +172,14 @@ def methods_of(data, cross_weights, rerank_choice=None):
 
 
 def rerank_rows(dist, choice) -> dict:
-    """The fused default re-ranked by the library's graph (core/rerank.py; the query left out of it):
-    with the default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py)."""
+    """The fused default re-ranked by the graph of each query's results (core/rerank.py): with the
+    default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py)."""
     from rerank_sets import reranked_orders
 
     from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 
     default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA)
-    out = {"fused + re-ranking (k 5, λ 0.05, α 0.9)": reranked_orders(dist, *default)}
+    out = {"fused + re-ranking (k {}, λ {}, α {})".format(*default): reranked_orders(dist, *default)}
     out["fused + re-ranking, chosen on the other sets"] = rankings(dist) if choice is None else \
         reranked_orders(dist, *choice)                          # None: the other sets chose it off
     return out

@@ -83,7 +83,7 @@ BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain o
 # Re-ranking of the fused method's top results by the neighbourhood graph among them (core/rerank.py).
 # k, λ and α were chosen leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default:
 # see docs/METHOD.md.
-RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 10, None,
+RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 10, 1, 20, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
 RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
