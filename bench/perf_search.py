@@ -11,9 +11,9 @@
   per channel, core/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
   at larger sizes the first size's scales are repeated, as the channels are
-  synthetic anyway); "fused+rerank" is the fused query whose best 50 are re-ranked
-  by diffusion on the graph of those results (core/rerank.py: their 50 × 50
-  fused D, then one 51 × 51 solve; nothing precomputed), its ratio to the fused
+  synthetic anyway); "fused+rerank M" is the fused query whose best M (50) are re-ranked
+  by diffusion on the graph of those results (core/rerank.py: their M × M
+  fused D, then one (M + 1)-square solve; nothing precomputed), its ratio to the fused
   query without re-ranking in the same run;
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
@@ -37,7 +37,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
 from reeb_addon.core.channels import CHANNEL_SIZES  # noqa: E402
+from reeb_addon.core import index as index_module  # noqa: E402
 from reeb_addon.core.heat_kernel import HKS_TIMES  # noqa: E402
+from reeb_addon.core.parameters import RERANK_DEPTH  # noqa: E402
 
 TARGETS = {10_000: 0.050, 1_000_000: 2.0}
 
@@ -86,7 +88,7 @@ def _split(vec):
     return np.split(vec, edges)
 
 
-def bench_query(n, rng, scales=None):
+def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,)):
     counts, feats = synthetic(n, rng)
     vectors, loops, profiles = synthetic_channels(counts, rng)
     fused = FusedTable(vectors, loops, counts, profiles)
@@ -108,11 +110,13 @@ def bench_query(n, rng, scales=None):
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
     plain = t
-    t = best_of(lambda: rank(query, table, method="fused", top_k=10, rerank=True))
-    target = TARGETS.get(n)
-    verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
-    print(f"| query fused+rerank | {n:>6,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}"
-          f" ({t / plain:.2f}x the fused query)")
+    for depth in depths:
+        index_module.RERANK_DEPTH = depth          # how many results are re-ranked (the default unless asked)
+        t = best_of(lambda: rank(query, table, method="fused", top_k=10, rerank=True))
+        index_module.RERANK_DEPTH = RERANK_DEPTH
+        verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
+        print(f"| query fused+rerank {depth} | {n:>3,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | "
+              f"{verdict} ({t / plain:.2f}x the fused query)")
     return (counts, feats, vectors, loops, profiles), scales
 
 
@@ -190,13 +194,15 @@ def main():
     ap.add_argument("--load-sizes", type=int, nargs="*", default=[10_000],
                     help="sizes to also load from SQLite (packing computes every shape's local scales)")
     ap.add_argument("--files", type=int, default=1000)
+    ap.add_argument("--rerank-depths", type=int, nargs="+", default=[RERANK_DEPTH],
+                    help="re-rank the best this many (one row each; default: core/parameters.py's RERANK_DEPTH)")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
     scales = None
     for n in args.sizes:
-        arrays, scales = bench_query(n, rng, scales)
+        arrays, scales = bench_query(n, rng, scales, args.rerank_depths)
         if n in args.load_sizes:
             bench_load(n, *arrays)
     if args.files:

@@ -1,10 +1,10 @@
 """Leave-one-set-out: does re-ranking by diffusion on a neighbourhood graph (core/rerank.py) help, with
 which k, λ and α, and is the graph of the query's own results as good as the library's?
 
-    .venv/bin/python bench/rerank_sets.py [--per-class 10] [--poses 9] [--real-poses 9]
+    .venv/bin/python bench/rerank_sets.py [--per-class 10] [--poses 9] [--real-poses 9] [--depth 50]
 
 The three sets of bench/retrieval.py (descriptors cached there), every shape querying all the others; the
-query's best RERANK_DEPTH results are re-ordered, as the search does, and the rest follow in their fused
+query's best RERANK_DEPTH results (``--depth``) are re-ordered, as the search does, and the rest follow in their fused
 order. Two graphs, same affinity rule, diffusion and d*:
 
 * **results** (what the add-on does): each result's k nearest among the query's results, from their
@@ -167,8 +167,14 @@ def _score_order(order, labels) -> float:
 
 
 def main():
+    global RERANK_DEPTH
     from retrieval import load_sets, set_arguments
 
+    if "--depth" in sys.argv:                  # not one of the sets' options (retrieval.set_arguments)
+        at = sys.argv.index("--depth")
+        RERANK_DEPTH = int(sys.argv[at + 1])
+        del sys.argv[at:at + 2]
+    print(f"Re-ranking each query's best {RERANK_DEPTH}.")
     leave_one_set_out(load_sets(set_arguments(__doc__)))
 
 

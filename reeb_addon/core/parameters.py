@@ -88,7 +88,7 @@ RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 10, 1, 20, None,
 RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
 RERANK_ALPHA = 0.9                     # how far the diffusion spreads along the graph (Zhou et al. 2004's α)
-RERANK_DEPTH = 50                      # how many of the best results are re-ordered (at least the number asked for)
+RERANK_DEPTH = 40                      # how many of the best results are re-ordered (at least the number asked for)
 DEFAULT_RERANK = False                 # helps the bench sets, but moves a re-posed source below a sibling (docs/METHOD.md)
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
