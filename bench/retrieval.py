@@ -17,7 +17,7 @@ the weight vector that bench/fusion_weights.py chooses on the *other* two (no
 constant chosen on the set it is reported on). "fused, previous" is the
 release before this one: fixed scales and weights fitted on ``gen`` and
 ``pose``, without the heat-kernel channel. "fused + re-ranking" re-orders each
-query's best 50 by diffusion on the neighbour graph of those 50
+query's best 40 by diffusion on the neighbour graph of those 40
 (core/rerank.py, bench/rerank_sets.py), with the default k, λ, α and with those
 bench/rerank_sets.py chooses on the other two sets.
 
