@@ -16,7 +16,10 @@ no endpoint index. "fused, weights from the other sets" takes, for each set,
 the weight vector that bench/fusion_weights.py chooses on the *other* two (no
 constant chosen on the set it is reported on). "fused, previous" is the
 release before this one: fixed scales and weights fitted on ``gen`` and
-``pose``, without the heat-kernel channel.
+``pose``, without the heat-kernel channel. "fused + re-ranking" re-orders each
+query's best 40 by diffusion on the neighbour graph of those 40
+(core/rerank.py, bench/rerank_sets.py), with the default k, λ, α and with those
+bench/rerank_sets.py chooses on the other two sets.
 
 Descriptors are cached in ``<out>/descriptors-<set>-<code>.npz`` (the binary
 form of each, read back with ``allow_pickle=False``; ``<code>`` is a hash of
@@ -150,7 +153,7 @@ def load_sets(args):
     return out
 
 
-def methods_of(data, cross_weights):
+def methods_of(data, cross_weights, rerank_choice=None):
     descs, mats, scales = data["descs"], data["mats"], data["scales"]
     counts = np.array([d.n_endpoints for d in descs])
     indexed = np.abs(counts[:, None] - counts[None, :]) <= 2
@@ -162,30 +165,53 @@ def methods_of(data, cross_weights):
         "fused, previous (fitted scales and weights)":
             rankings(_nan_last(combine_rows(mats, PREVIOUS_SCALES, PREVIOUS_WEIGHTS))),
     }
+    out.update(rerank_rows(fused_matrix(mats, scales), rerank_choice))
     for c in CHANNELS:
         out[CHANNEL_NAMES[c]] = rankings(_nan_last(mats[c]))
     return out
 
 
-def main():
-    import fusion_weights
+def rerank_rows(dist, choice) -> dict:
+    """The fused default re-ranked by the graph of each query's results (core/rerank.py): with the
+    default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py)."""
+    from rerank_sets import reranked_orders
 
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
+
+    default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA)
+    out = {"fused + re-ranking (k {}, λ {}, α {})".format(*default): reranked_orders(dist, *default)}
+    out["fused + re-ranking, chosen on the other sets"] = rankings(dist) if choice is None else \
+        reranked_orders(dist, *choice)                          # None: the other sets chose it off
+    return out
+
+
+def set_arguments(description: str):
+    """The command line of the benches on these sets (the sets' sizes, the cache folder), parsed."""
+    ap = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--per-class", type=int, default=10)
     ap.add_argument("--poses", type=int, default=9)
     ap.add_argument("--real-poses", type=int, default=9)
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
+    return args
+
+
+def main():
+    import fusion_weights
+    import rerank_sets
+
+    args = set_arguments(__doc__)
     sets = load_sets(args)
     chosen = fusion_weights.leave_one_set_out(sets)
+    rerank_chosen = rerank_sets.leave_one_set_out(sets)
     curves = {}
     for name, data in sets.items():
         labels = data["labels"]
         print(f"\n**{name}**: {len(labels)} shapes in {len(set(labels))} classes\n")
         print("| method | NN | FT | ST | E | DCG | mAP |")
         print("|---|--:|--:|--:|--:|--:|--:|")
-        for method, order in methods_of(data, chosen[name]).items():
+        for method, order in methods_of(data, chosen[name], rerank_chosen[name]).items():
             m, curve = measures(order, labels, curve=True)
             curves[(name, method)] = curve
             print(f"| {method} | " + " | ".join(f"{m[k]:.3f}" for k in ("NN", "FT", "ST", "E", "DCG", "mAP")) + " |")
