@@ -9,9 +9,9 @@ of NN, FT and mAP. For each held-out set, the vector with the best mean score
 on the *other two* sets is chosen and reported on the held-out one, next to
 equal weights (the default, chosen on no set) and the best single channel.
 Then the same for the neighbour rank k of the local scale (LOCAL_SCALE_K,
-fixed at 5 in core/fusion.py a priori): shown, not chosen; here every σ,
+fixed at 5 in core/search/fusion.py a priori): shown, not chosen; here every σ,
 the paths' too, is the exact k-th neighbour's distance from the full matrices
-(the library's paths σ takes it among 12 candidates, see core/fusion.py).
+(the library's paths σ takes it among 12 candidates, see core/search/fusion.py).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from reeb_addon.core.fusion import CHANNELS, WEIGHTS, kth_positive  # noqa: E402
+from reeb_addon.core.search.fusion import CHANNELS, WEIGHTS, kth_positive  # noqa: E402
 from retrieval import fused_matrix, load_sets, measures, rankings  # noqa: E402
 
 WEIGHT_GRID = (0.0, 1.0, 2.0)

@@ -4,7 +4,7 @@
 
 On the real-mesh pose set (bench/real_poses.py: each real mesh and its copies
 re-posed along its own skeleton) the paths channel's intrinsic field
-(core/intrinsic_field.py) is turned into a skeleton two ways: on the
+(core/descriptors/intrinsic_field.py) is turned into a skeleton two ways: on the
 spectrum's QEM proxy (the default) and on the full mesh, each vertex taking
 the field of its nearest proxy vertex. For each: the paths channel alone as a
 ranking (leave-one-out NN, FT, mAP, as bench/retrieval.py measures them), the
@@ -29,14 +29,14 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import real_poses  # noqa: E402
 from retrieval import measures, rankings  # noqa: E402
 from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
-from reeb_addon.core.features import endpoint_features  # noqa: E402
-from reeb_addon.core.intrinsic_field import BIHARMONIC_UNIT, intrinsic_field, intrinsic_profiles  # noqa: E402
-from reeb_addon.core.kernels import triangle_areas  # noqa: E402
-from reeb_addon.core.path_profiles import path_profiles, profile_distances  # noqa: E402
-from reeb_addon.core.pruning import prune  # noqa: E402
-from reeb_addon.core.skeleton import skeleton_of_checked  # noqa: E402
-from reeb_addon.core.spectrum import _main_parts, laplace_eigenpairs, surface_proxy  # noqa: E402
-from reeb_addon.core.weld import geometric_order  # noqa: E402
+from reeb_addon.core.descriptors.features import endpoint_features  # noqa: E402
+from reeb_addon.core.descriptors.intrinsic_field import BIHARMONIC_UNIT, intrinsic_field, intrinsic_profiles  # noqa: E402
+from reeb_addon.core.skeleton.kernels import triangle_areas  # noqa: E402
+from reeb_addon.core.descriptors.path_profiles import path_profiles, profile_distances  # noqa: E402
+from reeb_addon.core.skeleton.pruning import prune  # noqa: E402
+from reeb_addon.core.skeleton.reeb import skeleton_of_checked  # noqa: E402
+from reeb_addon.core.descriptors.spectrum import _main_parts, laplace_eigenpairs, surface_proxy  # noqa: E402
+from reeb_addon.core.skeleton.weld import geometric_order  # noqa: E402
 
 
 def in_proxy_units(v, t):

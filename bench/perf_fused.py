@@ -10,7 +10,7 @@ allocations included). The spectrum column is the eigenpairs on the QEM proxy
 and the heat-kernel histograms from them; the SH + D2 column, both from one set
 of surface samples, runs beside the spectrum inside ``describe`` (a second
 thread), so the columns add up to more than the channels' share; the paths column the intrinsic field
-and its skeleton's profiles from those eigenpairs (core/intrinsic_field.py),
+and its skeleton's profiles from those eigenpairs (core/descriptors/intrinsic_field.py),
 with its own ratio to analyse (target <= 1x at 50k). Targets: fused <= 12x
 analyse at 50k vertices and <= 6x at 1M; peak memory at 1M <= 1.5 GB.
 """
@@ -30,10 +30,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from perf_core import genus2_of, torus_of  # noqa: E402
 from perf_search import best_of  # noqa: E402
 from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
-from reeb_addon.core.extrinsic import extrinsic_channels  # noqa: E402
-from reeb_addon.core.heat_kernel import heat_kernel_histograms  # noqa: E402
-from reeb_addon.core.intrinsic_field import intrinsic_profiles  # noqa: E402
-from reeb_addon.core.spectrum import laplace_eigenpairs  # noqa: E402
+from reeb_addon.core.descriptors.extrinsic import extrinsic_channels  # noqa: E402
+from reeb_addon.core.descriptors.heat_kernel import heat_kernel_histograms  # noqa: E402
+from reeb_addon.core.descriptors.intrinsic_field import intrinsic_profiles  # noqa: E402
+from reeb_addon.core.descriptors.spectrum import laplace_eigenpairs  # noqa: E402
 
 TARGET_RATIO = {50_000: 12.0, 1_000_000: 6.0}
 

@@ -8,11 +8,11 @@
   the ratio is to one vectorised pass over the same feature rows (a norm),
   measured in the same run; the fused query is checked against a full scan.
   The fused query includes the query's own local scales (its k-th neighbour
-  per channel, core/fusion.py); the library's scales are what the index
+  per channel, core/search/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
   at larger sizes the first size's scales are repeated, as the channels are
   synthetic anyway); "fused+rerank M" is the fused query whose best M (50) are re-ranked
-  by diffusion on the graph of those results (core/rerank.py: their M × M
+  by diffusion on the graph of those results (core/search/rerank.py: their M × M
   fused D, then one (M + 1)-square solve; nothing precomputed), its ratio to the fused
   query without re-ranking in the same run;
 * load: reading the N descriptors back from a SQLite index: the first query
@@ -36,9 +36,9 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
-from reeb_addon.core.channels import CHANNEL_SIZES  # noqa: E402
+from reeb_addon.core.descriptors.channels import CHANNEL_SIZES  # noqa: E402
 from reeb_addon.core import index as index_module  # noqa: E402
-from reeb_addon.core.heat_kernel import HKS_TIMES  # noqa: E402
+from reeb_addon.core.descriptors.heat_kernel import HKS_TIMES  # noqa: E402
 from reeb_addon.core.parameters import RERANK_DEPTH  # noqa: E402
 
 TARGETS = {10_000: 0.050, 1_000_000: 2.0}

@@ -1,4 +1,4 @@
-"""Leave-one-set-out: does re-ranking by diffusion on a neighbourhood graph (core/rerank.py) help, with
+"""Leave-one-set-out: does re-ranking by diffusion on a neighbourhood graph (core/search/rerank.py) help, with
 which k, λ and α, and is the graph of the query's own results as good as the library's?
 
     .venv/bin/python bench/rerank_sets.py [--per-class 10] [--poses 9] [--real-poses 9] [--depth 50]
@@ -8,7 +8,7 @@ query's best RERANK_DEPTH results (``--depth``) are re-ordered, as the search do
 order. Two graphs, same affinity rule, diffusion and d*:
 
 * **results** (what the add-on does): each result's k nearest among the query's results, from their
-  (M, M) fused D (core/rerank.py's ``rerank``);
+  (M, M) fused D (core/search/rerank.py's ``rerank``);
 * **library** (the earlier design, kept here for comparison only): each result's k nearest among the
   whole set without the query (the set's graph keeps GRAPH_K + 1 neighbours per shape, and for query i
   each list has i removed and keeps its first GRAPH_K: what the library's exact graph would be without i).
@@ -30,7 +30,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_DEPTH, RERANK_NEIGHBOURS, RERANK_WEIGHT  # noqa: E402
-from reeb_addon.core.rerank import diffused_order, rerank  # noqa: E402
+from reeb_addon.core.search.rerank import diffused_order, rerank  # noqa: E402
 
 K_GRID = (3, 5, 10, 20)
 WEIGHT_GRID = (0.05, 0.1, 0.3)
@@ -71,7 +71,7 @@ def graph_without(graph: NeighbourGraph, i: int) -> NeighbourGraph:
 
 
 def library_rerank(pos, d, graph: NeighbourGraph, k: int, weight: float, alpha: float) -> list:
-    """core/rerank.py's rule with each result's k nearest taken from the library ``graph``."""
+    """core/search/rerank.py's rule with each result's k nearest taken from the library ``graph``."""
     first = np.lexsort((pos, d))
     pos, d = np.asarray(pos)[first], np.asarray(d)[first]
     m = len(pos)

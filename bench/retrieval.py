@@ -7,7 +7,7 @@ Sets: ``gen`` (bench/dataset.py ``make``: 21 generated classes, articulated,
 topological and rigid man-made), ``pose`` (bench/dataset.py ``make_poses``: 9
 generated characters in 9 poses each) and ``real-pose`` (bench/real_poses.py:
 the real CGAL meshes, each re-posed along its own Reeb skeleton). Every shape
-queries all others (leave-one-out); the library's local scales (core/fusion.py)
+queries all others (leave-one-out); the library's local scales (core/search/fusion.py)
 are those of the whole set. Prints nearest neighbour, first tier, second
 tier, E-measure (32 retrieved), normalized DCG and mAP per method and set, in
 one run. The Reeb endpoint methods rank as Section 4.1 says: shapes within 2
@@ -18,7 +18,7 @@ constant chosen on the set it is reported on). "fused, previous" is the
 release before this one: fixed scales and weights fitted on ``gen`` and
 ``pose``, without the heat-kernel channel. "fused + re-ranking" re-orders each
 query's best 40 by diffusion on the neighbour graph of those 40
-(core/rerank.py, bench/rerank_sets.py), with the default k, λ, α and with those
+(core/search/rerank.py, bench/rerank_sets.py), with the default k, λ, α and with those
 bench/rerank_sets.py chooses on the other two sets.
 
 Descriptors are cached in ``<out>/descriptors-<set>-<code>.npz`` (the binary
@@ -43,7 +43,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import dataset  # noqa: E402
 import real_poses  # noqa: E402
 from reeb_addon.core import ShapeDescriptor, describe, dissimilarity_matrix  # noqa: E402
-from reeb_addon.core.fusion import CHANNELS, WEIGHTS, FusedTable, combine_rows  # noqa: E402
+from reeb_addon.core.search.fusion import CHANNELS, WEIGHTS, FusedTable, combine_rows  # noqa: E402
 
 CHANNEL_NAMES = {"paths": "Reeb paths alone", "spectrum": "Laplace-Beltrami spectrum alone",
                  "sh": "SH energy (Kazhdan 2003) alone", "d2": "D2 (Osada 2002) alone",
@@ -51,7 +51,8 @@ CHANNEL_NAMES = {"paths": "Reeb paths alone", "spectrum": "Laplace-Beltrami spec
 # The release before: fixed per-channel scales and weights fitted on gen and pose (no hks).
 PREVIOUS_SCALES = {"paths": 4.998, "spectrum": 0.2585, "sh": 0.691, "d2": 0.2637, "hks": 1.0}
 PREVIOUS_WEIGHTS = {"paths": 0.5, "spectrum": 2.0, "sh": 3.0, "d2": 0.5, "hks": 0.0}
-_CODE = ("spectrum", "heat_kernel", "channels", "path_profiles", "intrinsic_field", "extrinsic", "descriptor", "skeleton", "field")
+# What makes a descriptor: the core's first two rooms and the parameters (core/search only compares them).
+_CODE = ("skeleton", "descriptors")
 
 
 def rankings(dist: np.ndarray, first=None) -> np.ndarray:
@@ -96,8 +97,11 @@ def measures(order: np.ndarray, labels: np.ndarray, curve: bool = False):
 def _code_hash() -> str:
     core = os.path.join(os.path.dirname(__file__), "..", "reeb_addon", "core")
     h = hashlib.blake2b(digest_size=6)
-    for name in _CODE:
-        with open(os.path.join(core, f"{name}.py"), "rb") as fh:
+    paths = [os.path.join(core, "parameters.py")]
+    for room in _CODE:
+        paths += sorted(os.path.join(core, room, f) for f in os.listdir(os.path.join(core, room)) if f.endswith(".py"))
+    for path in paths:
+        with open(path, "rb") as fh:
             h.update(fh.read())
     return h.hexdigest()
 
@@ -172,7 +176,7 @@ def methods_of(data, cross_weights, rerank_choice=None):
 
 
 def rerank_rows(dist, choice) -> dict:
-    """The fused default re-ranked by the graph of each query's results (core/rerank.py): with the
+    """The fused default re-ranked by the graph of each query's results (core/search/rerank.py): with the
     default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py)."""
     from rerank_sets import reranked_orders
 

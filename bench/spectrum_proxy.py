@@ -1,5 +1,5 @@
 """How close the spectrum's proxy keeps the full mesh's spectrum, on the real meshes, and whether it moves
-with rotation: the previous proxy (vertex clustering) against quadric decimation (core/spectrum.py).
+with rotation: the previous proxy (vertex clustering) against quadric decimation (core/descriptors/spectrum.py).
 
     .venv/bin/python bench/spectrum_proxy.py [--rotations 3]
 

@@ -26,7 +26,7 @@ import sys
 import time
 
 from . import __version__
-from .core.index import METHODS
+from .core.search.index import METHODS
 from .core.parameters import (DEFAULT_METHOD, DEFAULT_RERANK, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION,
                               TOP_K, DescriptorParameters)
 

@@ -28,7 +28,7 @@ from .blender.mesh_io import MeshData, in_edit_mode, is_meshable, read_object, w
 from .core import ShapeAnalysis, ShapeDescriptor, analyse
 from .core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD,
                               DEFAULT_RESOLUTION, DEFAULT_TOP_K, TOP_K, DescriptorParameters)
-from .core.rig import band_weights, rig_layout, weights_within_bands
+from .core.skeleton.rig import band_weights, rig_layout, weights_within_bands
 from .errors import ReebError
 
 __all__ = [
@@ -432,7 +432,7 @@ def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAUL
     included; descriptors cached on the objects), the name of an asset library
     from the Preferences, or a folder (indexed incrementally first).
     ``index_tolerance``: the paper's endpoint-count index (None or -1: none; "auto": 2 for the
-    endpoint methods, none for "fused"). ``rerank``: fused only, D re-ranked by the library (core/rerank.py).
+    endpoint methods, none for "fused"). ``rerank``: fused only, D re-ranked by the library (core/search/rerank.py).
     """
     return _drain(find_similar_steps(obj, library, method, top_k, index_tolerance, resolution, prune_threshold,
                                      lam, use_modifiers, paper, rerank), progress)
@@ -533,7 +533,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None):
     """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
 
-    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
+    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.skeleton.rig`). ``weights``: True / "AUTO"
     (Blender's automatic weights kept to the bones of each vertex's band and its neighbours, else ours
     from the Reeb bands), "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's

@@ -74,7 +74,7 @@ def test_each_zip_holds_the_extension_and_one_pythons_wheels_for_its_platform(bu
                 pattern = rf"{module}-[\d.]+-{pytag}-{pytag}-{PLATFORM_WHEEL_TAG[plat]}\.whl"
                 assert re.fullmatch(pattern, wheel), (path, wheel)
         assert _manifest_fields(z.read("blender_manifest.toml").decode()) == bounds, path
-        assert "reeb_addon/core/skeleton.py" in names
+        assert "reeb_addon/core/skeleton/reeb.py" in names
         # Only the extension: no demo output, benches, tests, docs, caches or environments.
         stray = [n for n in names if not (n in ("__init__.py", "blender_manifest.toml")
                                           or n.startswith(("reeb_addon/", "wheels/")))]

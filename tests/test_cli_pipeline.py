@@ -16,7 +16,7 @@ import pytest
 
 from file_helpers import write_off
 from reeb_addon import shapes
-from reeb_addon.core.fusion import channel_distances
+from reeb_addon.core.search.fusion import channel_distances
 from reeb_addon.core.parameters import DescriptorParameters, canonical
 from reeb_addon.library import describers, indexer
 from reeb_addon.library.store import ShapeIndex

@@ -146,7 +146,7 @@ def test_bad_vertices_raise_value_error(verts, message):
 def test_circumsphere_of_cocircular_points_lies_in_their_plane():
     """Four points on one circle have a singular Gram matrix: the least-squares fallback picks
     the sphere centred in their plane, the smallest through all four."""
-    from reeb_addon.core.field import _circumsphere
+    from reeb_addon.core.skeleton.field import _circumsphere
 
     centre, r2 = _circumsphere([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0)])
     assert np.allclose(centre, (0.5, 0.5, 0.0)) and r2 == pytest.approx(0.5)

@@ -7,9 +7,9 @@ from scipy.sparse.linalg import ArpackNoConvergence
 
 from reeb_addon import shapes
 from reeb_addon.core import FusedTable, ShapeDescriptor, describe, dissimilarity, rank, spectrum as spectrum_module
-from reeb_addon.core.channels import CHANNEL_SIZES
-from reeb_addon.core.heat_kernel import HKS_TIMES, hks_distances
-from reeb_addon.core.spectrum import PROXY_VERTICES, _closed_euler, laplace_spectrum, spectrum_distance, surface_proxy
+from reeb_addon.core.descriptors.channels import CHANNEL_SIZES
+from reeb_addon.core.descriptors.heat_kernel import HKS_TIMES, hks_distances
+from reeb_addon.core.descriptors.spectrum import PROXY_VERTICES, _closed_euler, laplace_spectrum, spectrum_distance, surface_proxy
 
 
 def _cup(seed=0):
@@ -87,7 +87,7 @@ def test_the_proxy_keeps_touching_sheets_apart():
     two_v = np.concatenate([v, v + [0, 0, 0.061]])                  # 1 mm gaps, far below the cell size
     two_t = np.concatenate([t, t + len(v)])
     pv, pt = surface_proxy(two_v, two_t, 800)
-    from reeb_addon.core.kernels import weak_components
+    from reeb_addon.core.skeleton.kernels import weak_components
 
     n_parts, _ = weak_components(len(pv), pt.ravel(), pt[:, [1, 2, 0]].ravel())
     assert n_parts == 2
@@ -231,7 +231,7 @@ def test_version_2_and_3_descriptors_are_read_without_channels(classes):
 def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered():
     """Formats and importers order faces (and a face's corners) as they like: permuted triangles, rolled
     corners and permuted vertices give the descriptor of the same surface, at D = 0."""
-    from reeb_addon.core.fusion import channel_distances
+    from reeb_addon.core.search.fusion import channel_distances
 
     v, t = shapes.figure(4, 0.3, spacing=0.06, seed=3)
     rng = np.random.default_rng(0)
@@ -248,7 +248,7 @@ def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered
 def test_surface_samples_follow_the_area_and_need_no_order():
     """Two triangles of areas 1 and 3: the samples fall 1 : 3, inside them, about n in all; the faces
     permuted and their corners rolled give the same samples in the same order."""
-    from reeb_addon.core.extrinsic import surface_samples
+    from reeb_addon.core.descriptors.extrinsic import surface_samples
 
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 2, 0], [5, 0, 0], [8, 0, 0], [5, 2, 0]], float)
     t = np.array([[0, 1, 2], [3, 4, 5]])
@@ -268,7 +268,7 @@ def test_surface_samples_of_a_moved_and_scaled_copy_are_its_samples_moved_and_sc
     """The samples hash positions in the mesh's own frame: a copy moved and scaled (all coordinate bits
     different) draws the same points, moved and scaled, in the same order, so SH and D2 cannot tell
     the copies apart by sampling noise."""
-    from reeb_addon.core.extrinsic import surface_samples
+    from reeb_addon.core.descriptors.extrinsic import surface_samples
 
     v, t = shapes.figure(3, 0.2, spacing=0.08, seed=2)
     shift = np.array([12.5, -3.25, 0.1]) * scale

@@ -9,9 +9,9 @@ import pytest
 
 from reeb_addon import shapes
 from reeb_addon.core import analyse, describe
-from reeb_addon.core.intrinsic_field import intrinsic_field, intrinsic_profiles, intrinsic_skeleton
-from reeb_addon.core.path_profiles import PROFILE_SIZE, path_profiles, profile_distances
-from reeb_addon.core.spectrum import laplace_eigenpairs
+from reeb_addon.core.descriptors.intrinsic_field import intrinsic_field, intrinsic_profiles, intrinsic_skeleton
+from reeb_addon.core.descriptors.path_profiles import PROFILE_SIZE, path_profiles, profile_distances
+from reeb_addon.core.descriptors.spectrum import laplace_eigenpairs
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
 import real_poses  # noqa: E402  (the bench's re-posing along a mesh's own skeleton)

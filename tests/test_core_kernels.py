@@ -1,4 +1,4 @@
-"""The tuned kernels (:mod:`reeb_addon.core.kernels`) and the second core (:mod:`.threads`,
+"""The tuned kernels (:mod:`reeb_addon.core.skeleton.kernels`) and the second core (:mod:`.threads`,
 :mod:`.mesh_build`): each gives the plain numpy/scipy result, on every path, with one thread or two."""
 
 import numpy as np
@@ -7,7 +7,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from reeb_addon import shapes
-from reeb_addon.core import analyse, kernels, mesh_arrays, mesh_build, threads
+from reeb_addon.core import analyse
+from reeb_addon.core.skeleton import kernels, mesh_arrays, mesh_build, threads
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -144,7 +145,7 @@ def test_an_error_on_the_worker_while_the_field_runs_is_reported_not_waited_for(
 def test_shifted_inverse_solves_the_shifted_system_and_gives_eigsh_its_eigenvalues():
     from scipy.sparse.linalg import eigsh
 
-    from reeb_addon.core.spectrum import cotangent_operator
+    from reeb_addon.core.descriptors.spectrum import cotangent_operator
 
     v, t = shapes.torus(1.0, 0.35, 40, 20)
     stiffness, mass = cotangent_operator(v, np.asarray(t, np.int64))

@@ -8,7 +8,7 @@ import pytest
 
 from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, rank
-from reeb_addon.core.fusion import CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, combine_rows, kth_positive
+from reeb_addon.core.search.fusion import CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, combine_rows, kth_positive
 from reeb_addon.library import indexer
 
 

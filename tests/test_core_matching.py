@@ -9,7 +9,7 @@ from scipy.optimize import linear_sum_assignment
 
 import meshes
 from reeb_addon import shapes
-from reeb_addon.core.channels import CHANNEL_SIZES
+from reeb_addon.core.descriptors.channels import CHANNEL_SIZES
 from reeb_addon.core import (
     DescriptorTable,
     ShapeDescriptor,
@@ -21,7 +21,7 @@ from reeb_addon.core import (
     endpoint_features,
     rank,
 )
-from reeb_addon.core.matching import optimal_dissimilarities, paper_dissimilarities
+from reeb_addon.core.descriptors.matching import optimal_dissimilarities, paper_dissimilarities
 
 
 def test_endpoint_features_by_hand():

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from reeb_addon.core import ShapeDescriptor, analyse, describe, dissimilarity
-from reeb_addon.core.channels import CHANNEL_SIZES
+from reeb_addon.core.descriptors.channels import CHANNEL_SIZES
 
 # Every ValueError the core may raise for bad input names one of these reasons.
 DOCUMENTED = (

@@ -1,4 +1,4 @@
-"""Re-ranking by the neighbourhood graph of a query's own results (core/rerank.py): what it improves,
+"""Re-ranking by the neighbourhood graph of a query's own results (core/search/rerank.py): what it improves,
 the distances it is built from, an index that stores nothing for it, and the order rules of a re-ranked
 query."""
 
@@ -9,9 +9,9 @@ import pytest
 
 from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, rank
-from reeb_addon.core.fusion import CHANNELS, combine_rows
+from reeb_addon.core.search.fusion import CHANNELS, combine_rows
 from reeb_addon.core.parameters import RERANK_DEPTH
-from reeb_addon.core.rerank import rerank, result_distances
+from reeb_addon.core.search.rerank import rerank, result_distances
 from reeb_addon.library import indexer
 from reeb_addon.library.store import _PACKED, ShapeIndex
 

@@ -98,3 +98,29 @@ def test_readme_pictures_exist_and_stay_under_a_megabyte():
     for rel in pictures:
         size = (root / rel).stat().st_size
         assert 10_000 < size < 1_000_000, (rel, size)
+
+
+# The core's three stages, each a folder that uses only the ones before it (parameters: all of them).
+CORE_ROOMS = {"parameters": 0, "skeleton": 1, "descriptors": 2, "search": 3}
+
+
+def _core_room(module):
+    parts = module.split(".")
+    if parts[0] != "core" or len(parts) < 2 or parts[1] == "__init__":
+        return None
+    return CORE_ROOMS[parts[1]]
+
+
+def test_core_rooms_form_a_stack():
+    known = dict(_modules())
+    assert {n.split(".")[1] for n in known if n.startswith("core.") and n != "core.__init__"} == set(CORE_ROOMS)
+    bad = []
+    for name, path in known.items():
+        if _core_room(name) is None:
+            continue
+        for target in _imports(name, path):
+            resolved = _resolve(target, known)
+            room = _core_room(resolved) if resolved else None
+            if room is not None and room > _core_room(name):
+                bad.append(f"{name} imports {resolved}")
+    assert bad == []

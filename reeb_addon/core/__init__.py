@@ -21,18 +21,18 @@ One module per concept of the paper:
 Nothing here imports bpy.
 """
 
-from .descriptor import DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse, describe
-from .features import FEATURE_NAMES, endpoint_features
-from .field import MixtureField, minimal_enclosing_sphere, mixture_distance
-from .channels import ShapeChannels
-from .fusion import FusedTable, fused_dissimilarity
-from .index import METHODS, DescriptorTable, Ranked, dissimilarity, dissimilarity_matrix, rank
-from .matching import endpoint_correspondence, endpoint_dissimilarity, feature_array
+from .descriptors.descriptor import DEFAULT_RESOLUTION, ShapeAnalysis, ShapeDescriptor, analyse, describe
+from .descriptors.features import FEATURE_NAMES, endpoint_features
+from .skeleton.field import MixtureField, minimal_enclosing_sphere, mixture_distance
+from .descriptors.channels import ShapeChannels
+from .search.fusion import FusedTable, fused_dissimilarity
+from .search.index import METHODS, DescriptorTable, Ranked, dissimilarity, dissimilarity_matrix, rank
+from .descriptors.matching import endpoint_correspondence, endpoint_dissimilarity, feature_array
 from .parameters import DEFAULT_PRUNE_THRESHOLD, DescriptorParameters
-from .pruning import prune
-from .skeleton import NODE_BAND, NODE_JOINT, NODE_ROOT, ReebSkeleton, reeb_skeleton
-from . import spectrum
-from .threads import set_threads
+from .skeleton.pruning import prune
+from .skeleton.reeb import NODE_BAND, NODE_JOINT, NODE_ROOT, ReebSkeleton, reeb_skeleton
+from .descriptors import spectrum
+from .skeleton.threads import set_threads
 
 __all__ = [
     "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_RESOLUTION", "DescriptorParameters", "DescriptorTable", "FEATURE_NAMES",

@@ -77,10 +77,10 @@ TOP_K = Bound("number of results", 10, 1, 10_000, 200, "How many of the most sim
 INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
                         "Shapes whose endpoint count is within this of the query's come first (-1: no indexing)")
 
-# The rig (core/rig.py): bones in each chain, one chain per branch of the pruned skeleton.
+# The rig (core/skeleton/rig.py): bones in each chain, one chain per branch of the pruned skeleton.
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
 
-# Re-ranking of the fused method's top results by the neighbourhood graph among them (core/rerank.py).
+# Re-ranking of the fused method's top results by the neighbourhood graph among them (core/search/rerank.py).
 # k, λ and α were chosen leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default:
 # see docs/METHOD.md.
 RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 10, 1, 20, None,
@@ -97,7 +97,7 @@ DEFAULT_TOP_K = int(TOP_K.default)
 DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
 DEFAULT_BONES_PER_BRANCH = int(BONES_PER_BRANCH.default)
 # The ranking method every user-facing surface (API, panel, CLI) uses unless told otherwise
-# (see core.index.METHODS); the core's own functions default to the paper's, which they reproduce.
+# (see core.search.index.METHODS); the core's own functions default to the paper's, which they reproduce.
 DEFAULT_METHOD = "fused"
 PAPER_METHOD = "paper"
 

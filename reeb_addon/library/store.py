@@ -29,7 +29,7 @@ change gathers every shape of its parameter set into one row of ``packed``
 (little-endian blobs per column, in parts of at most 64 MiB, as SQLite
 limits a blob to 1 GB; channels and profiles in float32, as the ranking uses them,
 with each shape's profile norm, and each shape's local scale per fused channel
-(:mod:`~reeb_addon.core.fusion`), computed there over the whole set) and later queries
+(:mod:`~reeb_addon.core.search.fusion`), computed there over the whole set) and later queries
 read those alone (a million shapes in well under a second,
 where a row per shape takes seconds); any write to a set's shapes drops its
 packed row in the same transaction. Nothing read back is ever unpickled or
@@ -70,8 +70,8 @@ import time
 import numpy as np
 
 from ..core import DescriptorTable, FusedTable, ShapeDescriptor
-from ..core.channels import CHANNEL_SIZES
-from ..core.fusion import CHANNELS
+from ..core.descriptors.channels import CHANNEL_SIZES
+from ..core.search.fusion import CHANNELS
 
 SCHEMA_VERSION = 4                    # 3: faults of content only; heat kernel; local scales. 4: intrinsic path profiles
 INDEX_SUFFIX = ".reeb_index.sqlite"

@@ -28,8 +28,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import sph_harm_y
 
-from .kernels import flat_ranges, triangle_areas
-from .weld import frame_hashes, mix_bits
+from ..skeleton.kernels import flat_ranges, triangle_areas
+from ..skeleton.weld import frame_hashes, mix_bits
 
 __all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "extrinsic_channels", "sh_distances",
            "d2_distances", "SHELLS", "LMAX", "D2_BINS"]

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from .fusion import CHANNELS, _block_distances, combine_rows
-from .parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
+from ..parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 
 __all__ = ["rerank", "result_distances", "diffused_order"]
 

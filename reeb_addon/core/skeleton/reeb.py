@@ -44,7 +44,7 @@ from .hidden_loops import cuts_for_hidden_loops
 from .kernels import weak_components
 from .mesh_arrays import MeshArrays, validate_triangles
 from .mesh_build import built_mesh_arrays
-from .parameters import DEFAULT_RESOLUTION, RESOLUTION
+from ..parameters import DEFAULT_RESOLUTION, RESOLUTION
 
 __all__ = ["ReebSkeleton", "reeb_skeleton", "validate_triangles", "NODE_BAND", "NODE_JOINT", "NODE_ROOT"]
 

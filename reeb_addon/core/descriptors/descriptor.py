@@ -33,12 +33,12 @@ import numpy as np
 
 from .channels import CHANNEL_SIZES, VECTOR_CHANNELS, ShapeChannels, shape_channels
 from .features import endpoint_features
-from .field import MixtureField, field_of_checked, validate_vertices
-from .parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, PRUNE_THRESHOLD, RESOLUTION, signature
-from .pruning import prune
-from .mesh_arrays import MeshArrays
-from .mesh_build import build_beside
-from .skeleton import ReebSkeleton, skeleton_of_checked, validate_triangles
+from ..skeleton.field import MixtureField, field_of_checked, validate_vertices
+from ..parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, PRUNE_THRESHOLD, RESOLUTION, signature
+from ..skeleton.pruning import prune
+from ..skeleton.mesh_arrays import MeshArrays
+from ..skeleton.mesh_build import build_beside
+from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked, validate_triangles
 
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 

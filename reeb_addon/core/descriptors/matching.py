@@ -43,7 +43,7 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .parameters import PAPER_METHOD
+from ..parameters import PAPER_METHOD
 
 __all__ = [
     "ENDPOINT_METHODS",
@@ -55,7 +55,7 @@ __all__ = [
     "optimal_dissimilarities",
 ]
 
-# The methods that compare endpoint features; core.index.METHODS adds "fused".
+# The methods that compare endpoint features; core.search.index.METHODS adds "fused".
 ENDPOINT_METHODS = ("paper", "optimal")
 
 # Up to this many injections, the optimal batch form enumerates them all.

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from .skeleton import ReebSkeleton
+from ..skeleton.reeb import ReebSkeleton
 
 __all__ = ["endpoint_features", "FEATURE_NAMES"]
 

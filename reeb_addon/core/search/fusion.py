@@ -56,12 +56,12 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from .channels import CHANNEL_SIZES, VECTOR_CHANNELS
-from .extrinsic import d2_distances, sh_distances
-from .heat_kernel import HKS_TIMES, hks_distances
-from .kernels import rows_by_count
-from .path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
-from .spectrum import spectrum_distances
+from ..descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
+from ..descriptors.extrinsic import d2_distances, sh_distances
+from ..descriptors.heat_kernel import HKS_TIMES, hks_distances
+from ..skeleton.kernels import rows_by_count
+from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
+from ..descriptors.spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",

@@ -54,10 +54,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .features import endpoint_features
-from .kernels import weak_components
+from ..skeleton.kernels import weak_components
 from .path_profiles import PROFILE_SIZE, path_profiles
-from .pruning import prune
-from .skeleton import ReebSkeleton, skeleton_of_checked
+from ..skeleton.pruning import prune
+from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
 __all__ = ["intrinsic_field", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]

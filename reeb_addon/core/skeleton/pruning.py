@@ -27,8 +27,8 @@ import heapq
 
 import numpy as np
 
-from .parameters import DEFAULT_PRUNE_THRESHOLD
-from .skeleton import ReebSkeleton
+from ..parameters import DEFAULT_PRUNE_THRESHOLD
+from .reeb import ReebSkeleton
 
 __all__ = ["prune", "DEFAULT_PRUNE_THRESHOLD"]
 

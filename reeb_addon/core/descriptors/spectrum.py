@@ -66,8 +66,8 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
-from .kernels import shifted_inverse, triangle_areas, weak_components
-from .weld import geometric_order, weld_coincident
+from ..skeleton.kernels import shifted_inverse, triangle_areas, weak_components
+from ..skeleton.weld import geometric_order, weld_coincident
 
 __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
            "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE", "PROXY_VERTICES"]

@@ -51,8 +51,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 from .kernels import flat_ranges
-from .parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH
-from .skeleton import NODE_JOINT, ReebSkeleton
+from ..parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH
+from .reeb import NODE_JOINT, ReebSkeleton
 
 __all__ = ["RigLayout", "rig_layout", "band_weights", "CHAIN_LIMB", "CHAIN_TRUNK", "CHAIN_LOOP"]
 

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from .matching import optimal_dissimilarities
-from .skeleton import NODE_BAND, NODE_ROOT, ReebSkeleton
+from ..skeleton.reeb import NODE_BAND, NODE_ROOT, ReebSkeleton
 
 __all__ = ["path_profiles", "profile_distances", "assignment_lower_bounds", "PROFILE_SAMPLES", "PROFILE_SIZE",
            "LOOP_COST"]
