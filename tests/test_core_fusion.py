@@ -231,7 +231,7 @@ def test_version_2_and_3_descriptors_are_read_without_channels(classes):
 def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered():
     """Formats and importers order faces (and a face's corners) as they like: permuted triangles, rolled
     corners and permuted vertices give the descriptor of the same surface, at D = 0."""
-    from reeb_addon.core.search.fusion import channel_distances
+    from reeb_addon.core.search.fusion import PAIR_SCALES, channel_distances
 
     v, t = shapes.figure(4, 0.3, spacing=0.06, seed=3)
     rng = np.random.default_rng(0)
@@ -276,6 +276,21 @@ def test_surface_samples_of_a_moved_and_scaled_copy_are_its_samples_moved_and_sc
     q = surface_samples(v * scale + shift, t, 4096)
     assert len(p) == len(q)
     assert np.allclose((q - shift) / scale, p, rtol=0, atol=1e-9 * np.abs(v).max())
+
+
+def test_coordinates_rounded_as_obj_writes_them_keep_the_samples_and_the_proxy():
+    """OBJ keeps 6 decimals: the samples, D2's pairs and QEM's triangle order hash coarse cells, so a
+    rounded copy keeps almost every sample and pair (all moved before: D 0.04, a class's spread)."""
+    from reeb_addon.core.descriptors.extrinsic import surface_samples
+    from reeb_addon.core.search.fusion import PAIR_SCALES, channel_distances
+
+    v, t = shapes.figure(3, 0.2, spacing=0.08, seed=2)
+    rounded = np.round(v, 6)
+    p, q = surface_samples(v, t, 8192), surface_samples(rounded, t, 8192)
+    kept = {tuple(x) for x in np.round(p, 4)} & {tuple(x) for x in np.round(q, 4)}
+    assert len(kept) >= 0.98 * len(p)
+    d = channel_distances(describe(v, t), describe(rounded, t))
+    assert max(d[c] / PAIR_SCALES[c] for c in ("spectrum", "hks", "sh", "d2")) < 0.02
 
 
 def test_near_duplicate_vertices_are_joined_and_their_folded_triangles_dropped():

@@ -16,7 +16,7 @@ needs no order: each triangle draws its own share of the samples from a hash of
 its corners' positions, so the same surface gives the same numbers however a
 file ordered its faces, their corners or its vertices, and an index built twice
 holds the same bytes. :func:`extrinsic_channels` computes both from one set of
-samples (SH from all of them, D2 from pairs of its two halves).
+samples (SH from all of them, D2 from each sample and the next in the samples' hash order).
 Degenerate input (no area) gives NaN, which the fused distance treats as "no
 information" for the channel.
 """
@@ -29,7 +29,7 @@ import numpy as np
 from scipy.special import sph_harm_y
 
 from ..skeleton.kernels import flat_ranges, triangle_areas
-from ..skeleton.weld import frame_hashes, mix_bits
+from ..skeleton.weld import COARSE_CELLS, frame_hashes, mix_bits
 
 __all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "extrinsic_channels", "sh_distances",
            "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
@@ -63,7 +63,7 @@ def surface_samples(v, t, n: int, seed: int = _SEED, area=None) -> np.ndarray:
     if not (total > 0 and np.isfinite(total)):
         return None
     salt = mix_bits(np.array([seed], dtype=np.uint64))[0]
-    vertex_hash = frame_hashes(v)
+    vertex_hash = frame_hashes(v, COARSE_CELLS)     # a carrier's rounding re-draws few triangles
     corner_hash = [vertex_hash[t[:, i]] for i in range(3)]
     triangle_hash = (corner_hash[0] + corner_hash[1] + corner_hash[2]) ^ salt      # wraps: a symmetric sum
     count = np.floor(area * (n / total) + _unit_floats(mix_bits(triangle_hash))).astype(np.int64)
@@ -109,14 +109,14 @@ def spherical_harmonic_energy(v, t, samples: int = _SAMPLES, area=None) -> np.nd
     return _sh_of_points(surface_samples(v, t, samples, area=area))
 
 
-def d2_histogram(v, t, pairs: int = _SAMPLES // 2, area=None) -> np.ndarray:
+def d2_histogram(v, t, pairs: int = _SAMPLES, area=None) -> np.ndarray:
     """(D2_BINS,) histogram of pair distances over their mean; see the module docstring."""
-    return _d2_of_points(surface_samples(v, t, 2 * pairs, seed=_SEED + 1, area=area))
+    return _d2_of_points(surface_samples(v, t, pairs, seed=_SEED + 1, area=area))
 
 
 def extrinsic_channels(v, t, area=None) -> tuple[np.ndarray, np.ndarray]:
     """(SH energies, D2 histogram) from one set of about _SAMPLES surface samples (the pairs of D2:
-    its two halves, which the samples' hash order makes random pairs)."""
+    each sample and the next in the samples' hash order, which is unrelated to where they are)."""
     points = surface_samples(v, t, _SAMPLES, area=area)
     return _sh_of_points(points), _d2_of_points(points)
 
@@ -148,10 +148,12 @@ def _sh_of_points(p) -> np.ndarray:
 
 
 def _d2_of_points(p) -> np.ndarray:
-    half = 0 if p is None else len(p) // 2
-    if half == 0:
+    # Each sample with the next in hash order (cyclic): a random partner, and a sample that a carrier's
+    # rounding adds or drops changes two pairs. Pairing the two halves shifted every pair of the second
+    # half: fused D 0.04 between a mesh and its .obj (coordinates to 6 decimals), a class's spread.
+    if p is None or len(p) < 2:
         return np.full(D2_BINS, np.nan)
-    d = np.linalg.norm(p[:half] - p[half:2 * half], axis=1)
+    d = np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1)
     mean = d.mean()
     if not mean > 0:
         return np.full(D2_BINS, np.nan)

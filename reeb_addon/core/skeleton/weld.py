@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes", "frame_hashes",
-           "mix_bits"]
+           "COARSE_CELLS", "mix_bits"]
 
 _TURNS = np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]])
 
@@ -79,21 +79,39 @@ def position_hashes(vertices: np.ndarray) -> np.ndarray:
     return mix_bits(h ^ bits[:, 2])
 
 
-# Cells of the frame hashes: 2^-24 of the mesh's radius. A moved or scaled copy's coordinates in the
-# frame differ from the original's by rounding (~1e-16 relative), which moves a value into another cell
-# only within that distance of a cell's edge: about one coordinate in 10^8.
-_FRAME_CELLS = float(2 ** 24)
+# Cells of the frame hashes per radius of the mesh. A moved or scaled copy's coordinates in the frame
+# differ from the original's by rounding (~1e-16 relative), which moves a value into another cell only
+# within that distance of a cell's edge: at 2^24 cells about one coordinate in 10^8.
+FRAME_CELLS = 2 ** 24
 
 
-def frame_hashes(vertices: np.ndarray) -> np.ndarray:
+# Coarse cells (per radius) for what a carrier's rounding must not move: OBJ writes 6 decimals (1e-6 of a
+# unit mesh), and a rounded corner that lands in another cell re-draws its triangles' samples and moves
+# them in QEM's order. At 2^10 cells about 0.1-1 % of a mesh's triangles do (at 2^24 all did: fused D
+# 0.04-0.06 between a scene object and its .obj, a class's spread); distinct vertices share a coarse
+# cell only inside details under a thousandth of the mesh's size.
+COARSE_CELLS = 2 ** 10
+
+
+def _least_corner(coarse: np.ndarray, fine: np.ndarray) -> np.ndarray:
+    """(F,) the corner of each row of least ``coarse`` hash, ties (corners in one cell) by ``fine``."""
+    first = np.argmin(coarse, axis=1)
+    low = coarse == coarse.min(axis=1, keepdims=True)
+    tie = np.flatnonzero(low.sum(axis=1) > 1)
+    if len(tie):
+        first[tie] = np.argmin(np.where(low[tie], fine[tie], np.iinfo(np.uint64).max), axis=1)
+    return first
+
+
+def frame_hashes(vertices: np.ndarray, cells: int = FRAME_CELLS) -> np.ndarray:
     """(m,) uint64 hash of each vertex of ``vertices`` (m, 3) from its position relative to the vertices'
-    mean, over their largest distance from it, in cells of :data:`_FRAME_CELLS` per radius."""
+    mean, over their largest distance from it, in ``cells`` cells per radius."""
     v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     if len(v) == 0:
         return np.zeros(0, np.uint64)
     centred = v - v.mean(axis=0)
     radius = np.sqrt(np.einsum("ij,ij->i", centred, centred).max())
-    scale = _FRAME_CELLS / radius if radius > 0 and np.isfinite(radius) else 1.0
+    scale = float(cells) / radius if radius > 0 and np.isfinite(radius) else 1.0
     cells = np.rint(centred * scale).astype(np.int64).view(np.uint64)
     h = mix_bits(cells[:, 0])
     h = mix_bits(h ^ cells[:, 1])
@@ -111,16 +129,17 @@ def mix_bits(z: np.ndarray) -> np.ndarray:
 def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
-    Key of a triangle: a hash of its corners' :func:`frame_hashes` (their wrapping sum, which
-    no order of the corners changes) and ``salt`` (another salt, another such order); triangles go by key, each turned (cyclically) to start at its
-    corner of least hash. The order is unrelated to where triangles are: QEM's passes take the
-    triangles in this order, and orders that sweep across the surface (by a projection) had
-    them collapse unevenly: a 20k torus's proxy 1.0-2.9 % from its full spectrum, 0.14 % in this one.
+    Key of a triangle: a hash of its corners' coarse :func:`frame_hashes` (their wrapping sum, which
+    no order of the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few
+    triangles) and ``salt`` (another salt, another such order), ties by the fine hashes; triangles go
+    by key, each turned (cyclically) to start at its corner of least hash. The order is unrelated to
+    where triangles are: QEM's passes take the triangles in this order, and orders that sweep across
+    the surface (by a projection) had them collapse unevenly: a 20k torus's proxy 1.0-2.9 % from its
+    full spectrum, 0.14 % in this one.
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    corner_hash = frame_hashes(vertices)[t]                                   # (F, 3)
-    key = mix_bits((corner_hash[:, 0] + corner_hash[:, 1] + corner_hash[:, 2]) ^ np.uint64(salt))
-    order = np.argsort(key)
-    first = np.argmin(corner_hash, axis=1)[order]
-    # One gather: row order[i] of t, its corners from `first` on (a small table of the three turns).
+    coarse, fine = frame_hashes(vertices, COARSE_CELLS)[t], frame_hashes(vertices)[t]      # (F, 3) each
+    key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ np.uint64(salt))
+    order = np.lexsort((fine[:, 0] + fine[:, 1] + fine[:, 2], key))
+    first = _least_corner(coarse, fine)[order]
     return t.ravel()[order[:, None] * 3 + _TURNS[first]], order
