@@ -44,9 +44,11 @@ def heat_kernel_histograms(pairs: Eigenpairs | None) -> np.ndarray:
     if pairs is None or len(pairs.values) == 0:
         return np.full(HKS_SIZE, np.nan)
     decay = np.exp(-np.maximum(pairs.values, 0.0)[:, None] * HKS_TIMES[None, :])     # (c, T)
-    hks = (pairs.vectors ** 2) @ decay                                                # (p, T)
+    # einsum's own loops, not BLAS: a BLAS product sums in an order that depends on its thread count,
+    # and the index must hold the same bytes whichever machine or worker described the shape.
+    hks = np.einsum("pc,ct->pt", pairs.vectors ** 2, decay)                           # (p, T)
     weight = pairs.mass / pairs.mass.sum()
-    mean = weight @ hks
+    mean = np.einsum("p,pt->t", weight, hks)
     with np.errstate(divide="ignore", invalid="ignore"):
         logs = np.log(np.maximum(hks, 1e-300) / mean[None, :])
     # Each sample split between its two nearest bin centres: a histogram that does not jump.
