@@ -37,7 +37,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
 from reeb_addon.core.descriptors.channels import CHANNEL_SIZES  # noqa: E402
-from reeb_addon.core import index as index_module  # noqa: E402
+from reeb_addon.core.search import index as index_module  # noqa: E402
 from reeb_addon.core.descriptors.heat_kernel import HKS_TIMES  # noqa: E402
 from reeb_addon.core.parameters import RERANK_DEPTH  # noqa: E402
 

@@ -1,7 +1,7 @@
 """Leave-one-set-out: does re-ranking by diffusion on a neighbourhood graph (core/search/rerank.py) help, with
 which k, λ and α, and is the graph of the query's own results as good as the library's?
 
-    .venv/bin/python bench/rerank_sets.py [--per-class 10] [--poses 9] [--real-poses 9] [--depth 50]
+    .venv/bin/python bench/rerank_sets.py [--per-class 10] [--poses 9] [--real-poses 9] [--depth 40]
 
 The three sets of bench/retrieval.py (descriptors cached there), every shape querying all the others; the
 query's best RERANK_DEPTH results (``--depth``) are re-ordered, as the search does, and the rest follow in their fused
@@ -144,11 +144,11 @@ def leave_one_set_out(sets) -> dict:
 def _print_folds(variant: str, scores: dict, choices: list, sets) -> dict:
     print(f"\n**Re-ranking on the {variant} graph, leave one set out** (score: mean of NN, FT, mAP; k in "
           f"{K_GRID}, λ in {WEIGHT_GRID}, α in {ALPHA_GRID}, or off; the default is k "
-          f"{int(RERANK_NEIGHBOURS.default)}, λ {RERANK_WEIGHT.default}, α {RERANK_ALPHA})\n")
+          f"{int(RERANK_NEIGHBOURS.default)}, λ {RERANK_WEIGHT.default}, α {RERANK_ALPHA.default})\n")
     print("| held-out set | chosen on the others | their score there | held-out score, chosen | "
           "held-out score, off | held-out score, default k and λ |")
     print("|---|---|--:|--:|--:|--:|")
-    default = choices.index((int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA))
+    default = choices.index((int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA.default))
     chosen = {}
     for held in sets:
         train = np.mean([scores[n] for n in sets if n != held], axis=0)

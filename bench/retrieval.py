@@ -182,7 +182,7 @@ def rerank_rows(dist, choice) -> dict:
 
     from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 
-    default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA)
+    default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA.default)
     out = {"fused + re-ranking (k {}, λ {}, α {})".format(*default): reranked_orders(dist, *default)}
     out["fused + re-ranking, chosen on the other sets"] = rankings(dist) if choice is None else \
         reranked_orders(dist, *choice)                          # None: the other sets chose it off

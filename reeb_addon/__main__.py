@@ -198,7 +198,7 @@ def _parser():
                          help="endpoint-count index tolerance (-1: none; default: 2 for paper and optimal, "
                               "none for fused)")
     p_query.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=None,
-                         help="re-order the best results by the library's own neighbourhoods (fused only; "
+                         help="re-order the best results by their own neighbourhoods (fused only; "
                               f"default {'on' if DEFAULT_RERANK else 'off'})")
     _index_args(p_query)
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -219,7 +219,7 @@ def main(argv=None) -> int:
         except IndexPathError as exc:
             ap.error(f"--index: {exc}")
     if getattr(args, "rerank", None) and args.method != "fused":
-        ap.error(f"--rerank: re-ranking by the library's neighbourhoods is for the fused method, not {args.method}")
+        ap.error(f"--rerank: re-ranking by the results' neighbourhoods is for the fused method, not {args.method}")
     with _signals_stop_the_run(), _stdout_to_stderr():
         outcome = _run_reporting(args)
     if isinstance(outcome, int):
@@ -365,7 +365,7 @@ def _tolerance_used(tol, method):
 def _table(name, query, method, tol, matches, rerank=False):
     tol = _tolerance_used(tol, method)
     lines = [f"query {name} ({query.n_endpoints} endpoints), method {method}"
-             + (", re-ranked by the library's neighbourhoods" if rerank else "")]
+             + (", re-ranked by the results' neighbourhoods" if rerank else "")]
     tier = None
     for i, m in enumerate(matches):
         if tol is not None and m.tier != tier:

@@ -373,7 +373,7 @@ def search_steps(query: ShapeDescriptor, library, method: str = DEFAULT_METHOD, 
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     if rerank and method != "fused":
-        raise ReebError(f"re-ranking by the library's neighbourhoods is for the fused method, not {method!r}")
+        raise ReebError(f"re-ranking by the results' neighbourhoods is for the fused method, not {method!r}")
     ranking = dict(method=method, top_k=top_k, index_tolerance=index_tolerance, rerank=rerank)
     if isinstance(library, bpy.types.Collection):
         members = [(ob.name, ob.session_uid) for ob in _collection_shapes(library, exclude)]
@@ -432,7 +432,7 @@ def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAUL
     included; descriptors cached on the objects), the name of an asset library
     from the Preferences, or a folder (indexed incrementally first).
     ``index_tolerance``: the paper's endpoint-count index (None or -1: none; "auto": 2 for the
-    endpoint methods, none for "fused"). ``rerank``: fused only, D re-ranked by the library (core/search/rerank.py).
+    endpoint methods, none for "fused"). ``rerank``: fused only, D re-ranked by the results' neighbourhoods (core/search/rerank.py).
     """
     return _drain(find_similar_steps(obj, library, method, top_k, index_tolerance, resolution, prune_threshold,
                                      lam, use_modifiers, paper, rerank), progress)

@@ -1,4 +1,4 @@
-"""Find Similar with re-ranking by the library's neighbourhoods, from the sidebar as an artist clicks it
+"""Find Similar with re-ranking by the results' neighbourhoods, from the sidebar as an artist clicks it
 (the factory file's window, the 3D view's sidebar region: ``temp_override``)."""
 
 import pytest

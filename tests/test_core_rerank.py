@@ -55,7 +55,7 @@ def test_rerank_is_a_deterministic_permutation_with_ties_by_distance_then_positi
     assert rerank(pos, query_d, graph, weight=1.0) == [(int(p), float(query_d[p])) for p in np.argsort(query_d)]
     with pytest.raises(ValueError, match="re-ranking weight"):
         rerank(pos, query_d, graph, weight=1.5)
-    with pytest.raises(ValueError, match="alpha"):
+    with pytest.raises(ValueError, match="re-ranking spread"):
         rerank(pos, query_d, graph, alpha=1.0)
 
 
@@ -154,3 +154,26 @@ def test_rank_reranks_by_the_results_own_distances(library):
     got = rank(library[5], library, method="fused", top_k=6, rerank=True)
     assert [r.position for r in got] == [p for p, _ in want]
     assert [r.dissimilarity for r in got] == pytest.approx([x for _, x in want])
+
+
+def test_a_results_own_zero_distance_never_makes_it_its_neighbour():
+    """Callers pass D among the results with a zero diagonal (a full distance matrix, as the bench's) or
+    an infinite one (result_distances): the same order, since a result is never its own neighbour."""
+    query_d, library, _ = _chain_and_clump()
+    order = np.lexsort((np.arange(len(query_d)), query_d))
+    among = library[np.ix_(order, order)]
+    assert np.all(np.diag(among) == 0)
+    infinite = among.copy()
+    np.fill_diagonal(infinite, np.inf)
+    args = dict(k=5, weight=0.1, alpha=0.9)
+    assert rerank(order, query_d[order], among, **args) == rerank(order, query_d[order], infinite, **args)
+
+
+def test_a_long_reranked_list_reorders_the_best_depth_and_follows_with_the_rest_by_d(library):  # noqa: F811
+    """top_k past RERANK_DEPTH: the graph stays depth x depth; the results after the depth come by D."""
+    descs = list(library) * 4                           # 64 entries, more than the depth of 40
+    plain = rank(descs[0], descs, method="fused", top_k=len(descs))
+    again = rank(descs[0], descs, method="fused", top_k=len(descs), rerank=True)
+    assert len(again) == len(plain) == len(descs)
+    assert {r.position for r in again[:RERANK_DEPTH]} == {r.position for r in plain[:RERANK_DEPTH]}
+    assert [r.position for r in again[RERANK_DEPTH:]] == [r.position for r in plain[RERANK_DEPTH:]]

@@ -32,7 +32,7 @@ fetch_real_meshes() {
         fi
     fi
     if ! .venv/bin/python -c 'import sys; sys.path.insert(0, "bench"); import real_meshes; real_meshes.load(())' \
-            || [ ! -f "$REAL_MESHES/hand.off" ]; then
+            || [ ! -f "$REAL_MESHES/hand.off" ] || [ ! -f "$REAL_MESHES/elephant.off" ] || [ ! -f "$REAL_MESHES/man.off" ]; then
         echo "could not fetch the bench's real meshes into $REAL_MESHES (apt-get download libcgal-demo, from" \
              "Debian's archive: needs its package lists, apt-get update, and the network); the rig's tests need them" >&2
         exit 2

@@ -1,22 +1,21 @@
 """reeb_addon.core: the method of Mohamed & Ben Hamza (2012) in plain numpy/scipy.
 
-One module per concept of the paper:
+One module per concept, in three rooms, each using only those before it:
 
 * :mod:`.parameters` - the descriptor parameters: defaults, bounds, key (one home for every surface)
-* :mod:`.field` - normalized mixture distance (Eqs. 4-13)
-* :mod:`.skeleton` - Reeb skeleton from level bands (Algorithm 1), in steps:
-  :mod:`.mesh_arrays` (per-mesh arrays), :mod:`.band_graph` (band components and level curves),
-  :mod:`.hidden_loops` (cuts for handles a band hides)
-* :mod:`.pruning` - removal of non-salient branches (Section 4)
-* :mod:`.features` - endpoint features (Section 4.3.1)
-* :mod:`.matching` - endpoint correspondence and dissimilarity (Algorithm 2, Eqs. 14-15)
-* :mod:`.index` - indexing by endpoint count and ranking (Section 4.1), every method
-* :mod:`.fusion` - the fused dissimilarity over the channels of :mod:`.channels`:
-  :mod:`.path_profiles` (Reeb paths), :mod:`.spectrum` (Laplace–Beltrami), :mod:`.extrinsic` (SH, D2)
-* :mod:`.descriptor` - the pipeline of Algorithm 3 and the descriptor it leaves
-* :mod:`.kernels` - the tuned part: the few kernels whose speed decides the skeleton's
-* :mod:`.threads`, :mod:`.mesh_build` - the second core, for stages that do not depend on each other
-  (``set_threads(1)`` or ``REEB_ADDON_THREADS=1`` keeps everything on the calling thread)
+* :mod:`.skeleton` - Algorithm 1, mesh in, skeleton out: :mod:`.skeleton.field` (normalized mixture
+  distance, Eqs. 4-13), :mod:`.skeleton.reeb` (the Reeb skeleton from level bands, in steps:
+  :mod:`.skeleton.mesh_arrays`, :mod:`.skeleton.band_graph`, :mod:`.skeleton.hidden_loops`),
+  :mod:`.skeleton.pruning` (non-salient branches, Section 4), :mod:`.skeleton.weld` (one geometry, one
+  descriptor), :mod:`.skeleton.rig` (bones and band weights); :mod:`.skeleton.kernels` the tuned part,
+  :mod:`.skeleton.threads` and :mod:`.skeleton.mesh_build` the second core (``set_threads(1)`` or
+  ``REEB_ADDON_THREADS=1`` keeps everything on the calling thread)
+* :mod:`.descriptors` - what a shape is reduced to: :mod:`.descriptors.features` (Section 4.3.1),
+  :mod:`.descriptors.matching` (Algorithm 2, Eqs. 14-15), the fused channels of
+  :mod:`.descriptors.channels` (path profiles on :mod:`.descriptors.intrinsic_field`, spectrum, heat
+  kernel, SH and D2), :mod:`.descriptors.descriptor` (the pipeline of Algorithm 3)
+* :mod:`.search` - ranking: :mod:`.search.index` (Section 4.1, every method), :mod:`.search.fusion` (the
+  fused dissimilarity on local scales), :mod:`.search.rerank` (optional re-ranking), :mod:`.search.topk`
 
 Nothing here imports bpy.
 """

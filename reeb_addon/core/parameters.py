@@ -8,10 +8,10 @@ from here, so a value the panel refuses is refused by the CLI too.
 
 * ``resolution`` R, the number of level bands of Algorithm 1 (the paper uses 22);
 * ``prune_threshold``, the share of the surface area under which an endpoint
-  branch is removed (Section 4, see :mod:`.pruning`);
+  branch is removed (Section 4, see :mod:`.skeleton.pruning`);
 * ``lam``, the weight λ of the Euclidean term in the mixture distance
   (Eq. 12), or ``None`` to choose it from the data (Section 5);
-* ``paper``, the paper's formulas as printed (see :mod:`.field`).
+* ``paper``, the paper's formulas as printed (see :mod:`.skeleton.field`).
 
 :attr:`DescriptorParameters.key` is a stable string naming the set, used as
 the key of descriptors in an index and of descriptors cached on objects.
@@ -87,8 +87,9 @@ RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 10, 1, 20, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
 RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
-RERANK_ALPHA = 0.9                     # how far the diffusion spreads along the graph (Zhou et al. 2004's α)
-RERANK_DEPTH = 40                      # how many of the best results are re-ordered (at least the number asked for)
+RERANK_ALPHA = Bound("re-ranking spread", 0.9, 0.0, 0.999, None,
+                     "How far the diffusion spreads along the graph (Zhou et al. 2004's alpha)")
+RERANK_DEPTH = 40                      # how many of the best results are re-ordered; those after them follow by D
 DEFAULT_RERANK = False                 # helps the bench sets, but moves a re-posed source below a sibling (docs/METHOD.md)
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)

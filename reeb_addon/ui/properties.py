@@ -59,8 +59,8 @@ def top_k():
 
 
 def rerank():
-    return BoolProperty(name="Re-rank by Library", description="Fused method: re-order the best results by the "
-                        "library's own neighbourhoods (shapes whose nearest neighbours agree with the query's "
+    return BoolProperty(name="Re-rank by Neighbours", description="Fused method: re-order the best results by their own "
+                        "neighbourhoods (results joined to the query by chains of mutual nearest neighbours "
                         "move up)", default=DEFAULT_RERANK)
 
 

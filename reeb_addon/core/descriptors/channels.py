@@ -1,4 +1,4 @@
-"""The channels of the fused descriptor, computed for one mesh (see :mod:`.fusion` for their distances).
+"""The channels of the fused descriptor, computed for one mesh (see :mod:`..search.fusion` for their distances).
 
 ``shape_channels(vertices (m, 3), triangles (F, 3), resolution, prune_threshold)``
 -> :class:`ShapeChannels`:

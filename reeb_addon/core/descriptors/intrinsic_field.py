@@ -1,7 +1,7 @@
 """Intrinsic field of the fused descriptor's Reeb paths: the biharmonic distance from an intrinsic centre,
 on the spectrum's proxy, and the pruned Reeb skeleton of it.
 
-The paper's field (:mod:`.field`, Eqs. 4-13) is a distance to the centroid in
+The paper's field (:mod:`..skeleton.field`, Eqs. 4-13) is a distance to the centroid in
 space, so bending a limb moves its values, its endpoint's profile and even
 the number of endpoints. The paths channel (:mod:`.path_profiles`) is built
 instead on the **biharmonic distance** of Lipman, Rustamov & Funkhouser
@@ -81,7 +81,7 @@ BIHARMONIC_UNIT = _sphere_biharmonic_unit()
 class IntrinsicSkeleton:
     """The pruned Reeb skeleton of the biharmonic field on the proxy.
 
-    skeleton : :class:`~.skeleton.ReebSkeleton` on the proxy (positions in unit-area proxy units);
+    skeleton : :class:`~..skeleton.reeb.ReebSkeleton` on the proxy (positions in unit-area proxy units);
     endpoint_nodes : (n,) its endpoints, in :func:`~.features.endpoint_features`' canonical order;
     values : (p,) the field on the proxy's vertices;
     field_length : the length the field's range [0, 1] stands for (BIHARMONIC_UNIT times the largest d_B).

@@ -1,13 +1,13 @@
 """The fused dissimilarity: Reeb-path profiles + Laplace–Beltrami spectrum + heat kernel + extrinsic
 distribution, each on the scale of the library's own neighbourhoods.
 
-Each channel of :mod:`.channels` has its own distance d_c:
+Each channel of :mod:`..descriptors.channels` has its own distance d_c:
 
-* ``paths`` - :func:`~.path_profiles.profile_distances`: the optimal assignment
+* ``paths`` - :func:`~..descriptors.path_profiles.profile_distances`: the optimal assignment
   of endpoint profiles (an unmatched one costs its norm) plus the loop-count
   difference; the paper's idea with more than three numbers per endpoint;
-* ``spectrum`` - :func:`~.spectrum.spectrum_distances`, mean |log ratio| of
-  normalized eigenvalues, and ``hks`` - :func:`~.heat_kernel.hks_distances`,
+* ``spectrum`` - :func:`~..descriptors.spectrum.spectrum_distances`, mean |log ratio| of
+  normalized eigenvalues, and ``hks`` - :func:`~..descriptors.heat_kernel.hks_distances`,
   L1 between heat-kernel-signature histograms: intrinsic, so nearly blind to pose;
 * ``sh`` - L2 between spherical-harmonic energies, and ``d2`` - L1 between D2
   histograms: extrinsic, for rigid shapes.

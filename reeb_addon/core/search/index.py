@@ -3,7 +3,7 @@
 A :class:`DescriptorTable` packs N descriptors into flat arrays
 (``counts`` (N,), ``features`` (Σ n_i, 3)) grouped by endpoint count, so one
 query is scored against a whole group at once with the batch forms of
-:mod:`.matching`.
+:mod:`..descriptors.matching`.
 
 ``rank(query, library, method, top_k, index_tolerance)`` -> ``[Ranked(position,
 dissimilarity, tier), ...]``: the paper first narrows the search to shapes
@@ -16,7 +16,7 @@ above a smaller one; the tier is part of every result, so a list can say why.
 The list is sorted by ``(tier, dissimilarity)``.
 
 Methods (:data:`METHODS`): ``"paper"`` and ``"optimal"`` compare endpoint
-features (:mod:`.matching`); ``"fused"`` compares the fused descriptor's
+features (:mod:`..descriptors.matching`); ``"fused"`` compares the fused descriptor's
 channels (:mod:`.fusion`) and, by default, skips the endpoint-count index (a
 bent arm can change the endpoint count; ``index_tolerance="auto"`` means 2 for
 the endpoint methods and none for ``"fused"``). :func:`dissimilarity` and
@@ -171,8 +171,9 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
     Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
     ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0);
     ``"auto"``: 2 for the endpoint methods, none for ``"fused"``. ``rerank``: re-order each tier's
-    best by the neighbourhood graph of those results (:mod:`.rerank`; D is then the re-ranked d*); fused
-    only; None: :data:`~.parameters.DEFAULT_RERANK` for ``"fused"`` (the user-facing surfaces' default).
+    best :data:`~..parameters.RERANK_DEPTH` by the neighbourhood graph of those results (:mod:`.rerank`;
+    D is then the re-ranked d*; any beyond them follow by D); fused only. False by default here (the
+    core's functions rank plainly); None: :data:`~..parameters.DEFAULT_RERANK`, the user-facing default.
     """
     _check_method(method)
     if rerank and method != "fused":
@@ -197,9 +198,12 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
     def nearest(k, counts=None):
         if not rerank:
             return table.nearest(query, method, k, counts)
+        # The best RERANK_DEPTH re-ordered, any asked for beyond them after, by D: the graph's cost is
+        # O(depth²) assignments, whatever top_k is.
         found = table.nearest(query, method, max(k, RERANK_DEPTH), counts)
-        positions = [p for p, _ in found]
-        return reranked(positions, [d for _, d in found], result_distances(table.fused, positions))[:k]
+        positions = [p for p, _ in found[:RERANK_DEPTH]]
+        head = reranked(positions, [d for _, d in found[:RERANK_DEPTH]], result_distances(table.fused, positions))
+        return (head + found[RERANK_DEPTH:])[:k]
 
     if index_tolerance is None:
         return [Ranked(p, d) for p, d in nearest(top_k)]

@@ -63,7 +63,7 @@ def result_distances(table, positions) -> np.ndarray:
 
 
 def rerank(positions, distances, among, k: int = int(RERANK_NEIGHBOURS.default),
-           weight: float = RERANK_WEIGHT.default, alpha: float = RERANK_ALPHA) -> list:
+           weight: float = RERANK_WEIGHT.default, alpha: float = RERANK_ALPHA.default) -> list:
     """The results ``positions`` (M,) at fused D ``distances`` (M,) of one query, re-ordered by d*
     (module docstring) -> [(position, d*)], best first; ``among`` (M, M): their D to each other, in the
     order given (:func:`result_distances`)."""
@@ -73,7 +73,8 @@ def rerank(positions, distances, among, k: int = int(RERANK_NEIGHBOURS.default),
         return []
     first = np.lexsort((pos, d))
     pos, d = pos[first], d[first]
-    among = np.asarray(among, dtype=np.float64)[np.ix_(first, first)]
+    among = np.array(np.asarray(among, dtype=np.float64)[np.ix_(first, first)])
+    np.fill_diagonal(among, np.inf)               # a result is not its own neighbour, whatever the caller passed
     k = int(RERANK_NEIGHBOURS.check(k, integer=True))
     return diffused_order(pos, d, _affinities(d, among, k), weight, alpha)
 
@@ -82,8 +83,7 @@ def diffused_order(pos: np.ndarray, d: np.ndarray, affinity: np.ndarray, weight:
     """[(position, d*)] of results sorted by (D, position), ``affinity`` (M + 1, M + 1) with the query
     first, ordered by (d*, D, position)."""
     weight = RERANK_WEIGHT.check(weight)
-    if not 0.0 <= alpha < 1.0:
-        raise ValueError(f"the diffusion's alpha must be in [0, 1), got {alpha!r}")
+    alpha = RERANK_ALPHA.check(alpha)
     reach = _diffusion(affinity, alpha)[1:]
     share = reach / reach.max() if reach.max() > 0 else reach
     with np.errstate(invalid="ignore"):

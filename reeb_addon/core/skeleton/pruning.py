@@ -1,6 +1,6 @@
 """Pruning of non-salient skeleton branches (Section 4, "a pruning algorithm [35]").
 
-``prune(skeleton, threshold)`` takes a :class:`~.skeleton.ReebSkeleton` and
+``prune(skeleton, threshold)`` takes a :class:`~.reeb.ReebSkeleton` and
 returns a new one without its non-salient endpoint branches.
 
 The paper cites a pruning algorithm without giving a criterion. Ours keeps its

@@ -200,7 +200,7 @@ def reeb_skeleton(
 
 def skeleton_of_checked(v, tri, f, centroid, resolution, refine_loops=True, max_refinements=6,
                         *, mesh: MeshArrays | None = None) -> ReebSkeleton:
-    """:func:`reeb_skeleton` on arrays already checked by it (or by :func:`~.descriptor.analyse`):
+    """:func:`reeb_skeleton` on arrays already checked by it (or by :func:`~..descriptors.descriptor.analyse`):
     v (m, 3) float64, tri (F, 3) int32 in range, f (m,) in [0, 1], centroid (3,).
     ``mesh`` is the built :class:`~.mesh_arrays.MeshArrays` of (v, tri) when the caller made it
     already (it does not depend on f)."""
