@@ -122,6 +122,24 @@ def test_unreadable_mesh_files_raise_one_reason_naming_the_file(tmp_path, figure
         read_mesh_file(str(tmp_path / "x.fbx"))
 
 
+_COUNTING = " (OBJ counts from 1, or back from -1)"
+
+
+@pytest.mark.parametrize("face, says", [
+    ("f 1 2 9", "line 6: a face refers to vertex 9, but the file has 4 vertices" + _COUNTING),
+    ("f 1/1 2/2 -5/3", "line 6: a face refers to vertex -5, but the file has 4 vertices" + _COUNTING),
+    ("f 1 2 x", "line 6: face corner 'x' does not start with a vertex number"),
+])
+def test_an_obj_face_that_names_no_vertex_is_reported_by_its_line(tmp_path, face, says):
+    """The parser's own words ("index 8 is out of bounds for axis 0 with size 4", "cannot reshape array")
+    do not say where to look: the message names the line and what is wrong with it."""
+    path = tmp_path / "bad.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n" + face + "\n")
+    with pytest.raises(MeshFileError) as err:
+        read_mesh_file(str(path))
+    assert str(err.value) == "bad.obj: " + says
+
+
 def _cli(*args, cwd=ROOT):
     """The CLI in a fresh process; it reports whether bpy was imported on the way."""
     probe = (f"import sys, os\nsys.path.insert(0, {ROOT!r})\nfrom reeb_addon.__main__ import main\n"

@@ -61,13 +61,13 @@ def read_mesh_file(path: str, weld: bool = True) -> tuple[np.ndarray, np.ndarray
     try:
         vertices, triangles = _parse(data, suffix[1:], path)
     except (MeshFileError, ValueError) as exc:
-        raise MeshFileError(f"{name}: {_other_format(data, suffix) or exc}") from None
+        raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or exc}") from None
     except ImportError as exc:
         if exc.name in _ENCODING_GUESSERS:   # asked for only when the bytes are not UTF-8 text: not this format
             raise MeshFileError(f"{name}: {_other_format(data, suffix) or _unreadable(suffix, exc)}") from None
         raise EnvironmentProblem(f"{name}: a module the reader needs is missing here ({exc})") from None
     except Exception as exc:  # a parser meeting bytes it does not expect raises anything
-        raise MeshFileError(f"{name}: {_other_format(data, suffix) or _unreadable(suffix, exc)}") from None
+        raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or _unreadable(suffix, exc)}") from None
     if len(triangles) == 0:
         raise MeshFileError(f"{name}: {_other_format(data, suffix) or 'holds no faces (a skeleton needs a surface)'}")
     if not np.isfinite(vertices).all():
@@ -149,6 +149,36 @@ def _other_format(data: bytes, suffix: str) -> str | None:
         if other != suffix and matches(data[:64]):
             return (f"holds {other[1:].upper()} content, not {suffix[1:].upper()}: name it {other} "
                     "(the extension picks the reader)")
+    return None
+
+
+def _what_is_wrong(data: bytes, suffix: str) -> str | None:
+    """What the bytes show to be wrong once the parser failed: another format's content, or an OBJ face
+    that names no vertex; None when neither (the parser's own reason is given then)."""
+    return _other_format(data, suffix) or _obj_face_problem(data, suffix)
+
+
+def _obj_face_problem(data: bytes, suffix: str) -> str | None:
+    """The first face line of an OBJ file that names no vertex of the file, as "line N: ..." (None if
+    every face does). Asked only after the parser failed, whose own words ("index 8 is out of bounds
+    for axis 0 with size 4") would not tell the user where to look."""
+    if suffix != ".obj":
+        return None
+    lines = _text(data).splitlines()
+    n_vertices = sum(1 for line in lines if line[:2] == "v " or line[:2] == "v\t")
+    for number, line in enumerate(lines, 1):
+        fields = line.split()
+        if not fields or fields[0] != "f":
+            continue
+        for corner in fields[1:]:
+            head = corner.split("/")[0]
+            try:
+                index = int(head)
+            except ValueError:
+                return f"line {number}: face corner {corner!r} does not start with a vertex number"
+            if index == 0 or not -n_vertices <= index <= n_vertices:
+                return (f"line {number}: a face refers to vertex {index}, but the file has {n_vertices} "
+                        f"vertices (OBJ counts from 1, or back from -1)")
     return None
 
 
