@@ -1,13 +1,15 @@
 """The core of another commit against the working tree, in one process, alternating.
 
-    .venv/bin/python bench/ab_core.py REV [--mesh torus|genus-2|shuffled] [--size 1000000] [--repeat 7]
+    .venv/bin/python bench/ab_core.py REV [--mesh torus|genus-2|shuffled] [--size 1000000] [--repeat 7] [--fused]
 
 Checks REV out into a temporary git worktree, imports both versions of
 ``reeb_addon`` side by side and times ``analyse`` on the same mesh, one
 version after the other, ``--repeat`` times; prints the best stage times of
 each and the ratio. Alternating in one process keeps both under the same
 machine load, which on a shared machine swings far more than most changes.
-Both must give the same skeleton (checked). The worktree is removed after.
+Both must give the same skeleton (checked). With ``--fused`` both describe with every
+channel (``analyse(..., channels=True)``), and the fused distance between the two
+versions' descriptors is printed beside the ratio. The worktree is removed after.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ def main():
     ap.add_argument("--mesh", choices=("torus", "genus-2", "shuffled"), default="torus")
     ap.add_argument("--size", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--fused", action="store_true", help="time the fused descriptor (every channel)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tree = os.path.join(tmp, "tree")
@@ -64,19 +67,21 @@ def main():
             best = {"old": None, "new": None}
             for _ in range(args.repeat):
                 for name, core in (("old", old), ("new", new)):
-                    timings = core.analyse(v, t).timings
+                    timings = core.analyse(v, t, channels=args.fused).timings
                     if best[name] is None or timings["total"] < best[name]["total"]:
                         best[name] = timings
-            a, b = old.analyse(v, t), new.analyse(v, t)
+            a, b = old.analyse(v, t, channels=args.fused), new.analyse(v, t, channels=args.fused)
             same = (np.array_equal(a.skeleton.edges, b.skeleton.edges)
                     and np.allclose(a.descriptor.features, b.descriptor.features, rtol=1e-9, atol=1e-12))
+            fused = new.dissimilarity(a.descriptor, b.descriptor, "fused") if args.fused else None
         finally:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", tree], check=False)
     print(f"{args.mesh}, {len(v):,} vertices, best of {args.repeat} each (ms):")
     for name in ("old", "new"):
         print(f"  {name} ({args.rev if name == 'old' else 'working tree'}): "
               + ", ".join(f"{k} {1000 * x:.1f}" for k, x in best[name].items()))
-    print(f"  new / old = {best['new']['total'] / best['old']['total']:.3f}; same skeleton: {same}")
+    print(f"  new / old = {best['new']['total'] / best['old']['total']:.3f}; same skeleton: {same}"
+          + (f"; fused D between the versions' descriptors: {fused:.4f}" if fused is not None else ""))
     if not same:
         sys.exit(1)
 

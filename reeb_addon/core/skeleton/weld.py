@@ -92,30 +92,50 @@ FRAME_CELLS = 2 ** 24
 # cell only inside details under a thousandth of the mesh's size.
 COARSE_CELLS = 2 ** 10
 
+# Blocks of QEM's triangle order (see geometric_order), per radius: a coarse cell's index shifted down.
+BLOCK_CELLS = 2 ** 5
+_BLOCK_SHIFT = np.int64((COARSE_CELLS // BLOCK_CELLS).bit_length() - 1)
+_BLOCK_KEY_BITS = 24                        # the top 24 bits of a triangle's key name its block
+_BLOCK_BITS = np.uint64(((1 << _BLOCK_KEY_BITS) - 1) << (64 - _BLOCK_KEY_BITS))
 
-def _least_corner(coarse: np.ndarray, fine: np.ndarray) -> np.ndarray:
-    """(F,) the corner of each row of least ``coarse`` hash, ties (corners in one cell) by ``fine``."""
-    first = np.argmin(coarse, axis=1)
-    low = coarse == coarse.min(axis=1, keepdims=True)
+
+def _least_corner(coarse: np.ndarray, fine_hash: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(F,) the corner of each row of ``coarse`` (F, 3) of least hash, ties (corners in one cell) by
+    ``fine_hash`` (m,) of the corners ``t`` (F, 3); the fine hashes are gathered for the ties only."""
+    a, b, c = coarse[:, 0], coarse[:, 1], coarse[:, 2]
+    low_ab = np.minimum(a, b)
+    first = np.where(c < low_ab, 2, (b < a).astype(np.int64))
+    low = coarse == np.minimum(low_ab, c)[:, None]
     tie = np.flatnonzero(low.sum(axis=1) > 1)
     if len(tie):
-        first[tie] = np.argmin(np.where(low[tie], fine[tie], np.iinfo(np.uint64).max), axis=1)
+        first[tie] = np.argmin(np.where(low[tie], fine_hash[t[tie]], np.iinfo(np.uint64).max), axis=1)
     return first
+
+
+def _frame_cells(vertices: np.ndarray, *cells: int) -> list[np.ndarray]:
+    """(m, 3) int64 cell of each vertex in the mesh's frame (relative to the vertices' mean, over their
+    largest distance from it) for each count of ``cells`` per radius; the frame is found once."""
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    if len(v) == 0:
+        return [np.zeros((0, 3), np.int64) for _ in cells]
+    centred = v - v.mean(axis=0)
+    radius = np.sqrt(np.einsum("ij,ij->i", centred, centred).max())
+    ok = radius > 0 and np.isfinite(radius)
+    return [np.rint(centred * (float(n) / radius if ok else 1.0)).astype(np.int64) for n in cells]
+
+
+def _cell_hashes(cells: np.ndarray) -> np.ndarray:
+    """(m,) uint64 hash of each row of integer cells (m, 3)."""
+    bits = cells.view(np.uint64)
+    h = mix_bits(bits[:, 0])
+    h = mix_bits(h ^ bits[:, 1])
+    return mix_bits(h ^ bits[:, 2])
 
 
 def frame_hashes(vertices: np.ndarray, cells: int = FRAME_CELLS) -> np.ndarray:
     """(m,) uint64 hash of each vertex of ``vertices`` (m, 3) from its position relative to the vertices'
     mean, over their largest distance from it, in ``cells`` cells per radius."""
-    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    if len(v) == 0:
-        return np.zeros(0, np.uint64)
-    centred = v - v.mean(axis=0)
-    radius = np.sqrt(np.einsum("ij,ij->i", centred, centred).max())
-    scale = float(cells) / radius if radius > 0 and np.isfinite(radius) else 1.0
-    cells = np.rint(centred * scale).astype(np.int64).view(np.uint64)
-    h = mix_bits(cells[:, 0])
-    h = mix_bits(h ^ cells[:, 1])
-    return mix_bits(h ^ cells[:, 2])
+    return _cell_hashes(_frame_cells(vertices, cells)[0])
 
 
 def mix_bits(z: np.ndarray) -> np.ndarray:
@@ -129,17 +149,44 @@ def mix_bits(z: np.ndarray) -> np.ndarray:
 def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
-    Key of a triangle: a hash of its corners' coarse :func:`frame_hashes` (their wrapping sum, which
-    no order of the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few
-    triangles) and ``salt`` (another salt, another such order), ties by the fine hashes; triangles go
-    by key, each turned (cyclically) to start at its corner of least hash. The order is unrelated to
-    where triangles are: QEM's passes take the triangles in this order, and orders that sweep across
-    the surface (by a projection) had them collapse unevenly: a 20k torus's proxy 1.0-2.9 % from its
-    full spectrum, 0.14 % in this one.
+    Key of a triangle: a hash of its corners' coarse hashes (their wrapping sum, which no order of
+    the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few triangles) and
+    ``salt`` (another salt, another such order), ties by the fine :func:`frame_hashes`; each triangle is
+    turned (cyclically) to start at its corner of least hash. Triangles go by block, then by key: the
+    block is the cube of side 1/:data:`BLOCK_CELLS` of the mesh's radius that holds that first corner, and
+    blocks go in an order of their own hash, unrelated to where they are.
+
+    Why hashes: QEM's passes take the triangles in this order and stop where the target count is
+    reached, mid-pass. Orders that sweep across the surface (by a projection) had them collapse
+    unevenly (a 20k torus's proxy 1.0-2.9 % from its full spectrum, 0.14 % in a hash order). Why blocks:
+    a block's triangles share their vertices, so QEM's pass reads memory it has just read (a pure hash
+    order jumps across the whole mesh at every triangle and spent a third of QEM's time waiting on
+    memory at 50k vertices); a block is smaller than a triangle of the proxy, so where the last pass
+    stops is as even, at the proxy's scale, as in a pure hash order (bench/spectrum_proxy.py).
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    coarse, fine = frame_hashes(vertices, COARSE_CELLS)[t], frame_hashes(vertices)[t]      # (F, 3) each
-    key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ np.uint64(salt))
-    order = np.lexsort((fine[:, 0] + fine[:, 1] + fine[:, 2], key))
-    first = _least_corner(coarse, fine)[order]
-    return t.ravel()[order[:, None] * 3 + _TURNS[first]], order
+    coarse_cells, fine_cells = _frame_cells(vertices, COARSE_CELLS, FRAME_CELLS)
+    fine_hash = _cell_hashes(fine_cells)
+    coarse = _cell_hashes(coarse_cells)[t]                                          # (F, 3)
+    first = _least_corner(coarse, fine_hash, t)
+    salt = np.uint64(salt)
+    lead = t[np.arange(len(t)), first]
+    block = mix_bits(_cell_hashes(coarse_cells >> _BLOCK_SHIFT)[lead] ^ salt)
+    key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ salt)
+    order = _sorted_with_ties((block & _BLOCK_BITS) | (key >> np.uint64(_BLOCK_KEY_BITS)),
+                              lambda rows: fine_hash[t[rows]].sum(axis=1))
+    return t.ravel()[order[:, None] * 3 + _TURNS[first[order]]], order
+
+
+def _sorted_with_ties(key: np.ndarray, tie_key) -> np.ndarray:
+    """(F,) the permutation sorting ``key`` (F,) uint64, equal keys by ``tie_key(rows)`` (uint64) of those
+    rows, then by row: ``np.lexsort((rows, tie_key(all rows), key))``, the second key looked up only where
+    the first ties (a few rows in a thousand)."""
+    order = np.argsort(key)
+    ordered = key[order]
+    tied = np.flatnonzero(ordered[1:] == ordered[:-1])
+    if len(tied):
+        at = np.unique(np.r_[tied, tied + 1])          # positions in runs of equal keys, ascending
+        rows = order[at]
+        order[at] = rows[np.lexsort((rows, tie_key(rows), ordered[at]))]
+    return order
