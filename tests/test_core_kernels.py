@@ -156,3 +156,36 @@ def test_shifted_inverse_solves_the_shifted_system_and_gives_eigsh_its_eigenvalu
     plain = eigsh(stiffness, k=8, M=mass, sigma=-0.01, which="LM", v0=start)[0]
     tuned = eigsh(stiffness, k=8, M=mass, sigma=-0.01, which="LM", v0=start, OPinv=op)[0]
     assert np.allclose(np.sort(tuned), np.sort(plain), rtol=1e-8, atol=1e-10)
+
+
+def test_the_geometric_order_sort_is_lexsort_with_the_tie_key_only_where_keys_tie():
+    """The triangle order's sort (weld._sorted_with_ties) is np.lexsort((rows, tie key, key)), on keys that
+    tie often (as the coarse hashes of neighbouring triangles do) and on ties of the tie key too."""
+    from reeb_addon.core.skeleton.weld import _sorted_with_ties
+
+    rng = np.random.default_rng(3)
+    for n, distinct in ((1, 1), (50, 3), (10_000, 2_000), (10_000, 10**9)):
+        key = rng.integers(0, distinct, n).astype(np.uint64)
+        tie = rng.integers(0, 4, n).astype(np.uint64)
+        asked = []
+        order = _sorted_with_ties(key, lambda rows: (asked.append(len(rows)), tie[rows])[1])
+        assert np.array_equal(order, np.lexsort((np.arange(n), tie, key)))
+        assert sum(asked) <= n and (distinct < n or sum(asked) < 0.01 * n + 2)
+
+
+def test_the_geometric_order_keeps_a_blocks_triangles_together_and_ignores_how_faces_were_listed():
+    """Triangles go block by block (each block once, contiguous), and a mesh whose faces are permuted and
+    whose corners are rolled comes out in the same order with the same corners first."""
+    from reeb_addon.core.skeleton import weld
+
+    v, t = shapes.torus(1.0, 0.35, 120, 60)
+    t = np.asarray(t, np.int64)
+    ordered, order = weld.geometric_order(v, t)
+    coarse_cells = weld._frame_cells(v, weld.COARSE_CELLS)[0]
+    block = weld._cell_hashes(coarse_cells >> weld._BLOCK_SHIFT)[ordered[:, 0]]
+    starts = np.flatnonzero(np.r_[True, block[1:] != block[:-1]])
+    assert len(starts) == len(np.unique(block)) and 50 < len(starts) < len(t) / 3
+    assert np.array_equal(np.sort(ordered, axis=1), np.sort(t[order], axis=1))
+    rng = np.random.default_rng(0)
+    listed = np.roll(t[rng.permutation(len(t))], 1, axis=1)
+    assert np.array_equal(weld.geometric_order(v, listed)[0], ordered)

@@ -30,8 +30,9 @@ than 2^-20 of the bounding box
 (the near-duplicates of polygonisers, whose slivers would make the operator
 singular); by edge length, so a rotation cannot change which are joined.
 QEM takes the triangles in :func:`~..skeleton.weld.geometric_order` (a hash of their
-corners' positions), so the order a file gave its faces does not change the
-collapses, and each pass collapses evenly over the surface.
+corners' positions, block by block), so the order a file gave its faces does not change the
+collapses, each pass collapses evenly over the surface, and a pass reads memory it
+has just read (a block's triangles share vertices).
 Where the input is a closed manifold, a proxy that is not (non-manifold or
 open edges, or another Euler characteristic) is made again with gentler
 collapses (:data:`_AGGRESSION`), then in a second such order, so the proxy stays

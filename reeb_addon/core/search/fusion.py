@@ -65,7 +65,7 @@ from ..descriptors.spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
-           "channel_distances", "fused_dissimilarity", "FusedTable"]
+           "channel_distances", "block_distances", "fused_dissimilarity", "FusedTable"]
 
 CHANNELS = ("paths",) + VECTOR_CHANNELS
 WEIGHTS = {c: 1.0 for c in CHANNELS}
@@ -124,7 +124,7 @@ def kth_positive_rows(d: np.ndarray, k: int = LOCAL_SCALE_K) -> np.ndarray:
     return np.where(have >= k, kth, np.where(have > 0, largest, np.nan))
 
 
-def _block_distances(channel: str, rows: np.ndarray, ref: np.ndarray) -> np.ndarray:
+def block_distances(channel: str, rows: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """(B, R) distances of ``rows`` (B, size) to ``ref`` (R, size) in a vector channel, as its own distance
     function gives them (:data:`_DISTANCES`), by scipy's compiled pairwise distances: sh is L2, d2 and hks
     L1, the spectrum L1 of the log eigenvalues over their count where every eigenvalue is there (a row
@@ -320,7 +320,7 @@ class FusedTable:
         out = np.empty(len(col))
         for lo in range(0, len(col), block):
             rows = col[lo:lo + block]
-            d = _block_distances(channel, rows, ref)
+            d = block_distances(channel, rows, ref)
             out[lo:lo + block] = kth_positive_rows(d)
         return out
 
@@ -336,9 +336,9 @@ class FusedTable:
                 LOOP_COST * np.abs(self.loops[lo:hi, None] - self.loops[None, pool])
             near[lo:hi] = pool[np.argsort(bound, axis=1, kind="stable")[:, :pick]]
         first = np.repeat(np.arange(n), pick)
-        return kth_positive_rows(self._paired_path_distances(first, near.ravel()).reshape(n, pick))
+        return kth_positive_rows(self.paired_path_distances(first, near.ravel()).reshape(n, pick))
 
-    def _paired_path_distances(self, first: np.ndarray, second: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    def paired_path_distances(self, first: np.ndarray, second: np.ndarray, chunk: int = 4096) -> np.ndarray:
         """Exact path-channel distances of the entry pairs (first[i], second[i]) -> (len(first),)."""
         out = np.empty(len(first))
         n1, n2 = self.counts[first], self.counts[second]

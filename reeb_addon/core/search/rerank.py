@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .fusion import CHANNELS, _block_distances, combine_rows
+from .fusion import CHANNELS, block_distances, combine_rows
 from ..parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 
 __all__ = ["rerank", "result_distances", "diffused_order"]
@@ -49,10 +49,10 @@ def result_distances(table, positions) -> np.ndarray:
     paths' assignment once per unordered pair."""
     pos = np.asarray(positions, dtype=np.int64)
     m = len(pos)
-    fixed = {c: _block_distances(c, col[pos], col[pos]) for c, col in table.columns.items()}
+    fixed = {c: block_distances(c, col[pos], col[pos]) for c, col in table.columns.items()}
     first, second = np.triu_indices(m, 1)
     paths = np.zeros((m, m))
-    paths[first, second] = table._paired_path_distances(pos[first], pos[second])
+    paths[first, second] = table.paired_path_distances(pos[first], pos[second])
     fixed["paths"] = paths + paths.T
     scales = table.scales[pos]
     pair = {c: np.sqrt(scales[:, j][:, None] * scales[None, :, j]) for j, c in enumerate(CHANNELS)}

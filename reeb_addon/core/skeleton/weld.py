@@ -12,11 +12,12 @@ the skeleton and the descriptor depend on the geometry only.
 input vertex, so per-vertex results map back to the input by ``values[inverse]``.
 
 ``geometric_order(vertices (m, 3), triangles (F, 3))`` -> ``(triangles (F, 3),
-order (F,))``: the triangles sorted by a hash of their corners' positions, each
-turned (cyclically, so its orientation is kept) to start at the same corner, and
-``order`` the permutation taken (``areas[order]`` follows it). Formats and importers order
-faces as they like; what decimates the surface in this order (the spectrum's
-proxy) then depends on the surface alone.
+order (F,))``: the triangles sorted by a hash of their corners' positions, block
+by block (small cubes of the mesh's frame, taken in an order of their own hash),
+each turned (cyclically, so its orientation is kept) to start at the same corner,
+and ``order`` the permutation taken (``areas[order]`` follows it). Formats and
+importers order faces as they like; what decimates the surface in this order (the
+spectrum's proxy) then depends on the surface alone.
 
 ``position_hashes(vertices (m, 3))`` -> (m,) uint64: a 64-bit hash of each
 vertex's position (its coordinates' bits), the same wherever the vertex is
