@@ -126,15 +126,20 @@ _COUNTING = " (OBJ counts from 1, or back from -1)"
 
 
 @pytest.mark.parametrize("face, says", [
-    ("f 1 2 9", "line 6: a face refers to vertex 9, but the file has 4 vertices" + _COUNTING),
-    ("f 1/1 2/2 -5/3", "line 6: a face refers to vertex -5, but the file has 4 vertices" + _COUNTING),
-    ("f 1 2 x", "line 6: face corner 'x' does not start with a vertex number"),
+    (b"f 1 2 9", "line 6: a face refers to vertex 9, but the file has 4 vertices" + _COUNTING),
+    (b"f 1/1 2/2 -5/3", "line 6: a face refers to vertex -5, but the file has 4 vertices" + _COUNTING),
+    (b"f 1 2 x", "line 6: face corner 'x' does not start with a vertex number"),
+    (b"f 1 2 \\\r\n 3 # a face over two lines\r\nf 1 3 9",
+     "line 8: a face refers to vertex 9, but the file has 4 vertices" + _COUNTING),
+    (b"# caf\x85 \x85 comment\nf 2 3 " + b"7" * 40,
+     "line 7: a face refers to vertex 777777777777777777777..., but the file has 4 vertices" + _COUNTING),
 ])
 def test_an_obj_face_that_names_no_vertex_is_reported_by_its_line(tmp_path, face, says):
     """The parser's own words ("index 8 is out of bounds for axis 0 with size 4", "cannot reshape array")
-    do not say where to look: the message names the line and what is wrong with it."""
+    do not say where to look: the message names the line and what is wrong with it, counting lines as the
+    parser does (a continued face is one face, on its first line; a Latin-1 byte 0x85 is no line break)."""
     path = tmp_path / "bad.obj"
-    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n" + face + "\n")
+    path.write_bytes(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n" + face + b"\n")
     with pytest.raises(MeshFileError) as err:
         read_mesh_file(str(path))
     assert str(err.value) == "bad.obj: " + says

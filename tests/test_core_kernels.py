@@ -173,9 +173,10 @@ def test_the_geometric_order_sort_is_lexsort_with_the_tie_key_only_where_keys_ti
         assert sum(asked) <= n and (distinct < n or sum(asked) < 0.01 * n + 2)
 
 
-def test_the_geometric_order_keeps_a_blocks_triangles_together_and_ignores_how_faces_were_listed():
-    """Triangles go block by block (each block once, contiguous), and a mesh whose faces are permuted and
-    whose corners are rolled comes out in the same order with the same corners first."""
+def test_the_geometric_order_keeps_a_blocks_triangles_together_and_depends_on_positions_alone():
+    """Triangles go block by block (a block's triangles contiguous, unless two blocks' hashes share their
+    top 32 bits); faces permuted and their corners rolled, or the vertices renumbered, give the same
+    triangles (as positions) in the same order with the same corners first."""
     from reeb_addon.core.skeleton import weld
 
     v, t = shapes.torus(1.0, 0.35, 120, 60)
@@ -183,9 +184,13 @@ def test_the_geometric_order_keeps_a_blocks_triangles_together_and_ignores_how_f
     ordered, order = weld.geometric_order(v, t)
     coarse_cells = weld._frame_cells(v, weld.COARSE_CELLS)[0]
     block = weld._cell_hashes(coarse_cells >> weld._BLOCK_SHIFT)[ordered[:, 0]]
-    starts = np.flatnonzero(np.r_[True, block[1:] != block[:-1]])
-    assert len(starts) == len(np.unique(block)) and 50 < len(starts) < len(t) / 3
+    runs = 1 + np.count_nonzero(block[1:] != block[:-1])
+    blocks = len(np.unique(block))
+    assert 50 < blocks < len(t) / 3 and runs <= blocks + 2
     assert np.array_equal(np.sort(ordered, axis=1), np.sort(t[order], axis=1))
     rng = np.random.default_rng(0)
     listed = np.roll(t[rng.permutation(len(t))], 1, axis=1)
     assert np.array_equal(weld.geometric_order(v, listed)[0], ordered)
+    renumbered = rng.permutation(len(v))
+    again = weld.geometric_order(v[renumbered], np.argsort(renumbered)[t])[0]
+    assert np.array_equal(v[renumbered][again], v[ordered])

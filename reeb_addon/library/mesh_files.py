@@ -64,7 +64,7 @@ def read_mesh_file(path: str, weld: bool = True) -> tuple[np.ndarray, np.ndarray
         raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or exc}") from None
     except ImportError as exc:
         if exc.name in _ENCODING_GUESSERS:   # asked for only when the bytes are not UTF-8 text: not this format
-            raise MeshFileError(f"{name}: {_other_format(data, suffix) or _unreadable(suffix, exc)}") from None
+            raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or _unreadable(suffix, exc)}") from None
         raise EnvironmentProblem(f"{name}: a module the reader needs is missing here ({exc})") from None
     except Exception as exc:  # a parser meeting bytes it does not expect raises anything
         raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or _unreadable(suffix, exc)}") from None
@@ -161,25 +161,37 @@ def _what_is_wrong(data: bytes, suffix: str) -> str | None:
 def _obj_face_problem(data: bytes, suffix: str) -> str | None:
     """The first face line of an OBJ file that names no vertex of the file, as "line N: ..." (None if
     every face does). Asked only after the parser failed, whose own words ("index 8 is out of bounds
-    for axis 0 with size 4") would not tell the user where to look."""
+    for axis 0 with size 4") would not tell the user where to look. Lines are read as the parser reads
+    them: a backslash at the end continues a line, ``#`` starts a comment; N is the line the face starts on."""
     if suffix != ".obj":
         return None
-    lines = _text(data).splitlines()
-    n_vertices = sum(1 for line in lines if line[:2] == "v " or line[:2] == "v\t")
-    for number, line in enumerate(lines, 1):
-        fields = line.split()
-        if not fields or fields[0] != "f":
+    statements = []                       # (first line number, fields) of each logical line
+    start, pending = 1, ""
+    for number, raw in enumerate(_text(data).replace("\r\n", "\n").split("\n"), 1):
+        line = raw.split("#", 1)[0]
+        if line.rstrip().endswith("\\"):
+            pending += line.rstrip()[:-1] + " "
+            continue
+        statements.append((start if pending else number, (pending + line).split()))
+        pending, start = "", number + 1
+    n_vertices = sum(1 for _, fields in statements if fields[:1] == ["v"])
+    for number, fields in statements:
+        if fields[:1] != ["f"]:
             continue
         for corner in fields[1:]:
             head = corner.split("/")[0]
             try:
                 index = int(head)
             except ValueError:
-                return f"line {number}: face corner {corner!r} does not start with a vertex number"
+                return f"line {number}: face corner {_shortened(corner)!r} does not start with a vertex number"
             if index == 0 or not -n_vertices <= index <= n_vertices:
-                return (f"line {number}: a face refers to vertex {index}, but the file has {n_vertices} "
-                        f"vertices (OBJ counts from 1, or back from -1)")
+                return (f"line {number}: a face refers to vertex {_shortened(head)}, but the file has "
+                        f"{n_vertices} vertices (OBJ counts from 1, or back from -1)")
     return None
+
+
+def _shortened(text: str, most: int = 24) -> str:
+    return text if len(text) <= most else text[:most - 3] + "..."
 
 
 def _unreadable(suffix: str, exc: Exception) -> str:

@@ -95,9 +95,12 @@ COARSE_CELLS = 2 ** 10
 
 # Blocks of QEM's triangle order (see geometric_order), per radius: a coarse cell's index shifted down.
 BLOCK_CELLS = 2 ** 5
-_BLOCK_SHIFT = np.int64((COARSE_CELLS // BLOCK_CELLS).bit_length() - 1)
-_BLOCK_KEY_BITS = 24                        # the top 24 bits of a triangle's key name its block
-_BLOCK_BITS = np.uint64(((1 << _BLOCK_KEY_BITS) - 1) << (64 - _BLOCK_KEY_BITS))
+_BLOCK_SHIFT = np.int64(5)
+assert COARSE_CELLS == BLOCK_CELLS << int(_BLOCK_SHIFT)
+# The top 32 bits of a triangle's sort key are its block's hash, the low 32 its own: two blocks share a
+# prefix about once in 2^32 / blocks² (they interleave then, which costs locality, not correctness).
+_BLOCK_KEY_BITS = 32
+_BLOCK_MASK = np.uint64(((1 << _BLOCK_KEY_BITS) - 1) << (64 - _BLOCK_KEY_BITS))
 
 
 def _least_corner(coarse: np.ndarray, fine_hash: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -155,7 +158,8 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     ``salt`` (another salt, another such order), ties by the fine :func:`frame_hashes`; each triangle is
     turned (cyclically) to start at its corner of least hash. Triangles go by block, then by key: the
     block is the cube of side 1/:data:`BLOCK_CELLS` of the mesh's radius that holds that first corner, and
-    blocks go in an order of their own hash, unrelated to where they are.
+    blocks go in an order of their own hash, unrelated to where they are (two blocks whose hashes share
+    their top 32 bits interleave, about once in 2^32 / blocks²).
 
     Why hashes: QEM's passes take the triangles in this order and stop where the target count is
     reached, mid-pass. Orders that sweep across the surface (by a projection) had them collapse
@@ -174,7 +178,7 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     lead = t[np.arange(len(t)), first]
     block = mix_bits(_cell_hashes(coarse_cells >> _BLOCK_SHIFT)[lead] ^ salt)
     key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ salt)
-    order = _sorted_with_ties((block & _BLOCK_BITS) | (key >> np.uint64(_BLOCK_KEY_BITS)),
+    order = _sorted_with_ties((block & _BLOCK_MASK) | (key >> np.uint64(_BLOCK_KEY_BITS)),
                               lambda rows: fine_hash[t[rows]].sum(axis=1))
     return t.ravel()[order[:, None] * 3 + _TURNS[first[order]]], order
 
