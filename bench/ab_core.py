@@ -8,8 +8,11 @@ version after the other, ``--repeat`` times; prints the best stage times of
 each and the ratio. Alternating in one process keeps both under the same
 machine load, which on a shared machine swings far more than most changes.
 Both must give the same skeleton (checked). With ``--fused`` both describe with every
-channel (``analyse(..., channels=True)``), and the fused distance between the two
-versions' descriptors is printed beside the ratio. The worktree is removed after.
+channel (``analyse(..., channels=True)``), the fused distance between the two
+versions' descriptors is printed beside the ratio, and so are the best times of
+the spectrum proxy's two costliest steps in each version's code: the triangle
+order (``weld.geometric_order``) and QEM (``fast_simplification.simplify``) on
+that order. The worktree is removed after.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -48,6 +52,24 @@ def mesh(shapes, kind, n):
     return v, t
 
 
+def qem_steps(core, v, t, repeat):
+    """Best (order, QEM) seconds of the proxy's decimation of (v, t) in ``core``'s triangle order."""
+    import fast_simplification
+
+    lo = np.array([v[:, i].min() for i in range(3)])
+    u = (v - lo) / float((np.array([v[:, i].max() for i in range(3)]) - lo).max())
+    faces = int(round(len(t) * core.descriptors.spectrum.PROXY_VERTICES / len(v)))
+    best = [np.inf, np.inf]
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ordered = core.skeleton.weld.geometric_order(u, t)[0]
+        t1 = time.perf_counter()
+        fast_simplification.simplify(u, ordered, target_count=faces)
+        t2 = time.perf_counter()
+        best = [min(best[0], t1 - t0), min(best[1], t2 - t1)]
+    return best
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("rev", help="the commit to compare with (e.g. HEAD~3)")
@@ -74,6 +96,11 @@ def main():
             same = (np.array_equal(a.skeleton.edges, b.skeleton.edges)
                     and np.allclose(a.descriptor.features, b.descriptor.features, rtol=1e-9, atol=1e-12))
             fused = new.dissimilarity(a.descriptor, b.descriptor, "fused") if args.fused else None
+            steps = {}
+            if args.fused:
+                for _ in range(2):                   # alternating, as above
+                    for name, core in (("old", old), ("new", new)):
+                        steps[name] = qem_steps(core, v, t, (args.repeat + 1) // 2)
         finally:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", tree], check=False)
     print(f"{args.mesh}, {len(v):,} vertices, best of {args.repeat} each (ms):")
@@ -82,6 +109,8 @@ def main():
               + ", ".join(f"{k} {1000 * x:.1f}" for k, x in best[name].items()))
     print(f"  new / old = {best['new']['total'] / best['old']['total']:.3f}; same skeleton: {same}"
           + (f"; fused D between the versions' descriptors: {fused:.4f}" if fused is not None else ""))
+    for name, (order, qem) in steps.items():
+        print(f"  {name}: QEM's triangle order {1000 * order:.1f}, QEM {1000 * qem:.1f}")
     if not same:
         sys.exit(1)
 
