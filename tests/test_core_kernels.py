@@ -183,7 +183,7 @@ def test_the_geometric_order_keeps_a_blocks_triangles_together_and_depends_on_po
     t = np.asarray(t, np.int64)
     ordered, order = weld.geometric_order(v, t)
     coarse_cells = weld._frame_cells(v, weld.COARSE_CELLS)[0]
-    block = weld._cell_hashes(coarse_cells >> weld._BLOCK_SHIFT)[ordered[:, 0]]
+    block = weld._row_hashes(coarse_cells >> weld._BLOCK_SHIFT)[ordered[:, 0]]
     runs = 1 + np.count_nonzero(block[1:] != block[:-1])
     blocks = len(np.unique(block))
     assert 50 < blocks < len(t) / 3 and runs <= blocks + 2

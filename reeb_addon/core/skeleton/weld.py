@@ -74,10 +74,7 @@ def may_have_coincident(vertices: np.ndarray) -> bool:
 
 def position_hashes(vertices: np.ndarray) -> np.ndarray:
     """(m,) uint64 hash of each row of ``vertices`` (m, 3) from its coordinates' bits (-0.0 is 0.0)."""
-    bits = (np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).view(np.uint64).reshape(-1, 3)
-    h = mix_bits(bits[:, 0])
-    h = mix_bits(h ^ bits[:, 1])
-    return mix_bits(h ^ bits[:, 2])
+    return _row_hashes((np.ascontiguousarray(vertices, dtype=np.float64) + 0.0).reshape(-1, 3))
 
 
 # Cells of the frame hashes per radius of the mesh. A moved or scaled copy's coordinates in the frame
@@ -94,9 +91,8 @@ FRAME_CELLS = 2 ** 24
 COARSE_CELLS = 2 ** 10
 
 # Blocks of QEM's triangle order (see geometric_order), per radius: a coarse cell's index shifted down.
-BLOCK_CELLS = 2 ** 5
 _BLOCK_SHIFT = np.int64(5)
-assert COARSE_CELLS == BLOCK_CELLS << int(_BLOCK_SHIFT)
+BLOCK_CELLS = COARSE_CELLS >> int(_BLOCK_SHIFT)        # 32
 # The top 32 bits of a triangle's sort key are its block's hash, the low 32 its own: two blocks share a
 # prefix about once in 2^32 / blocks² (they interleave then, which costs locality, not correctness).
 _BLOCK_KEY_BITS = 32
@@ -128,9 +124,9 @@ def _frame_cells(vertices: np.ndarray, *cells: int) -> list[np.ndarray]:
     return [np.rint(centred * (float(n) / radius if ok else 1.0)).astype(np.int64) for n in cells]
 
 
-def _cell_hashes(cells: np.ndarray) -> np.ndarray:
-    """(m,) uint64 hash of each row of integer cells (m, 3)."""
-    bits = cells.view(np.uint64)
+def _row_hashes(words: np.ndarray) -> np.ndarray:
+    """(m,) uint64 hash of each row of ``words`` (m, 3), any 64-bit dtype (its bits are hashed)."""
+    bits = words.view(np.uint64)
     h = mix_bits(bits[:, 0])
     h = mix_bits(h ^ bits[:, 1])
     return mix_bits(h ^ bits[:, 2])
@@ -139,7 +135,7 @@ def _cell_hashes(cells: np.ndarray) -> np.ndarray:
 def frame_hashes(vertices: np.ndarray, cells: int = FRAME_CELLS) -> np.ndarray:
     """(m,) uint64 hash of each vertex of ``vertices`` (m, 3) from its position relative to the vertices'
     mean, over their largest distance from it, in ``cells`` cells per radius."""
-    return _cell_hashes(_frame_cells(vertices, cells)[0])
+    return _row_hashes(_frame_cells(vertices, cells)[0])
 
 
 def mix_bits(z: np.ndarray) -> np.ndarray:
@@ -171,12 +167,12 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     coarse_cells, fine_cells = _frame_cells(vertices, COARSE_CELLS, FRAME_CELLS)
-    fine_hash = _cell_hashes(fine_cells)
-    coarse = _cell_hashes(coarse_cells)[t]                                          # (F, 3)
+    fine_hash = _row_hashes(fine_cells)
+    coarse = _row_hashes(coarse_cells)[t]                                          # (F, 3)
     first = _least_corner(coarse, fine_hash, t)
     salt = np.uint64(salt)
     lead = t[np.arange(len(t)), first]
-    block = mix_bits(_cell_hashes(coarse_cells >> _BLOCK_SHIFT)[lead] ^ salt)
+    block = mix_bits(_row_hashes(coarse_cells >> _BLOCK_SHIFT)[lead] ^ salt)
     key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ salt)
     order = _sorted_with_ties((block & _BLOCK_MASK) | (key >> np.uint64(_BLOCK_KEY_BITS)),
                               lambda rows: fine_hash[t[rows]].sum(axis=1))
