@@ -161,8 +161,8 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     reached, mid-pass. Orders that sweep across the surface (by a projection) had them collapse
     unevenly (a 20k torus's proxy 1.0-2.9 % from its full spectrum, 0.14 % in a hash order). Why blocks:
     a block's triangles share their vertices, so QEM's pass reads memory it has just read (a pure hash
-    order jumps across the whole mesh at every triangle and spent a third of QEM's time waiting on
-    memory at 50k vertices); a block is smaller than a triangle of the proxy, so where the last pass
+    order jumps across the whole mesh at every triangle: QEM of a 50k mesh took a quarter longer in it,
+    ``bench/ab_core.py --fused``); a block is smaller than a triangle of the proxy, so where the last pass
     stops is as even, at the proxy's scale, as in a pure hash order (bench/spectrum_proxy.py).
     """
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
