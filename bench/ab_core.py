@@ -62,7 +62,7 @@ def qem_steps(core, v, t, repeat):
     best = [np.inf, np.inf]
     for _ in range(repeat):
         t0 = time.perf_counter()
-        ordered = core.skeleton.weld.geometric_order(u, t)[0]
+        ordered = core.mesh.weld.geometric_order(u, t)[0]
         t1 = time.perf_counter()
         fast_simplification.simplify(u, ordered, target_count=faces)
         t2 = time.perf_counter()

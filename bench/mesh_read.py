@@ -69,7 +69,7 @@ def main():
     import bpy  # noqa: F401
 
     from reeb_addon.blender.mesh_io import _loop_triangles, mesh_arrays, welded
-    from reeb_addon.core.skeleton.weld import weld_coincident
+    from reeb_addon.core.mesh.weld import weld_coincident
 
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--size", type=int, default=250)

@@ -31,12 +31,12 @@ from retrieval import measures, rankings  # noqa: E402
 from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
 from reeb_addon.core.descriptors.features import endpoint_features  # noqa: E402
 from reeb_addon.core.descriptors.intrinsic_field import BIHARMONIC_UNIT, intrinsic_field, intrinsic_profiles  # noqa: E402
-from reeb_addon.core.skeleton.kernels import triangle_areas  # noqa: E402
+from reeb_addon.core.mesh.kernels import triangle_areas  # noqa: E402
 from reeb_addon.core.descriptors.path_profiles import path_profiles, profile_distances  # noqa: E402
 from reeb_addon.core.skeleton.pruning import prune  # noqa: E402
 from reeb_addon.core.skeleton.reeb import skeleton_of_checked  # noqa: E402
 from reeb_addon.core.descriptors.spectrum import _main_parts, laplace_eigenpairs, surface_proxy  # noqa: E402
-from reeb_addon.core.skeleton.weld import geometric_order  # noqa: E402
+from reeb_addon.core.mesh.weld import geometric_order  # noqa: E402
 
 
 def in_proxy_units(v, t):

@@ -78,7 +78,8 @@ def rig_table(sizes, heat: bool):
     from reeb_addon.blender import armature_objects
     from reeb_addon.blender.mesh_io import new_mesh_object, read_object
     from reeb_addon.core import analyse
-    from reeb_addon.core.skeleton.rig import band_weights, rig_layout
+    from reeb_addon.core.rig.bones import rig_layout
+    from reeb_addon.core.rig.weights import band_weights
 
     print()
     print("| shape | vertices | bones | skeleton ms (core ms) | rig ms | rig / skeleton (/ core) | band weights ms "

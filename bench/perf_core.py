@@ -29,8 +29,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from reeb_addon import shapes  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
-from reeb_addon.core.skeleton.kernels import weak_components  # noqa: E402
-from reeb_addon.core.skeleton.threads import set_threads  # noqa: E402
+from reeb_addon.core.mesh.kernels import weak_components  # noqa: E402
+from reeb_addon.core.mesh.threads import set_threads  # noqa: E402
 
 TARGETS = {1_000_000: 0.25, 50_000: 0.020}
 

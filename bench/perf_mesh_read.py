@@ -5,7 +5,7 @@
 Writes the torus of bench/perf_core.py as OFF files (all triangles; and the
 same surface with its quads kept, mixed with triangles, as real collections
 mix polygon sizes), then times, in the same run: ``read_mesh_file`` of each
-(the parse alone, and the library's weld of the result, ``core.skeleton.weld``), and
+(the parse alone, and the library's weld of the result, ``core.mesh.weld``), and
 ``describe`` with every channel (the fused descriptor) of the mesh. Prints them
 and the ratio parse / fused (target <= 1) and (parse + weld) / fused.
 """
@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from perf_core import torus_of  # noqa: E402
 from perf_search import best_of  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
-from reeb_addon.core.skeleton.weld import weld_coincident  # noqa: E402
+from reeb_addon.core.mesh.weld import weld_coincident  # noqa: E402
 from reeb_addon.library.mesh_files import read_mesh_file  # noqa: E402
 
 

@@ -52,7 +52,7 @@ def check(ob, rig, analysis, triangles):
     moved vertices lie outside the bands of the bent chain and the chains hanging from it (the weights'
     leaks), and where along the chain (0 its junction, 1 its tip) the vertices counted against it lie."""
     from reeb_addon.blender.armature_objects import evaluated_positions
-    from reeb_addon.core.skeleton.rig import rig_layout
+    from reeb_addon.core.rig.bones import rig_layout
 
     v = np.empty(3 * len(ob.data.vertices), np.float32)
     ob.data.vertices.foreach_get("co", v)

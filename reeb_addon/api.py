@@ -28,7 +28,8 @@ from .blender.mesh_io import MeshData, in_edit_mode, is_meshable, read_object, w
 from .core import ShapeAnalysis, ShapeDescriptor, analyse
 from .core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD,
                               DEFAULT_RESOLUTION, DEFAULT_TOP_K, TOP_K, DescriptorParameters)
-from .core.skeleton.rig import band_weights, rig_layout, weights_within_bands
+from .core.rig.bones import rig_layout
+from .core.rig.weights import band_weights, weights_within_bands
 from .errors import ReebError
 
 __all__ = [
@@ -533,7 +534,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None):
     """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
 
-    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.skeleton.rig`). ``weights``: True / "AUTO"
+    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
     (Blender's automatic weights kept to the bones of each vertex's band and its neighbours, else ours
     from the Reeb bands), "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's

@@ -389,7 +389,7 @@ def test_split_vertices_are_welded_and_the_field_maps_back(sidebar, addon):
     """A mesh whose faces do not share corners (as glTF files come in): read welded by the one rule, and
     the field written back on every one of the object's own vertices."""
     from reeb_addon.blender.mesh_io import read_object
-    from reeb_addon.core.skeleton.weld import weld_coincident
+    from reeb_addon.core.mesh.weld import weld_coincident
 
     v, t = meshes.articulated("figure3", 2000)
     split_v = v[t.ravel()]                                  # three own corners a triangle

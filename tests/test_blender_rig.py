@@ -15,7 +15,7 @@ import meshes  # noqa: E402
 from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
 from reeb_addon.blender.armature_objects import evaluated_positions  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
-from reeb_addon.core.skeleton.rig import rig_layout  # noqa: E402
+from reeb_addon.core.rig.bones import rig_layout  # noqa: E402
 from test_core_rig import star  # noqa: E402
 
 pytestmark = pytest.mark.blender

@@ -18,7 +18,7 @@ from reeb_addon import shapes
 from reeb_addon.core import describe
 from reeb_addon.core.parameters import DescriptorParameters
 from reeb_addon.library import indexer
-from reeb_addon.core.skeleton.weld import weld_coincident
+from reeb_addon.core.mesh.weld import weld_coincident
 from reeb_addon.library.mesh_files import MeshFileError, read_mesh_file
 from reeb_addon.library.store import MAX_PARAMETER_SETS, ShapeIndex
 

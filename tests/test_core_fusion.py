@@ -87,7 +87,7 @@ def test_the_proxy_keeps_touching_sheets_apart():
     two_v = np.concatenate([v, v + [0, 0, 0.061]])                  # 1 mm gaps, far below the cell size
     two_t = np.concatenate([t, t + len(v)])
     pv, pt = surface_proxy(two_v, two_t, 800)
-    from reeb_addon.core.skeleton.kernels import weak_components
+    from reeb_addon.core.mesh.kernels import weak_components
 
     n_parts, _ = weak_components(len(pv), pt.ravel(), pt[:, [1, 2, 0]].ravel())
     assert n_parts == 2

@@ -1,4 +1,4 @@
-"""The tuned kernels (:mod:`reeb_addon.core.skeleton.kernels`) and the second core (:mod:`.threads`,
+"""The tuned kernels (:mod:`reeb_addon.core.mesh.kernels`) and the second core (:mod:`.threads`,
 :mod:`.mesh_build`): each gives the plain numpy/scipy result, on every path, with one thread or two."""
 
 import numpy as np
@@ -8,7 +8,8 @@ from scipy.sparse.csgraph import connected_components
 
 from reeb_addon import shapes
 from reeb_addon.core import analyse
-from reeb_addon.core.skeleton import kernels, mesh_arrays, mesh_build, threads
+from reeb_addon.core.mesh import kernels, threads
+from reeb_addon.core.skeleton import mesh_arrays, mesh_build
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -161,7 +162,7 @@ def test_shifted_inverse_solves_the_shifted_system_and_gives_eigsh_its_eigenvalu
 def test_the_geometric_order_sort_is_lexsort_with_the_tie_key_only_where_keys_tie():
     """The triangle order's sort (weld._sorted_with_ties) is np.lexsort((rows, tie key, key)), on keys that
     tie often (as the coarse hashes of neighbouring triangles do) and on ties of the tie key too."""
-    from reeb_addon.core.skeleton.weld import _sorted_with_ties
+    from reeb_addon.core.mesh.weld import _sorted_with_ties
 
     rng = np.random.default_rng(3)
     for n, distinct in ((1, 1), (50, 3), (10_000, 2_000), (10_000, 10**9)):
@@ -177,7 +178,7 @@ def test_the_geometric_order_keeps_a_blocks_triangles_together_and_depends_on_po
     """Triangles go block by block (a block's triangles contiguous, unless two blocks' hashes share their
     top 32 bits); faces permuted and their corners rolled, or the vertices renumbered, give the same
     triangles (as positions) in the same order with the same corners first."""
-    from reeb_addon.core.skeleton import weld
+    from reeb_addon.core.mesh import weld
 
     v, t = shapes.torus(1.0, 0.35, 120, 60)
     t = np.asarray(t, np.int64)

@@ -7,7 +7,8 @@ import meshes
 from reeb_addon import shapes
 from reeb_addon.core import analyse
 from reeb_addon.core.parameters import BONES_PER_BRANCH
-from reeb_addon.core.skeleton.rig import CHAIN_LIMB, CHAIN_LOOP, band_weights, rig_layout
+from reeb_addon.core.rig.bones import CHAIN_LIMB, CHAIN_LOOP, rig_layout
+from reeb_addon.core.rig.weights import band_weights
 
 
 STAR_ARMS = {4: [(1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1)],                    # tetrahedral

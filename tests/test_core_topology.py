@@ -162,7 +162,7 @@ def test_band_components_are_those_of_same_band_edges_whatever_the_orientation(s
     """On a mesh where no edge skips a band, a band's components are the components of its
     same-band mesh edges; flipping random triangles (inconsistent orientation) changes nothing."""
     if public_api:
-        from reeb_addon.core.skeleton import kernels
+        from reeb_addon.core.mesh import kernels
 
         monkeypatch.setattr(kernels, "_connected_components_undirected", None)
     rng = np.random.default_rng(seed)

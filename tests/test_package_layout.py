@@ -100,27 +100,45 @@ def test_readme_pictures_exist_and_stay_under_a_megabyte():
         assert 10_000 < size < 1_000_000, (rel, size)
 
 
-# The core's three stages, each a folder that uses only the ones before it (parameters: all of them).
-CORE_ROOMS = {"parameters": 0, "skeleton": 1, "descriptors": 2, "search": 3}
+# The core's rooms, each a folder that uses only the ones below it (parameters: all of them); rooms of
+# one rank stand beside each other and use neither.
+CORE_ROOMS = {"parameters": 0, "mesh": 0, "skeleton": 1, "descriptors": 2, "rig": 2, "search": 3}
 
 
 def _core_room(module):
     parts = module.split(".")
     if parts[0] != "core" or len(parts) < 2 or parts[1] == "__init__":
         return None
-    return CORE_ROOMS[parts[1]]
+    return parts[1]
+
+
+def _room_violations(rooms):
+    """Imports between core modules that go up the given room order, or across to a room beside."""
+    known = dict(_modules())
+    bad = []
+    for name, path in known.items():
+        own = _core_room(name)
+        if own is None:
+            continue
+        for target in _imports(name, path):
+            resolved = _resolve(target, known)
+            other = _core_room(resolved) if resolved else None
+            if other is None or other == own:
+                continue
+            if rooms[other] >= rooms[own]:
+                bad.append(f"{name} imports {resolved}")
+    return bad
 
 
 def test_core_rooms_form_a_stack():
     known = dict(_modules())
     assert {n.split(".")[1] for n in known if n.startswith("core.") and n != "core.__init__"} == set(CORE_ROOMS)
-    bad = []
-    for name, path in known.items():
-        if _core_room(name) is None:
-            continue
-        for target in _imports(name, path):
-            resolved = _resolve(target, known)
-            room = _core_room(resolved) if resolved else None
-            if room is not None and room > _core_room(name):
-                bad.append(f"{name} imports {resolved}")
-    assert bad == []
+    assert _room_violations(CORE_ROOMS) == []
+
+
+def test_the_room_check_fails_when_two_rooms_are_swapped():
+    """Each room really uses the one below it: swapping any two neighbouring ranks breaks the stack."""
+    ranks = sorted(set(CORE_ROOMS.values()))
+    for low, high in zip(ranks, ranks[1:]):
+        swapped = {r: high if k == low else low if k == high else k for r, k in CORE_ROOMS.items()}
+        assert _room_violations(swapped) != [], (low, high)

@@ -1,4 +1,4 @@
-"""Rig out: a :class:`~reeb_addon.core.skeleton.rig.RigLayout` as an Armature, its weights as vertex groups.
+"""Rig out: a :class:`~reeb_addon.core.rig.bones.RigLayout` as an Armature, its weights as vertex groups.
 
 ``build(scene, view_layer, source, layout)`` makes ``"<source> Reeb Rig"`` in the "Reeb Skeletons"
 collection, parented to ``source`` with an identity parent inverse (the bones are in the source's

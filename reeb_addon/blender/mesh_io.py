@@ -9,7 +9,7 @@ its mesh with ``update_from_editmode``, which is what leaving Edit Mode does).
   n-gons the mesh holds (:func:`fan_triangles`; meshes with n-gons, which may
   be concave, through Blender's own triangulation).
 * :func:`read_object` -> :class:`MeshData`: the object's surface in its local
-  space, welded by the project's one rule (:func:`~reeb_addon.core.skeleton.weld.weld_coincident`)
+  space, welded by the project's one rule (:func:`~reeb_addon.core.mesh.weld.weld_coincident`)
   so a scene object gives the descriptor its exported file gives; ``inverse``
   (m_object,) maps per-vertex results back to the object's own vertices.
 """
@@ -23,7 +23,7 @@ import hashlib
 import bpy
 import numpy as np
 
-from ..core.skeleton.weld import weld_coincident
+from ..core.mesh.weld import weld_coincident
 from ..errors import ReebError
 
 # Object types Blender can turn into a mesh (their evaluated mesh is used).

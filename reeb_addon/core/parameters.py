@@ -77,7 +77,7 @@ TOP_K = Bound("number of results", 10, 1, 10_000, 200, "How many of the most sim
 INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
                         "Shapes whose endpoint count is within this of the query's come first (-1: no indexing)")
 
-# The rig (core/skeleton/rig.py): bones in each chain, one chain per branch of the pruned skeleton.
+# The rig (core/rig/bones.py): bones in each chain, one chain per branch of the pruned skeleton.
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
 
 # Re-ranking of the fused method's top results by the neighbourhood graph among them (core/search/rerank.py).

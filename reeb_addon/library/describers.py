@@ -63,7 +63,7 @@ class FileResult:
 
 def describe_file(path: str, parameters: tuple) -> FileResult:
     """Read and describe one library file (the work of a worker); never raises for a bad file."""
-    from ..core.skeleton import threads
+    from ..core.mesh import threads
 
     threads.set_threads(1)      # one process per core: the second core is another worker's
     _without_blender_script_folders()

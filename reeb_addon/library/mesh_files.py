@@ -14,7 +14,7 @@ without Blender, so nothing of the open .blend file is touched: every mesh
 primitive of every node, placed by the scene graph's world transform, is one
 surface. OFF is parsed by :mod:`.off_format` at numpy speed (trimesh's OFF
 reader fails on files that mix polygon sizes). Library files then go through
-the project's weld rule (:mod:`reeb_addon.core.skeleton.weld`, see :mod:`.reading`);
+the project's weld rule (:mod:`reeb_addon.core.mesh.weld`, see :mod:`.reading`);
 ``read_mesh_file(path, weld=True)`` applies it here too.
 """
 
@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from ..core.skeleton.weld import weld_coincident
+from ..core.mesh.weld import weld_coincident
 from .file_problems import EnvironmentProblem, shown_name
 from .off_format import parse_off
 

@@ -6,7 +6,7 @@
 file, e.g. bpy missing for a .blend). Mesh files (OBJ, PLY, STL, OFF, glTF) are
 read by :mod:`.mesh_files` without Blender; bpy is imported only when a
 .blend file is met (:mod:`.blend_files`). Every shape, whatever carried it,
-goes through the one weld rule (:func:`reeb_addon.core.skeleton.weld.weld_coincident`)
+goes through the one weld rule (:func:`reeb_addon.core.mesh.weld.weld_coincident`)
 before it is described, so one geometry gives one descriptor.
 This is the work a describer (:mod:`.describers`) runs, in this process,
 in worker processes or on a Dask cluster.
@@ -18,7 +18,7 @@ import os
 
 from ..core import ShapeDescriptor, describe
 from ..core.parameters import DescriptorParameters
-from ..core.skeleton.weld import weld_coincident
+from ..core.mesh.weld import weld_coincident
 from .file_problems import EnvironmentProblem, shown_name
 from .mesh_files import GLTF_SUFFIXES, MESH_SUFFIXES, read_mesh_file
 

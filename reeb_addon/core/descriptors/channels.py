@@ -27,12 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .extrinsic import D2_BINS, LMAX, SHELLS, extrinsic_channels
-from ..skeleton.kernels import triangle_areas
+from ..mesh.kernels import triangle_areas
 from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .intrinsic_field import intrinsic_profiles
 from .path_profiles import PROFILE_SIZE
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
-from ..skeleton.threads import in_background
+from ..mesh.threads import in_background
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 

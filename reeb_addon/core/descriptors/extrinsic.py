@@ -28,8 +28,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import sph_harm_y
 
-from ..skeleton.kernels import flat_ranges, triangle_areas
-from ..skeleton.weld import COARSE_CELLS, frame_hashes, mix_bits
+from ..mesh.kernels import flat_ranges, triangle_areas
+from ..mesh.weld import COARSE_CELLS, frame_hashes, mix_bits
 
 __all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "extrinsic_channels", "sh_distances",
            "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
@@ -50,7 +50,7 @@ def surface_samples(v, t, n: int, seed: int = _SEED, area=None) -> np.ndarray:
 
     Triangle i of area a_i draws ``floor(n a_i / A + u_i)`` samples (randomised rounding: the
     expected count is n a_i / A, the total n within a few √n), with u_i uniform from a hash of its
-    corners' positions (a sum of :func:`~..skeleton.weld.frame_hashes`, so any order of the corners gives
+    corners' positions (a sum of :func:`~..mesh.weld.frame_hashes`, so any order of the corners gives
     it); sample j of the triangle sits at barycentric coordinates from a hash of (triangle, j),
     its corners taken in the order of their hashes. The points come sorted by their own hash.
     Nothing depends on the order of the triangles, their corners or the vertices, and no pass

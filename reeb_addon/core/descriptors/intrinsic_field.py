@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .features import endpoint_features
-from ..skeleton.kernels import weak_components
+from ..mesh.kernels import weak_components
 from .path_profiles import PROFILE_SIZE, path_profiles
 from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked

@@ -15,7 +15,7 @@ The operator is the linear finite-element one: cotangent stiffness ``L`` and
 lumped (barycentric) mass ``M``, and ``L x = λ M x`` is solved by
 ``scipy.sparse.linalg.eigsh`` in shift-invert mode around a small negative
 shift (``L + εM`` is positive definite, so its factorisation never fails; it is
-factorised as such, :func:`~..skeleton.kernels.shifted_inverse`).
+factorised as such, :func:`~..mesh.kernels.shifted_inverse`).
 
 The proxy (:func:`surface_proxy`)
 ---------------------------------
@@ -25,11 +25,11 @@ error decimation** (Garland & Heckbert 1997, the ``fast_simplification``
 package): edge collapses that keep the surface's shape, thin parts and
 topology, and do not depend on the mesh's orientation in space (a grid would).
 Exactly coincident vertices (a triangle soup, UV seams) are joined first
-(:mod:`..skeleton.weld`, the package's one rule), and so are the ends of edges shorter
+(:mod:`..mesh.weld`, the package's one rule), and so are the ends of edges shorter
 than 2^-20 of the bounding box
 (the near-duplicates of polygonisers, whose slivers would make the operator
 singular); by edge length, so a rotation cannot change which are joined.
-QEM takes the triangles in :func:`~..skeleton.weld.geometric_order` (a hash of their
+QEM takes the triangles in :func:`~..mesh.weld.geometric_order` (a hash of their
 corners' positions, block by block), so the order a file gave its faces does not change the
 collapses, each pass collapses evenly over the surface, and a pass reads memory it
 has just read (a block's triangles share vertices).
@@ -67,8 +67,8 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
-from ..skeleton.kernels import shifted_inverse, triangle_areas, weak_components
-from ..skeleton.weld import geometric_order, weld_coincident
+from ..mesh.kernels import shifted_inverse, triangle_areas, weak_components
+from ..mesh.weld import geometric_order, weld_coincident
 
 __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
            "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE", "PROXY_VERTICES"]
@@ -216,7 +216,7 @@ def _decimated(v, t, n_used: int, faces: int):
     """QEM to about ``faces`` triangles; gentler, then in another order, where a closed input's proxy
     would not stay closed.
 
-    QEM takes the triangles in :func:`~..skeleton.weld.geometric_order` (so the order a file gave its faces
+    QEM takes the triangles in :func:`~..mesh.weld.geometric_order` (so the order a file gave its faces
     does not change the collapses); which collapses leave a non-manifold edge depends on that order
     as much as on the aggression, so the second round of aggressions takes another such order.
     A proxy that is closed with the input's V − F/2 (its Euler characteristic if closed) is taken at
@@ -338,7 +338,7 @@ def _clusters(n, t, cell_key):
 def _collapse(v, t, cluster, n):
     """Cluster centroids and the triangles between three different clusters, each once.
 
-    ``cluster`` (m,): dense labels in [0, n), each used (as :func:`~..skeleton.kernels.weak_components` gives them).
+    ``cluster`` (m,): dense labels in [0, n), each used (as :func:`~..mesh.kernels.weak_components` gives them).
     """
     count = np.bincount(cluster, minlength=n).astype(float)
     pos = np.stack([np.bincount(cluster, weights=v[:, i], minlength=n) for i in range(3)], 1) / count[:, None]

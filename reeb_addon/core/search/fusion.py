@@ -59,7 +59,7 @@ from scipy.spatial.distance import cdist
 from ..descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from ..descriptors.extrinsic import d2_distances, sh_distances
 from ..descriptors.heat_kernel import HKS_TIMES, hks_distances
-from ..skeleton.kernels import rows_by_count
+from ..mesh.kernels import rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from ..descriptors.spectrum import spectrum_distances
 from .topk import top_k_by_bound

@@ -35,7 +35,7 @@ from ..descriptors.matching import feature_array, optimal_dissimilarities, paper
 from ..descriptors.path_profiles import assignment_lower_bounds
 from ..parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_RERANK, DEFAULT_TOP_K, PAPER_METHOD, RERANK_DEPTH
 from .rerank import rerank as reranked, result_distances
-from ..skeleton.kernels import rows_by_count
+from ..mesh.kernels import rows_by_count
 from .topk import top_k_by_bound
 
 __all__ = ["METHODS", "DescriptorTable", "Ranked", "rank", "dissimilarity", "dissimilarity_matrix", "TIER_INDEXED",

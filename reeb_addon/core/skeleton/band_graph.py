@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .kernels import flat_ranges, weak_components
+from ..mesh.kernels import flat_ranges, weak_components
 from .mesh_arrays import MeshArrays
 
 __all__ = ["BandGraph", "band_graph", "component_parts"]

@@ -21,7 +21,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .kernels import in_local_order, triangle_areas
+from ..mesh.kernels import in_local_order, triangle_areas
 
 __all__ = ["MeshArrays", "AreaChunks", "validate_triangles"]
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import threading
 
 from .mesh_arrays import MeshArrays
-from .threads import in_background
+from ..mesh.threads import in_background
 
 __all__ = ["build_beside", "built_mesh_arrays", "PARALLEL_TRIANGLES"]
 

@@ -41,7 +41,7 @@ import scipy.sparse as sp
 from .band_graph import BandGraph, band_graph, component_parts
 from .field import MixtureField, minimal_enclosing_sphere, validate_vertices
 from .hidden_loops import cuts_for_hidden_loops
-from .kernels import weak_components
+from ..mesh.kernels import weak_components
 from .mesh_arrays import MeshArrays, validate_triangles
 from .mesh_build import built_mesh_arrays
 from ..parameters import DEFAULT_RESOLUTION, RESOLUTION
