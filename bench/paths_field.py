@@ -27,7 +27,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import real_poses  # noqa: E402
-from retrieval import measures, rankings  # noqa: E402
+from sets import measures, rankings  # noqa: E402
 from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
 from reeb_addon.core.descriptors.features import endpoint_features  # noqa: E402
 from reeb_addon.core.descriptors.intrinsic_field import BIHARMONIC_UNIT, intrinsic_field, intrinsic_profiles  # noqa: E402
