@@ -22,11 +22,11 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from perf_blender import best_of  # noqa: E402
+from timing import timed  # noqa: E402
 
 
 def best_ms(fn):
-    return 1000 * best_of(fn)[0]
+    return 1000 * timed(fn)[0]
 
 
 def torus_faces(n: int, kind: str):

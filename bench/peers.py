@@ -81,7 +81,7 @@ def run(who, path, limit):
 
 def main():
     from reeb_addon import shapes
-    from perf_core import genus2_of, torus_of
+    from sized_meshes import genus2_of, torus_of
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 50_000, 100_000, 1_000_000])

@@ -25,20 +25,13 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-
-def best_of(fn, repeat=3):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+from sized_meshes import torus_of  # noqa: E402
+from timing import timed  # noqa: E402
 
 
 def main():
     import bpy
 
-    from perf_core import torus_of
     from reeb_addon.api import BEVEL_FRACTION, MARKER_FRACTION
     from reeb_addon.blender import field_attributes, skeleton_objects
     from reeb_addon.blender.mesh_io import new_mesh_object, read_object
@@ -56,11 +49,11 @@ def main():
         v, t = torus_of(n)
         ob = new_mesh_object("torus", v, t)
         me = ob.data
-        t_read, data = best_of(lambda: read_object(ob))
-        t_core, a = best_of(lambda: analyse(data.vertices, data.triangles))
-        t_attr, _ = best_of(lambda: field_attributes.write_field(me, a.field.values))
+        t_read, data = timed(lambda: read_object(ob))
+        t_core, a = timed(lambda: analyse(data.vertices, data.triangles))
+        t_attr, _ = timed(lambda: field_attributes.write_field(me, a.field.values))
         r = a.field.radius
-        t_curve, _ = best_of(lambda: skeleton_objects.build(bpy.context.scene, ob, a.skeleton, a.endpoint_nodes,
+        t_curve, _ = timed(lambda: skeleton_objects.build(bpy.context.scene, ob, a.skeleton, a.endpoint_nodes,
                                                             BEVEL_FRACTION * r, MARKER_FRACTION * r))
         glue = t_read + t_attr + t_curve
         print(f"| {len(v):,} | {1000 * t_read:.1f} | {1000 * t_core:.1f} | {1000 * t_attr:.1f} | "
@@ -73,7 +66,6 @@ def main():
 def rig_table(sizes, heat: bool):
     import bpy
 
-    from perf_core import torus_of
     from reeb_addon import api, shapes
     from reeb_addon.blender import armature_objects
     from reeb_addon.blender.mesh_io import new_mesh_object, read_object
@@ -92,13 +84,13 @@ def rig_table(sizes, heat: bool):
             bpy.ops.wm.read_homefile(use_empty=True)
             ob = new_mesh_object(name, v, t)
             scene, layer = bpy.context.scene, bpy.context.view_layer
-            t_skel, _ = best_of(lambda: api.build_skeleton(ob))
-            t_core, a = best_of(lambda: analyse(read_object(ob).vertices, t))
+            t_skel, _ = timed(lambda: api.build_skeleton(ob))
+            t_core, a = timed(lambda: analyse(read_object(ob).vertices, t))
 
             def bones():
                 return armature_objects.build(scene, layer, ob, rig_layout(a.skeleton, 3))
 
-            t_rig, rig = best_of(bones)
+            t_rig, rig = timed(bones)
             layout = rig_layout(a.skeleton, 3)
 
             def weights():

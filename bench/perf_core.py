@@ -25,27 +25,15 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from reeb_addon import shapes  # noqa: E402
+from sized_meshes import genus2_of, torus_of  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
 from reeb_addon.core.mesh.kernels import weak_components  # noqa: E402
 from reeb_addon.core.mesh.threads import set_threads  # noqa: E402
 
 TARGETS = {1_000_000: 0.25, 50_000: 0.020}
-
-
-def torus_of(n):
-    k = int(round(np.sqrt(n)))
-    return shapes.torus(1.0, 0.35, k, k)
-
-
-def genus2_of(n):
-    # Vertex count of the implicit genus-2 surface scales as 1 / spacing².
-    probe = 0.06
-    v, _ = shapes.genus_surface(2, spacing=probe)
-    spacing = probe * np.sqrt(len(v) / n)
-    return shapes.genus_surface(2, spacing=spacing)
 
 
 def _public_components(m, u, w):

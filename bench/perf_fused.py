@@ -27,8 +27,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from perf_core import genus2_of, torus_of  # noqa: E402
-from perf_search import best_of  # noqa: E402
+from sized_meshes import genus2_of, torus_of  # noqa: E402
+from timing import best_of  # noqa: E402
 from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
 from reeb_addon.core.descriptors.extrinsic import extrinsic_channels  # noqa: E402
 from reeb_addon.core.descriptors.heat_kernel import heat_kernel_histograms  # noqa: E402

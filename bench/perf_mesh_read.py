@@ -22,8 +22,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from perf_core import torus_of  # noqa: E402
-from perf_search import best_of  # noqa: E402
+from sized_meshes import torus_of  # noqa: E402
+from timing import best_of  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
 from reeb_addon.core.mesh.weld import weld_coincident  # noqa: E402
 from reeb_addon.library.mesh_files import read_mesh_file  # noqa: E402

@@ -33,8 +33,10 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from timing import best_of  # noqa: E402
 from reeb_addon.core import DescriptorTable, FusedTable, ShapeChannels, ShapeDescriptor, rank  # noqa: E402
 from reeb_addon.core.descriptors.channels import CHANNEL_SIZES  # noqa: E402
 from reeb_addon.core.search import index as index_module  # noqa: E402
@@ -42,15 +44,6 @@ from reeb_addon.core.descriptors.heat_kernel import HKS_TIMES  # noqa: E402
 from reeb_addon.core.parameters import RERANK_DEPTH  # noqa: E402
 
 TARGETS = {10_000: 0.050, 1_000_000: 2.0}
-
-
-def best_of(fn, repeat=5):
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def synthetic(n, rng):
