@@ -1,6 +1,6 @@
-"""Index size per shape, this checkout against another (e.g. the main branch), in one run.
+"""Index size per shape, this checkout alone or against another (e.g. the main branch), in one run.
 
-    .venv/bin/python bench/index_size.py [--other /work/main] [--shapes 2000]
+    .venv/bin/python bench/index_size.py [--other CHECKOUT] [--shapes 2000]
 
 Each checkout, in its own process, describes the same meshes (generated
 figures and hands, 2-9 endpoints), writes them to a fresh SQLite index
@@ -49,17 +49,18 @@ def measure(checkout: str, n: int) -> dict:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--other", default="/work/main")
+    ap.add_argument("--other", help="another checkout to compare with (a folder holding reeb_addon/)")
     ap.add_argument("--shapes", type=int, default=2000)
     args = ap.parse_args()
+    if args.other is not None and not os.path.isdir(os.path.join(args.other, "reeb_addon")):
+        ap.error(f"no checkout at {args.other}: --other takes a folder holding reeb_addon/")
     here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-    if not os.path.isdir(os.path.join(args.other, "reeb_addon")):
-        print(f"(no checkout at {args.other} to compare with: pass --other)")
-        return
-    mine, other = measure(here, args.shapes), measure(args.other, args.shapes)
+    mine = measure(here, args.shapes)
+    other = mine if args.other is None else measure(args.other, args.shapes)
     print("| checkout | shapes | mean endpoints | index bytes | bytes per shape | ratio |")
     print("|---|--:|--:|--:|--:|--:|")
-    for name, m in ((args.other, other), ("this one", mine)):
+    rows = [("this one", mine)] if args.other is None else [(args.other, other), ("this one", mine)]
+    for name, m in rows:
         print(f"| {name} | {args.shapes:,} | {m['endpoints']:.1f} | {m['bytes']:,} | {m['bytes'] / args.shapes:,.0f} | "
               f"{m['bytes'] / other['bytes']:.2f} |")
 
