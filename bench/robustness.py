@@ -13,6 +13,7 @@ scaled, noisy copy queries all meshes (1 = found first), for both methods.
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 
@@ -56,6 +57,7 @@ def keeps(a, ref):
 
 
 def main():
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     meshes = dict(real_meshes.load())
     for name, (v, t) in {"gen: figure-5": shapes.figure(5, 0.4, spacing=0.05),
                          "gen: hand": shapes.hand(5, 0.3, 0.2, spacing=0.03),
