@@ -200,11 +200,6 @@ def _local_scales(table: DescriptorTable) -> bytes:
     return np.ascontiguousarray(table.fused.scales, "<f8").tobytes()
 
 
-def file_state(path: str, with_hash: bool = True) -> FileState:
-    st = os.stat(path)
-    return FileState(st.st_size, st.st_mtime_ns, content_hash(path) if with_hash else "")
-
-
 def content_hash(path: str) -> str:
     h = hashlib.blake2b(digest_size=16)
     with open(path, "rb") as fh:

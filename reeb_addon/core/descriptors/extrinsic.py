@@ -1,13 +1,13 @@
 """Extrinsic channel of the fused descriptor: how the surface sits in space, for rigid and man-made
 shapes (cups, tables, chairs), invariant to rotation, translation and scale.
 
-* :func:`spherical_harmonic_energy` - after Kazhdan, Funkhouser & Rusinkiewicz
+* **SH energy** - after Kazhdan, Funkhouser & Rusinkiewicz
   (2003): surface samples about their mean, scaled by their mean radius, are
   binned into concentric shells; each shell's function on the sphere is
   expanded in spherical harmonics and only the energy of each degree l is
   kept (a rotation leaves it unchanged). (SHELLS * (LMAX + 1),), unit norm;
   compared with the L2 distance (:func:`sh_distances`).
-* :func:`d2_histogram` - the D2 shape distribution of Osada et al. (2002): the
+* **D2** - the D2 shape distribution of Osada et al. (2002): the
   histogram of distances between random pairs of surface points, divided by
   their mean. (D2_BINS,), sums to 1; compared with the L1 distance (:func:`d2_distances`).
 
@@ -31,8 +31,7 @@ from scipy.special import sph_harm_y
 from ..mesh.kernels import flat_ranges, triangle_areas
 from ..mesh.weld import COARSE_CELLS, frame_hashes, mix_bits
 
-__all__ = ["surface_samples", "spherical_harmonic_energy", "d2_histogram", "extrinsic_channels", "sh_distances",
-           "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
+__all__ = ["surface_samples", "extrinsic_channels", "sh_distances", "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
 
 SHELLS = 8
 LMAX = 8
@@ -102,16 +101,6 @@ def _basis():
     w = np.sin(theta) * (np.pi / _GRID[0]) * (2 * np.pi / _GRID[1])
     return [np.stack([np.conj(sph_harm_y(l, m, theta, phi)) * w for m in range(-l, l + 1)])
             for l in range(LMAX + 1)]
-
-
-def spherical_harmonic_energy(v, t, samples: int = _SAMPLES, area=None) -> np.ndarray:
-    """(SHELLS * (LMAX + 1),) energies per shell and degree; see the module docstring."""
-    return _sh_of_points(surface_samples(v, t, samples, area=area))
-
-
-def d2_histogram(v, t, pairs: int = _SAMPLES, area=None) -> np.ndarray:
-    """(D2_BINS,) histogram of pair distances over their mean; see the module docstring."""
-    return _d2_of_points(surface_samples(v, t, pairs, seed=_SEED + 1, area=area))
 
 
 def extrinsic_channels(v, t, area=None) -> tuple[np.ndarray, np.ndarray]:

@@ -201,7 +201,6 @@ class FusedTable:
         self.row_in_group = np.zeros(len(self.counts), np.int64)
         for pos, _ in self.groups.values():
             self.row_in_group[pos] = np.arange(len(pos))
-        self._starts = np.r_[0, np.cumsum(self.counts)]
         if scales is not None:
             scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
         self._scales = scales
@@ -226,11 +225,6 @@ class FusedTable:
         # The query in the table's float32 too, so a shape is at distance 0 from itself.
         return Query({name: getattr(c, name).astype(np.float32) for name in VECTOR_CHANNELS},
                      c.profiles.astype(np.float32), int(query.n_loops))
-
-    def entry(self, i: int) -> Query:
-        """Entry ``i`` as a query."""
-        return Query({c: col[i] for c, col in self.columns.items()},
-                     self.profiles[self._starts[i]:self._starts[i + 1]], int(self.loops[i]))
 
     def _fixed_rows(self, q: Query, at=slice(None)) -> dict:
         """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
