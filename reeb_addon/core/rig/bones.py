@@ -148,11 +148,8 @@ def _length(points: np.ndarray) -> float:
 
 def _branches(skeleton: ReebSkeleton) -> list[list[int]]:
     """Node paths between key nodes (root, degree != 2), each edge in exactly one."""
-    k = skeleton.n_nodes
-    neighbours: list[list[tuple[int, int]]] = [[] for _ in range(k)]
-    for e, (a, b) in enumerate(skeleton.edges.tolist()):
-        neighbours[a].append((b, e))
-        neighbours[b].append((a, e))
+    indptr, nodes, edge_ids = (a.tolist() for a in skeleton.neighbours())
+    neighbours = [list(zip(nodes[i:j], edge_ids[i:j])) for i, j in zip(indptr, indptr[1:])]
     deg = skeleton.degree
     key = deg != 2
     key[skeleton.root] = True

@@ -45,10 +45,9 @@ def prune(skeleton: ReebSkeleton, threshold: float = DEFAULT_PRUNE_THRESHOLD) ->
     total = float(area.sum())
     limit = threshold * total
     root = skeleton.root
-    neighbours: list[set[int]] = [set() for _ in range(k)]
-    for a, b in skeleton.edges.tolist():
-        neighbours[a].add(b)
-        neighbours[b].add(a)
+    indptr, nodes, _ = skeleton.neighbours()
+    nodes = nodes.tolist()
+    neighbours = [set(nodes[i:j]) for i, j in zip(indptr.tolist(), indptr[1:].tolist())]
     alive = np.ones(k, bool)
     parent_of = np.arange(k)  # where a removed node's vertices went
 

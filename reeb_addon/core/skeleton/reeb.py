@@ -41,7 +41,7 @@ import scipy.sparse as sp
 from .band_graph import BandGraph, band_graph, component_parts
 from .field import MixtureField, minimal_enclosing_sphere, validate_vertices
 from .hidden_loops import cuts_for_hidden_loops
-from ..mesh.kernels import weak_components
+from ..mesh.kernels import grouped, weak_components
 from .mesh_arrays import MeshArrays, validate_triangles
 from .mesh_build import built_mesh_arrays
 from ..parameters import DEFAULT_RESOLUTION, RESOLUTION
@@ -108,6 +108,17 @@ class ReebSkeleton:
         """Cycle rank: edges - nodes + connected components."""
         return len(self.edges) - self.n_nodes + self.n_components
 
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each node's neighbours and the edges to them, as CSR arrays ``(indptr (k + 1,), nodes, edge_ids)``.
+
+        Node i's neighbours are ``nodes[indptr[i]:indptr[i + 1]]``, joined by the edges of the same slice
+        of ``edge_ids`` (rows of :attr:`edges`), in edge order; two edges between the same nodes give
+        that neighbour twice. One counting sort of the edges' ends, no loop.
+        """
+        ends = self.edges.ravel().astype(np.int32)               # edge j's two ends at 2j and 2j + 1
+        indptr, at = grouped(ends, self.n_nodes, np.arange(len(ends), dtype=np.int32))
+        return indptr, self.edges[:, ::-1].ravel()[at], at // 2
+
     def branches(self) -> list[np.ndarray]:
         """The edges as maximal chains: node paths whose inner nodes have degree 2.
 
@@ -115,11 +126,8 @@ class ReebSkeleton:
         != 2 (or around a cycle of degree-2 nodes). A curve with one spline per
         chain draws the skeleton with no edge twice.
         """
-        k = self.n_nodes
-        neighbours: list[list[int]] = [[] for _ in range(k)]
-        for e, (a, b) in enumerate(self.edges.tolist()):
-            neighbours[a].append((b, e))
-            neighbours[b].append((a, e))
+        indptr, nodes, edge_ids = (a.tolist() for a in self.neighbours())
+        neighbours = [list(zip(nodes[i:j], edge_ids[i:j])) for i, j in zip(indptr, indptr[1:])]
         used = np.zeros(len(self.edges), bool)
         deg = self.degree
         chains = []
