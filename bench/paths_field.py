@@ -73,7 +73,7 @@ def main():
     seconds = {"proxy": 0.0, "full mesh": 0.0}
     paper_counts, loops = [], []
     for _, v, t in shapes:
-        a = analyse(v, t)
+        a = analyse(v, t, channels=False)
         paper_counts.append(len(a.endpoint_nodes))
         loops.append(a.descriptor.n_loops)
         t_sorted = geometric_order(v, t)[0]

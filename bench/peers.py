@@ -33,9 +33,9 @@ d = np.load(PATH)
 v, t = d["v"], d["t"]
 if WHO == "ours":
     from reeb_addon.core import analyse
-    analyse(v, t)
-    best = min(analyse(v, t).timings["total"] for _ in range(3))
-    a = analyse(v, t)
+    analyse(v, t, channels=False)
+    best = min(analyse(v, t, channels=False).timings["total"] for _ in range(3))
+    a = analyse(v, t, channels=False)
     print(json.dumps({"seconds": best, "nodes": int(a.skeleton.n_nodes), "loops": int(a.skeleton.n_loops)}))
 elif WHO == "vtk":
     import vtk

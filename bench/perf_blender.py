@@ -57,7 +57,7 @@ def main():
         ob = new_mesh_object("torus", v, t)
         me = ob.data
         t_read, data = best_of(lambda: read_object(ob))
-        t_core, a = best_of(lambda: analyse(data.vertices, data.triangles))
+        t_core, a = best_of(lambda: analyse(data.vertices, data.triangles, channels=False))
         t_attr, _ = best_of(lambda: field_attributes.write_field(me, a.field.values))
         r = a.field.radius
         t_curve, _ = best_of(lambda: skeleton_objects.build(bpy.context.scene, ob, a.skeleton, a.endpoint_nodes,
@@ -93,7 +93,7 @@ def rig_table(sizes, heat: bool):
             ob = new_mesh_object(name, v, t)
             scene, layer = bpy.context.scene, bpy.context.view_layer
             t_skel, _ = best_of(lambda: api.build_skeleton(ob))
-            t_core, a = best_of(lambda: analyse(read_object(ob).vertices, t))
+            t_core, a = best_of(lambda: analyse(read_object(ob).vertices, t, channels=False))
 
             def bones():
                 return armature_objects.build(scene, layer, ob, rig_layout(a.skeleton, 3))

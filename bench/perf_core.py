@@ -78,14 +78,14 @@ def floor_time(v, tri, repeat, components=_public_components):
 
 def run(name, v, tri, repeat):
     tri = tri.astype(np.int32)
-    analyse(v, tri)  # warm-up
+    analyse(v, tri, channels=False)  # warm-up
     best = None
     for _ in range(repeat):
-        t = analyse(v, tri).timings
+        t = analyse(v, tri, channels=False).timings
         if best is None or t["total"] < best["total"]:
             best = t
     tracemalloc.start()
-    a = analyse(v, tri)
+    a = analyse(v, tri, channels=False)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     fl = floor_time(v, tri, repeat)

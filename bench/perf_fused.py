@@ -49,7 +49,7 @@ def main():
     for n in args.sizes:
         for name, make in (("torus", torus_of), ("genus-2", genus2_of)):
             v, t = make(n)
-            t_analyse = best_of(lambda: analyse(v, t), args.repeat)
+            t_analyse = best_of(lambda: analyse(v, t, channels=False), args.repeat)
             t_fused = best_of(lambda: analyse(v, t, channels=True), args.repeat)
             t_spec = best_of(lambda: heat_kernel_histograms(laplace_eigenpairs(v, t)), args.repeat)
             t_ext = best_of(lambda: extrinsic_channels(v, t), args.repeat)

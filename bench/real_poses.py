@@ -87,7 +87,7 @@ def make(per_class: int = 9, seed: int = 2, names=real_meshes.NAMES):
     rng = np.random.default_rng(seed)
     out = []
     for name, (v, t) in real_meshes.load(names).items():
-        a = analyse(v, t)
+        a = analyse(v, t, channels=False)
         limb_list = limbs(a.skeleton, a.endpoint_nodes)
         if len(a.endpoint_nodes) < MIN_LIMBS:
             continue

@@ -69,15 +69,15 @@ def main():
     totals = np.zeros(3)
     n_tests = np.zeros(3)
     for name, (v, t) in meshes.items():
-        ref = analyse(v, t)
-        rot = [keeps(analyse(shapes.random_similarity(v, rng, (1e-2, 1e2)), t), ref) for _ in range(10)]
-        noise = [keeps(analyse(shapes.add_noise(v, t, s, rng), t), ref) for s in (0.05, 0.1, 0.2, 0.35)
+        ref = analyse(v, t, channels=False)
+        rot = [keeps(analyse(shapes.random_similarity(v, rng, (1e-2, 1e2)), t, channels=False), ref) for _ in range(10)]
+        noise = [keeps(analyse(shapes.add_noise(v, t, s, rng), t, channels=False), ref) for s in (0.05, 0.1, 0.2, 0.35)
                  for _ in range(3)]
         dec = []
         for r in (0.5, 0.25, 0.0625):
             dv, dt = decimated(v, t, r)
             try:
-                dec.append(keeps(analyse(dv, dt), ref))
+                dec.append(keeps(analyse(dv, dt, channels=False), ref))
             except ValueError:
                 dec.append(False)
         q = describe(shapes.add_noise(shapes.random_similarity(v, rng, (0.1, 10)), t, 0.1, rng), t)

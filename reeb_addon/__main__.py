@@ -27,8 +27,9 @@ import time
 
 from . import __version__
 from .core.search.index import METHODS
-from .core.parameters import (DEFAULT_METHOD, DEFAULT_RERANK, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION,
-                              TOP_K, DescriptorParameters)
+from .core.parameters import (AUTO_TOLERANCE, DEFAULT_INDEX_TOLERANCE, DEFAULT_METHOD, DEFAULT_RERANK,
+                              INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K, DescriptorParameters,
+                              check_index_tolerance, index_tolerance_for)
 
 EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM, EXIT_PIPE = 2, 130, 143, 141
 
@@ -45,11 +46,13 @@ class Stopped(Exception):
         self.code = 128 + signum
 
 
-def _bounded(bound, integer=False):
-    """An argparse type checking ``bound`` (the same bounds as the add-on's panel)."""
+def _bounded(bound, integer=False, check=None):
+    """An argparse type checking ``bound`` (the same bounds as the add-on's panel), by ``check`` if given."""
+    check = check or (lambda text: bound.check(text, integer=integer))
+
     def parse(text):
         try:
-            return bound.check(text, integer=integer)
+            return check(text)
         except ValueError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
     parse.__name__ = bound.name
@@ -194,9 +197,11 @@ def _parser():
                          help=f"number of results, {int(TOP_K.minimum)}-{int(TOP_K.maximum)} (default {int(TOP_K.default)})")
     p_query.add_argument("--method", choices=list(METHODS), default=DEFAULT_METHOD,
                          help=f"ranking method (default {DEFAULT_METHOD})")
-    p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, True), default=None,
-                         help="endpoint-count index tolerance (-1: none; default: 2 for paper and optimal, "
-                              "none for fused)")
+    p_query.add_argument("--tolerance", type=_bounded(INDEX_TOLERANCE, check=check_index_tolerance),
+                         default=AUTO_TOLERANCE,
+                         help=f"endpoint-count index tolerance, {int(INDEX_TOLERANCE.minimum)}-"
+                              f"{int(INDEX_TOLERANCE.maximum)}, or none (-1 too) (default {AUTO_TOLERANCE}: "
+                              f"{DEFAULT_INDEX_TOLERANCE} for paper and optimal, none for fused)")
     p_query.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=None,
                          help="re-order the best results by their own neighbourhoods (fused only; "
                               f"default {'on' if DEFAULT_RERANK else 'off'})")
@@ -341,13 +346,13 @@ def _index_or_query(args, parameters, describer):
     name, query = _query_descriptor(args.shape, parameters, args.object)
     name = shown(name)                   # a name that is not UTF-8 text, shown as its bytes
     report = _indexed(args, args.library, parameters, describer)
-    tol = "auto" if args.tolerance is None else (None if args.tolerance < 0 else args.tolerance)
+    tol = index_tolerance_for(args.tolerance, args.method)
     rerank = (DEFAULT_RERANK if args.rerank is None else args.rerank) and args.method == "fused"
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
                                     db_path=report.db_path, rerank=rerank)
     if args.json:
         return [json.dumps({"query": name, "endpoints": query.n_endpoints, "method": args.method, "rerank": rerank,
-                            "index_tolerance": _tolerance_used(tol, args.method),
+                            "index_tolerance": tol,
                             "order": "by tier, then dissimilarity; tier 0: endpoint count within the "
                                      "tolerance of the query's, tier 1: the others",
                             "matches": [{"rank": i + 1, "name": m.name, "file": m.path, "tier": m.tier,
@@ -356,14 +361,7 @@ def _index_or_query(args, parameters, describer):
     return _table(name, query, args.method, tol, matches, rerank)
 
 
-def _tolerance_used(tol, method):
-    if tol == "auto":
-        return None if method == "fused" else int(INDEX_TOLERANCE.default)
-    return tol
-
-
 def _table(name, query, method, tol, matches, rerank=False):
-    tol = _tolerance_used(tol, method)
     lines = [f"query {name} ({query.n_endpoints} endpoints), method {method}"
              + (", re-ranked by the results' neighbourhoods" if rerank else "")]
     tier = None

@@ -178,6 +178,7 @@ def test_cli_query_on_mesh_files_needs_no_blender(tmp_path, figure):
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout)
     assert out["matches"][0]["name"] == "quad" and len(out["matches"]) == 3
+    assert out["method"] == "fused" and out["index_tolerance"] is None       # "auto": no index for fused
     assert [(m["tier"], m["dissimilarity"]) for m in out["matches"]] == \
         sorted((m["tier"], m["dissimilarity"]) for m in out["matches"])
     assert "BPY False" in run.stderr
@@ -210,12 +211,23 @@ def test_cli_usage_errors_share_the_panels_bounds(tmp_path, figure):
     _write_off(lib / "quad.off", *figure)
     q = str(lib / "quad.off")
     for args in (["--top", "0"], ["--resolution", "1"], ["--resolution", "513"], ["--prune", "1.5"],
-                 ["--lam", "-0.1"], ["--resolution", "x"], ["--method", "fancy"]):
+                 ["--lam", "-0.1"], ["--resolution", "x"], ["--method", "fancy"], ["--tolerance", "-2"],
+                 ["--tolerance", "some"]):
         run = _cli("query", q, "--library", str(lib), *args)
         assert run.returncode == 2, (args, run.stderr)
         assert "Traceback" not in run.stderr
     with pytest.raises(ValueError, match="resolution must be between 2 and 512"):
         DescriptorParameters(resolution=1)
+
+
+def test_cli_tolerance_is_auto_by_default_and_none_by_name_or_minus_one():
+    from reeb_addon.__main__ import _parser
+
+    def tolerance(*args):
+        return _parser().parse_args(["query", "a.obj", "--library", "lib", *args]).tolerance
+
+    assert tolerance() == "auto" and tolerance("--tolerance", "3") == 3
+    assert tolerance("--tolerance", "none") is None and tolerance("--tolerance", "-1") is None
 
 
 def test_cli_library_with_nothing_readable_says_what_it_skipped(tmp_path, figure):

@@ -61,7 +61,7 @@ def test_triangle_order_changes_nothing_but_speed():
     assert (np.diff(local[:, 0] >> kernels._LOCAL_BLOCK_BITS) >= 0).all()
     rows = lambda x: x[np.lexsort(x.T[::-1])]
     assert np.array_equal(rows(local), rows(shuffled))         # the same triangles, corners untouched
-    a, b = analyse(v, t), analyse(v, shuffled)
+    a, b = analyse(v, t, channels=False), analyse(v, shuffled, channels=False)
     for x, y in ((a.raw_skeleton, b.raw_skeleton), (a.skeleton, b.skeleton)):
         assert np.array_equal(x.edges, y.edges)
         assert np.array_equal(x.vertex_node, y.vertex_node)
@@ -89,10 +89,10 @@ def test_two_threads_give_the_one_thread_result():
     assert len(t) >= mesh_build.PARALLEL_TRIANGLES and 3 * len(t) // 2 >= kernels._PARALLEL_EDGES
     shuffled = t[np.random.default_rng(4).permutation(len(t))]    # and the reordering path
     for tri in (t, shuffled):
-        two = analyse(v, tri)
+        two = analyse(v, tri, channels=False)
         threads.set_threads(1)
         try:
-            one = analyse(v, tri)
+            one = analyse(v, tri, channels=False)
         finally:
             threads.set_threads(2)
         assert np.array_equal(one.raw_skeleton.edges, two.raw_skeleton.edges)

@@ -26,7 +26,7 @@ from reeb_addon.core.descriptors.matching import optimal_dissimilarities, paper_
 
 def test_endpoint_features_by_hand():
     v, t = meshes.articulated("figure4", 12_000)
-    s = analyse(v, t).skeleton
+    s = analyse(v, t, channels=False).skeleton
     feats, ends = endpoint_features(s, return_nodes=True)
     import scipy.sparse.csgraph as cg
     dist = cg.dijkstra(s.adjacency(weighted=True), directed=False)
@@ -43,9 +43,9 @@ def test_endpoint_features_by_hand():
 def test_rigid_motion_and_scale_invariance(seed):
     rng = np.random.default_rng(seed)
     v, t = meshes.articulated(meshes.ARTICULATED[seed], 16_000)
-    a = analyse(v, t)
+    a = analyse(v, t, channels=False)
     w = shapes.random_similarity(v, rng, (1e-3, 1e3))
-    b = analyse(w, t)
+    b = analyse(w, t, channels=False)
     assert b.skeleton.n_nodes == a.skeleton.n_nodes
     assert np.array_equal(b.skeleton.edges, a.skeleton.edges)
     assert np.array_equal(b.skeleton.vertex_node, a.skeleton.vertex_node)
@@ -55,7 +55,7 @@ def test_rigid_motion_and_scale_invariance(seed):
 @pytest.mark.parametrize("scale", [1e-8, 1e8])
 def test_extreme_scale_same_skeleton(scale):
     v, t = meshes.genus(2)
-    a, b = analyse(v, t), analyse(v * scale, t)
+    a, b = analyse(v, t, channels=False), analyse(v * scale, t, channels=False)
     assert np.array_equal(a.skeleton.edges, b.skeleton.edges)
     assert np.allclose(a.descriptor.features, b.descriptor.features, atol=1e-9)
 
@@ -171,17 +171,17 @@ def test_rank_indexing_and_fallback():
     feats = [rng.random((n, 3)) for n in (2, 3, 3, 4, 9, 10, 12)]
     query = feats[1] + 1e-3
     # Only counts 1..5 pass the index (tolerance 2); asking for 6 falls back to the rest.
-    r = rank(query, feats, top_k=6, index_tolerance=2)
+    r = rank(query, feats, "paper", top_k=6, index_tolerance=2)
     assert [p for p, _, _ in r[:4]] == sorted([0, 1, 2, 3], key=lambda p: dissimilarity(query, feats[p]))
     assert {p for p, _, _ in r[4:]} <= {4, 5, 6} and len(r) == 6
     # Rows that passed the index are tier 0, the fallback tier 1: the list is sorted by (tier, D).
     assert [x.tier for x in r] == [0, 0, 0, 0, 1, 1]
     assert [(x.tier, x.dissimilarity) for x in r] == sorted((x.tier, x.dissimilarity) for x in r)
     assert r[0][0] == 1
-    full = rank(query, feats, top_k=10, index_tolerance=None)
+    full = rank(query, feats, "paper", top_k=10, index_tolerance=None)
     assert len(full) == 7 and full[0][0] == 1
     table = DescriptorTable(feats)
-    assert rank(query, table, top_k=3) == rank(query, feats, top_k=3)
+    assert rank(query, table, "paper", top_k=3) == rank(query, feats, "paper", top_k=3)
     packed = DescriptorTable.from_packed([len(f) for f in feats], np.concatenate(feats))
     assert np.allclose(packed.dissimilarities(query), table.dissimilarities(query))
     assert rank(query, [], top_k=3) == []
@@ -263,3 +263,38 @@ def test_paper_mode_gives_shapes_without_endpoints_a_place():
     ranked = rank(none, library, method="paper", top_k=5)
     assert {r.position for r in ranked[:2]} == {1, 3} and all(r.dissimilarity == 0 for r in ranked[:2])
     assert all(r.dissimilarity > 0 for r in ranked[2:])
+
+
+def test_rank_is_fused_by_default_on_what_analyse_and_describe_make():
+    v, t = meshes.articulated("figure3", 6000)
+    w, u = meshes.articulated("hand", 6000)
+    query = analyse(v, t).descriptor
+    library = [describe(w, u), describe(v, t)]
+    ranked = rank(query, library, top_k=2)
+    assert [r.position for r in ranked] == [1, 0] and all(r.tier == 0 for r in ranked)
+    assert ranked == rank(query, library, "fused", top_k=2)
+    assert ranked[1].dissimilarity == pytest.approx(dissimilarity(query, library[0], "fused"))
+
+
+def test_rank_without_channels_says_what_to_do():
+    v, t = meshes.articulated("figure3", 6000)
+    bare = analyse(v, t, channels=False).descriptor
+    with pytest.raises(ValueError, match=r"channels=False.*method=\"paper\""):
+        rank(bare, [describe(v, t)])
+    with pytest.raises(ValueError, match=r"library descriptors with channels.*method=\"paper\""):
+        rank(describe(v, t), [bare])
+    assert rank(bare, [bare], "paper")[0].dissimilarity == 0.0
+
+
+def test_index_tolerance_has_one_spelling_of_auto_and_none():
+    from reeb_addon.core.parameters import (AUTO_TOLERANCE, DEFAULT_INDEX_TOLERANCE, NO_INDEX,
+                                            check_index_tolerance, index_tolerance_for)
+
+    assert [check_index_tolerance(x) for x in (None, "none", "-1", -1, "auto", 0, "3")] == \
+        [NO_INDEX, NO_INDEX, NO_INDEX, NO_INDEX, AUTO_TOLERANCE, 0, 3]
+    for bad in (-2, 1.5, "many", 10_001):
+        with pytest.raises(ValueError, match="endpoint tolerance"):
+            check_index_tolerance(bad)
+    assert index_tolerance_for(AUTO_TOLERANCE, "paper") == DEFAULT_INDEX_TOLERANCE
+    assert index_tolerance_for(AUTO_TOLERANCE, "fused") is NO_INDEX
+    assert index_tolerance_for(4, "fused") == 4

@@ -47,7 +47,7 @@ def meshes(draw):
 def test_any_mesh_gives_a_skeleton_or_a_documented_error(mesh, resolution, threshold):
     v, t = mesh
     try:
-        a = analyse(v, t, resolution=resolution, prune_threshold=threshold)
+        a = analyse(v, t, resolution=resolution, prune_threshold=threshold, channels=False)
     except ValueError as exc:
         assert any(reason in str(exc) for reason in DOCUMENTED), str(exc)
         return

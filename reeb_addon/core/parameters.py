@@ -14,7 +14,14 @@ from here, so a value the panel refuses is refused by the CLI too.
 * ``paper``, the paper's formulas as printed (see :mod:`.skeleton.field`).
 
 :attr:`DescriptorParameters.key` is a stable string naming the set, used as
-the key of descriptors in an index and of descriptors cached on objects.
+the key of descriptors in an index and of descriptors cached on objects;
+:attr:`DescriptorParameters.signature` is the tuple two descriptors must share
+to be compared (``ShapeDescriptor.signature``, the index's ``signature``).
+
+The ranking's own settings live here too: the method (:data:`DEFAULT_METHOD`,
+the default of every ``rank`` and search, core included) and the endpoint-count
+index tolerance (:func:`check_index_tolerance`, :func:`index_tolerance_for`:
+``"auto"`` and "no index" spelled once).
 
 **One value, one key** (:func:`canonical`): real-valued parameters are rounded
 to 6 significant digits on the way in. A Blender float property holds a
@@ -31,6 +38,7 @@ import math
 
 __all__ = ["Bound", "canonical", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
+           "AUTO_TOLERANCE", "NO_INDEX", "check_index_tolerance", "index_tolerance_for",
            "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH", "RERANK_NEIGHBOURS",
            "RERANK_WEIGHT", "RERANK_ALPHA", "RERANK_DEPTH", "DEFAULT_RERANK"]
 
@@ -74,8 +82,8 @@ PRUNE_THRESHOLD = Bound("prune threshold", 0.01, 0.0, 1.0, 0.1,
                         "Branches carrying less than this share of the surface area are removed")
 LAM = Bound("lambda", 0.5, 0.0, 1.0, None, "Weight of the Euclidean term in the mixture distance")
 TOP_K = Bound("number of results", 10, 1, 10_000, 200, "How many of the most similar shapes to list")
-INDEX_TOLERANCE = Bound("endpoint tolerance", 2, -1, 1_000, 8,
-                        "Shapes whose endpoint count is within this of the query's come first (-1: no indexing)")
+INDEX_TOLERANCE = Bound("endpoint tolerance", 2, 0, 1_000, 8,
+                        "Shapes whose endpoint count is within this of the query's come first")
 
 # The rig (core/rig/bones.py): bones in each chain, one chain per branch of the pruned skeleton.
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
@@ -97,10 +105,44 @@ DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
 DEFAULT_TOP_K = int(TOP_K.default)
 DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
 DEFAULT_BONES_PER_BRANCH = int(BONES_PER_BRANCH.default)
-# The ranking method every user-facing surface (API, panel, CLI) uses unless told otherwise
-# (see core.search.index.METHODS); the core's own functions default to the paper's, which they reproduce.
+# The ranking method of every rank and search unless told otherwise: core.rank, the API, the panel and
+# the CLI (see core.search.index.METHODS). It needs descriptors with channels, which analyse and describe
+# make by default. The paper's Algorithm 2 is PAPER_METHOD: the default of the endpoint-feature functions
+# (descriptors.matching), which compare feature arrays and so cannot be fused.
 DEFAULT_METHOD = "fused"
 PAPER_METHOD = "paper"
+
+# The endpoint-count index tolerance (Section 4.1) takes a whole number >= 0, NO_INDEX or AUTO_TOLERANCE.
+AUTO_TOLERANCE = "auto"
+NO_INDEX = None
+# The command line's and older scripts' spelling of NO_INDEX, read by check_index_tolerance alone so
+# commands written with it keep working; nothing passes it further.
+_OLD_NO_INDEX = -1
+
+
+def check_index_tolerance(value) -> int | None | str:
+    """``value`` as an index tolerance: a whole number within :data:`INDEX_TOLERANCE`, :data:`NO_INDEX`
+    (also given as ``"none"`` or -1) or :data:`AUTO_TOLERANCE`; ValueError naming the range otherwise."""
+    if value is NO_INDEX or (isinstance(value, str) and value.strip().lower() == "none"):
+        return NO_INDEX
+    if isinstance(value, str) and value.strip().lower() == AUTO_TOLERANCE:
+        return AUTO_TOLERANCE
+    try:
+        old = not isinstance(value, bool) and float(value) == _OLD_NO_INDEX
+    except (TypeError, ValueError):
+        old = False
+    return NO_INDEX if old else int(INDEX_TOLERANCE.check(value, integer=True))
+
+
+def index_tolerance_for(value, method: str) -> int | None:
+    """The tolerance a ranking by ``method`` applies (None: no index) for a checked ``value``.
+
+    :data:`AUTO_TOLERANCE` is :data:`DEFAULT_INDEX_TOLERANCE` for the endpoint methods and no index for
+    ``"fused"``: a bent arm can change the endpoint count, and the fused channels do not depend on it.
+    """
+    if value == AUTO_TOLERANCE:
+        return NO_INDEX if method == "fused" else DEFAULT_INDEX_TOLERANCE
+    return value
 
 
 @dataclass(frozen=True)
@@ -126,7 +168,7 @@ class DescriptorParameters:
 
     @property
     def signature(self) -> tuple:
-        """``ShapeDescriptor.parameters`` of the descriptors this set makes."""
+        """``ShapeDescriptor.signature`` of the descriptors this set makes."""
         return signature(self.resolution, self.prune_threshold, self.lam, self.paper, self.refine_loops)
 
     @property

@@ -41,7 +41,7 @@ import sys
 from typing import NamedTuple
 
 from ..core import ShapeDescriptor, rank
-from ..core.parameters import DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
+from ..core.parameters import AUTO_TOLERANCE, DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
 from .describers import SerialDescriber
 from .file_problems import shown, shown_name, undecodable
 from .reading import LIBRARY_SUFFIXES, file_shapes  # noqa: F401  (file_shapes: part of this module's API)
@@ -366,7 +366,7 @@ def index_library(root: str, parameters: DescriptorParameters = DescriptorParame
 
 
 def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
-                  index_tolerance: int | None | str = "auto",
+                  index_tolerance: int | None | str = AUTO_TOLERANCE,
                   parameters: DescriptorParameters = DescriptorParameters(),
                   db_path: str | None = None, rerank: bool | None = False) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first); ``rerank``: by the

@@ -235,14 +235,14 @@ def _close_quietly(conn) -> None:
 class ShapeIndex:
     """The SQLite index of one library, seen through one parameter set; see the module docstring.
 
-    ``parameters``: the signature tuple of the descriptors this view reads and
-    writes (``DescriptorParameters.signature`` or ``ShapeDescriptor.parameters``).
+    ``signature``: the signature tuple of the descriptors this view reads and
+    writes (``DescriptorParameters.signature`` or ``ShapeDescriptor.signature``).
     """
 
-    def __init__(self, db_path: str, parameters: tuple, log=None, readonly: bool = False, wal: bool = True):
+    def __init__(self, db_path: str, signature: tuple, log=None, readonly: bool = False, wal: bool = True):
         self.db_path = db_path
-        self.parameters = tuple(parameters)
-        self.signature = json.dumps(list(parameters))
+        self.signature = tuple(signature)
+        self._signature_text = json.dumps(list(signature))    # the signature as the parameter_sets table holds it
         self.log = log or (lambda msg: None)
         self.readonly = readonly
         if readonly:
@@ -301,7 +301,7 @@ class ShapeIndex:
         return conn
 
     def _find_parameter_set(self) -> int | None:
-        row = self.conn.execute("SELECT id FROM parameter_sets WHERE signature = ?", (self.signature,)).fetchone()
+        row = self.conn.execute("SELECT id FROM parameter_sets WHERE signature = ?", (self._signature_text,)).fetchone()
         return None if row is None else int(row[0])
 
     def _use_parameter_set(self) -> int:
@@ -309,11 +309,11 @@ class ShapeIndex:
         with self.conn:
             self.conn.execute("BEGIN")
             self.conn.execute("INSERT OR IGNORE INTO parameter_sets (signature, last_used) VALUES (?, ?)",
-                              (self.signature, time.time()))
+                              (self._signature_text, time.time()))
             self.conn.execute("UPDATE parameter_sets SET last_used = ? WHERE signature = ?",
-                              (time.time(), self.signature))
+                              (time.time(), self._signature_text))
             set_id = self.conn.execute("SELECT id FROM parameter_sets WHERE signature = ?",
-                                       (self.signature,)).fetchone()[0]
+                                       (self._signature_text,)).fetchone()[0]
             stale = self.conn.execute("SELECT id, signature FROM parameter_sets WHERE id != ? "
                                       "ORDER BY last_used DESC LIMIT -1 OFFSET ?",
                                       (set_id, MAX_PARAMETER_SETS - 1)).fetchall()
@@ -482,7 +482,7 @@ class ShapeIndex:
                     raise ValueError(f"index {self.db_path} holds malformed scale rows")
             fused = FusedTable(vectors.reshape(n, -1), loops, profile_counts, profiles.reshape(-1, width),
                                scales=scales)
-        return DescriptorTable.from_packed(counts, feats, parameters=self.parameters, fused=fused), ids
+        return DescriptorTable.from_packed(counts, feats, signature=self.signature, fused=fused), ids
 
     def _checked(self, blob, dtype, count: int, what: str, finite: bool = True) -> np.ndarray:
         if len(blob) != np.dtype(dtype).itemsize * count:

@@ -81,10 +81,15 @@ class ShapeDescriptor:
         return len(self.features)
 
     @property
-    def parameters(self) -> tuple:
-        """The settings two descriptors must share to be compared."""
+    def signature(self) -> tuple:
+        """The settings two descriptors must share to be compared (:attr:`.DescriptorParameters.signature`)."""
         return signature(self.resolution, self.prune_threshold, None if self.lam_auto else self.lam,
                          self.paper, self.refine_loops)
+
+    @property
+    def parameters(self) -> tuple:
+        """:attr:`signature` by its former name, kept so scripts using it still run."""
+        return self.signature
 
     def to_dict(self) -> dict:
         return {
@@ -243,9 +248,12 @@ def analyse(
     *,
     paper: bool = False,
     refine_loops: bool | None = None,
-    channels: bool = False,
+    channels: bool = True,
 ) -> ShapeAnalysis:
-    """Field, skeleton, pruning and endpoint features of one mesh (and the fused channels with ``channels``).
+    """Field, skeleton, pruning, endpoint features and the fused channels of one mesh.
+
+    ``channels=False`` leaves the channels out (the skeleton and the endpoint methods need none of
+    them; they are most of the cost): its descriptor then ranks by ``"paper"`` or ``"optimal"`` only.
 
     ``paper=True`` reproduces the paper: raw Euclidean term in the field and
     R equal bands without loop refinement (unless ``refine_loops`` says otherwise).

@@ -78,10 +78,16 @@ PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks
 _DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
 
+# What to do when the fused method meets a descriptor made without channels (or a bare feature array).
+NEEDS_CHANNELS = ("the fused method (the default) needs {which} with channels: make them with analyse() or "
+                  "describe(), which add them unless channels=False, or rank by an endpoint method "
+                  "(method=\"paper\" or \"optimal\")")
+
+
 def _channels_of(d):
     c = getattr(d, "channels", None)
     if c is None:
-        raise ValueError("the fused method needs descriptors with channels (describe(..., channels=True))")
+        raise ValueError(NEEDS_CHANNELS.format(which="descriptors"))
     return c
 
 

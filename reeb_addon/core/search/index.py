@@ -17,10 +17,10 @@ The list is sorted by ``(tier, dissimilarity)``.
 
 Methods (:data:`METHODS`): ``"paper"`` and ``"optimal"`` compare endpoint
 features (:mod:`..descriptors.matching`); ``"fused"`` compares the fused descriptor's
-channels (:mod:`.fusion`) and, by default, skips the endpoint-count index (a
-bent arm can change the endpoint count; ``index_tolerance="auto"`` means 2 for
-the endpoint methods and none for ``"fused"``). :func:`dissimilarity` and
-:func:`dissimilarity_matrix` take any of them.
+channels (:mod:`.fusion`) and, by default, skips the endpoint-count index
+(``index_tolerance="auto"``, :func:`~..parameters.index_tolerance_for`). :func:`rank`
+defaults to ``"fused"`` (:data:`~..parameters.DEFAULT_METHOD`, as every surface does);
+:func:`dissimilarity` and :func:`dissimilarity_matrix` take any of them.
 """
 
 from __future__ import annotations
@@ -33,7 +33,9 @@ from ..descriptors import matching
 from .fusion import FusedTable, fused_dissimilarity
 from ..descriptors.matching import feature_array, optimal_dissimilarities, paper_dissimilarities
 from ..descriptors.path_profiles import assignment_lower_bounds
-from ..parameters import DEFAULT_INDEX_TOLERANCE, DEFAULT_RERANK, DEFAULT_TOP_K, PAPER_METHOD, RERANK_DEPTH
+from ..parameters import (AUTO_TOLERANCE, DEFAULT_METHOD, DEFAULT_RERANK, DEFAULT_TOP_K, PAPER_METHOD, RERANK_DEPTH,
+                          check_index_tolerance, index_tolerance_for)
+from .fusion import NEEDS_CHANNELS
 from .rerank import rerank as reranked, result_distances
 from ..mesh.kernels import rows_by_count
 from .topk import top_k_by_bound
@@ -64,10 +66,10 @@ class DescriptorTable:
 
     fused = None
 
-    def __init__(self, feature_arrays, parameters=None):
+    def __init__(self, feature_arrays, signature=None):
         feats = [feature_array(f) for f in feature_arrays]
         self.counts = np.array([len(f) for f in feats], dtype=np.int64)
-        self.parameters = parameters
+        self.signature = signature
         self.groups = {}
         for n in np.unique(self.counts):
             pos = np.flatnonzero(self.counts == n)
@@ -77,16 +79,17 @@ class DescriptorTable:
     @classmethod
     def from_descriptors(cls, descriptors) -> "DescriptorTable":
         descriptors = list(descriptors)
-        params = {d.parameters for d in descriptors}
-        if len(params) > 1:
-            raise ValueError(f"library descriptors were made with different parameters: {sorted(map(str, params))}")
-        table = cls([d.features for d in descriptors], params.pop() if params else None)
+        signatures = {d.signature for d in descriptors}
+        if len(signatures) > 1:
+            raise ValueError("library descriptors were made with different parameters: "
+                             f"{sorted(map(str, signatures))}")
+        table = cls([d.features for d in descriptors], signatures.pop() if signatures else None)
         if descriptors and all(d.channels is not None for d in descriptors):
             table.fused = FusedTable.from_descriptors(descriptors)
         return table
 
     @classmethod
-    def from_packed(cls, counts, features, parameters=None, fused: FusedTable | None = None) -> "DescriptorTable":
+    def from_packed(cls, counts, features, signature=None, fused: FusedTable | None = None) -> "DescriptorTable":
         """From ``counts`` (N,) and the rows of all entries stacked, ``features`` (Σ counts, 3)
         (and their fused channels, when they have them)."""
         counts = np.asarray(counts, dtype=np.int64)
@@ -94,7 +97,7 @@ class DescriptorTable:
         if (counts < 0).any() or counts.sum() != len(features):
             raise ValueError("packed descriptor counts do not match the feature rows")
         self = cls.__new__(cls)
-        self.counts, self.parameters, self.fused = counts, parameters, fused
+        self.counts, self.signature, self.fused = counts, signature, fused
         self.groups = rows_by_count(counts, features)
         return self
 
@@ -155,7 +158,7 @@ class DescriptorTable:
 
     def _fused_table(self) -> FusedTable:
         if self.fused is None:
-            raise ValueError("the fused method needs library descriptors with channels (describe(..., channels=True))")
+            raise ValueError(NEEDS_CHANNELS.format(which="library descriptors"))
         return self.fused
 
 
@@ -164,13 +167,15 @@ def _check_method(method):
         raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
 
 
-def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
-         index_tolerance: int | None | str = "auto", rerank: bool | None = False):
+def rank(query, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
+         index_tolerance: int | None | str = AUTO_TOLERANCE, rerank: bool | None = False):
     """Rank ``library`` (descriptors, feature arrays or a DescriptorTable) against ``query``.
 
     Returns up to ``top_k`` :class:`Ranked` entries sorted by (tier, D).
+    ``method``: ``"fused"`` by default, which needs descriptors with channels (what :func:`~..analyse`
+    and :func:`~..describe` make by default); ``"paper"`` and ``"optimal"`` also take feature arrays.
     ``index_tolerance=None`` skips the indexing step (a linear scan; every entry tier 0);
-    ``"auto"``: 2 for the endpoint methods, none for ``"fused"``. ``rerank``: re-order each tier's
+    ``"auto"``: see :func:`~..parameters.index_tolerance_for`. ``rerank``: re-order each tier's
     best :data:`~..parameters.RERANK_DEPTH` by the neighbourhood graph of those results (:mod:`.rerank`;
     D is then the re-ranked d*; any beyond them follow by D); fused only. False by default here (the
     core's functions rank plainly); None: :data:`~..parameters.DEFAULT_RERANK`, the user-facing default.
@@ -179,17 +184,16 @@ def rank(query, library, method: str = PAPER_METHOD, top_k: int = DEFAULT_TOP_K,
     if rerank and method != "fused":
         raise ValueError(f"re-ranking uses the fused method's neighbourhoods, not the {method!r} method's")
     rerank = (DEFAULT_RERANK if rerank is None else bool(rerank)) and method == "fused"
-    if index_tolerance == "auto":
-        index_tolerance = None if method == "fused" else DEFAULT_INDEX_TOLERANCE
+    index_tolerance = index_tolerance_for(check_index_tolerance(index_tolerance), method)
     if isinstance(library, DescriptorTable):
         table = library
     else:
         library = list(library)
-        is_desc = len(library) > 0 and all(hasattr(x, "parameters") for x in library)
+        is_desc = len(library) > 0 and all(hasattr(x, "signature") for x in library)
         table = DescriptorTable.from_descriptors(library) if is_desc else DescriptorTable(library)
-    qparams = getattr(query, "parameters", None)
-    if qparams is not None and table.parameters is not None and qparams != table.parameters:
-        raise ValueError(f"query parameters {qparams} differ from the library's {table.parameters}")
+    signature = getattr(query, "signature", None)
+    if signature is not None and table.signature is not None and signature != table.signature:
+        raise ValueError(f"query parameters {signature} differ from the library's {table.signature}")
     top_k = int(top_k)
     if top_k < 1 or len(table) == 0:
         return []
