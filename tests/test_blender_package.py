@@ -109,7 +109,7 @@ assert missing == list(BUNDLED), f"the test environment's {set(BUNDLED) - set(mi
 os.environ["BLENDER_USER_RESOURCES"] = USER
 import bpy, importlib
 import numpy as np
-assert not any(os.path.exists(os.path.join(p, "reeb_addon", "api.py")) for p in sys.path if p), "source tree visible"
+assert not any(os.path.exists(os.path.join(p, "reeb_addon", "api", "__init__.py")) for p in sys.path if p), "source tree visible"
 try:                           # the zip for the other Python is refused by this Blender (it says why)
     bpy.ops.extensions.package_install_files(filepath=OTHER_ZIP, repo="user_default", enable_on_install=True)
 except RuntimeError:

@@ -18,6 +18,7 @@ from bpy.props import EnumProperty, IntProperty
 
 from .. import api
 from ..api import ReebError
+from ..core.parameters import AUTO_TOLERANCE
 from . import previews, properties
 from .operators import NO_MESH, one_line
 from .preferences import library_of
@@ -235,7 +236,7 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
         ob = context.active_object
         p = api.parameters(s.resolution, s.prune_threshold, None if s.lam_auto else s.lam)
         query = api.object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, s.use_modifiers)
-        search = api.search_steps(query, library_of(s), self.method, self.top_k, "auto", p, s.use_modifiers,
+        search = api.search_steps(query, library_of(s), self.method, self.top_k, AUTO_TOLERANCE, p, s.use_modifiers,
                                   exclude=[ob], rerank=self.rerank and self.method == "fused")
         return _search_rows_previews(search, context.scene.name, ob.name, self.started)
 

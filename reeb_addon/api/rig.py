@@ -1,0 +1,98 @@
+"""The rig of the API: an object's pruned skeleton as an armature, with weights."""
+
+from __future__ import annotations
+
+import bpy
+
+from ..blender import armature_objects
+from ..blender.mesh_io import MeshData, is_meshable, read_object, writable
+from ..core import ShapeAnalysis
+from ..core.parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION
+from ..core.rig.bones import rig_layout
+from ..core.rig.weights import band_weights, weights_within_bands
+from ..errors import ReebError
+from .objects import analysed, parameters
+
+
+# weights= of build_armature (True is "AUTO", False "NONE"): the operator's choices.
+WEIGHT_MODES = {
+    "AUTO": ("Automatic", "Blender's automatic (heat) weights kept to each band's bones; where they fail, "
+             "weights from the Reeb bands"),
+    "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),
+    "NONE": ("None", "Bones only: no vertex groups, no modifier"),
+}
+
+
+def _weight_mode(weights) -> str:
+    if weights is True or weights is False or weights is None:
+        return "AUTO" if weights else "NONE"
+    mode = str(weights).upper()
+    if mode not in WEIGHT_MODES:
+        raise ReebError(f"weights must be True, False or one of {', '.join(WEIGHT_MODES)}, got {weights!r}")
+    return mode
+
+
+def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weights=True,
+                   resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
+                   lam: float | None = None, paper: bool = False, scene=None, view_layer=None):
+    """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
+
+    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
+    (Blender's automatic weights kept to the bones of each vertex's band and its neighbours, else ours
+    from the Reeb bands), "REEB" (ours), False / "NONE"; with
+    weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
+    ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none"). Positions, faces and
+    attributes of the mesh are never changed; the rest pose leaves it where it was.
+    """
+    if not is_meshable(obj):
+        raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
+    mode = _weight_mode(weights)
+    try:
+        per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
+    p = parameters(resolution, prune_threshold, lam, paper)
+    if bpy.context.mode != "OBJECT":
+        raise ReebError("a rig is built in Object Mode: leave the current mode first")
+    if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
+        why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
+        raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
+    data = read_object(obj, obj.type != "MESH")
+    a = analysed(obj, data, p, channels=False)
+    try:
+        layout = rig_layout(a.skeleton, per_branch)
+    except ValueError as exc:
+        raise ReebError(f"'{obj.name}': {exc}") from None
+    if mode != "NONE":
+        armature_objects.check_group_names(obj, layout.names)
+    scene = scene or bpy.context.scene
+    view_layer = view_layer or bpy.context.view_layer
+    rig = armature_objects.build(scene, view_layer, obj, layout)
+    if mode != "NONE":
+        ours, vertex_node = _object_weights(obj, data, a, layout)
+        heat = armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO" else None
+        if heat is None:
+            armature_objects.write_weights(obj, rig, layout.names, ours, "reeb")
+        else:
+            kept = weights_within_bands(a.skeleton, layout, heat, ours, vertex_node)
+            armature_objects.write_weights(obj, rig, layout.names, kept, "heat")
+        armature_objects.add_modifier(obj, rig)
+    return rig
+
+
+def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
+    """Our weights (m, n_bones) and the skeleton node (m,) of each of the object's own vertices (the
+    analysis may have welded some)."""
+    w = band_weights(a.skeleton, layout, data.vertices, a.field)
+    node = a.skeleton.vertex_node
+    inverse = getattr(data, "inverse", None)
+    if inverse is not None:
+        w, node = w[inverse], node[inverse]
+    if w.shape[0] != len(obj.data.vertices):
+        raise ReebError(f"'{obj.name}': the skeleton's vertices do not match the mesh's")
+    return w, node
+
+
+def rig_of(obj):
+    """``obj``'s rig (an armature object), or None."""
+    return armature_objects.find_for(obj)
