@@ -50,7 +50,7 @@ def main():
         ob = new_mesh_object("torus", v, t)
         me = ob.data
         t_read, data = timed(lambda: read_object(ob))
-        t_core, a = timed(lambda: analyse(data.vertices, data.triangles))
+        t_core, a = timed(lambda: analyse(data.vertices, data.triangles, channels=False))
         t_attr, _ = timed(lambda: field_attributes.write_field(me, a.field.values))
         r = a.field.radius
         t_curve, _ = timed(lambda: skeleton_objects.build(bpy.context.scene, ob, a.skeleton, a.endpoint_nodes,
@@ -85,7 +85,7 @@ def rig_table(sizes, heat: bool):
             ob = new_mesh_object(name, v, t)
             scene, layer = bpy.context.scene, bpy.context.view_layer
             t_skel, _ = timed(lambda: api.build_skeleton(ob))
-            t_core, a = timed(lambda: analyse(read_object(ob).vertices, t))
+            t_core, a = timed(lambda: analyse(read_object(ob).vertices, t, channels=False))
 
             def bones():
                 return armature_objects.build(scene, layer, ob, rig_layout(a.skeleton, 3))
