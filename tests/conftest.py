@@ -4,6 +4,7 @@ BLENDER_USER_RESOURCES points at a temporary folder before bpy is imported, so
 the tests never read or change the machine's Blender preferences.
 """
 
+import importlib.util
 import os
 import sys
 import tempfile
@@ -50,6 +51,26 @@ def scene(addon):
 
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene
+
+
+HAS_BPY = importlib.util.find_spec("bpy") is not None
+
+
+def pytest_runtest_setup(item):
+    if item.get_closest_marker("blender") and not HAS_BPY:
+        pytest.skip("marked blender: needs the bpy module, which this environment lacks")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A test that skips for want of bpy without the ``blender`` mark fails: unmarked, no Blender stage
+    (``pytest -m blender``) would run it and the bpy-free stage would skip it every time."""
+    outcome = yield
+    report = outcome.get_result()
+    if report.skipped and not item.get_closest_marker("blender") and "bpy" in str(report.longrepr):
+        report.outcome = "failed"
+        report.longrepr = (f"{item.nodeid} skips for want of bpy ({report.longrepr}) but is not marked "
+                           "blender: mark it @pytest.mark.blender")
 
 
 REAL_MESHES = os.path.join(ROOT, "bench", "data", "cgal", "data", "meshes")

@@ -1,4 +1,4 @@
-"""The library in Blender (issues 17.4, 17.6, 19.2, 19.3, 19.7): the panel's float32 parameters share the
+"""The library in Blender: the panel's float32 parameters share the
 command line's index, glTF folders leave the open file alone, planning is done in steps, and
 the index stays out of the library unless asked."""
 

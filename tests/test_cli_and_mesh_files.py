@@ -1,4 +1,5 @@
-"""The command line and the mesh-file reader, with no Blender: runs in the bpy-free environment too.
+"""The command line and the mesh-file reader, with no Blender: runs in the bpy-free environment too
+(bad .blend files, which need bpy, are marked ``blender``).
 
 Every unreadable file ends with exit 1 and one line naming it; parameters out
 of the panel's bounds are usage errors (exit 2); mesh files never import bpy;
@@ -231,9 +232,9 @@ def test_cli_library_with_nothing_readable_says_what_it_skipped(tmp_path, figure
     assert "unreadable: c.obj" in run.stderr
 
 
+@pytest.mark.blender
 def test_cli_bad_blend_files_exit_1(tmp_path, figure):
     """bpy raises OSError for these: it must end as one line and exit 1, never a crash (needs bpy)."""
-    pytest.importorskip("bpy")
     lib = tmp_path / "lib"
     lib.mkdir()
     _write_off(lib / "quad.off", *figure)

@@ -1,6 +1,6 @@
-"""The command line as a pipeline uses it (issue 17): an index that renames nothing it did not make,
+"""The command line as a pipeline uses it: an index that renames nothing it did not make,
 one odd file costs one file, one parameter identity, clean signals and pipes, messages that say
-what is true. Runs without bpy (stage 5) and with it; the .blend cases need bpy."""
+what is true. Runs without bpy (stage 5) and with it; the .blend cases need bpy (marked ``blender``)."""
 
 import os
 import pty
@@ -40,7 +40,7 @@ def _library(root, n=3):
     return root
 
 
-# -- 17.2: the index renames nothing it did not make --------------------------------------------
+# -- the index renames nothing it did not make -----------------------------------------------------
 
 
 def test_index_option_never_takes_a_folder_or_a_users_file(tmp_path):
@@ -85,7 +85,7 @@ def test_only_this_tools_index_is_set_aside_when_damaged(tmp_path):
     assert stranger.read_bytes() == before
 
 
-# -- 19.7: where the index lives --------------------------------------------------------------
+# -- where the index lives -------------------------------------------------------------------------
 
 
 def test_default_index_is_in_the_user_cache_keyed_by_the_librarys_path(tmp_path):
@@ -116,7 +116,7 @@ def test_an_index_beside_the_library_uses_the_rollback_journal_and_readers_only_
     assert (open(beside, "rb").read(), sorted(os.listdir(lib))) == before        # the query wrote nothing
 
 
-# -- 17.3: one odd file costs one file --------------------------------------------------------
+# -- one odd file costs one file -------------------------------------------------------------------
 
 
 def test_an_undecodable_file_name_costs_that_file_only(tmp_path):
@@ -182,14 +182,9 @@ def test_a_folder_vanishing_mid_walk_is_reported_and_the_rest_indexed(tmp_path):
     assert "cannot be read" in report.not_read[str(lib / "b")]
 
 
-def test_an_environment_problem_is_never_recorded_as_a_property_of_the_file(tmp_path):
-    """A .blend met where bpy cannot be imported is reported as such; with bpy, the next run reads it."""
-    lib = _library(tmp_path / "lib", 1)
-    blend = lib / "assets.blend"
-    if _has_bpy():
-        _write_marked_blend(blend)
-    else:
-        blend.write_bytes(b"BLENDER-v500" + b"\0" * 400)
+def _index_without_bpy(lib, blend):
+    """``index lib`` in a process where ``import bpy`` fails: ``blend`` is reported as not read for want
+    of bpy, and nothing is recorded against it."""
     no_bpy = ("import sys; sys.modules['bpy'] = None; sys.argv[0] = 'reeb_addon'; "
               "from reeb_addon.__main__ import main; raise SystemExit(main(sys.argv[1:]))")
     run = subprocess.run([sys.executable, "-c", no_bpy, "index", str(lib)], cwd=ROOT, env=ENV,
@@ -198,15 +193,22 @@ def test_an_environment_problem_is_never_recorded_as_a_property_of_the_file(tmp_
     report = indexer.IndexRun(str(lib)).report
     with ShapeIndex(report.db_path, DescriptorParameters().signature) as idx:
         assert str(blend) not in idx.known_files() and str(blend) not in idx.failures()
-    if _has_bpy():
-        again = _cli("index", lib)
-        assert again.returncode == 0 and "1 file(s) indexed" in again.stdout and "2 shapes" in again.stdout
 
 
-def _has_bpy():
-    import importlib.util
+def test_an_environment_problem_is_never_recorded_as_a_property_of_the_file(tmp_path):
+    """A .blend met where bpy cannot be imported is reported as such, and nothing is recorded against it."""
+    lib = _library(tmp_path / "lib", 1)
+    (lib / "assets.blend").write_bytes(b"BLENDER-v500" + b"\0" * 400)
+    _index_without_bpy(lib, lib / "assets.blend")
 
-    return importlib.util.find_spec("bpy") is not None
+
+@pytest.mark.blender
+def test_a_blend_left_for_want_of_bpy_is_read_by_the_next_run_with_bpy(tmp_path):
+    lib = _library(tmp_path / "lib", 1)
+    _write_marked_blend(lib / "assets.blend")
+    _index_without_bpy(lib, lib / "assets.blend")
+    again = _cli("index", lib)
+    assert again.returncode == 0 and "1 file(s) indexed" in again.stdout and "2 shapes" in again.stdout
 
 
 def _write_marked_blend(path, marked=True, extra_helper=False):
@@ -231,7 +233,7 @@ import os; os._exit(0)
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=600)
 
 
-# -- 17.4: one parameter identity -------------------------------------------------------------
+# -- one parameter identity ------------------------------------------------------------------------
 
 
 def test_the_panels_float32_values_and_the_clis_are_one_parameter_set(tmp_path):
@@ -247,7 +249,7 @@ def test_the_panels_float32_values_and_the_clis_are_one_parameter_set(tmp_path):
         assert len(idx.parameter_sets()) == 1
 
 
-# -- 17.5: clean lifecycle --------------------------------------------------------------------
+# -- clean lifecycle -------------------------------------------------------------------------------
 
 
 def _children(pid):
@@ -268,6 +270,16 @@ def _alive(pid):
             return fh.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def _until(condition, timeout):
+    """Whether ``condition()`` holds within ``timeout`` seconds (checked every 50 ms)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
 
 
 def _pool_run_busy(tmp_path):
@@ -297,8 +309,7 @@ def test_a_signal_stops_the_workers_and_keeps_every_completed_file(tmp_path, sig
     stopped = [ln for ln in err.splitlines() if ln.startswith("stopped")]
     assert len(stopped) == 1 and "kept in the index" in stopped[0] and "Traceback" not in err
     assert "leaked semaphore" not in err
-    time.sleep(5)
-    assert not [pid for pid in workers if _alive(pid)]
+    assert _until(lambda: not any(map(_alive, workers)), 30), "the workers outlived the run by 30 s"
     report = indexer.index_library(str(lib))
     assert report.shapes == 8 and len(report.indexed) < 8 and report.unchanged >= 1
 
@@ -309,8 +320,7 @@ def test_workers_leave_when_their_parent_is_killed(tmp_path):
     _, proc, workers = _pool_run_busy(tmp_path)
     proc.kill()
     proc.communicate(timeout=60)          # the pipes close once no worker holds them
-    time.sleep(5)
-    assert not [pid for pid in workers if _alive(pid)]
+    assert _until(lambda: not any(map(_alive, workers)), 30), "the workers outlived their parent by 30 s"
 
 
 def test_a_pool_run_ends_without_leaked_semaphores(tmp_path):
@@ -387,7 +397,7 @@ def test_jobs_are_never_more_than_the_work(tmp_path):
     assert report.shapes == 6 and describer.workers_used == 3          # two files a worker at least
 
 
-@pytest.mark.skipif(not _has_bpy(), reason="writing .blend files needs bpy")
+@pytest.mark.blender
 def test_blend_files_without_assets_and_blend_queries_without_object(tmp_path):
     lib = _library(tmp_path / "lib", 2)
     _write_marked_blend(lib / "plain.blend", marked=False)
@@ -415,7 +425,7 @@ import os; os._exit(0)
     assert _cli("query", two, "--library", lib, "--object", "B").returncode == 0
 
 
-# -- 19.2 and 19.1: glTF without Blender, one weld rule ------------------------------------------
+# -- glTF without Blender, one weld rule -----------------------------------------------------------
 
 
 def _write_glb(path, v, t):

@@ -142,9 +142,11 @@ def test_cli_jobs_and_dask_options(library, tmp_path, cluster):
     assert bad.returncode == 1 and "no Dask scheduler answers" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.blender
 def test_workers_of_a_process_that_imported_bpy_read_blend_files(tmp_path):
     """Spawned workers inherit the parent's path, Blender's script folders included: they still read .blend."""
-    bpy = pytest.importorskip("bpy")
+    import bpy
+
     from reeb_addon.blender.mesh_io import new_mesh_object
 
     for i in range(4):
