@@ -11,6 +11,8 @@ from reeb_addon.core.descriptors.channels import CHANNEL_SIZES
 from reeb_addon.core.descriptors.heat_kernel import HKS_TIMES, hks_distances
 from reeb_addon.core.descriptors.spectrum import PROXY_VERTICES, _closed_euler, laplace_spectrum, spectrum_distance, surface_proxy
 
+pytestmark = pytest.mark.slow      # the search layer, seconds a test: left out of tools/test.sh --quick
+
 
 def _cup(seed=0):
     r = np.random.default_rng(seed)

@@ -54,6 +54,7 @@ def test_each_loose_part_gets_its_own_centre():
     assert (pairs.vertices[centres, 0] < pairs.vertices[:, 0].mean()).sum() == 1     # one in each part
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("limbs", [4, 6])
 def test_bent_limbs_keep_the_paths_endpoints_and_profiles_where_the_papers_field_does_not(limbs):
     """The same character bent along its own skeleton (bench/real_poses.py's re-posing: the same

@@ -11,6 +11,8 @@ from reeb_addon.core import FusedTable, describe, rank
 from reeb_addon.core.search.fusion import CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, combine_rows, kth_positive
 from reeb_addon.library import indexer
 
+pytestmark = pytest.mark.slow      # the search layer, seconds a test: left out of tools/test.sh --quick
+
 
 @pytest.fixture(scope="module")
 def library():

@@ -60,6 +60,7 @@ def test_extreme_scale_same_skeleton(scale):
     assert np.allclose(a.descriptor.features, b.descriptor.features, atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", meshes.ARTICULATED)
 def test_noise_keeps_endpoint_count(kind):
     """Section 5.1's model p + σN, σ up to 0.35 mean edge lengths."""
@@ -70,6 +71,7 @@ def test_noise_keeps_endpoint_count(kind):
         assert abs(describe(shapes.add_noise(v, t, sigma, rng), t).n_endpoints - n0) <= 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["figure3", "figure4", "figure6"])
 def test_remeshing_keeps_endpoint_count(kind):
     """The same shape polygonised at 25.6k and 6.4k faces (decimation to 1.6k: test_blender_robustness)."""
@@ -104,6 +106,7 @@ def library():
     return lib, [describe(v, t) for v, t in lib]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["paper", "optimal"])
 def test_transformed_copy_ranks_first(method, library):
     lib, descs = library

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from reeb_addon.core import ShapeDescriptor, analyse, describe, dissimilarity
@@ -62,6 +63,7 @@ def test_any_mesh_gives_a_skeleton_or_a_documented_error(mesh, resolution, thres
     assert (s.vertex_node[used] >= 0).all()
 
 
+@pytest.mark.slow
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(meshes())
 def test_any_mesh_gives_every_channel_or_a_documented_error(mesh):

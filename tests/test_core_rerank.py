@@ -18,6 +18,8 @@ from reeb_addon.library.store import _PACKED, ShapeIndex
 from file_helpers import write_off
 from test_core_local_scales import library  # noqa: F401  (16 shapes of 4 classes, randomly moved and scaled)
 
+pytestmark = pytest.mark.slow      # the search layer, seconds a test: left out of tools/test.sh --quick
+
 
 def _chain_and_clump():
     """A query at the origin; class A a chain of near neighbours leading away from it (steps of 0.5);

@@ -7,8 +7,8 @@
 #                                 5. the core and CLI tests with numpy 2 and no bpy at all
 #   bash tools/test.sh -k field   extra arguments go to pytest (stage 1 only; an existing .venv is used as
 #                                 it is: no set-up, no fetch)
-#   bash tools/test.sh --quick    the core and layout tests (no bpy needed, under a minute) in .venv, with
-#                                 no set-up when it exists; further arguments go to pytest
+#   bash tools/test.sh --quick    the core and layout tests but the slow ones (no bpy needed, under a minute)
+#                                 in .venv, with no set-up when it exists; further arguments go to pytest
 # Each Blender stage builds the extension with that Blender's own tool, installs the zip in an isolated
 # user folder and exercises the installed copy (tests/test_blender_package.py). Existing venvs with the
 # same pins are reused. SKIP_BL42=1, SKIP_BL45=1, SKIP_BL52=1, SKIP_NP2=1 leave a stage out.
@@ -20,7 +20,7 @@ QUICK=(tests/test_core_*.py tests/test_package_layout.py)
 if [ "${1:-}" = "--quick" ]; then
     shift
     [ -x .venv/bin/python ] || { source tools/env.sh; venv_setup .venv requirements-test.txt; }
-    exec .venv/bin/python -m pytest -q "${QUICK[@]}" "$@"
+    exec .venv/bin/python -m pytest -q -m "not slow" "${QUICK[@]}" "$@"
 fi
 if [ $# -gt 0 ] && [ -x .venv/bin/python ]; then
     exec .venv/bin/python -m pytest -q "$@"
