@@ -26,9 +26,8 @@ import sys
 import time
 
 from . import __version__
-from .core.search.index import METHODS
-from .core.parameters import (DEFAULT_METHOD, DEFAULT_RERANK, INDEX_TOLERANCE, LAM, PRUNE_THRESHOLD, RESOLUTION,
-                              TOP_K, DescriptorParameters)
+
+# The core (numpy, scipy) is imported where a command needs it, so `--version` and `--help` start at once.
 
 EXIT_USAGE, EXIT_SIGINT, EXIT_SIGTERM, EXIT_PIPE = 2, 130, 143, 141
 
@@ -57,6 +56,8 @@ def _bounded(bound, integer=False):
 
 
 def _settings_args(p):
+    from .core.parameters import LAM, PRUNE_THRESHOLD, RESOLUTION
+
     p.add_argument("--resolution", type=_bounded(RESOLUTION, True), default=int(RESOLUTION.default),
                    help=f"level bands R, {int(RESOLUTION.minimum)}-{int(RESOLUTION.maximum)} "
                         f"(default {int(RESOLUTION.default)})")
@@ -89,7 +90,8 @@ def _index_args(p):
 
 
 class _Progress:
-    """Progress on stderr: on a terminal one line rewritten in place; otherwise a line every few files.
+    """Progress on stderr: on a terminal one line rewritten in place; otherwise (a log) a line at the first
+    file, at each tenth of the run and at the last, at most 12 lines whatever the library's size.
 
     The rate counts from the moment describing started, so the first line is already a true rate.
     """
@@ -118,7 +120,7 @@ class _Progress:
             self._line(f"describing {n} file(s) on {workers} worker(s)", final=True)
         rate = (i + 1) / max(now - self.start, 1e-3)
         text = f"[{i + 1}/{n}] {shown_name(step.path)}  {rate:.2f} files/s, {(n - i - 1) / rate:.0f} s left"
-        every = max(1, min(100, -(-n // 10)))       # about ten lines a run, at most one per 100 files
+        every = -(-n // 10)                         # a tenth of the run, rounded up
         if self.live:
             self._line(text, final=i + 1 == n)
         elif i == 0 or (i + 1) % every == 0 or i + 1 == n:
@@ -176,16 +178,55 @@ def _stdout_to_stderr():
         os.close(saved)
 
 
+class _Command(argparse.ArgumentParser):
+    """A command's parser that adds its arguments (``arguments(parser)``) when it is first used, so the
+    top-level ``--version`` and ``--help`` build no defaults and import no core."""
+
+    def __init__(self, *args, arguments=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._arguments = arguments
+
+    def _complete(self):
+        if self._arguments is not None:
+            arguments, self._arguments = self._arguments, None
+            arguments(self)
+
+    def parse_known_args(self, *args, **kwargs):
+        self._complete()
+        return super().parse_known_args(*args, **kwargs)
+
+    def format_help(self):
+        self._complete()
+        return super().format_help()
+
+    def format_usage(self):
+        self._complete()
+        return super().format_usage()
+
+
 def _parser():
     ap = argparse.ArgumentParser(prog="python -m reeb_addon", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--version", action="version", version=f"reeb-addon {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True)
-    p_index = sub.add_parser("index", help="index (incrementally) a folder of .blend assets and mesh files")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Command)
+    sub.add_parser("index", help="index (incrementally) a folder of .blend assets and mesh files",
+                   arguments=_index_command)
+    sub.add_parser("query", help="rank a library's shapes against a mesh file or .blend", arguments=_query_command)
+    p_demo = sub.add_parser("demo", help="build, save and render a demo scene")
+    p_demo.add_argument("--output", default="demo_out", help="folder for reeb_demo.blend and reeb_demo.png")
+    return ap
+
+
+def _index_command(p_index):
     p_index.add_argument("library")
     _index_args(p_index)
     _settings_args(p_index)
-    p_query = sub.add_parser("query", help="rank a library's shapes against a mesh file or .blend")
+
+
+def _query_command(p_query):
+    from .core.parameters import DEFAULT_METHOD, DEFAULT_RERANK, INDEX_TOLERANCE, TOP_K
+    from .core.search.index import METHODS
+
     p_query.add_argument("shape")
     p_query.add_argument("--library", required=True)
     p_query.add_argument("--object", help="object of the .blend to use (default: its only marked asset, "
@@ -203,9 +244,6 @@ def _parser():
     _index_args(p_query)
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _settings_args(p_query)
-    p_demo = sub.add_parser("demo", help="build, save and render a demo scene")
-    p_demo.add_argument("--output", default="demo_out", help="folder for reeb_demo.blend and reeb_demo.png")
-    return ap
 
 
 def main(argv=None) -> int:
@@ -300,6 +338,8 @@ def _run(args):
         blend, png = demo.run(args.output)
         return [f"wrote {blend}", f"wrote {png}"]
 
+    from .core.parameters import DescriptorParameters
+
     parameters = DescriptorParameters(args.resolution, args.prune, args.lam, args.paper)
     describer = _describer(args)
     try:
@@ -336,6 +376,7 @@ def _index_or_query(args, parameters, describer):
     if args.command == "index":
         report = _indexed(args, args.library, parameters, describer)
         return [f"{report.db_path}: {report.summary()}"]
+    from .core.parameters import DEFAULT_RERANK
     from .library.file_problems import shown
 
     name, query = _query_descriptor(args.shape, parameters, args.object)
@@ -357,6 +398,8 @@ def _index_or_query(args, parameters, describer):
 
 
 def _tolerance_used(tol, method):
+    from .core.parameters import INDEX_TOLERANCE
+
     if tol == "auto":
         return None if method == "fused" else int(INDEX_TOLERANCE.default)
     return tol

@@ -155,6 +155,24 @@ def _cli(*args, cwd=ROOT):
                           timeout=600)
 
 
+@pytest.mark.parametrize("flag", ["--version", "--help"])
+def test_version_and_help_import_neither_numpy_nor_the_core(flag):
+    run = subprocess.run([sys.executable, "-X", "importtime", "-m", "reeb_addon", flag], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and run.stdout.startswith("reeb-addon 0." if flag == "--version" else "usage:")
+    imported = {ln.rsplit("|", 1)[1].strip() for ln in run.stderr.splitlines() if ln.startswith("import time:")}
+    assert "reeb_addon" in imported and "argparse" in imported        # the list is complete
+    assert not {m for m in imported if m.split(".")[0] in ("numpy", "scipy") or m.startswith("reeb_addon.core")}
+
+
+def test_a_commands_help_gives_the_panels_defaults():
+    run = subprocess.run([sys.executable, "-m", "reeb_addon", "query", "--help"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 0 and "--library" in run.stdout
+    for default in ("(default 10)", "(default fused)", "(default 22)", "(default 0.01)"):
+        assert default in " ".join(run.stdout.split()), default
+
+
 def _reason_lines(stderr):
     return [ln for ln in stderr.splitlines() if ln and not ln.startswith(("[", "BPY"))]
 

@@ -368,7 +368,24 @@ def test_progress_is_one_line_per_few_files_in_a_log_and_one_updated_line_on_a_t
     assert run.returncode == 0 and b"\r\x1b[K[1/1]" in seen
 
 
-# -- 17.6: messages that say what is true -----------------------------------------------------
+@pytest.mark.parametrize("n", [1, 24, 100_000])
+def test_progress_in_a_log_is_at_most_twelve_lines_whatever_the_librarys_size(n):
+    from io import StringIO
+    from types import SimpleNamespace
+
+    from reeb_addon.__main__ import _Progress
+
+    log = StringIO()                                  # not a terminal
+    progress = _Progress(SimpleNamespace(workers=4), log)
+    progress(SimpleNamespace(phase="checking", i=0, n=n, path=""))
+    for i in range(n):
+        progress(SimpleNamespace(phase="describing", i=i, n=n, path=f"/lib/s{i}.off"))
+    lines = [ln for ln in log.getvalue().splitlines() if ln.startswith("[")]
+    assert lines[0].startswith("[1/") and lines[-1].startswith(f"[{n}/{n}] s{n - 1}.off")
+    assert len(lines) <= 12 and len(lines) == len(set(lines)), lines
+
+
+# -- messages that say what is true ----------------------------------------------------------------
 
 
 def test_messages_say_what_is_true(tmp_path):
