@@ -19,6 +19,7 @@ from reeb_addon import shapes
 from reeb_addon.core import describe
 from reeb_addon.core.parameters import DescriptorParameters
 from reeb_addon.library import indexer
+from reeb_addon.core.mesh.polygons import triangulate_polygons
 from reeb_addon.core.mesh.weld import weld_coincident
 from reeb_addon.library.mesh_files import MeshFileError, read_mesh_file
 from reeb_addon.library.store import MAX_PARAMETER_SETS, ShapeIndex
@@ -382,7 +383,11 @@ def test_off_with_mixed_polygons_comments_and_a_one_line_header(tmp_path):
     v, t = read_mesh_file(str(tmp_path / "mixed.off"))
     assert v.shape == (6, 3) and len(t) == 2 + 1 + 3                  # quad 2, triangle 1, pentagon 3
     got = {tuple(sorted(tri)) for tri in t.tolist()}
-    assert {(0, 1, 2), (0, 2, 3), (1, 2, 4), (1, 4, 5), (1, 2, 5), (1, 2, 3)} == got  # fans from each first corner
+    assert {(0, 1, 2), (0, 2, 3), (1, 2, 4)} <= got                   # the convex quad fanned, the triangle
+    # The pentagon is concave (it turns back at corner 2): cut within it, each outline edge in one triangle.
+    pentagon = t[-3:].tolist()                                          # cut by ear clipping: last
+    edges = [tuple(sorted((a, b))) for tri in pentagon for a, b in zip(tri, tri[1:] + tri[:1])]
+    assert all(set(tri) <= {1, 2, 3, 4, 5} for tri in pentagon) and all(edges.count(e) == 1 for e in [(1, 4), (4, 5), (2, 5), (2, 3), (1, 3)])
     (tmp_path / "short.off").write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n")
     with pytest.raises(MeshFileError, match="short.off: .*truncated"):
         read_mesh_file(str(tmp_path / "short.off"))
@@ -392,7 +397,7 @@ def test_off_with_mixed_polygons_comments_and_a_one_line_header(tmp_path):
 def test_off_face_rows_read_the_same_whatever_follows_the_corners(tmp_path, extras):
     """Mixed polygon sizes with nothing after the corners, integer colours, or float colours: the three
     ways the reader takes (row starts alone, tokens with C-read numbers, tokens decoded digit by digit)
-    give the same fan of triangles."""
+    give the same triangles (those of the polygon triangulation of the faces' corners)."""
     rng = np.random.default_rng(4)
     v = rng.random((40, 3))
     sizes = rng.integers(3, 8, 60)
@@ -401,5 +406,5 @@ def test_off_face_rows_read_the_same_whatever_follows_the_corners(tmp_path, extr
     vertex_rows = "".join(f"{a!r} {b!r} {c!r}\n" for a, b, c in v.tolist())
     (tmp_path / "m.off").write_text(f"OFF\n40 {len(faces)} 0\n" + vertex_rows + rows)
     got_v, got_t = read_mesh_file(str(tmp_path / "m.off"), weld=False)
-    want = np.array([[f[0], f[j], f[j + 1]] for f in faces for j in range(1, len(f) - 1)])
+    want = triangulate_polygons(v, np.concatenate(faces), sizes)
     assert np.array_equal(got_v, v) and np.array_equal(got_t, want)

@@ -5,11 +5,13 @@ or :class:`MeshFileError` (a ``ValueError``) whose message names the file
 and the reason, whatever went wrong: missing, unreadable, empty, truncated,
 random bytes, no faces, content of another format than the name says.
 
-Parsing of OBJ, PLY, STL and glTF is trimesh's (``process=False``: nothing
-repaired or reordered), a well-kept numpy-only reader of every ASCII and
-binary variant of these formats; it is bundled with the extension. Text is
-decoded here (UTF-8, else Latin-1, as OBJ comments and names come in either),
-so no optional character-set module is ever needed. A glTF file is read
+OBJ and PLY are parsed by :mod:`.obj_format` and :mod:`.ply_format` at numpy
+speed, with their polygons as the file lists them (Blender's exporters write
+quads and n-gons, concave ones too), cut into triangles that lie within each
+polygon (:mod:`reeb_addon.core.mesh.polygons`). STL and glTF are parsed by trimesh
+(``process=False``: nothing repaired or reordered), a numpy-only reader bundled
+with the extension; trimesh's glTF reader is given bytes, and no optional
+character-set module is ever needed. A glTF file is read
 without Blender, so nothing of the open .blend file is touched: every mesh
 primitive of every node, placed by the scene graph's world transform, is one
 surface. OFF is parsed by :mod:`.off_format` at numpy speed (trimesh's OFF
@@ -27,7 +29,9 @@ import numpy as np
 
 from ..core.mesh.weld import weld_coincident
 from .file_problems import EnvironmentProblem, shown_name
+from .obj_format import parse_obj
 from .off_format import parse_off
+from .ply_format import parse_ply
 
 __all__ = ["MESH_SUFFIXES", "GLTF_SUFFIXES", "MeshFileError", "MeshFileAccessError", "read_mesh_file"]
 
@@ -77,8 +81,8 @@ def read_mesh_file(path: str, weld: bool = True) -> tuple[np.ndarray, np.ndarray
 
 def _parse(data: bytes, file_type: str, path: str):
     """Vertices and triangles of one file's bytes, by its format."""
-    if file_type == "off":
-        return parse_off(data)
+    if file_type in _OWN_PARSERS:
+        return _OWN_PARSERS[file_type](data)
     import logging
 
     logging.getLogger("trimesh").setLevel(logging.ERROR)  # its debug chatter is not the user's business
@@ -86,11 +90,12 @@ def _parse(data: bytes, file_type: str, path: str):
         return _gltf(data, file_type, path)
     from trimesh.exchange.load import mesh_loaders
 
-    # OBJ is text of no declared encoding; decoded here, trimesh would ask an optional module to guess.
-    source = io.StringIO(_text(data)) if file_type == "obj" else io.BytesIO(data)
-    loaded = mesh_loaders[file_type](source, file_type=file_type, skip_materials=True)
+    loaded = mesh_loaders[file_type](io.BytesIO(data), file_type=file_type)
     meshes = list(loaded["geometry"].values()) if "geometry" in loaded else [loaded]
     return _concatenated([(m.get("vertices"), m.get("faces")) for m in meshes])
+
+
+_OWN_PARSERS = {"off": parse_off, "obj": parse_obj, "ply": parse_ply}
 
 
 def _gltf(data: bytes, file_type: str, path: str):

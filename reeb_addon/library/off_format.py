@@ -4,8 +4,9 @@
 or ``ValueError`` with the reason. The format: a header word, the counts
 ``m F E`` (on the header line or the next), ``m`` vertex rows ``x y z [extra]``,
 ``F`` face rows ``k i_1 .. i_k [colour]``; ``#`` starts a comment. Polygons of
-any size, mixed in one file, are fanned into triangles from their first corner
-(k - 2 triangles each); faces of fewer than 3 corners carry no surface.
+any size, mixed in one file, are cut into triangles that lie within them
+(k - 2 each, :mod:`reeb_addon.core.mesh.polygons`: a fan when convex, ear clipping
+when concave); faces of fewer than 3 corners carry no surface.
 
 Speed (a 1M-vertex file in about a second): comments and blank lines are
 removed with one regular expression each, only when the file has them; rows
@@ -25,7 +26,9 @@ import warnings
 
 import numpy as np
 
-__all__ = ["parse_off"]
+from ..core.mesh.polygons import triangulate_polygons
+
+__all__ = ["parse_off", "vertex_rows", "face_rows", "integers", "BlankLines"]
 
 _COMMENT = re.compile(rb"#[^\n]*")
 _BLANK_LINE = re.compile(rb"(?m)^[ \t\r\f\v]*\n")
@@ -38,11 +41,11 @@ def parse_off(data: bytes):
         data = _COMMENT.sub(b"", data)
     try:
         return _parse_rows(data)
-    except _BlankLines:
+    except BlankLines:
         return _parse_rows(_BLANK_LINE.sub(b"", data))
 
 
-class _BlankLines(Exception):
+class BlankLines(Exception):
     """The rows were counted as if the file had no blank lines, and it has some."""
 
 
@@ -53,15 +56,15 @@ def _parse_rows(data: bytes):
         ends = np.append(ends, len(data))
     if len(ends) < n_vertices + n_faces:
         if _BLANK_LINE.search(data, at):
-            raise _BlankLines
+            raise BlankLines
         raise ValueError(f"truncated: {n_vertices} vertices and {n_faces} faces announced, {len(ends)} rows found")
     split = int(ends[n_vertices - 1]) + 1 if n_vertices else at
     face_end = int(ends[n_vertices + n_faces - 1]) + 1 if n_faces else split
-    vertices = _vertex_rows(data[at:split], n_vertices)
-    triangles = _fan(*_face_rows(data[split:face_end], n_faces))
-    if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+    vertices = vertex_rows(data[at:split], n_vertices)
+    sizes, corners = face_rows(data[split:face_end], n_faces)
+    if len(corners) and (corners.min() < 0 or corners.max() >= len(vertices)):
         raise ValueError("a face refers to a vertex the file does not have")
-    return vertices, triangles
+    return vertices, triangulate_polygons(vertices, corners, sizes)
 
 
 def _header(data: bytes):
@@ -106,23 +109,25 @@ def _rows_of_one_width(flat: np.ndarray | None, text: bytes, n: int) -> np.ndarr
     return flat.reshape(n, width)
 
 
-def _vertex_rows(text: bytes, n: int) -> np.ndarray:
+def vertex_rows(text: bytes, n: int, columns=(0, 1, 2)) -> np.ndarray:
+    """(n, 3) float64: the ``columns`` of the n rows of numbers in ``text`` (also an ASCII PLY's vertices)."""
     if n == 0:
         return np.zeros((0, 3))
     rows = _rows_of_one_width(_numbers(text, np.float64), text, n)     # the common case, in one C pass
-    if rows is not None and rows.shape[1] >= 3:
-        return np.ascontiguousarray(rows[:, :3])
+    if rows is not None and rows.shape[1] > max(columns):
+        return np.ascontiguousarray(rows[:, list(columns)])
     try:
-        v = np.loadtxt(io.BytesIO(text), dtype=np.float64, usecols=(0, 1, 2), ndmin=2, comments=None)
+        v = np.loadtxt(io.BytesIO(text), dtype=np.float64, usecols=tuple(columns), ndmin=2, comments=None)
     except ValueError as exc:
         raise ValueError(f"a vertex row is not three numbers ({str(exc).splitlines()[0][:120]})") from None
     if v.shape != (n, 3):
-        raise _BlankLines        # loadtxt skips blank rows: the counted rows held some
+        raise BlankLines        # loadtxt skips blank rows: the counted rows held some
     return v
 
 
-def _face_rows(text: bytes, n: int):
-    """(per-face corner count k (n,), flat corner indices (sum k,)): rows of one size by numpy's C number
+def face_rows(text: bytes, n: int):
+    """(per-face corner count k (n,), flat corner indices (sum k,)) of n rows ``k i_1 .. i_k [more]`` (an
+    OFF's faces, an ASCII PLY's): rows of one size by numpy's C number
     reader alone, any other mix by tokens (with the numbers from that reader where all are integers)."""
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -136,7 +141,7 @@ def _face_rows(text: bytes, n: int):
 
 
 def _mixed_face_rows(text: bytes, n: int, flat: np.ndarray | None):
-    """:func:`_face_rows` for any mix of polygon sizes and trailing values: the tokens of every row at once.
+    """:func:`face_rows` for any mix of polygon sizes and trailing values: the tokens of every row at once.
 
     ``flat``: every token as an integer, when all are (else None: colours; the counts and indices are
     then decoded from their digits)."""
@@ -154,10 +159,10 @@ def _mixed_face_rows(text: bytes, n: int, flat: np.ndarray | None):
     per_row = np.bincount(row, minlength=n)
     first = np.concatenate(([0], np.cumsum(per_row)[:-1]))
     if len(per_row) > n or (per_row == 0).any():
-        raise _BlankLines
+        raise BlankLines
     if flat is not None and len(flat) != len(starts):
         flat = None
-    token = (lambda at: flat[at]) if flat is not None else (lambda at: _integers(buf, starts[at], stops[at]))
+    token = (lambda at: flat[at]) if flat is not None else (lambda at: integers(buf, starts[at], stops[at]))
     k = token(first)
     if (k < 0).any():
         raise ValueError("a face with a negative corner count")
@@ -182,12 +187,12 @@ def _leading_counts(buf: np.ndarray, n: int, widest: int = 4) -> np.ndarray | No
     if (stops < 0).any():
         return None
     try:
-        return _integers(padded, starts, stops)
+        return integers(padded, starts, stops)
     except ValueError:
         return None
 
 
-def _integers(buf: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+def integers(buf: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     """The decimal integers at buf[starts[i]:stops[i]] (an optional leading '-'), decoded from their digits."""
     if len(starts) == 0:
         return np.zeros(0, np.int64)
@@ -207,16 +212,3 @@ def _integers(buf: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndar
             raise ValueError("a face index that is not a whole number")
         value = value * 10 + np.where(inside, digit, 0)
     return np.where(negative, -value, value)
-
-
-def _fan(k: np.ndarray, corners: np.ndarray) -> np.ndarray:
-    """Triangles (sum(k - 2), 3) fanning each polygon from its first corner; faces with k < 3 dropped."""
-    start = np.cumsum(k) - k
-    keep = k >= 3
-    k, start = k[keep], start[keep]
-    n_tris = k - 2
-    if n_tris.sum() == 0:
-        return np.zeros((0, 3), np.int64)
-    face_start = np.repeat(start, n_tris)
-    j = np.arange(int(n_tris.sum())) - np.repeat(np.cumsum(n_tris) - n_tris, n_tris) + 1
-    return np.stack([corners[face_start], corners[face_start + j], corners[face_start + j + 1]], axis=1)
