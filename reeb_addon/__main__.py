@@ -423,6 +423,9 @@ def _print_problems(report):
     for path, reason in sorted(report.not_read.items()):
         print(f"not read this time (nothing recorded against the file: a later run reads it once the cause "
               f"is gone): {reason}", file=sys.stderr)
+    if report.unread_formats():
+        print(f"{report.unread_formats()} (this tool reads .blend, OBJ, PLY, STL, OFF and glTF files)",
+              file=sys.stderr)
 
 
 def _exit(code: int) -> None:

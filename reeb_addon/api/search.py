@@ -171,7 +171,16 @@ def _folder_steps(query, root: str, p, ranking: dict):
         entries = indexer.query_library(query, root, parameters=p, db_path=report.db_path, **ranking)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
-    return [Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries]
+    return FolderMatches([Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries],
+                         report.unread_formats())
+
+
+class FolderMatches(list):
+    """The matches of a folder library, and ``unread``: its files of formats not read ("" when none)."""
+
+    def __init__(self, matches, unread: str = ""):
+        super().__init__(matches)
+        self.unread = unread
 
 
 def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,

@@ -49,6 +49,11 @@ from .store import (INDEX_NAME, INDEX_SUFFIX, Entry, FileState, OtherVersionInde
                     versioned_path)
 
 _HASH_CHUNK = 16 << 20
+# 3D formats an artist's library holds that this tool does not read: counted in every summary, never
+# passed over silently (textures, .mtl and .bin files beside OBJ and glTF files are not counted).
+UNREAD_FORMATS = frozenset((".fbx", ".usd", ".usda", ".usdc", ".usdz", ".abc", ".dae", ".3ds", ".x3d", ".wrl",
+                            ".vrml", ".max", ".ma", ".mb", ".c4d", ".lwo", ".lxo", ".3mf", ".amf", ".dxf",
+                            ".x", ".ms3d", ".ifc", ".step", ".stp", ".iges", ".igs", ".skp"))
 
 
 @dataclass
@@ -71,9 +76,21 @@ class IndexReport:
                 f"{len(self.failed)} unreadable")
         if self.not_read:
             text += f", {len(self.not_read)} not read (see above)"
+        if self.unread_formats():
+            text += f"; {self.unread_formats()}"
         if self.cancelled:
             text += " (stopped before the end)"
         return text
+
+    def unread_formats(self) -> str:
+        """The 3D files of formats this tool does not read, counted by extension, e.g. ``"skipped 3 files
+        of formats this tool does not read: 2 .fbx, 1 .usdz"`` ("" when none; other files are not counted)."""
+        found = {ext: n for ext, n in self.skipped.items() if ext in UNREAD_FORMATS}
+        if not found:
+            return ""
+        total = sum(found.values())
+        return (f"skipped {total} file{'s' if total > 1 else ''} of formats this tool does not read: "
+                + ", ".join(f"{n} {ext}" for ext, n in sorted(found.items(), key=lambda e: (-e[1], e[0]))))
 
     def nothing_read(self, root: str) -> str:
         """Why a library gave no shape: its unreadable files and the extensions it skipped."""

@@ -253,7 +253,10 @@ def _search_rows_previews(search, scene_name: str, query_name: str, started: flo
     s = bpy.data.scenes[scene_name].reeb
     s.result_seconds = time.perf_counter() - started
     best = f"; best: {matches[0].name} ({matches[0].dissimilarity:.4f})" if matches else ""
-    return "INFO", f"{len(matches)} match(es) for '{query_name}' in {s.result_seconds:.2f} s{best}"
+    unread = getattr(matches, "unread", "")        # a folder's files of formats not read, by extension
+    return ("WARNING" if unread else "INFO",
+            f"{len(matches)} match(es) for '{query_name}' in {s.result_seconds:.2f} s{best}"
+            + (f"; {unread}" if unread else ""))
 
 
 def _results_of(scene_name):
@@ -316,7 +319,8 @@ class REEB_OT_index_library(SteppedWork, bpy.types.Operator):
                 print(f"reeb_addon: unreadable: {reason}")
         for msg in report.messages:
             self.report({"WARNING"}, msg)
-        return "INFO", f"{report.summary()} in {time.perf_counter() - self.started:.2f} s"
+        level = "WARNING" if report.unread_formats() else "INFO"     # files of formats not read are named
+        return level, f"{report.summary()} in {time.perf_counter() - self.started:.2f} s"
 
 
 def _current(context):
