@@ -331,5 +331,9 @@ def _ascii(data: bytes, at: int, elements):
                 sizes, corners = face_rows(text, element.count)
         except BlankLines:
             raise ValueError(f"blank lines among the {element.name} rows") from None
+        except ValueError as exc:
+            if data[-1:] != b"\n" and int(ends[line + element.count - 1]) == len(data):
+                raise ValueError(f"truncated: the file ends within its last {element.name} row ({exc})") from None
+            raise
         line += element.count
     return vertices, sizes, corners
