@@ -227,7 +227,7 @@ def main():
             bpy.ops.wm.read_homefile(use_empty=True)
             ob = new_mesh_object(name, *meshes[name])
             rig = api.build_armature(ob, weights=weights)
-            a = analyse(read_object(ob).vertices, meshes[name][1], channels=False)
+            a = analyse(read_object(ob, use_modifiers=False).vertices, meshes[name][1], channels=False)
             c = check(ob, rig, a, meshes[name][1])
             place = "–" if np.isnan(c["against_place"]) else f"{c['against_place']:.2f}"
             print(f"| {name} | {len(ob.data.vertices):,} | {rig['reeb_rig_weights']} | {c['bones']} | {c['chains']} "

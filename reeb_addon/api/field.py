@@ -9,7 +9,7 @@ import bpy
 
 from ..blender import field_attributes
 from ..blender.mesh_io import in_edit_mode, read_object, writable
-from ..core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION
+from ..core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_USE_MODIFIERS
 from ..errors import ReebError
 from .objects import analysed, analysis_stats, cache_key, parameters, store
 
@@ -24,13 +24,15 @@ class FieldResult:
     seconds: float
 
 
-def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
+def compute_field(obj, lam: float | None = None, use_modifiers: bool = DEFAULT_USE_MODIFIERS, paper: bool = False,
                   depsgraph=None, resolution: int = DEFAULT_RESOLUTION,
                   prune_threshold: float = DEFAULT_PRUNE_THRESHOLD) -> FieldResult:
     """Write the normalized mixture distance of ``obj`` as attributes of its mesh.
 
-    With ``use_modifiers`` the field is computed on the evaluated mesh and
-    written to the base mesh, which needs the modifiers to keep the vertices.
+    With ``use_modifiers`` (the default) the field is computed on the mesh with its modifiers, as the
+    viewport shows it, and written on the object's own vertices: each takes the value of its own
+    vertex where the modifiers keep the vertex count, else of the nearest vertex of the evaluated mesh
+    (a half with a Mirror modifier gets the whole model's field on its half).
     The skeleton is computed on the way (with ``resolution`` and
     ``prune_threshold``) so the object's descriptor is cached for matching.
     """
@@ -47,11 +49,7 @@ def compute_field(obj, lam: float | None = None, use_modifiers: bool = False, pa
                         "in Object Mode (the Compute Reeb Field operator leaves Edit Mode for it and comes back)")
     data = read_object(obj, use_modifiers, depsgraph)
     base_count = len(obj.data.vertices)
-    if data.object_vertex_count != base_count:
-        raise ReebError(f"modifiers of '{obj.name}' change its vertex count ({base_count} -> "
-                        f"{data.object_vertex_count}), so the field cannot be stored on its mesh: apply them, "
-                        "or turn off Use Modifiers")
-    if base_count == 0:
+    if base_count == 0 or not len(data.vertices):
         raise ReebError(f"'{obj.name}' has no vertices")
     try:
         a = analysed(obj, data, p, channels=False)

@@ -9,7 +9,7 @@ import time
 
 from ..blender.mesh_io import MeshData, read_object, writable
 from ..core import ShapeAnalysis, ShapeDescriptor, analyse
-from ..core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DescriptorParameters
+from ..core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_USE_MODIFIERS, DescriptorParameters
 from ..errors import ReebError
 
 
@@ -72,11 +72,12 @@ def cached_descriptor(obj, key: str) -> ShapeDescriptor | None:
 
 
 def object_descriptor(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
-                      lam: float | None = None, use_modifiers: bool = False, paper: bool = False,
+                      lam: float | None = None, use_modifiers: bool = DEFAULT_USE_MODIFIERS, paper: bool = False,
                       depsgraph=None) -> ShapeDescriptor:
-    """The descriptor of ``obj`` with every channel, from its cache when geometry and parameters are unchanged."""
+    """The descriptor of ``obj`` with every channel, from its cache when geometry and parameters are unchanged
+    (``use_modifiers``: of the mesh with its modifiers, as the viewport shows it; see :func:`.read_object`)."""
     p = parameters(resolution, prune_threshold, lam, paper)
-    data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
+    data = read_object(obj, use_modifiers, depsgraph)
     key = cache_key(data, p, use_modifiers)
     cached = cached_descriptor(obj, key)
     if cached is not None and cached.channels is not None:

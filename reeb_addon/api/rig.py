@@ -7,7 +7,8 @@ import bpy
 from ..blender import armature_objects
 from ..blender.mesh_io import MeshData, is_meshable, read_object, writable
 from ..core import ShapeAnalysis
-from ..core.parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION
+from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
+                               DEFAULT_USE_MODIFIERS)
 from ..core.rig.bones import rig_layout
 from ..core.rig.weights import band_weights, weights_within_bands
 from ..errors import ReebError
@@ -34,7 +35,8 @@ def _weight_mode(weights) -> str:
 
 def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weights=True,
                    resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
-                   lam: float | None = None, paper: bool = False, scene=None, view_layer=None):
+                   lam: float | None = None, paper: bool = False, scene=None, view_layer=None,
+                   use_modifiers: bool = DEFAULT_USE_MODIFIERS):
     """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
 
     A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
@@ -43,6 +45,14 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
     ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none"). Positions, faces and
     attributes of the mesh are never changed; the rest pose leaves it where it was.
+
+    ``use_modifiers`` (default on): the bones come from the mesh as the viewport shows it, so a half
+    with a Mirror modifier gets the whole model's rig, bones on both sides. Vertex groups belong to the
+    object's own vertices, so each takes the weights of its nearest vertex of the evaluated mesh (its
+    own where the modifiers keep the vertex count), and the Armature modifier is put first in the stack:
+    it bends the own mesh, and the modifiers after it (the Mirror) follow. The bones have no .L/.R names,
+    so the Mirror modifier gives a mirrored copy its original's groups: bending a bone on the own side
+    bends the mirrored side as its mirror image, and the bones of the mirrored side move nothing.
     """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
@@ -57,7 +67,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
         why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
         raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
-    data = read_object(obj, obj.type != "MESH")
+    with armature_objects.rig_at_rest(obj):
+        data = read_object(obj, use_modifiers)
     a = analysed(obj, data, p, channels=False)
     try:
         layout = rig_layout(a.skeleton, per_branch)
@@ -82,7 +93,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
 
 def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
     """Our weights (m, n_bones) and the skeleton node (m,) of each of the object's own vertices (the
-    analysis may have welded some)."""
+    analysis may have welded some, or read the mesh with modifiers: ``data.inverse`` maps them)."""
     w = band_weights(a.skeleton, layout, data.vertices, a.field)
     node = a.skeleton.vertex_node
     inverse = getattr(data, "inverse", None)

@@ -12,7 +12,8 @@ from ..blender import asset_links, thumbnails
 from ..blender.mesh_io import is_meshable, read_object
 from ..core import ShapeDescriptor
 from ..core.parameters import (AUTO_TOLERANCE, DEFAULT_METHOD, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
-                               DEFAULT_TOP_K, TOP_K, DescriptorParameters, check_index_tolerance)
+                               DEFAULT_TOP_K, DEFAULT_USE_MODIFIERS, TOP_K, DescriptorParameters,
+                               check_index_tolerance)
 from ..errors import ReebError
 from .objects import object_descriptor, parameters
 
@@ -98,7 +99,7 @@ def _drain(steps, progress):
 def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                        index_tolerance: int | None | str = AUTO_TOLERANCE, resolution: int = DEFAULT_RESOLUTION,
                        prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
-                       use_modifiers: bool = False, paper: bool = False, rerank: bool | None = None):
+                       use_modifiers: bool = DEFAULT_USE_MODIFIERS, paper: bool = False, rerank: bool | None = None):
     """:func:`find_similar` a shape at a time: yields (i, n, name) as it goes, returns the matches."""
     p = parameters(resolution, prune_threshold, lam, paper)
     query = object_descriptor(obj, p.resolution, p.prune_threshold, p.lam, use_modifiers, p.paper)
@@ -107,7 +108,7 @@ def find_similar_steps(obj, library, method: str = DEFAULT_METHOD, top_k: int = 
 
 def search_steps(query: ShapeDescriptor, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                  index_tolerance: int | None | str = AUTO_TOLERANCE, p: DescriptorParameters = DescriptorParameters(),
-                 use_modifiers: bool = False, exclude=(), rerank: bool | None = None):
+                 use_modifiers: bool = DEFAULT_USE_MODIFIERS, exclude=(), rerank: bool | None = None):
     """The ranking of ``library`` against a ``query`` descriptor, as a generator of (i, n, name) steps
     returning the matches; arguments are checked here (ReebError), before the first step.
 
@@ -177,12 +178,15 @@ def _folder_steps(query, root: str, p, ranking: dict):
 def find_similar(obj, library, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                  index_tolerance: int | None | str = AUTO_TOLERANCE, resolution: int = DEFAULT_RESOLUTION,
                  prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
-                 use_modifiers: bool = False, paper: bool = False, progress=None, rerank: bool | None = None):
+                 use_modifiers: bool = DEFAULT_USE_MODIFIERS, paper: bool = False, progress=None,
+                 rerank: bool | None = None):
     """Rank the shapes of ``library`` by their dissimilarity to ``obj``, best first (by tier, then D).
 
     ``library``: a ``bpy.types.Collection`` of this file (nested collections
     included; descriptors cached on the objects), the name of an asset library
     from the Preferences, or a folder (indexed incrementally first).
+    ``use_modifiers`` (default on): ``obj`` and a collection's members are read with their modifiers, as
+    the viewport shows them; a library's .blend assets always are.
     ``index_tolerance``: the paper's endpoint-count index (None: none; "auto": see
     :func:`~..core.parameters.index_tolerance_for`). ``rerank``: fused only, D re-ranked by the results'
     neighbourhoods (core/search/rerank.py).
@@ -196,7 +200,7 @@ def match_preview(match: Match, size: int = 96):
     if match.object is not None:
         pixels = thumbnails.object_preview(match.object)
         if pixels is None:
-            data = read_object(match.object, match.object.type != "MESH")
+            data = read_object(match.object)
             pixels = thumbnails.render_thumbnail(data.vertices, data.triangles, size)
         return pixels
     path = match.library_path

@@ -11,7 +11,7 @@ import bpy
 from ..blender import armature_objects, field_attributes, skeleton_objects
 from ..blender.mesh_io import in_edit_mode, is_meshable, read_object, writable
 from ..core import ShapeAnalysis, ShapeDescriptor
-from ..core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION
+from ..core.parameters import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_USE_MODIFIERS
 from ..errors import ReebError
 from .objects import (DESCRIPTOR_KEY_PROP, DESCRIPTOR_PROP, STATS_PROP, analysed, analysis_stats, cache_key,
                       parameters, store)
@@ -35,9 +35,10 @@ class SkeletonResult:
 
 
 def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
-                   lam: float | None = None, marker_size: float = 1.0, use_modifiers: bool = False,
+                   lam: float | None = None, marker_size: float = 1.0, use_modifiers: bool = DEFAULT_USE_MODIFIERS,
                    paper: bool = False, scene=None, depsgraph=None, in_renders: bool = False) -> SkeletonResult:
-    """Build (or rebuild) ``obj``'s skeleton objects; curves, text and metaballs use their evaluated mesh.
+    """Build (or rebuild) ``obj``'s skeleton objects, of its mesh with its modifiers unless ``use_modifiers``
+    is off (curves, text and metaballs always use their evaluated mesh).
 
     The skeleton is drawn in front of the surfaces and left out of renders unless ``in_renders``.
     """
@@ -46,7 +47,7 @@ def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: f
     p = parameters(resolution, prune_threshold, lam, paper)
     scene = scene or bpy.context.scene
     t0 = time.perf_counter()
-    data = read_object(obj, use_modifiers or obj.type != "MESH", depsgraph)
+    data = read_object(obj, use_modifiers, depsgraph)
     a = analysed(obj, data, p, channels=False)
     radius = a.field.radius
     curve, markers = skeleton_objects.build(scene, obj, a.skeleton, a.endpoint_nodes,

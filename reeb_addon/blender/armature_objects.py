@@ -11,7 +11,7 @@ Weights (``source`` a mesh): :func:`heat_weights` runs Blender's automatic weigh
 parent and modifiers are never touched, and reads them back as an array (:func:`_read_weights`, one
 evaluation per bone, no loop over vertices); they failed when a vertex is left unweighted.
 :func:`write_weights` writes the weights kept, one ``vertex_groups[...].add`` per bone and weight value
-(weights quantised to 1/255). :func:`add_modifier` adds the Armature modifier.
+(weights quantised to 1/255). :func:`add_modifier` adds the Armature modifier, first in the stack.
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns) and
 ``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none"); :func:`remove_for` removes the
@@ -56,6 +56,22 @@ def remove_for(source) -> int:
     if data.users == 0:
         bpy.data.armatures.remove(data)
     return 1
+
+
+@contextmanager
+def rig_at_rest(source):
+    """``source`` without its rig's deformation for the duration (its Armature modifier hidden from the
+    viewport, shown again after): a rig is rebuilt from the mesh, not from its pose."""
+    rig = find_for(source)
+    hidden = [m for m in source.modifiers if m.type == "ARMATURE" and rig is not None and m.object == rig
+              and m.show_viewport] if source.library is None else []
+    for mod in hidden:
+        mod.show_viewport = False
+    try:
+        yield
+    finally:
+        for mod in hidden:
+            mod.show_viewport = True
 
 
 def check_group_names(source, names) -> None:
@@ -133,7 +149,10 @@ def _edit_bones(arm, layout) -> None:
 
 
 def add_modifier(source, rig):
+    """The Armature modifier driven by ``rig``, first in ``source``'s stack: the weights are of its own
+    vertices, so it bends the own mesh and the user's modifiers (a Mirror, a Subdivision) follow it."""
     mod = source.modifiers.new(rig.name, "ARMATURE")
+    source.modifiers.move(len(source.modifiers) - 1, 0)
     mod.object = rig
     mod.use_vertex_groups = True
     mod.use_bone_envelopes = False

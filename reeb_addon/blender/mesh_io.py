@@ -9,9 +9,11 @@ its mesh with ``update_from_editmode``, which is what leaving Edit Mode does).
   n-gons the mesh holds (:func:`fan_triangles`; meshes with n-gons, which may
   be concave, through Blender's own triangulation).
 * :func:`read_object` -> :class:`MeshData`: the object's surface in its local
-  space, welded by the project's one rule (:func:`~reeb_addon.core.mesh.weld.weld_coincident`)
+  space, by default with its modifiers (as the viewport shows it and Blender's
+  exporters write it), welded by the project's one rule (:func:`~reeb_addon.core.mesh.weld.weld_coincident`)
   so a scene object gives the descriptor its exported file gives; ``inverse``
-  (m_object,) maps per-vertex results back to the object's own vertices.
+  (m_object,) maps per-vertex results back to the object's own vertices (across
+  modifiers that change the vertex count, by the nearest vertex read).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import bpy
 import numpy as np
 
 from ..core.mesh.weld import weld_coincident
+from ..core.parameters import DEFAULT_USE_MODIFIERS
 from ..errors import ReebError
 
 # Object types Blender can turn into a mesh (their evaluated mesh is used).
@@ -149,19 +152,65 @@ def in_edit_mode(obj) -> bool:
     return obj.type == "MESH" and bool(getattr(obj.data, "is_editmode", False))
 
 
-def read_object(obj, use_modifiers: bool = False, depsgraph=None) -> MeshData:
-    """Geometry of ``obj``, welded: its own mesh (with the current edits in Edit Mode), or the
-    evaluated one (modifiers, curves, text, metaballs)."""
+def read_object(obj, use_modifiers: bool = DEFAULT_USE_MODIFIERS, depsgraph=None) -> MeshData:
+    """Geometry of ``obj``, welded: with ``use_modifiers`` its evaluated mesh (modifiers and shape keys
+    as the viewport shows them), else its own mesh; curves, text and metaballs are always evaluated, and
+    an object in Edit Mode is read with its current edits either way.
+
+    ``inverse`` maps the object's own vertices to the vertices read, so per-vertex results (the field,
+    a rig's weights) land on the object's own mesh: through the weld where the modifiers keep the vertex
+    count (deforming modifiers keep the order too), else (Mirror, Subdivision, ...) each own vertex to
+    the nearest vertex read (:func:`nearest_vertices`).
+    """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
-    if obj.type == "MESH" and not use_modifiers:
-        if in_edit_mode(obj):
-            obj.update_from_editmode()
+    if in_edit_mode(obj):
+        obj.update_from_editmode()
+    if obj.type == "MESH" and not (use_modifiers and shows_modifiers(obj)):
         return welded(*mesh_arrays(obj.data))
     with evaluated_mesh(obj, depsgraph) as mesh:
         if mesh is None:
             raise ReebError(f"'{obj.name}' has no surface to read")
-        return welded(*mesh_arrays(mesh))
+        data = welded(*mesh_arrays(mesh))
+    if obj.type == "MESH" and data.object_vertex_count != len(obj.data.vertices) and len(data.vertices):
+        data.inverse = nearest_vertices(data.vertices, _positions(obj.data))
+    return data
+
+
+def shows_modifiers(obj) -> bool:
+    """Whether the viewport shows ``obj`` (a mesh object) other than its own mesh: modifiers or shape keys."""
+    return any(m.show_viewport for m in obj.modifiers) or obj.data.shape_keys is not None
+
+
+def arrays_in_temp_data(temp, objects) -> list:
+    """(vertices, triangles) of each mesh object of ``temp`` (a ``bpy.data.temp_data()``: a library's
+    objects, linked or appended into it) with its modifiers, as the viewport would show them.
+
+    They are evaluated in a scene made in ``temp``, with ``temp`` as the context's data for the scene's
+    creation (so its view layer is synced in ``temp``, not in the open file) and for its depsgraph; the
+    open file, its scenes and its depsgraphs are not touched, and everything goes with ``temp``.
+    """
+    if not any(shows_modifiers(ob) for ob in objects):
+        return [mesh_arrays(ob.data) for ob in objects]
+    with bpy.context.temp_override(blend_data=temp):
+        scene = temp.scenes.new("Reeb Evaluation")
+        for ob in objects:
+            scene.collection.objects.link(ob)
+        view_layer = scene.view_layers[0]
+        with bpy.context.temp_override(blend_data=temp, scene=scene, view_layer=view_layer):
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            out = []
+            for ob in objects:
+                with evaluated_mesh(ob, depsgraph) as mesh:
+                    out.append(mesh_arrays(mesh) if mesh is not None else mesh_arrays(ob.data))
+    return out
+
+
+def nearest_vertices(points: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """The index (m,) of the nearest of ``points`` (k, 3) to each of ``positions`` (m, 3)."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points).query(positions)[1].astype(np.intp)
 
 
 def welded(vertices: np.ndarray, triangles: np.ndarray) -> MeshData:

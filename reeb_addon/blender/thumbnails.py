@@ -16,7 +16,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from .mesh_io import mesh_arrays
+from .mesh_io import arrays_in_temp_data
 
 __all__ = ["render_thumbnail", "asset_picture", "object_preview"]
 
@@ -87,17 +87,17 @@ def _linked_asset(path: str, name: str, read):
             with temp.libraries.load(path, link=True, assets_only=True) as (src, dst):
                 dst.objects = [n for n in src.objects if n == name]
             obs = [ob for ob in dst.objects if ob is not None]
-            return read(obs[0]) if obs else None
+            return read(temp, obs[0]) if obs else None
     except (OSError, RuntimeError):
         return None
 
 
 def asset_picture(path: str, name: str, size: int = 96):
     """The picture (h, w, 4) of object asset ``name`` of the .blend at ``path`` (see the module docstring)."""
-    def picture(ob):
+    def picture(temp, ob):
         pixels = _pixels_of(ob.preview)
         if pixels is None and ob.type == "MESH":
-            pixels = render_thumbnail(*mesh_arrays(ob.data), size)
+            pixels = render_thumbnail(*arrays_in_temp_data(temp, [ob])[0], size)
         return pixels
 
     return _linked_asset(path, name, picture)

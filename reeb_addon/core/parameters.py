@@ -40,7 +40,7 @@ __all__ = ["Bound", "canonical", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K"
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
            "AUTO_TOLERANCE", "NO_INDEX", "check_index_tolerance", "index_tolerance_for",
            "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH", "RERANK_NEIGHBOURS",
-           "RERANK_WEIGHT", "RERANK_ALPHA", "RERANK_DEPTH", "DEFAULT_RERANK"]
+           "RERANK_WEIGHT", "RERANK_ALPHA", "RERANK_DEPTH", "DEFAULT_RERANK", "DEFAULT_USE_MODIFIERS"]
 
 
 @dataclass(frozen=True)
@@ -99,6 +99,11 @@ RERANK_ALPHA = Bound("re-ranking spread", 0.9, 0.0, 0.999, None,
                      "How far the diffusion spreads along the graph (Zhou et al. 2004's alpha)")
 RERANK_DEPTH = 40                      # how many of the best results are re-ordered; those after them follow by D
 DEFAULT_RERANK = False                 # helps the bench sets, but moves a re-posed source below a sibling (docs/METHOD.md)
+
+# Objects are read as the artist sees them, as Blender's exporters write them: with their modifiers
+# (a half model with a Mirror modifier is the whole model). The default of every operator, the
+# preferences, the scene settings and the API; library .blend assets are always read so.
+DEFAULT_USE_MODIFIERS = True
 
 DEFAULT_RESOLUTION = int(RESOLUTION.default)
 DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)

@@ -2,7 +2,9 @@
 
 * :func:`blend_shapes` reads a .blend without touching the open file
   (``bpy.data.temp_data()`` + ``libraries.load(link=True)``): marked object
-  assets only, nothing written, script auto-execution forced off while reading.
+  assets only, nothing written, script auto-execution forced off while reading;
+  each with its modifiers, as Blender shows it (evaluated in a scene of the
+  temporary data, :func:`~..blender.mesh_io.arrays_in_temp_data`).
 * :func:`query_shape` is the one shape of a query .blend: the object named,
   else the file's only marked asset, else its only mesh object; the add-on's
   own helper objects (skeletons, markers, rigs) never count.
@@ -20,7 +22,7 @@ import os
 
 import bpy
 
-from ..blender.mesh_io import mesh_arrays
+from ..blender.mesh_io import arrays_in_temp_data
 from .file_problems import shown_name
 
 __all__ = ["blend_shapes", "query_shape", "no_script_auto_exec", "user_cache_dir", "HELPER_SUFFIXES"]
@@ -83,13 +85,14 @@ def _listed(path, names):
 
 
 def _linked(path, choose, assets_only):
-    """(name, vertices, triangles) of the mesh objects ``choose(src)`` picks, helpers left out."""
+    """(name, vertices, triangles) of the mesh objects ``choose(src)`` picks (with their modifiers), helpers
+    left out."""
     try:
         with no_script_auto_exec(), bpy.data.temp_data() as temp:
             with temp.libraries.load(path, link=True, assets_only=assets_only) as (src, dst):
                 dst.objects = [n for n in choose(src) if not _helper_name(n)]
-            return [(ob.name, *mesh_arrays(ob.data)) for ob in dst.objects
-                    if ob is not None and ob.type == "MESH" and not ob.get("reeb_role")]
+            obs = [ob for ob in dst.objects if ob is not None and ob.type == "MESH" and not ob.get("reeb_role")]
+            return [(ob.name, *arrays) for ob, arrays in zip(obs, arrays_in_temp_data(temp, obs))]
     except OSError as exc:
         raise ValueError(f"{shown_name(path)}: not a readable .blend file ({_first_line(exc)})") from None
 

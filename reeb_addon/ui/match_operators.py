@@ -219,6 +219,7 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
     method: properties.method()
     top_k: properties.top_k()
     rerank: properties.rerank()
+    use_modifiers: properties.use_modifiers()
 
     @classmethod
     def poll(cls, context):
@@ -230,13 +231,13 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
     def work(self, context):
         """The query's descriptor now; then the search, the result rows and their previews as steps."""
         s = context.scene.reeb
-        for name in ("method", "top_k", "rerank"):   # the panel's choice unless the redo panel set one
+        for name in ("method", "top_k", "rerank", "use_modifiers"):   # the panel's unless the redo panel set one
             if not self.properties.is_property_set(name):
                 setattr(self, name, getattr(s, name))
         ob = context.active_object
         p = api.parameters(s.resolution, s.prune_threshold, None if s.lam_auto else s.lam)
-        query = api.object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, s.use_modifiers)
-        search = api.search_steps(query, library_of(s), self.method, self.top_k, AUTO_TOLERANCE, p, s.use_modifiers,
+        query = api.object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, self.use_modifiers)
+        search = api.search_steps(query, library_of(s), self.method, self.top_k, AUTO_TOLERANCE, p, self.use_modifiers,
                                   exclude=[ob], rerank=self.rerank and self.method == "fused")
         return _search_rows_previews(search, context.scene.name, ob.name, self.started)
 

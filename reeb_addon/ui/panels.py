@@ -107,7 +107,7 @@ class VIEW3D_PT_reeb_match(_ReebPanel, bpy.types.Panel):
         layout.prop(s, "top_k")
         row = layout.row(align=True)
         op = row.operator("reeb.find_similar", icon="VIEWZOOM")
-        op.method, op.top_k, op.rerank = s.method, s.top_k, s.rerank
+        op.method, op.top_k, op.rerank, op.use_modifiers = s.method, s.top_k, s.rerank, s.use_modifiers
         if s.library_kind != "COLLECTION":
             row.operator("reeb.index_library", text="", icon="FILE_REFRESH")
         if s.status:

@@ -6,7 +6,8 @@ through these functions, so a default or a bound is written once.
 
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
-from ..core.parameters import DEFAULT_METHOD, DEFAULT_RERANK, LAM, PRUNE_THRESHOLD, RESOLUTION, TOP_K
+from ..core.parameters import (DEFAULT_METHOD, DEFAULT_RERANK, DEFAULT_USE_MODIFIERS, LAM, PRUNE_THRESHOLD, RESOLUTION,
+                               TOP_K)
 
 
 def resolution():
@@ -31,7 +32,8 @@ def lam():
 
 
 def use_modifiers():
-    return BoolProperty(name="Use Modifiers", description="Use the mesh with modifiers applied", default=False)
+    return BoolProperty(name="Use Modifiers", description="Read the mesh as the viewport shows it, with its "
+                        "modifiers (off: the object's own mesh)", default=DEFAULT_USE_MODIFIERS)
 
 
 def marker_size():

@@ -37,6 +37,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
     prune_threshold: properties.prune_threshold()
     lam_auto: properties.lam_auto()
     lam: properties.lam()
+    use_modifiers: properties.use_modifiers()
 
     @classmethod
     def poll(cls, context):
@@ -52,7 +53,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
         self.fill_defaults(context)
         done, _ = self.run_each(context, _sources(context), lambda ob: api.build_armature(
             ob, self.bones_per_branch, self.weights, self.resolution, self.prune_threshold, self.lam_value(),
-            scene=context.scene, view_layer=context.view_layer))
+            scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers))
         if not done:
             return {"CANCELLED"}
         rig = done[-1]
@@ -78,7 +79,7 @@ class VIEW3D_PT_reeb_rig(bpy.types.Panel):
     def draw(self, context):
         s = context.scene.reeb
         op = self.layout.operator(REEB_OT_build_armature.bl_idname, icon="ARMATURE_DATA")
-        for name in ("resolution", "prune_threshold", "lam_auto", "lam"):
+        for name in ("resolution", "prune_threshold", "lam_auto", "lam", "use_modifiers"):
             setattr(op, name, getattr(s, name))
 
     @classmethod
