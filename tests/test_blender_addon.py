@@ -193,13 +193,14 @@ def test_bad_selections_and_inputs(scene, addon):
     assert addon.api.skeleton_objects_of(good)
 
 
-def test_modifiers_evaluated_or_refused(scene):
+def test_modifiers_evaluated_and_mapped_to_own_vertices(scene):
     ob = _figure(scene, faces=4000)
     select_only(ob)
     mod = ob.modifiers.new("Sub", "SUBSURF")
     mod.levels = 1
-    with pytest.raises(RuntimeError, match="vertex count"):
-        bpy.ops.reeb.compute_field(use_modifiers=True)
+    # Subdivision changes the vertex count: the field of the evaluated mesh goes to the own vertices.
+    assert bpy.ops.reeb.compute_field() == {"FINISHED"}
+    assert len(ob.data.attributes["reeb_field"].data) == len(ob.data.vertices)
     assert bpy.ops.reeb.compute_field(use_modifiers=False) == {"FINISHED"}
     assert bpy.ops.reeb.build_skeleton(use_modifiers=True) == {"FINISHED"}
     ob.modifiers.remove(mod)
