@@ -329,7 +329,8 @@ def _probe_operator(base, plan, ui):
         bl_label = "Probe"
         label = base.label
         work = base.work
-        __annotations__ = {"method": properties.method(), "top_k": properties.top_k(), "rerank": properties.rerank()}
+        __annotations__ = {"method": properties.method(), "top_k": properties.top_k(), "rerank": properties.rerank(),
+                           "use_modifiers": properties.use_modifiers()}
 
         def execute(self, context):
             _Probe.log.clear()
