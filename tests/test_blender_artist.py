@@ -21,23 +21,6 @@ from reeb_addon.core.search.index import dissimilarity  # noqa: E402
 pytestmark = pytest.mark.blender
 
 
-@pytest.fixture
-def sidebar(addon):
-    """The factory file, and ``click(idname, **props)``: an operator run from the 3D view's sidebar."""
-    bpy.ops.wm.read_homefile()
-    window = bpy.context.window
-    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
-    region = next(r for r in area.regions if r.type == "UI")
-
-    def click(idname, **props):
-        group, name = idname.split(".")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-            return getattr(getattr(bpy.ops, group), name)(**props)
-
-    click.area, click.region, click.window = area, region, window
-    return click
-
-
 def _field(ob):
     got = np.empty(len(ob.data.vertices), np.float32)
     ob.data.attributes["reeb_field"].data.foreach_get("value", got)

@@ -14,21 +14,6 @@ from reeb_addon.core.search.fusion import fused_dissimilarity  # noqa: E402
 pytestmark = pytest.mark.blender
 
 
-@pytest.fixture
-def sidebar(addon):
-    bpy.ops.wm.read_homefile()
-    window = bpy.context.window
-    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
-    region = next(r for r in area.regions if r.type == "UI")
-
-    def click(idname, **props):
-        group, name = idname.split(".")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-            return getattr(getattr(bpy.ops, group), name)(**props)
-
-    return click
-
-
 def _half(name="half"):
     """A four-limbed figure cut at y = 0 (limbs on both sides of the cut), with a Mirror modifier on Y."""
     import bmesh
