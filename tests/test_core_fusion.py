@@ -247,52 +247,127 @@ def test_the_descriptor_depends_on_the_surface_not_on_how_its_faces_were_ordered
         assert all(d == pytest.approx(0.0, abs=1e-9) for d in distances.values()), (how, distances)
 
 
-def test_surface_samples_follow_the_area_and_need_no_order():
-    """Two triangles of areas 1 and 3: the samples fall 1 : 3, inside them, about n in all; the faces
-    permuted and their corners rolled give the same samples in the same order."""
-    from reeb_addon.core.descriptors.extrinsic import surface_samples
+def test_lattice_crossings_follow_the_area_and_need_no_order():
+    """Two triangles of areas 1 and 3: their crossings weigh 1 : 3, lie inside them, number about n;
+    the faces permuted and their corners rolled give the same points in the same order."""
+    from reeb_addon.core.descriptors.surface_points import lattice_crossings
 
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 2, 0], [5, 0, 0], [8, 0, 0], [5, 2, 0]], float)
+    v = v @ shapes.random_rotation(np.random.default_rng(3)).T          # not along a lattice axis
     t = np.array([[0, 1, 2], [3, 4, 5]])
     n = 40_000
-    p = surface_samples(v, t, n)
-    assert abs(len(p) - n) <= len(t)                       # randomised rounding: within one per triangle
-    left = p[:, 0] < 2.5
-    assert (left.sum() / len(p)) == pytest.approx(0.25, abs=0.01)
-    q = p[left]
-    assert (q[:, 0] >= 0).all() and (q[:, 1] >= 0).all() and (q[:, 0] + q[:, 1] / 2 <= 1 + 1e-12).all()
-    again = surface_samples(v, np.roll(t[::-1], 1, axis=1), n)
-    assert np.array_equal(p, again)
+    p, w = lattice_crossings(v, t, n)
+    assert 0.5 * n < len(p) < 1.5 * n
+    back = p @ shapes.random_rotation(np.random.default_rng(3))
+    left = back[:, 0] < 2.5
+    assert (w[left].sum() / w.sum()) == pytest.approx(0.25, abs=0.01)
+    q = back[left]
+    assert (q[:, 0] >= -1e-9).all() and (q[:, 1] >= -1e-9).all() and (q[:, 0] + q[:, 1] / 2 <= 1 + 1e-9).all()
+    again = lattice_crossings(v, np.roll(t[::-1], 1, axis=1), n)      # the plane from another corner:
+    assert np.allclose(p, again[0], rtol=0, atol=1e-12) and np.allclose(w, again[1], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("scale", [1e-8, 3.7, 1e8])
-def test_surface_samples_of_a_moved_and_scaled_copy_are_its_samples_moved_and_scaled(scale):
-    """The samples hash positions in the mesh's own frame: a copy moved and scaled (all coordinate bits
-    different) draws the same points, moved and scaled, in the same order, so SH and D2 cannot tell
-    the copies apart by sampling noise."""
-    from reeb_addon.core.descriptors.extrinsic import surface_samples
+def test_lattice_crossings_of_a_moved_and_scaled_copy_are_its_crossings_moved_and_scaled(scale):
+    """The lattice sits in the mesh's own frame (its mean, a spacing from its area): a copy moved and
+    scaled crosses it at the same points, moved and scaled, in the same order."""
+    from reeb_addon.core.descriptors.surface_points import lattice_crossings
 
     v, t = shapes.figure(3, 0.2, spacing=0.08, seed=2)
     shift = np.array([12.5, -3.25, 0.1]) * scale
-    p = surface_samples(v, t, 4096)
-    q = surface_samples(v * scale + shift, t, 4096)
+    p, w = lattice_crossings(v, t, 4096)
+    q, u = lattice_crossings(v * scale + shift, t, 4096)
     assert len(p) == len(q)
     assert np.allclose((q - shift) / scale, p, rtol=0, atol=1e-9 * np.abs(v).max())
+    assert np.allclose(u, w)
 
 
-def test_coordinates_rounded_as_obj_writes_them_keep_the_samples_and_the_proxy():
-    """OBJ keeps 6 decimals: the samples, D2's pairs and QEM's triangle order hash coarse cells, so a
-    rounded copy keeps almost every sample and pair (all moved before: D 0.04, a class's spread)."""
-    from reeb_addon.core.descriptors.extrinsic import surface_samples
+def test_coordinates_rounded_as_obj_writes_them_keep_the_crossings_and_the_proxy():
+    """OBJ keeps 6 decimals: the crossings move by the rounding only, and D2's pairs and QEM's triangle
+    order hash coarse cells, so a rounded copy keeps almost every point and pair."""
+    from reeb_addon.core.descriptors.surface_points import lattice_crossings
     from reeb_addon.core.search.fusion import PAIR_SCALES, channel_distances
 
     v, t = shapes.figure(3, 0.2, spacing=0.08, seed=2)
     rounded = np.round(v, 6)
-    p, q = surface_samples(v, t, 8192), surface_samples(rounded, t, 8192)
+    p, q = lattice_crossings(v, t, 8192)[0], lattice_crossings(rounded, t, 8192)[0]
     kept = {tuple(x) for x in np.round(p, 4)} & {tuple(x) for x in np.round(q, 4)}
     assert len(kept) >= 0.98 * len(p)
     d = channel_distances(describe(v, t), describe(rounded, t))
     assert max(d[c] / PAIR_SCALES[c] for c in ("spectrum", "hks", "sh", "d2")) < 0.02
+
+
+def _cylinder_polygons(n=32):
+    """A closed n-gon prism as polygons: (vertices (2n, 3), quads (n, 4), caps [(n,), (n,)])."""
+    angle = 2 * np.pi * np.arange(n) / n
+    ring = np.stack([np.cos(angle), np.sin(angle)], 1)
+    v = np.concatenate([np.c_[ring, -np.ones(n)], np.c_[ring, np.ones(n)]])
+    i = np.arange(n)
+    quads = np.stack([i, (i + 1) % n, n + (i + 1) % n, n + i], 1)
+    return v, quads, [i[::-1], n + i]
+
+
+def _fan(polygon, start=0):
+    p = np.roll(np.asarray(polygon), -start)
+    return np.stack([np.full(len(p) - 2, p[0]), p[1:-1], p[2:]], 1)
+
+
+def _strip(polygon):
+    """A zigzag triangulation of a convex polygon (what 'beauty' gives a regular n-gon, roughly)."""
+    p, out, lo, hi, left = list(polygon), [], 0, len(polygon) - 1, True
+    while hi - lo >= 2:
+        out.append([p[lo], p[lo + 1], p[hi]] if left else [p[lo], p[hi - 1], p[hi]])
+        lo, hi = (lo + 1, hi) if left else (lo, hi - 1)
+        left = not left
+    return np.array(out)
+
+
+def test_one_surface_cut_into_other_triangles_gives_one_descriptor():
+    """A 64-vertex cylinder, its quads cut along either diagonal and its 32-gon caps fanned or
+    stripped: the same surface, so the extrinsic channels are equal (the same lattice crossings) and
+    the fused D on the pair scales is near 0 (the spectrum on a refined proxy); was 0.09."""
+    from reeb_addon.core.descriptors.extrinsic import extrinsic_channels
+    from reeb_addon.core.search.fusion import fused_dissimilarity
+
+    v, quads, caps = _cylinder_polygons()
+    one = np.concatenate([np.concatenate([_fan(q) for q in quads])] + [_fan(c) for c in caps])
+    other = np.concatenate([np.concatenate([_fan(q, 1) for q in quads])] + [_strip(c) for c in caps])
+    for a, b in zip(extrinsic_channels(v, one), extrinsic_channels(v, other)):
+        assert np.allclose(a, b, rtol=0, atol=1e-12)
+    assert fused_dissimilarity(describe(v, one), describe(v, other)) < 0.005
+
+
+def test_a_turn_of_the_axes_gives_one_descriptor():
+    """Exporters write Y-up (a 90 degree turn, a signed permutation of the axes): the crossings are the
+    same points turned, the proxy is decimated in canonical axes, so the descriptor hardly moves (was
+    fused D 0.012-0.020 on the bench's meshes)."""
+    from reeb_addon.core.search.fusion import fused_dissimilarity
+
+    v, t = shapes.figure(4, 0.3, seed=1)
+    y_up = v @ np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float).T
+    mirrored = v[:, [2, 0, 1]] * [-1, 1, 1]
+    base = describe(v, t)
+    for other in (y_up, mirrored):
+        assert fused_dissimilarity(base, describe(other, t)) < 0.003
+
+
+def test_near_copies_keep_their_d_however_crowded_the_library():
+    """A library of one model's near-copies (rounded like an OBJ, turned like a glTF, its faces listed
+    otherwise) and other shapes: the copies come first at D <= 0.02 with local scales too (the floor:
+    the k-th neighbour is itself a copy)."""
+    from reeb_addon.core.search.fusion import FusedTable
+
+    v, t = shapes.figure(4, 0.3, seed=1)
+    rng = np.random.default_rng(0)
+    turn = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)
+    copies = [describe(np.round(v, 6), t), describe(v @ turn.T, t), describe(v, t[rng.permutation(len(t))]),
+              describe(np.round(v @ turn.T, 5), t), describe(v, np.roll(t, 1, axis=1)), describe(v * 3.0, t)]
+    others = [describe(*shapes.figure(limbs, 0.3, seed=seed)) for limbs, seed in ((3, 2), (5, 3), (6, 4))]
+    table = FusedTable.from_descriptors(copies + others)
+    found = table.nearest(describe(v, t), len(copies) + len(others))
+    ranked = [int(i) for i, _ in found]
+    assert sorted(ranked[:len(copies)]) == list(range(len(copies)))
+    assert max(d for _, d in found[:len(copies)]) <= 0.02
 
 
 def test_near_duplicate_vertices_are_joined_and_their_folded_triangles_dropped():

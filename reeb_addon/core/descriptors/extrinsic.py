@@ -1,153 +1,129 @@
 """Extrinsic channel of the fused descriptor: how the surface sits in space, for rigid and man-made
 shapes (cups, tables, chairs), invariant to rotation, translation and scale.
 
-* **SH energy** - after Kazhdan, Funkhouser & Rusinkiewicz
-  (2003): surface samples about their mean, scaled by their mean radius, are
-  binned into concentric shells; each shell's function on the sphere is
-  expanded in spherical harmonics and only the energy of each degree l is
-  kept (a rotation leaves it unchanged). (SHELLS * (LMAX + 1),), unit norm;
-  compared with the L2 distance (:func:`sh_distances`).
-* **D2** - the D2 shape distribution of Osada et al. (2002): the
-  histogram of distances between random pairs of surface points, divided by
-  their mean. (D2_BINS,), sums to 1; compared with the L1 distance (:func:`d2_distances`).
+* spherical-harmonic energies, after Kazhdan, Funkhouser & Rusinkiewicz (2003): the surface about its
+  mean, scaled by its mean radius, is binned into concentric shells; each shell's function on the
+  sphere is expanded in spherical harmonics and only the energy of each degree l is kept (a rotation
+  leaves it unchanged). (SHELLS * (LMAX + 1),), unit norm; compared with the L2 distance
+  (:func:`sh_distances`).
+* the D2 shape distribution of Osada et al. (2002): the histogram of distances between pairs of
+  surface points, divided by their mean. (D2_BINS,), sums to 1; compared with the L1 distance
+  (:func:`d2_distances`).
 
-Both sample the surface area-uniformly (:func:`surface_samples`) in a way that
-needs no order: each triangle draws its own share of the samples from a hash of
-its corners' positions, so the same surface gives the same numbers however a
-file ordered its faces, their corners or its vertices, and an index built twice
-holds the same bytes. :func:`extrinsic_channels` computes both from one set of
-samples (SH from all of them, D2 from each sample and the next in the samples' hash order).
-Degenerate input (no area) gives NaN, which the fused distance treats as "no
-information" for the channel.
+Both are measured on the same weighted points of the surface, where a fixed lattice of lines crosses
+it (:func:`~.surface_points.lattice_crossings`, about :data:`_SAMPLES` of them): the same surface gives
+the same points however it is triangulated, ordered or stored, so a quad cut along either diagonal,
+an n-gon triangulated by any method and a file that lists its faces in another order give the same
+numbers (random samples drawn per triangle moved D2 by 0.04 between Blender's exports of one
+cylinder). :func:`extrinsic_channels` computes both; D2 pairs each point with the next
+:data:`_D2_PARTNERS` in the order of the points' keys (random in space, the same for every
+triangulation), so a point that a small change of the surface adds or drops changes few pairs.
+Degenerate input (no area) gives NaN, which the fused distance treats as "no information" for the
+channel.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
-from scipy.special import sph_harm_y
 
-from ..mesh.kernels import flat_ranges, triangle_areas
-from ..mesh.weld import COARSE_CELLS, frame_hashes, mix_bits
+from .surface_points import lattice_crossings
 
-__all__ = ["surface_samples", "extrinsic_channels", "sh_distances", "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
+__all__ = ["extrinsic_channels", "sh_distances", "d2_distances", "SHELLS", "LMAX", "D2_BINS"]
 
 SHELLS = 8
 LMAX = 8
 D2_BINS = 32
-_SAMPLES = 32_768
-_GRID = (24, 48)
+_SAMPLES = 24_576
+_D2_PARTNERS = 16
 _MAX_RADIUS = 2.5       # shells cover radii up to this many mean radii
 _D2_MAX_RATIO = 3.0
-_SEED = 20120101
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)     # 2^64 / golden ratio: consecutive sample numbers far apart
-
-
-def surface_samples(v, t, n: int, seed: int = _SEED, area=None) -> np.ndarray:
-    """(about n, 3) points distributed area-uniformly over the surface, or None without area.
-
-    Triangle i of area a_i draws ``floor(n a_i / A + u_i)`` samples (randomised rounding: the
-    expected count is n a_i / A, the total n within a few √n), with u_i uniform from a hash of its
-    corners' positions (a sum of :func:`~..mesh.weld.frame_hashes`, so any order of the corners gives
-    it); sample j of the triangle sits at barycentric coordinates from a hash of (triangle, j),
-    its corners taken in the order of their hashes. The points come sorted by their own hash.
-    Nothing depends on the order of the triangles, their corners or the vertices, and no pass
-    over the faces sorts anything. ``area``: the (F,) triangle areas when the caller has them already.
-    """
-    v = np.asarray(v, dtype=np.float64)
-    t = np.asarray(t, dtype=np.int64).reshape(-1, 3)
-    area = triangle_areas(v, t) if area is None else area
-    total = area.sum()
-    if not (total > 0 and np.isfinite(total)):
-        return None
-    salt = mix_bits(np.array([seed], dtype=np.uint64))[0]
-    vertex_hash = frame_hashes(v, COARSE_CELLS)     # a carrier's rounding re-draws few triangles
-    corner_hash = [vertex_hash[t[:, i]] for i in range(3)]
-    triangle_hash = (corner_hash[0] + corner_hash[1] + corner_hash[2]) ^ salt      # wraps: a symmetric sum
-    count = np.floor(area * (n / total) + _unit_floats(mix_bits(triangle_hash))).astype(np.int64)
-    drawn = np.flatnonzero(count > 0)
-    owner, j = flat_ranges(np.zeros(len(drawn), np.int64), count[drawn])
-    sample_hash = mix_bits(triangle_hash[drawn][owner] + (j.astype(np.uint64) + np.uint64(1)) * _GOLDEN)
-    r1 = np.sqrt(_unit_floats(sample_hash))
-    r2 = _unit_floats(mix_bits(sample_hash))
-    corners = _by_hash(t[drawn], np.stack([h[drawn] for h in corner_hash], 1))[owner]
-    a, b, c = v[corners[:, 0]], v[corners[:, 1]], v[corners[:, 2]]
-    points = (1 - r1)[:, None] * a + (r1 * (1 - r2))[:, None] * b + (r1 * r2)[:, None] * c
-    return points[np.argsort(sample_hash)] if len(points) else None
-
-
-def _by_hash(t: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """The rows of ``t`` (s, 3), each in increasing order of its ``h`` (s, 3): a three-element sorting network."""
-    t, h = t.copy(), h.copy()
-    for i, j in ((0, 1), (1, 2), (0, 1)):
-        swap = h[:, i] > h[:, j]
-        t[swap, i], t[swap, j] = t[swap, j], t[swap, i]
-        h[swap, i], h[swap, j] = h[swap, j], h[swap, i]
-    return t
-
-
-def _unit_floats(h: np.ndarray) -> np.ndarray:
-    """Uniform floats in [0, 1) from the top 53 bits of 64-bit hashes."""
-    return (h >> np.uint64(11)).astype(np.float64) * 2.0 ** -53
-
-
-@lru_cache(maxsize=1)
-def _basis():
-    """Conjugate harmonics times the cell's solid angle on the (theta, phi) grid: [(2l + 1, *GRID)]."""
-    th = (np.arange(_GRID[0]) + 0.5) * np.pi / _GRID[0]
-    ph = (np.arange(_GRID[1]) + 0.5) * 2 * np.pi / _GRID[1]
-    theta, phi = np.meshgrid(th, ph, indexing="ij")
-    w = np.sin(theta) * (np.pi / _GRID[0]) * (2 * np.pi / _GRID[1])
-    return [np.stack([np.conj(sph_harm_y(l, m, theta, phi)) * w for m in range(-l, l + 1)])
-            for l in range(LMAX + 1)]
 
 
 def extrinsic_channels(v, t, area=None) -> tuple[np.ndarray, np.ndarray]:
-    """(SH energies, D2 histogram) from one set of about _SAMPLES surface samples (the pairs of D2:
-    each sample and the next in the samples' hash order, which is unrelated to where they are)."""
-    points = surface_samples(v, t, _SAMPLES, area=area)
-    return _sh_of_points(points), _d2_of_points(points)
+    """(SH energies, D2 histogram) of the surface, from its lattice crossings; see the module docstring."""
+    crossings = lattice_crossings(v, t, _SAMPLES, area=area)
+    if crossings is None:
+        return np.full(SHELLS * (LMAX + 1), np.nan), np.full(D2_BINS, np.nan)
+    return _sh_of_points(*crossings), _d2_of_points(*crossings)
 
 
-def _sh_of_points(p) -> np.ndarray:
-    if p is None:
-        return np.full(SHELLS * (LMAX + 1), np.nan)
-    p = p - p.mean(axis=0)
+def _sh_of_points(p, w) -> np.ndarray:
+    """Energies per shell and degree of the weighted points ``p`` (P, 3): the harmonics evaluated at
+    each point (no grid on the sphere, whose cells a turn of the axes would not map onto cells)."""
+    total = w.sum()
+    p = p - (p * w[:, None]).sum(axis=0) / total
     r = np.linalg.norm(p, axis=1)
-    scale = r.mean()
+    scale = (r * w).sum() / total
     if not scale > 0:
         return np.full(SHELLS * (LMAX + 1), np.nan)
-    r = r / scale
-    theta = np.arccos(np.clip(p[:, 2] / np.maximum(r * scale, 1e-300), -1, 1))
-    phi = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
-    shell = np.minimum((r / _MAX_RADIUS * SHELLS).astype(int), SHELLS - 1)
-    it = np.minimum((theta / np.pi * _GRID[0]).astype(int), _GRID[0] - 1)
-    ip = np.minimum((phi / (2 * np.pi) * _GRID[1]).astype(int), _GRID[1] - 1)
-    f = np.bincount((shell * _GRID[0] + it) * _GRID[1] + ip, minlength=SHELLS * _GRID[0] * _GRID[1])
-    f = f.reshape((SHELLS,) + _GRID) / len(p)
-    # A bin's value is a density on the sphere: divide by the bin's solid angle.
-    th = (np.arange(_GRID[0]) + 0.5) * np.pi / _GRID[0]
-    f = f / np.sin(th)[None, :, None]
-    feats = np.empty((SHELLS, LMAX + 1))
-    for l, y in enumerate(_basis()):
-        coef = np.tensordot(f, y, axes=([1, 2], [1, 2]))        # (shells, 2l + 1)
-        feats[:, l] = np.sqrt((np.abs(coef) ** 2).sum(axis=1))
+    shell = np.minimum((r / (scale * _MAX_RADIUS) * SHELLS).astype(np.int64), SHELLS - 1)
+    degrees, harmonics = _real_harmonics(p, r)
+    # Each shell's coefficients: one product of the shells' indicator (SHELLS, P) with the weighted harmonics.
+    in_shell = np.zeros((SHELLS, len(p)))
+    in_shell[shell, np.arange(len(p))] = w / total
+    coefficients = in_shell @ harmonics                                  # (SHELLS, (LMAX + 1)^2)
+    energy = np.zeros((SHELLS, LMAX + 1))
+    np.add.at(energy.T, degrees, (coefficients ** 2).T)
+    feats = np.sqrt(energy)
     return feats.ravel() / np.linalg.norm(feats)
 
 
-def _d2_of_points(p) -> np.ndarray:
-    # Each sample with the next in hash order (cyclic): a random partner, and a sample that a carrier's
-    # rounding adds or drops changes two pairs. Pairing the two halves shifted every pair of the second
-    # half: fused D 0.04 between a mesh and its .obj (coordinates to 6 decimals), a class's spread.
-    if p is None or len(p) < 2:
+def _real_harmonics(p, r):
+    """(degree of each column ((LMAX + 1)^2,), (P, (LMAX + 1)^2) real orthonormal spherical harmonics at
+    the directions of ``p`` (P, 3) of lengths ``r``): P̄_l^m(cos θ) and √2 P̄_l^m(cos θ) (cos mφ, sin mφ);
+    a degree's energy, the sum of their squared coefficients, is that of the complex ones."""
+    cos_t = np.clip(np.where(r > 0, p[:, 2] / np.maximum(r, 1e-300), 1.0), -1.0, 1.0)
+    rho = np.hypot(p[:, 0], p[:, 1])
+    cos_p = np.where(rho > 0, p[:, 0] / np.maximum(rho, 1e-300), 1.0)
+    sin_p = np.where(rho > 0, p[:, 1] / np.maximum(rho, 1e-300), 0.0)
+    waves = [(np.ones_like(cos_p), np.zeros_like(cos_p)), (cos_p, sin_p)]
+    for _ in range(2, LMAX + 1):           # cos and sin of m φ by the angle-sum recurrence
+        c, s = waves[-1]
+        waves.append((c * cos_p - s * sin_p, s * cos_p + c * sin_p))
+    columns, degrees = [], []
+    for m, l, legendre in _normalized_legendre(cos_t):
+        if m == 0:
+            columns.append(legendre)
+            degrees.append(l)
+        else:
+            columns += [np.sqrt(2.0) * legendre * waves[m][0], np.sqrt(2.0) * legendre * waves[m][1]]
+            degrees += [l, l]
+    return np.array(degrees), np.stack(columns, 1)
+
+
+def _normalized_legendre(x):
+    """(m, l, P̄_l^m(x)) for 0 <= m <= l <= LMAX: associated Legendre functions normalised so that
+    P̄_l^m(cos θ) e^{imφ} are orthonormal on the sphere (the standard stable recurrences)."""
+    s = np.sqrt(np.maximum(1.0 - x * x, 0.0))
+    diagonal = np.full_like(x, 1.0 / np.sqrt(4 * np.pi))
+    for m in range(LMAX + 1):
+        if m > 0:
+            diagonal = -np.sqrt((2 * m + 1) / (2 * m)) * s * diagonal
+        before, current = None, diagonal
+        yield m, m, current
+        for l in range(m + 1, LMAX + 1):
+            a = np.sqrt((4 * l * l - 1) / (l * l - m * m))
+            if before is None:
+                following = a * x * current
+            else:
+                b = np.sqrt(((l - 1) ** 2 - m * m) / (4 * (l - 1) ** 2 - 1))
+                following = a * (x * current - b * before)
+            before, current = current, following
+            yield m, l, current
+
+
+def _d2_of_points(p, w) -> np.ndarray:
+    # Each point with the next _D2_PARTNERS in key order (cyclic), each pair weighing both weights.
+    if len(p) < 2:
         return np.full(D2_BINS, np.nan)
-    d = np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1)
-    mean = d.mean()
+    partners = min(_D2_PARTNERS, len(p) - 1)
+    d = np.concatenate([np.linalg.norm(p - np.roll(p, -k, axis=0), axis=1) for k in range(1, partners + 1)])
+    pw = np.concatenate([w * np.roll(w, -k) for k in range(1, partners + 1)])
+    mean = (d * pw).sum() / pw.sum()
     if not mean > 0:
         return np.full(D2_BINS, np.nan)
-    h, _ = np.histogram(d / mean, bins=D2_BINS, range=(0.0, _D2_MAX_RATIO))
-    return h / max(h.sum(), 1)
+    h, _ = np.histogram(d / mean, bins=D2_BINS, range=(0.0, _D2_MAX_RATIO), weights=pw)
+    return h / h.sum()
 
 
 def sh_distances(rows, query) -> np.ndarray:

@@ -68,7 +68,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
 from ..mesh.kernels import shifted_inverse, triangle_areas, weak_components
-from ..mesh.weld import geometric_order, weld_coincident
+from ..mesh.weld import geometric_order, in_canonical_axes, weld_coincident
 
 __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
            "spectrum_distances", "surface_proxy", "cotangent_operator", "SPECTRUM_SIZE", "PROXY_VERTICES"]
@@ -169,8 +169,10 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
                   area: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """About ``target`` vertices (p, 3) and their triangles (q, 3): see "The proxy" in the module docstring.
 
-    Meshes at or under ``target`` vertices only get their coincident vertices joined.
+    Meshes at or under ``target`` vertices get their coincident vertices joined and are refined
+    (:func:`_refined`) towards ``target``.
     """
+    v = in_canonical_axes(v)              # a Y-up export decimates as its Z-up original, bit for bit
     used = _used(len(v), t)
     n_used = int(used.sum())
     if n_used == 0:
@@ -188,7 +190,7 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
         n_used = int(_used(len(v), t).sum())
     if n_used > QEM_LIMIT:
         # Clustering contracts short edges and drops folded triangles itself.
-        v, t = _clustered(v, t, n_used, lo, QEM_INPUT, area)
+        v, t = _clustered(v, t, n_used, 0.5 * (lo + hi), QEM_INPUT, area)
         n_used = len(np.unique(t))
     else:
         joined = _short_edges_joined(v, t, size * _JOIN_LENGTH)
@@ -198,11 +200,33 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
             t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
         n_used = int(_used(len(v), t).sum())
     if n_used <= target:
-        return v, t
+        return _refined(v, t, n_used, target)
     # QEM's error thresholds are absolute: decimate in units of the bounding box, so scale and place
     # do not change the collapses (at 1e-3 they had left a table open).
     pv, pt = _decimated((v - lo) / size, t, n_used, int(round(len(t) * target / n_used)))
     return pv * size + lo, pt
+
+
+def _refined(v, t, n_used: int, target: int):
+    """(v, t) cut by flat midpoint subdivision (each triangle into four, no vertex moved) as often as
+    the result stays at or under ``target`` vertices.
+
+    Why: on a coarse mesh the operator's eigenvalues depend on where the triangles run, not only on
+    the surface: a 64-vertex cylinder's quads cut along one diagonal or the other, its caps fanned or
+    stripped, differ by 0.054 in the spectrum (mean |log ratio|, a class's spread); at 994 vertices
+    by 0.004, at 3,970 by 0.001 (a 50k mesh's proxy has 4,000: no cost above that).
+    """
+    while len(t):
+        edges = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+        unique, which = np.unique(edges, axis=0, return_inverse=True)
+        if n_used + len(unique) > target:
+            break
+        mid = len(v) + which.reshape(3, -1)                  # (3, F): the new vertex on edge 01, 12, 20
+        v = np.concatenate([v, 0.5 * (v[unique[:, 0]] + v[unique[:, 1]])])
+        (a, b, c), (ab, bc, ca) = t.T, mid
+        t = np.concatenate([np.stack(x, 1) for x in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+        n_used += len(unique)
+    return v, t
 
 
 def _used(n: int, t) -> np.ndarray:
@@ -255,14 +279,15 @@ def _closed_euler(t) -> int | None:
     return len(np.unique(a)) - len(starts) + len(t)
 
 
-def _clustered(v, t, n_used, lo, target, area):
+def _clustered(v, t, n_used, centre, target, area):
     """Vertex clustering that keeps the connectivity, to about ``target`` vertices (see the module docstring);
-    ``n_used``: how many of the vertices ``v`` the triangles ``t`` use."""
+    ``n_used``: how many of the vertices ``v`` the triangles ``t`` use; cells centred on ``centre``
+    (the bounding box's), so a turn or mirror of the axes maps cells onto cells."""
     if area is None:
         area = triangle_areas(v, t).sum()
     cell = np.sqrt(2.0 * area / target)         # a surface meets ~A / cell² cells, ~2 vertices each
     for _ in range(3):
-        count, cluster = _clusters(len(v), t, _cell_keys(v, lo, cell))
+        count, cluster = _clusters(len(v), t, _cell_keys(v, centre, cell))
         n = count - (len(v) - n_used)         # unused vertices are clusters of their own
         if 0.5 * target <= n <= 2.0 * target:
             break
@@ -310,9 +335,10 @@ def _short_edges_joined(v, t, length):
     return pos, cluster[t[keep]]
 
 
-def _cell_keys(v, lo, cell):
-    """(m,) int64 key of each vertex's cubic cell of side ``cell`` (corner ``lo``)."""
-    q = np.floor((v - lo) / cell).astype(np.int64)
+def _cell_keys(v, centre, cell):
+    """(m,) int64 key of each vertex's cubic cell of side ``cell``, one cell centred on ``centre``
+    (rounding is odd, rint(-x) = -rint(x), so mirrored vertices fall in mirrored cells)."""
+    q = np.rint((v - centre) / cell).astype(np.int64) + (1 << 20)
     q = np.clip(q, 0, (1 << 21) - 1)
     return (q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2]
 

@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes", "frame_hashes",
-           "COARSE_CELLS", "mix_bits"]
+           "axis_symmetric_hashes", "in_canonical_axes", "COARSE_CELLS", "mix_bits"]
 
 _TURNS = np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]])
 
@@ -132,6 +132,39 @@ def _row_hashes(words: np.ndarray) -> np.ndarray:
     return mix_bits(h ^ bits[:, 2])
 
 
+def axis_symmetric_hashes(cells: np.ndarray) -> np.ndarray:
+    """(m,) uint64 hash of each row of integer ``cells`` (m, 3) that no turn or mirror of the axes
+    changes: a hash of its coordinates' absolute values, sorted.
+
+    Exporters store one model Z-up or Y-up, with any forward axis: a signed permutation of the
+    axes, which maps the frame's cells (centred on the vertices' mean) onto cells. Hashed so, a cell
+    and its image hash alike, and what is ordered by these hashes is ordered alike in every such pose.
+    """
+    a = np.abs(cells)
+    low, high = np.minimum(a[:, 0], a[:, 1]), np.maximum(a[:, 0], a[:, 1])
+    third = a[:, 2]
+    ordered = np.stack([np.minimum(low, third), np.clip(third, low, high), np.maximum(high, third)], 1)
+    return _row_hashes(np.ascontiguousarray(ordered))
+
+
+def in_canonical_axes(vertices: np.ndarray) -> np.ndarray:
+    """``vertices`` (m, 3) with their axes permuted and mirrored into an order of the geometry's own:
+    by decreasing spread about the mean, each axis pointing where its third moment is positive.
+
+    A Y-up export is the Z-up original with its axes permuted and signed; that is exact in floating
+    point, and so is this: both poses come out as the same array, so arithmetic that is not exactly
+    rotation-equivariant (QEM's quadric sums run over x, y, z in order) gives the same result.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    if len(v) == 0:
+        return v
+    centred = v - v.mean(axis=0)
+    spread = np.einsum("ij,ij->j", centred, centred)
+    axes = np.argsort(-spread, kind="stable")
+    skew = np.einsum("ij,ij,ij->j", centred, centred, centred)[axes]
+    return v[:, axes] * np.where(skew < 0, -1.0, 1.0)
+
+
 def frame_hashes(vertices: np.ndarray, cells: int = FRAME_CELLS) -> np.ndarray:
     """(m,) uint64 hash of each vertex of ``vertices`` (m, 3) from its position relative to the vertices'
     mean, over their largest distance from it, in ``cells`` cells per radius."""
@@ -150,8 +183,10 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
     Key of a triangle: a hash of its corners' coarse hashes (their wrapping sum, which no order of
-    the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few triangles) and
-    ``salt`` (another salt, another such order), ties by the fine :func:`frame_hashes`; each triangle is
+    the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few triangles;
+    :func:`axis_symmetric_hashes`, so a Y-up export is ordered as its Z-up original) and ``salt``
+    (another salt, another such order), ties by the fine :func:`frame_hashes` (which do see the axes,
+    so a mirror-symmetric mesh's tied triangles still go in an order of the geometry's, not the file's); each triangle is
     turned (cyclically) to start at its corner of least hash. Triangles go by block, then by key: the
     block is the cube of side 1/:data:`BLOCK_CELLS` of the mesh's radius that holds that first corner, and
     blocks go in an order of their own hash, unrelated to where they are (two blocks whose hashes share
@@ -168,11 +203,14 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     coarse_cells, fine_cells = _frame_cells(vertices, COARSE_CELLS, FRAME_CELLS)
     fine_hash = _row_hashes(fine_cells)
-    coarse = _row_hashes(coarse_cells)[t]                                          # (F, 3)
+    coarse = axis_symmetric_hashes(coarse_cells)[t]                                # (F, 3)
     first = _least_corner(coarse, fine_hash, t)
     salt = np.uint64(salt)
     lead = t[np.arange(len(t)), first]
-    block = mix_bits(_row_hashes(coarse_cells >> _BLOCK_SHIFT)[lead] ^ salt)
+    # Blocks by |cell| >> shift with the sign kept, so a mirror maps blocks onto blocks (the centre block
+    # is twice as wide, as floor(-x) != -floor(x) would not map them).
+    blocks = np.sign(coarse_cells) * (np.abs(coarse_cells) >> _BLOCK_SHIFT)
+    block = mix_bits(axis_symmetric_hashes(blocks)[lead] ^ salt)
     key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ salt)
     order = _sorted_with_ties((block & _BLOCK_MASK) | (key >> np.uint64(_BLOCK_KEY_BITS)),
                               lambda rows: fine_hash[t[rows]].sum(axis=1))

@@ -22,7 +22,8 @@ renormalized), with equal weights (:data:`WEIGHTS`). σ_c(x), a shape's
 *local scale* in channel c, is its distance to its k-th nearest neighbour in
 that channel (k = :data:`LOCAL_SCALE_K`) among the other shapes of the
 library at a distance > 0 (so the shape itself and exact copies do not
-count). For ``paths``, whose exact distance is an assignment, the k-th is
+count), and never below :data:`SCALE_FLOOR` of the channel's pair scale (near-copies do not make
+a neighbourhood: a copy's D stays near 0 however many copies the library holds). For ``paths``, whose exact distance is an assignment, the k-th is
 taken among the :data:`PATH_CANDIDATES` shapes of smallest lower bound (a
 bounded cost; it can only be at or above the true k-th neighbour's).
 :meth:`FusedTable.library_scales` computes σ for every shape, and
@@ -64,7 +65,7 @@ from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, prof
 from ..descriptors.spectrum import spectrum_distances
 from .topk import top_k_by_bound
 
-__all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
+__all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
            "channel_distances", "block_distances", "fused_dissimilarity", "FusedTable"]
 
 CHANNELS = ("paths",) + VECTOR_CHANNELS
@@ -75,6 +76,12 @@ PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
 PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
+# A local scale is never below this share of the channel's pair scale. Among near-copies (one model's
+# exports, LODs, variants) the k-th neighbour is itself a near-copy: dividing by its tiny distance blew
+# a file's storage noise up to D 0.36-0.98 between exports of one cylinder. With the floor a copy's D is
+# at most 1 / SCALE_FLOOR times its D on the pair scales, however crowded the library.
+SCALE_FLOOR = 0.5
+_FLOORS = {c: SCALE_FLOOR * PAIR_SCALES[c] for c in PAIR_SCALES}
 _DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
 
@@ -274,7 +281,7 @@ class FusedTable:
         near = np.argsort(bound, kind="stable")[:PATH_CANDIDATES]
         out["paths"] = kth_positive(self._path_distances(q, pool[near]))
         # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
-        return {c: PAIR_SCALES[c] if np.isnan(s) else s for c, s in out.items()}
+        return {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
 
     def _reference(self) -> np.ndarray:
         n = len(self)
@@ -311,7 +318,8 @@ class FusedTable:
                 out[:, j] = self._block_scales(c, pool)
         out[:, CHANNELS.index("paths")] = self._path_scales(pool)
         fallback = np.array([PAIR_SCALES[c] for c in CHANNELS])
-        return np.where(np.isnan(out), fallback[None, :], out)
+        floor = np.array([_FLOORS[c] for c in CHANNELS])
+        return np.where(np.isnan(out), fallback[None, :], np.maximum(out, floor[None, :]))
 
     def _block_scales(self, channel: str, pool: np.ndarray, block: int = 64) -> np.ndarray:
         """(N,) the k-th positive distance of every entry to the entries ``pool`` in one vector channel."""

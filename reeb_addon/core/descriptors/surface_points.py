@@ -1,0 +1,132 @@
+"""Points of a surface that do not depend on how it is cut into triangles: where a cubic lattice of
+lines crosses it (the extrinsic channels' samples, :mod:`.extrinsic`).
+
+``lattice_crossings(vertices (m, 3), triangles (F, 3), n)`` -> ``(points (P, 3), weights (P,))``
+or None for a surface without area: P is about ``n``, in an order that is random in space and the
+same for every triangulation, listing and turn of the axes.
+
+Lines run along each of the three axes through the points ``c + (i + 1/2) h`` of the other two,
+with c the mean of the vertices the triangles use and h chosen so that about n crossings are made
+(``h = sqrt(1.5 A / n)``: a line along axis a crosses an element of area dA with normal n_hat
+``|n_a| dA / h^2`` times on average, and ``Σ_a |n_a|`` is about 1.5 over directions). A crossing
+along axis a weighs ``|n_a|``: over the three axes the weights of a patch then sum to
+``Σ_a n_a^2 dA / h^2 = dA / h^2``, an area-uniform measure.
+
+Why a lattice and not random samples: a random sample is drawn per triangle, so a quad cut along the
+other diagonal, an n-gon triangulated otherwise or a mesh with its faces listed in another order
+gives other points (fused D up to 0.035 between Blender's exports of one cylinder). The crossings of
+a fixed set of lines with a fixed surface are the same points however the surface is triangulated:
+each row of the lattice is scanned across each triangle's projection with half-open rules (a row
+counts where ``w_lo <= w < w_hi``, a point where ``u_a <= u < u_b``) and each edge's crossing is
+computed from its two vertices in the order of their indices, so a point on an edge two triangles
+share is counted exactly once, by the same arithmetic on both sides. The lattice is symmetric about
+c under the 48 rotations and reflections of the axes, so a Y-up export (a 90 degree turn) gives the
+same points turned.
+
+The order: by a hash of each crossing's position in lattice units (its line, and its place along
+the line to 1/64 of the spacing, so an OBJ's 6 decimals move few), its coordinates' absolute values
+sorted (:func:`~..mesh.weld.axis_symmetric_hashes`: a turned copy's crossings hash alike), ties by a
+hash that sees the axes (points a mirror of the mesh maps onto each other), never by the triangle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..mesh.kernels import flat_ranges, triangle_areas
+from ..mesh.weld import axis_symmetric_hashes, mix_bits
+
+__all__ = ["lattice_crossings"]
+
+# Crossings per unit of h^2 of area, averaged over directions: E[|n_x| + |n_y| + |n_z|] = 1.5.
+_CROSSINGS_PER_AREA = 1.5
+# A crossing's place along its line, in 1/_KEY_STEPS of the lattice spacing, names it in its key.
+_KEY_STEPS = 64
+_AXIS_KEYS = (np.uint64(0x632BE59BD9B4E019), np.uint64(0xD6E8FEB86659FD93), np.uint64(0xA0761D6478BD642F))
+_ROW_MULTIPLIER = np.uint64(0x9E3779B97F4A7C15)     # 2^64 / golden ratio: neighbouring rows far apart
+
+
+def lattice_crossings(vertices, triangles, n: int, area=None):
+    """(points (P, 3), weights (P,)) where the lattice crosses the surface, in the order of their keys;
+    see the module docstring. ``area``: the (F,) triangle areas when the caller has them.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    area = triangle_areas(v, t) if area is None else area
+    total = float(area.sum())
+    if not (total > 0 and np.isfinite(total)):
+        return None
+    used = np.zeros(len(v), bool)
+    used[t.ravel()] = True
+    h = np.sqrt(_CROSSINGS_PER_AREA * total / n)
+    centre = (v if used.all() else v[used]).mean(axis=0)
+    g = (v - centre) / h - 0.5                  # lattice lines at integer coordinates
+    corners = [np.ascontiguousarray(t[:, i]) for i in range(3)]
+    parts = [_axis_crossings(g, corners, a) for a in range(3)]
+    parts = [p for p in parts if len(p[0])]
+    if not parts:
+        return None
+    points, weights, keys, ties = (np.concatenate(x) for x in zip(*parts))
+    order = np.lexsort((ties, keys))
+    return (points[order] + 0.5) * h + centre, weights[order]
+
+
+def _axis_crossings(g, corners, a: int):
+    """Crossings of the lines along axis ``a`` (lattice units): points (q, 3), weights (q,), and their
+    keys (q,) and tie keys (q,) (see the module docstring)."""
+    pa, qa = (a + 1) % 3, (a + 2) % 3
+    u, w = np.ascontiguousarray(g[:, pa]), np.ascontiguousarray(g[:, qa])
+    # The first row at or above each vertex: a triangle crosses rows where its corners' differ. Most
+    # triangles of a fine mesh lie between two rows, and 32-bit gathers find them cheapest.
+    above = np.ceil(w).astype(np.int32)
+    r0, r1, r2 = (np.take(above, c) for c in corners)
+    hit = np.flatnonzero((r0 != r1) | (r1 != r2))
+    r0, r1, r2 = r0[hit], r1[hit], r2[hit]
+    first = np.minimum(np.minimum(r0, r1), r2)
+    owner, row = flat_ranges(first, np.maximum(np.maximum(r0, r1), r2) - first)
+    tri = np.stack([c[hit] for c in corners], 1)
+    lo, hi = _row_span(u, w, tri[owner], row.astype(np.float64))
+    start = np.ceil(lo)
+    count = np.ceil(hi) - start
+    ok = np.isfinite(count) & (count > 0)      # a triangle seen edge-on spans nothing
+    inner, col = flat_ranges(start[ok].astype(np.int64), count[ok].astype(np.int64))
+    tri = tri[owner[ok][inner]]
+    row = row[ok][inner]
+    # The triangle's plane gives the crossing's coordinate along the axis (normals only where it crosses).
+    nrm = _unit_normals(g, tri)
+    p0 = g[tri[:, 0]]
+    along = p0[:, a] - (nrm[:, pa] * (col - p0[:, pa]) + nrm[:, qa] * (row - p0[:, qa])) / nrm[:, a]
+    points = np.empty((len(tri), 3))
+    points[:, a], points[:, pa], points[:, qa] = along, col, row
+    cells = np.rint((points + 0.5) * (2 * _KEY_STEPS)).astype(np.int64)    # half-integers land on integers
+    ties = mix_bits(mix_bits(col.astype(np.uint64) ^ _AXIS_KEYS[a]) + row.astype(np.uint64) * _ROW_MULTIPLIER
+                    + mix_bits(cells[:, a].astype(np.uint64)))
+    return points, np.abs(nrm[:, a]), axis_symmetric_hashes(cells), ties
+
+
+def _unit_normals(g, tri):
+    """(s, 3) unit normals of the triangles ``tri`` (s, 3) of the points ``g``."""
+    p0 = g[tri[:, 0]]
+    u, v = g[tri[:, 1]] - p0, g[tri[:, 2]] - p0
+    n = np.empty_like(u)
+    n[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    n[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    n[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    return n / np.maximum(np.sqrt(np.einsum("ij,ij->i", n, n)), 1e-300)[:, None]
+
+
+def _row_span(u, w, tri, row):
+    """(lo, hi) of each triangle ``tri`` (s, 3) on lattice row ``row`` (s,): where the row enters and
+    leaves its projection (±inf where no edge crosses the row). Each edge's crossing is computed
+    from its ends in the order of their indices, so two triangles sharing it compute the same number."""
+    lo = np.full(len(tri), np.inf)
+    hi = np.full(len(tri), -np.inf)
+    for x, y in ((0, 1), (1, 2), (2, 0)):
+        i, j = np.minimum(tri[:, x], tri[:, y]), np.maximum(tri[:, x], tri[:, y])
+        wi, wj = w[i], w[j]
+        crosses = (np.minimum(wi, wj) <= row) & (row < np.maximum(wi, wj))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            at = u[i] + (row - wi) * ((u[j] - u[i]) / (wj - wi))
+        lo = np.where(crosses, np.minimum(lo, at), lo)
+        hi = np.where(crosses, np.maximum(hi, at), hi)
+    return lo, hi
