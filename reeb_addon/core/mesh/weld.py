@@ -138,7 +138,10 @@ def axis_symmetric_hashes(cells: np.ndarray) -> np.ndarray:
 
     Exporters store one model Z-up or Y-up, with any forward axis: a signed permutation of the
     axes, which maps the frame's cells (centred on the vertices' mean) onto cells. Hashed so, a cell
-    and its image hash alike, and what is ordered by these hashes is ordered alike in every such pose.
+    and its image hash alike, and what is ordered by these hashes (the lattice crossings of
+    :mod:`..descriptors.surface_points`) is ordered alike in every such pose. (QEM's triangle order
+    needs none of this: the proxy turns the mesh into :func:`in_canonical_axes` first, and blocks
+    hashed alike under mirrors would interleave far-apart blocks.)
     """
     a = np.abs(cells)
     low, high = np.minimum(a[:, 0], a[:, 1]), np.maximum(a[:, 0], a[:, 1])
@@ -183,10 +186,8 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     """Triangles in an order the geometry decides, and the permutation; see the module docstring.
 
     Key of a triangle: a hash of its corners' coarse hashes (their wrapping sum, which no order of
-    the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few triangles;
-    :func:`axis_symmetric_hashes`, so a Y-up export is ordered as its Z-up original) and ``salt``
-    (another salt, another such order), ties by the fine :func:`frame_hashes` (which do see the axes,
-    so a mirror-symmetric mesh's tied triangles still go in an order of the geometry's, not the file's); each triangle is
+    the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few triangles) and
+    ``salt`` (another salt, another such order), ties by the fine :func:`frame_hashes`; each triangle is
     turned (cyclically) to start at its corner of least hash. Triangles go by block, then by key: the
     block is the cube of side 1/:data:`BLOCK_CELLS` of the mesh's radius that holds that first corner, and
     blocks go in an order of their own hash, unrelated to where they are (two blocks whose hashes share
@@ -203,14 +204,11 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
     t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     coarse_cells, fine_cells = _frame_cells(vertices, COARSE_CELLS, FRAME_CELLS)
     fine_hash = _row_hashes(fine_cells)
-    coarse = axis_symmetric_hashes(coarse_cells)[t]                                # (F, 3)
+    coarse = _row_hashes(coarse_cells)[t]                                          # (F, 3)
     first = _least_corner(coarse, fine_hash, t)
     salt = np.uint64(salt)
     lead = t[np.arange(len(t)), first]
-    # Blocks by |cell| >> shift with the sign kept, so a mirror maps blocks onto blocks (the centre block
-    # is twice as wide, as floor(-x) != -floor(x) would not map them).
-    blocks = np.sign(coarse_cells) * (np.abs(coarse_cells) >> _BLOCK_SHIFT)
-    block = mix_bits(axis_symmetric_hashes(blocks)[lead] ^ salt)
+    block = mix_bits(_row_hashes(coarse_cells >> _BLOCK_SHIFT)[lead] ^ salt)
     key = mix_bits((coarse[:, 0] + coarse[:, 1] + coarse[:, 2]) ^ salt)
     order = _sorted_with_ties((block & _BLOCK_MASK) | (key >> np.uint64(_BLOCK_KEY_BITS)),
                               lambda rows: fine_hash[t[rows]].sum(axis=1))
