@@ -8,7 +8,6 @@ bpy = pytest.importorskip("bpy")
 from blender_helpers import mesh_object, select_only  # noqa: E402
 from file_helpers import write_off  # noqa: E402
 from reeb_addon import shapes  # noqa: E402
-from test_blender_artist import sidebar  # noqa: E402,F401  (the factory file's sidebar, as an artist clicks it)
 
 pytestmark = pytest.mark.blender
 
