@@ -24,7 +24,7 @@ c under the 48 rotations and reflections of the axes, so a Y-up export (a 90 deg
 same points turned.
 
 The order: by a hash of each crossing's position in lattice units (its line, and its place along
-the line to 1/64 of the spacing, so an OBJ's 6 decimals move few), its coordinates' absolute values
+the line to half the spacing, so an OBJ's 6 decimals or another diagonal move few), its coordinates' absolute values
 sorted (:func:`~..mesh.weld.axis_symmetric_hashes`: a turned copy's crossings hash alike), ties by a
 hash that sees the axes (points a mirror of the mesh maps onto each other), never by the triangle.
 """
@@ -40,8 +40,9 @@ __all__ = ["lattice_crossings"]
 
 # Crossings per unit of h^2 of area, averaged over directions: E[|n_x| + |n_y| + |n_z|] = 1.5.
 _CROSSINGS_PER_AREA = 1.5
-# A crossing's place along its line, in 1/_KEY_STEPS of the lattice spacing, names it in its key.
-_KEY_STEPS = 64
+# A crossing's place along its line, to 1/(2 _KEY_STEPS) of the lattice spacing, names it in its key:
+# coarse, so a surface moved a little (a non-planar quad cut along its other diagonal) keeps its keys.
+_KEY_STEPS = 1
 _AXIS_KEYS = (np.uint64(0x632BE59BD9B4E019), np.uint64(0xD6E8FEB86659FD93), np.uint64(0xA0761D6478BD642F))
 _ROW_MULTIPLIER = np.uint64(0x9E3779B97F4A7C15)     # 2^64 / golden ratio: neighbouring rows far apart
 

@@ -1,0 +1,190 @@
+"""One geometry, one descriptor: the fused D between a scene object and the same geometry stored
+otherwise, on the generated set and on the bench's real meshes (bpy, background mode).
+
+    .venv/bin/python bench/storage_invariance.py [--per-class 1] [--real armadillo,camel,...] [--out bench/out]
+
+Each mesh becomes a Blender object whose triangles are joined into quads where Blender can
+(``mesh.tris_convert_to_quads``), so that a triangulation method has something to choose; its
+descriptor, read as the add-on reads the object, is the reference. The same geometry is then
+
+* listed otherwise: vertices permuted, faces permuted, corners rolled;
+* triangulated otherwise: Blender's Triangulate modifier with each quad method (beauty, fixed,
+  fixed alternate, shortest and longest diagonal) and each n-gon method (beauty, clip), and a fan of
+  every face from its first corner;
+* carried otherwise: written by Blender's own exporters (OBJ as polygons, OBJ triangulated, binary
+  PLY, binary STL, GLB: Y-up, its UV seams split into separate vertices) and read back by the
+  library's reader, and saved as a marked asset in a .blend that the library reads.
+
+The fused D is taken on the pair scales (:data:`reeb_addon.core.search.fusion.PAIR_SCALES`), the D of
+two shapes compared alone; a library's local scales never fall below half of them, so a library
+shows a copy at most twice this. Prints one row per mesh (its worst D and where) and the worst D of
+each kind of change over every mesh, as markdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+QUAD_METHODS = ("BEAUTY", "FIXED", "FIXED_ALTERNATE", "SHORTEST_DIAGONAL", "LONGEST_DIAGONAL")
+NGON_METHODS = ("BEAUTY", "CLIP")
+
+
+def _arguments():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--per-class", type=int, default=1, help="generated shapes per class (default 1)")
+    p.add_argument("--real", default="armadillo,camel,cow,elephant,hand,man,bear,dino,elk,pig",
+                   help="the bench's real meshes to use, comma-separated")
+    p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
+    return p.parse_args()
+
+
+def _quads(ob):
+    """Join the object's triangles into quads (Blender's own operator), in place on the bench's object."""
+    import bpy
+
+    bpy.ops.object.select_all(action="DESELECT")
+    ob.select_set(True)
+    bpy.context.view_layer.objects.active = ob
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.mesh.tris_convert_to_quads()
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def _listed_otherwise(v, t, rng):
+    p = rng.permutation(len(v))
+    return {"vertices permuted": (v[p], np.argsort(p)[t]),
+            "faces permuted": (v, t[rng.permutation(len(t))]),
+            "corners rolled": (v, np.roll(t, 1, axis=1))}
+
+
+def _triangulated_otherwise(ob):
+    from reeb_addon.blender.mesh_io import fan_triangles, mesh_arrays, read_object
+
+    out = {}
+    for quad in QUAD_METHODS:
+        for ngon in NGON_METHODS:
+            mod = ob.modifiers.new("triangulate", "TRIANGULATE")
+            mod.quad_method, mod.ngon_method, mod.min_vertices = quad, ngon, 4
+            data = read_object(ob, use_modifiers=True)
+            ob.modifiers.remove(mod)
+            out[f"triangulate {quad.lower()}/{ngon.lower()}"] = (data.vertices, data.triangles)
+    me = ob.data
+    v, _ = mesh_arrays(me)
+    starts = np.empty(len(me.polygons), np.int32)
+    totals = np.empty(len(me.polygons), np.int32)
+    corners = np.empty(len(me.loops), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    me.polygons.foreach_get("loop_total", totals)
+    me.loops.foreach_get("vertex_index", corners)
+    out["fan of every face"] = (v, fan_triangles(starts, totals, corners))
+    return out
+
+
+def _carried_otherwise(ob, folder):
+    import bpy
+
+    from reeb_addon.core.parameters import DescriptorParameters
+    from reeb_addon.library.mesh_files import read_mesh_file
+    from reeb_addon.library.reading import file_shapes
+
+    bpy.ops.object.select_all(action="DESELECT")
+    ob.select_set(True)
+    bpy.context.view_layer.objects.active = ob
+    writes = {
+        "OBJ, polygons": ("poly.obj", lambda p: bpy.ops.wm.obj_export(filepath=p, export_selected_objects=True)),
+        "OBJ, triangulated": ("tri.obj", lambda p: bpy.ops.wm.obj_export(
+            filepath=p, export_selected_objects=True, export_triangulated_mesh=True)),
+        "PLY, binary": ("bin.ply", lambda p: bpy.ops.wm.ply_export(filepath=p, export_selected_objects=True)),
+        "STL, binary": ("bin.stl", lambda p: bpy.ops.wm.stl_export(filepath=p, export_selected_objects=True)),
+        "GLB, seams split": ("m.glb", lambda p: bpy.ops.export_scene.gltf(filepath=p, use_selection=True,
+                                                                          export_format="GLB")),
+    }
+    out = {}
+    for label, (name, write) in writes.items():
+        path = os.path.join(folder, f"{ob.name}-{name}")
+        write(path)
+        out[label] = ("arrays", read_mesh_file(path))
+    ob.asset_mark()
+    path = os.path.join(folder, f"{ob.name}.blend")
+    bpy.data.libraries.write(path, {ob})
+    ob.asset_clear()
+    out[".blend asset"] = ("descriptor", file_shapes(path, DescriptorParameters())[0][1])
+    return out
+
+
+def _uv_seams(ob):
+    """Give the object UVs with seams (Smart UV Project), so the GLB export splits vertices there."""
+    import bpy
+
+    bpy.ops.object.select_all(action="DESELECT")
+    ob.select_set(True)
+    bpy.context.view_layer.objects.active = ob
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.uv.smart_project(angle_limit=1.15)
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def _changes(name, v, t, folder, rng):
+    """{change: fused D on the pair scales} of one mesh, and its reference's vertex and face counts."""
+    from reeb_addon.blender.mesh_io import new_mesh_object, read_object
+    from reeb_addon.core.parameters import DescriptorParameters
+    from reeb_addon.core.search.fusion import fused_dissimilarity
+    from reeb_addon.library.reading import describe_with
+
+    p = DescriptorParameters()
+    ob = new_mesh_object(name, v, t)
+    _quads(ob)
+    _uv_seams(ob)
+    data = read_object(ob, use_modifiers=False)
+    ref = describe_with(p, data.vertices, data.triangles)
+    kinds = {"listing": _listed_otherwise(data.vertices, data.triangles, rng),
+             "triangulation": _triangulated_otherwise(ob)}
+    out = {}
+    for kind, variants in kinds.items():
+        for label, (vv, tt) in variants.items():
+            out[(kind, label)] = fused_dissimilarity(ref, describe_with(p, vv, tt))
+    for label, (form, value) in _carried_otherwise(ob, folder).items():
+        other = describe_with(p, *value) if form == "arrays" else value
+        out[("carrier", label)] = fused_dissimilarity(ref, other)
+    return out, len(data.vertices), len(ob.data.polygons)
+
+
+def main():
+    args = _arguments()
+    import bpy
+
+    import dataset
+    import real_meshes
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    rng = np.random.default_rng(0)
+    meshes = [(f"{c}", v, t) for c, v, t in dataset.make(args.per_class, seed=3)]
+    meshes += [(n, v, t) for n, (v, t) in real_meshes.load(tuple(args.real.split(","))).items()]
+    rows, worst = [], {}
+    with tempfile.TemporaryDirectory() as folder:
+        for i, (name, v, t) in enumerate(meshes):
+            d, n_v, n_f = _changes(f"m{i:02d}", np.asarray(v, np.float64), np.asarray(t, np.int64), folder, rng)
+            key = max(d, key=d.get)
+            rows.append(f"| {name} | {n_v:,} | {n_f:,} | {d[key]:.4f} | {key[1]} |")
+            for (kind, label), value in d.items():
+                worst[kind] = max(worst.get(kind, (0.0, "")), (value, f"{label}, {name}"))
+            print(rows[-1], flush=True)
+    print("\n| mesh | vertices | faces (after joining quads) | worst fused D | where |\n|---|--:|--:|--:|---|")
+    print("\n".join(rows))
+    print("\n| change | worst fused D over every mesh | where |\n|---|--:|---|")
+    for kind, (value, where) in worst.items():
+        print(f"| {kind} | {value:.4f} | {where} |")
+
+
+if __name__ == "__main__":
+    main()
