@@ -14,13 +14,16 @@ be used. The operators of the add-on are thin wrappers around them.
 
 One module per concept, every name here: :mod:`.field` (the field on a mesh),
 :mod:`.skeleton` (skeleton objects, figures, clearing), :mod:`.search` (ranking
-libraries, the matches), :mod:`.rig` (the armature), and :mod:`.objects`, what
+libraries, the matches), :mod:`.rig` (the armature), :mod:`.asset_query` (an asset
+of an asset library as the query), and :mod:`.objects`, what
 they share (the checked parameters, an object's analysis and cached descriptor).
 """
 
 from ..blender.asset_links import import_methods
 from ..blender.mesh_io import is_meshable
 from ..errors import ReebError
+from .asset_query import (asset_descriptor, asset_key, asset_library_of, find_similar_to_asset,
+                          find_similar_to_asset_steps)
 from .field import FieldResult, compute_field, show_field_colours
 # Beside __all__, the names the single-module API had and scripts may use: the cache's property names,
 # the skeleton's radii, cached_descriptor, asset_library_path.
@@ -38,5 +41,6 @@ __all__ = [
     "clear_data", "clear_orphaned_skeletons", "object_descriptor",
     "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps", "search_steps",
     "index_library", "index_library_steps", "bring_asset", "asset_import_method", "import_methods",
+    "asset_descriptor", "asset_key", "asset_library_of", "find_similar_to_asset", "find_similar_to_asset_steps",
     "show_field_colours", "parameters", "is_meshable", "match_preview", "build_armature", "rig_of", "WEIGHT_MODES",
 ]

@@ -28,7 +28,7 @@ import bpy
 from ..errors import ReebError
 from .mesh_io import new_mesh
 
-__all__ = ["IMPORT_METHODS", "import_methods", "library_import_method", "bring_object", "place_mesh"]
+__all__ = ["IMPORT_METHODS", "import_methods", "library_holding", "library_import_method", "bring_object", "place_mesh"]
 
 IMPORT_METHODS = ("LINK", "APPEND", "APPEND_REUSE", "PACK")
 # Tag on local copies: which asset they came from, so APPEND_REUSE finds them again.
@@ -41,15 +41,21 @@ def import_methods() -> tuple:
     return tuple(i.identifier for i in prop.enum_items) if prop is not None else IMPORT_METHODS[:3]
 
 
-def library_import_method(path: str) -> str:
-    """The Import Method of the asset library (Preferences) holding ``path``; for other folders Blender's
-    default, Append (Reuse Data)."""
+def library_holding(path: str):
+    """The asset library (Preferences) whose folder holds ``path``, or None."""
     target = os.path.abspath(path)
     for lib in bpy.context.preferences.filepaths.asset_libraries:
         root = os.path.abspath(bpy.path.abspath(lib.path))
         if lib.path and os.path.commonpath([root, target]) == root:
-            return getattr(lib, "import_method", "APPEND_REUSE")
-    return "APPEND_REUSE"
+            return lib
+    return None
+
+
+def library_import_method(path: str) -> str:
+    """The Import Method of the asset library (Preferences) holding ``path``; for other folders Blender's
+    default, Append (Reuse Data)."""
+    lib = library_holding(path)
+    return getattr(lib, "import_method", "APPEND_REUSE") if lib is not None else "APPEND_REUSE"
 
 
 def _same_file(a: str, b: str) -> bool:

@@ -19,7 +19,7 @@ from bpy.props import EnumProperty, IntProperty
 from .. import api
 from ..api import ReebError
 from ..core.parameters import AUTO_TOLERANCE
-from . import previews, properties
+from . import asset_shelf, previews, properties
 from .operators import NO_MESH, one_line
 from .preferences import library_of
 
@@ -239,7 +239,8 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
         query = api.object_descriptor(ob, p.resolution, p.prune_threshold, p.lam, self.use_modifiers)
         search = api.search_steps(query, library_of(s), self.method, self.top_k, AUTO_TOLERANCE, p, self.use_modifiers,
                                   exclude=[ob], rerank=self.rerank and self.method == "fused")
-        return _search_rows_previews(search, context.scene.name, ob.name, self.started)
+        rows = _search_rows_previews(search, context.scene.name, ob.name, self.started)
+        return asset_shelf.shown_after(rows, context.scene.name, getattr(context.screen, "name", ""))
 
 
 def _search_rows_previews(search, scene_name: str, query_name: str, started: float):
