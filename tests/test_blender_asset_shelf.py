@@ -226,10 +226,11 @@ def _blender_asset_drop(screen, path, name, method):
 
 @pytest.mark.parametrize("method", ["LINK", "APPEND", "APPEND_REUSE"])
 def test_a_shelf_asset_dropped_comes_by_its_librarys_import_method(screen, library, addon, method):
-    if method not in addon.api.import_methods():
-        pytest.skip(f"this Blender's asset libraries offer no {method} ({', '.join(addon.api.import_methods())})")
     lib = bpy.context.preferences.filepaths.asset_libraries[library.name]
-    lib.import_method = method
+    try:
+        lib.import_method = method
+    except TypeError:        # 5.0 and later: Link, Append and Pack for a library; 4.x: Link, Append, Append (Reuse)
+        pytest.skip(f"this Blender's asset libraries offer no {method}")
     try:
         assert _find_from_browser(screen, library, "torus_0") == {"FINISHED"}
         path, name, _ = _rows()[0]
