@@ -11,6 +11,20 @@ def mesh_object(name, vertices, triangles, collection=None):
     return new_mesh_object(name, vertices, triangles, collection)
 
 
+def clicker(window, area, region_type="WINDOW"):
+    """``click(idname, **props)``: an operator run in ``area``'s region of that type, as a click there runs it;
+    ``click.area``, ``.region``, ``.window`` are where."""
+    region = next(r for r in area.regions if r.type == region_type)
+
+    def click(idname, **props):
+        group, name = idname.split(".")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+            return getattr(getattr(bpy.ops, group), name)(**props)
+
+    click.area, click.region, click.window = area, region, window
+    return click
+
+
 def select_only(*objects):
     for ob in bpy.context.view_layer.objects:
         ob.select_set(False)

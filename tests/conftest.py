@@ -58,18 +58,11 @@ def sidebar(addon):
     """The factory file, and ``click(idname, **props)``: an operator run from the 3D view's sidebar."""
     import bpy
 
+    from blender_helpers import clicker
+
     bpy.ops.wm.read_homefile()
     window = bpy.context.window
-    area = next(a for a in window.screen.areas if a.type == "VIEW_3D")
-    region = next(r for r in area.regions if r.type == "UI")
-
-    def click(idname, **props):
-        group, name = idname.split(".")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-            return getattr(getattr(bpy.ops, group), name)(**props)
-
-    click.area, click.region, click.window = area, region, window
-    return click
+    return clicker(window, next(a for a in window.screen.areas if a.type == "VIEW_3D"), "UI")
 
 
 HAS_BPY = importlib.util.find_spec("bpy") is not None

@@ -78,18 +78,10 @@ def screen(addon):
     browser.ui_type = "ASSETS"
     view3d = next(a for a in window.screen.areas if a.type == "VIEW_3D")
 
-    def runner(area, region_type="WINDOW"):
-        region = next(r for r in area.regions if r.type == region_type)
+    from blender_helpers import clicker
 
-        def run(idname, **props):
-            group, name = idname.split(".")
-            with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-                return getattr(getattr(bpy.ops, group), name)(**props)
-        run.area, run.region, run.window = area, region, window
-        return run
-
-    return SimpleNamespace(browser=runner(browser), view3d=runner(view3d), sidebar=runner(view3d, "UI"),
-                           window=window)
+    return SimpleNamespace(browser=clicker(window, browser), view3d=clicker(window, view3d),
+                           sidebar=clicker(window, view3d, "UI"), window=window)
 
 
 def _ui(addon, name):
