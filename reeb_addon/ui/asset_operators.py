@@ -7,8 +7,6 @@ read from its file, the open file never touched), writes the sidebar's result ro
 is ``library`` if set, else the one the browser shows, else the one holding the asset.
 """
 
-from __future__ import annotations
-
 import bpy
 from bpy.props import StringProperty
 
