@@ -1,6 +1,7 @@
 """Command line for batch work.
 
     python -m reeb_addon index LIBRARY-DIR [--jobs N | --dask ADDRESS] [--resolution 22] [--prune 0.01]
+                               [--log FILE] [-v]
     python -m reeb_addon query MESH-OR-BLEND --library LIBRARY-DIR [--top 10] [--method fused|paper|optimal]
                                [--rerank | --no-rerank] [--json]
     python -m reeb_addon demo [--output demo_out]
@@ -9,8 +10,13 @@ Mesh files (OBJ, PLY, STL, OFF, glTF) are read without Blender (numpy, scipy
 and trimesh are enough); the bpy module is imported only for .blend files
 and for the demo. Progress goes to stderr, results to stdout. Exit codes:
 0 done; 1 the input could not be used (one line says which file and why);
-2 bad usage (a parameter out of bounds, --jobs outside 1..the number of
-files, --index naming a folder or a file that is not an index of this tool);
+2 bad usage (a parameter out of bounds, --jobs below 1, --index naming a
+folder or a file that is not an index of this tool); --jobs above the number
+of files runs as many workers as files (one line says so). ``--log FILE``
+appends the log (every failure with its traceback) to FILE, ``-v`` shows it on
+stderr too; the one-line messages are the same either way. A query whose index
+cannot be written (a read-only share) searches it as it is, with what it
+lacks described in memory, and says so;
 130 / 143 stopped by Ctrl-C / SIGTERM (every file completed is kept);
 141 standard output closed before the results were written.
 """
@@ -84,8 +90,8 @@ def _index_args(p):
                                    "LIBRARY/.reeb_index.sqlite is the one Blender's 'Index Beside Library' uses)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=_jobs, default=None,
-                       help="worker processes that describe files, 1 to the number of files "
-                            "(default: one per core, never more than the work needs)")
+                       help="worker processes that describe files, 1 or more (never more than the library's "
+                            "files; default: one per core, never more than the work needs)")
     where.add_argument("--dask", metavar="ADDRESS",
                        help="describe files on the workers of this Dask scheduler (tcp://host:8786); "
                             "needs dask.distributed, and the library on storage the workers see")
@@ -216,13 +222,20 @@ def _parser():
     sub.add_parser("query", help="rank a library's shapes against a mesh file or .blend", arguments=_query_command)
     p_demo = sub.add_parser("demo", help="build, save and render a demo scene")
     p_demo.add_argument("--output", default="demo_out", help="folder for reeb_demo.blend and reeb_demo.png")
+    _log_args(p_demo)
     return ap
+
+
+def _log_args(p):
+    p.add_argument("--log", metavar="FILE", help="append the log (every failure with its traceback) to FILE")
+    p.add_argument("-v", "--verbose", action="store_true", help="show the log on stderr too")
 
 
 def _index_command(p_index):
     p_index.add_argument("library")
     _index_args(p_index)
     _settings_args(p_index)
+    _log_args(p_index)
 
 
 def _query_command(p_query):
@@ -249,6 +262,7 @@ def _query_command(p_query):
     _index_args(p_query)
     p_query.add_argument("--json", action="store_true", help="print JSON instead of a table")
     _settings_args(p_query)
+    _log_args(p_query)
 
 
 def main(argv=None) -> int:
@@ -263,11 +277,34 @@ def main(argv=None) -> int:
             ap.error(f"--index: {exc}")
     if getattr(args, "rerank", None) and args.method != "fused":
         ap.error(f"--rerank: re-ranking by the results' neighbourhoods is for the fused method, not {args.method}")
-    with _signals_stop_the_run(), _stdout_to_stderr():
+    with _logging(args, ap), _signals_stop_the_run(), _stdout_to_stderr():
         outcome = _run_reporting(args)
     if isinstance(outcome, int):
         return outcome
     return _write_results(outcome)
+
+
+@contextmanager
+def _logging(args, ap):
+    """The package's log to ``--log FILE`` (appended) and, with ``-v``, to stderr, for this command."""
+    import logging
+
+    from . import logs
+
+    handlers = []
+    if getattr(args, "log", None):
+        try:
+            handlers.append(logs.add(logging.FileHandler(args.log, encoding="utf-8", errors="backslashreplace")))
+        except OSError as exc:
+            ap.error(f"--log: {args.log} cannot be written ({exc.strerror or exc})")
+    if getattr(args, "verbose", False):
+        handlers.append(logs.add(logging.StreamHandler(sys.stderr)))
+    args.logged = bool(handlers)
+    try:
+        yield
+    finally:
+        for handler in handlers:
+            logs.remove(handler)
 
 
 @contextmanager
@@ -331,8 +368,17 @@ def _run_reporting(args):
         print(f"error: a module this command needs is missing ({exc}); see the README's Command line section",
               file=sys.stderr)
     except Exception as exc:  # the promise is one line and exit 1, whatever happened
+        from . import logs
+
+        logs.failure(_log(), f"{args.command}: {type(exc).__name__}: {exc}")
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
     return 1
+
+
+def _log():
+    import logging
+
+    return logging.getLogger(__name__)
 
 
 def _run(args):
@@ -353,23 +399,25 @@ def _run(args):
         getattr(describer, "close", lambda: None)()
 
 
-def _indexed(args, library, parameters, describer):
-    """Index ``library`` with progress; --jobs checked against the files found (UsageError)."""
+def _indexed(args, library, parameters, describer, readonly=False):
+    """Index ``library`` with progress (``readonly`` None: a search, which reads an index it cannot write);
+    --jobs above the files found runs as many workers as files, and says so."""
     from .library import indexer
 
-    run = _RUN["run"] = indexer.IndexRun(library, parameters, db_path=args.index,
+    run = _RUN["run"] = indexer.IndexRun(library, parameters, db_path=args.index, readonly=readonly,
                                          log=lambda m: print(m, file=sys.stderr), describer=describer)
     progress = _Progress(describer)
     try:
         for step in run.steps():
             if step.phase == "checking" and step.i == 0 and args.jobs is not None and args.jobs > step.n:
-                raise UsageError(f"--jobs {args.jobs}: the library holds {step.n} file(s) to read; "
-                                 f"give 1 to {step.n}")
+                describer.workers = describer.workers_used = step.n
+                print(f"--jobs {args.jobs}: the library holds {step.n} file(s); at most {step.n} worker(s)",
+                      file=sys.stderr)
             progress(step)
     finally:
         progress.end()
     report = run.report
-    _print_problems(report)
+    _print_problems(report, getattr(args, "logged", True))
     if report.shapes == 0:
         raise ValueError(report.nothing_read(library))
     return report
@@ -386,11 +434,11 @@ def _index_or_query(args, parameters, describer):
 
     name, query = _query_descriptor(args.shape, parameters, args.object)
     name = shown(name)                   # a name that is not UTF-8 text, shown as its bytes
-    report = _indexed(args, args.library, parameters, describer)
+    report = _indexed(args, args.library, parameters, describer, readonly=None)
     tol = index_tolerance_for(args.tolerance, args.method)
     rerank = (DEFAULT_RERANK if args.rerank is None else args.rerank) and args.method == "fused"
     matches = indexer.query_library(query, args.library, args.method, args.top, tol, parameters,
-                                    db_path=report.db_path, rerank=rerank)
+                                    db_path=report.db_path, rerank=rerank, report=report)
     if args.json:
         return [json.dumps({"query": name, "endpoints": query.n_endpoints, "method": args.method, "rerank": rerank,
                             "index_tolerance": tol,
@@ -415,7 +463,7 @@ def _table(name, query, method, tol, matches, rerank=False):
     return lines
 
 
-def _print_problems(report):
+def _print_problems(report, logged=True):
     from .library.file_problems import shown
 
     for path, reason in sorted(report.failed.items()):
@@ -423,6 +471,8 @@ def _print_problems(report):
     for path, reason in sorted(report.not_read.items()):
         print(f"not read this time (nothing recorded against the file: a later run reads it once the cause "
               f"is gone): {reason}", file=sys.stderr)
+    if report.not_read and not logged:
+        print("the log has each failure's traceback: run again with -v or --log FILE", file=sys.stderr)
     if report.unread_formats():
         print(f"{report.unread_formats()} (this tool reads .blend, OBJ, PLY, STL, OFF and glTF files)",
               file=sys.stderr)

@@ -395,7 +395,7 @@ def test_messages_say_what_is_true(tmp_path):
         (["query", lib, "--library", lib], 1, "is a folder"),
         (["query", q, "--library", q], 1, "is a file, not a folder"),
         (["index", lib, "--jobs", "0"], 2, "--jobs must be at least 1"),
-        (["index", lib, "--jobs", "1000"], 2, "holds 6 file(s)"),
+        (["index", lib, "--jobs", "1000"], 0, "--jobs 1000: the library holds 6 file(s); at most 6 worker(s)\n"),
     ]
     for args, code, text in cases:
         run = _cli(*args)

@@ -7,9 +7,11 @@ not started. Every worker runs :func:`describe_file`: it reads one file and
 returns its descriptors as bytes (:meth:`ShapeDescriptor.to_bytes`), which
 the writer parses and checks like any untrusted input; a file that cannot be
 read comes back as its one-line reason, never as an exception that stops the
-run, with whether that reason is a property of the file (``recorded``) or of
-the process that read it (a missing module, no permission, the file gone:
-:class:`~.file_problems.EnvironmentProblem`, reported but never recorded). Descriptors do not depend on where they were made (fixed sampling
+run, with whether that reason is a property of the file (``recorded``: its bytes,
+a ``ValueError`` of the readers) or not: a missing module, no permission, the file
+gone (:class:`~.file_problems.EnvironmentProblem`), an exception in this package's
+own code, a dead worker, a lost cluster - reported, logged with its traceback
+(``detail``), never recorded, so the next run reads the file again. Descriptors do not depend on where they were made (fixed sampling
 seeds and solver start vectors, one thread per worker): the same file gives
 the same bytes serially, on a pool and on a cluster (tested).
 
@@ -20,14 +22,14 @@ the same bytes serially, on a pool and on a cluster (tested).
   exception (Ctrl-C, a SIGTERM the command line turns into one), terminates
   the workers and waits for them, so none outlives the run. A worker that dies (killed, out of memory, a
   crash in a reader) breaks the pool; a new one is started and the files that
-  were in flight are tried again, once; a second death reports them failed.
+  were in flight are tried again, once; a second death reports them failed (not recorded).
 * :class:`DaskDescriber` ``(address)`` - the tasks of a running
   ``dask.distributed`` scheduler (``pip install "dask[distributed]"``; not part
   of the extension). Workers read the files from the paths they are given
   (shared storage) and need ``reeb_addon`` importable. When a worker dies
   mid-file, the scheduler runs the file again elsewhere; a file whose task
   kills workers more often than the scheduler's ``allowed-failures`` allows
-  (set it to 1 for "retried once") is reported failed. The run completes
+  (set it to 1 for "retried once") is reported failed (not recorded). The run completes
   either way, and a rerun picks up only what is missing.
 """
 
@@ -42,12 +44,13 @@ import signal
 import sys
 import threading
 import time
+import traceback
 
 from ..core.parameters import DescriptorParameters
 from .file_problems import EnvironmentProblem, shown_name
 from .reading import file_shapes
 
-__all__ = ["FileResult", "describe_file", "SerialDescriber", "ProcessDescriber", "DaskDescriber", "default_jobs"]
+__all__ = ["FileResult", "describe_file", "outside_the_file", "SerialDescriber", "ProcessDescriber", "DaskDescriber", "default_jobs"]
 
 # Files handed to each worker ahead of time: enough to keep it busy, few enough to stop quickly.
 _AHEAD = 4
@@ -58,7 +61,8 @@ class FileResult:
     path: str
     shapes: list | None          # [(name, descriptor bytes)], or None when the file could not be read
     error: str | None = None
-    recorded: bool = True        # False: the reason is the reader's environment, not the file
+    recorded: bool = True        # False: the reason is outside the file (never recorded)
+    detail: str | None = None    # the traceback of a reason outside the file, for the log
 
 
 def describe_file(path: str, parameters: tuple) -> FileResult:
@@ -70,13 +74,22 @@ def describe_file(path: str, parameters: tuple) -> FileResult:
     try:
         shapes = file_shapes(path, DescriptorParameters(*parameters))
     except EnvironmentProblem as exc:
-        return FileResult(path, None, str(exc), recorded=False)
-    except (ImportError, OSError, MemoryError) as exc:     # this process's limits, not the file's content
-        return FileResult(path, None, f"{shown_name(path)}: {type(exc).__name__}: {exc}", recorded=False)
-    except Exception as exc:  # an unreadable library file never stops the run
-        reason = str(exc) if isinstance(exc, ValueError) else f"{shown_name(path)}: {type(exc).__name__}: {exc}"
-        return FileResult(path, None, reason)
+        return FileResult(path, None, str(exc), recorded=False, detail=traceback.format_exc())
+    except ValueError as exc:              # what the readers say of a file's bytes: the file's own fault
+        return FileResult(path, None, str(exc))
+    except Exception as exc:  # noqa: BLE001 - our code, a module, this process's limits: never the file's fault
+        return outside_the_file(path, exc)
     return FileResult(path, [(name, d.to_bytes()) for name, d in shapes])
+
+
+def outside_the_file(path: str, exc: BaseException | None, reason: str | None = None) -> FileResult:
+    """The result of a file that failed for a reason outside it (``exc``, being handled; or ``reason``)."""
+    if reason is None:
+        reason = (f"cannot be read here ({type(exc).__name__}: {exc})"
+                  if isinstance(exc, (ImportError, OSError, MemoryError)) else
+                  f"failed in reeb_addon's own code ({type(exc).__name__}: {exc}); see the log")
+    detail = traceback.format_exc() if exc is not None else None
+    return FileResult(path, None, f"{shown_name(path)}: {reason}", recorded=False, detail=detail)
 
 
 def _worker_start() -> None:
@@ -129,6 +142,8 @@ class SerialDescriber:
 class ProcessDescriber:
     """A pool of at most ``jobs`` worker processes; see the module docstring."""
 
+    work = staticmethod(describe_file)     # what a worker runs on one file (a test gives one that dies)
+
     def __init__(self, jobs: int):
         if jobs < 1:
             raise ValueError(f"jobs must be at least 1, got {jobs}")
@@ -159,7 +174,7 @@ class ProcessDescriber:
         while waiting or running:
             while waiting and len(running) < _AHEAD * self.workers_used:
                 path = waiting.pop()
-                running[pool.submit(describe_file, path, fields)] = path
+                running[pool.submit(self.work, path, fields)] = path
             done, _ = wait(list(running), return_when=FIRST_COMPLETED)
             broken = []
             for future in done:
@@ -177,7 +192,7 @@ class ProcessDescriber:
                 for path in broken:
                     attempts[path] = attempts.get(path, 0) + 1
                     if attempts[path] > 1:
-                        yield FileResult(path, None, f"{shown_name(path)}: a worker died twice while describing it")
+                        yield outside_the_file(path, None, "a worker died twice while describing it")
                     else:
                         waiting.append(path)
         _stop(pool)
@@ -232,9 +247,8 @@ class DaskDescriber:
                 path = futures[future]
                 try:
                     yield future.result()
-                except Exception as exc:  # KilledWorker, a lost connection: the file failed, the run goes on
-                    yield FileResult(path, None, f"{shown_name(path)}: failed on the cluster "
-                                                 f"({type(exc).__name__}: {exc})")
+                except Exception as exc:  # KilledWorker, a lost connection: not the file's fault, the run goes on
+                    yield outside_the_file(path, exc, f"failed on the cluster ({type(exc).__name__}: {exc})")
         finally:
             if pending:
                 self.client.cancel(list(pending))

@@ -8,7 +8,9 @@ and new files are described, each in its own transaction; removed files are
 dropped. A file that cannot be read is recorded with the reason and skipped
 until it changes; the run goes on. A reason outside the file (bpy missing,
 no permission, the file gone, a name that is not UTF-8, an unreadable folder)
-is reported and never recorded, so the next run reads the file.
+is reported and never recorded, so the next run reads the file; so is a failure that is not the
+file's fault at all (a bug of ours, a dead worker, a lost cluster: :mod:`.describers`), logged with its
+traceback (:mod:`reeb_addon.logs`) and counted in the summary as failed "for a reason outside them".
 :class:`IndexRun` is the same work step by step, for a caller that wants to
 show progress or stop between steps (the panel's modal operator): the folder
 walk yields after each folder, the check of what changed after each file (and
@@ -27,6 +29,12 @@ keyed by the library's path - inside Blender the extension's user folder
 local cache use SQLite's rollback journal, as WAL is unsafe on network file
 systems (:mod:`.store`).
 
+**An index that cannot be written** (a read-only share with its index beside it, an unwritable
+cache): indexing stops with :class:`~.store.IndexUnwritable`, which says why and what to do; a
+search (``IndexRun(readonly=None)``, then :func:`query_library` with the run's report) reads the
+index as it is and describes what it lacks (new and changed files) in memory, for that query only:
+nothing is written, and the report says so.
+
 What a file holds is read by :mod:`.reading`: mesh files (OBJ, PLY, STL, OFF,
 glTF) without Blender; bpy is imported only when a .blend file is met, so
 indexing a folder of mesh files needs no Blender.
@@ -36,17 +44,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import hashlib
+import logging
 import os
+import sqlite3
 import sys
 from typing import NamedTuple
 
+from .. import logs
 from ..core import ShapeDescriptor, rank
 from ..core.parameters import AUTO_TOLERANCE, DEFAULT_METHOD, DEFAULT_TOP_K, DescriptorParameters
 from .describers import SerialDescriber
 from .file_problems import shown, shown_name, undecodable
 from .reading import LIBRARY_SUFFIXES, file_shapes  # noqa: F401  (file_shapes: part of this module's API)
-from .store import (INDEX_NAME, INDEX_SUFFIX, Entry, FileState, OtherVersionIndex, ShapeIndex,
-                    versioned_path)
+from .store import (INDEX_NAME, INDEX_SUFFIX, Entry, FileState, IndexUnwritable, OtherVersionIndex, ShapeIndex,
+                    os_reason, versioned_path, why_unwritable)
+
+_LOG = logging.getLogger(__name__)
 
 _HASH_CHUNK = 16 << 20
 # 3D formats an artist's library holds that this tool does not read: counted in every summary, never
@@ -69,18 +82,34 @@ class IndexReport:
     skipped: dict = field(default_factory=dict)     # extension -> number of files not read
     messages: list = field(default_factory=list)
     cancelled: bool = False
+    index_state: str = ""                           # what happened to the index: created, reused, ...
+    readonly: str = ""                              # why the index was read as it is ("": it was written)
+    from_index: bool = True                         # whether the index's shapes are part of the search
+    in_memory: list = field(default_factory=list)   # [(Entry, ShapeDescriptor)] described for this query only
+    stale: set = field(default_factory=set)         # paths whose shapes in the index are not the file's now
 
     def summary(self) -> str:
-        text = (f"{self.shapes} shapes; {len(self.indexed)} file(s) indexed, {self.unchanged} unchanged, "
+        described = "described in memory" if self.readonly else "indexed"
+        text = (f"{self.shapes} shapes; {len(self.indexed)} file(s) {described}, {self.unchanged} unchanged, "
                 f"{len(self.verified)} touched but unchanged, {len(self.removed)} removed, "
                 f"{len(self.failed)} unreadable")
         if self.not_read:
-            text += f", {len(self.not_read)} not read (see above)"
+            text += f", {len(self.not_read)} file(s) failed for a reason outside them (see the log)"
         if self.unread_formats():
             text += f"; {self.unread_formats()}"
         if self.cancelled:
             text += " (stopped before the end)"
+        if self.index_state:
+            text += f"; index {self.index_state}"
         return text
+
+    def readonly_note(self) -> str:
+        """What a search did with an index it could not write ("" when it wrote it)."""
+        if not self.readonly:
+            return ""
+        return (f"index {self.db_path} cannot be written ({self.readonly}): searched as it is, "
+                f"{len(self.in_memory)} shape(s) of {len(self.indexed)} file(s) it lacks described in memory "
+                "for this query only, nothing written")
 
     def unread_formats(self) -> str:
         """The 3D files of formats this tool does not read, counted by extension, e.g. ``"skipped 3 files
@@ -133,8 +162,7 @@ def cache_dir() -> str:
         path = user_cache_dir(__package__.rsplit(".", 2)[0])
     if path is None:
         path = os.path.join(_platform_cache(), "reeb_addon", "indexes")
-    os.makedirs(path, exist_ok=True)
-    return path
+    return path                      # made by the first run that writes an index there
 
 
 def _platform_cache() -> str:
@@ -219,8 +247,10 @@ class IndexRun:
     """
 
     def __init__(self, root: str, parameters: DescriptorParameters = DescriptorParameters(),
-                 db_path: str | None = None, suffixes=LIBRARY_SUFFIXES, log=None, describer=None):
+                 db_path: str | None = None, suffixes=LIBRARY_SUFFIXES, log=None, describer=None,
+                 readonly: bool | None = False):
         self.root = os.path.abspath(root)
+        self.readonly = readonly        # False: write the index; True: read it as it is; None: as it allows
         if not os.path.exists(self.root):
             raise ValueError(f"library folder {shown(self.root)} does not exist")
         if not os.path.isdir(self.root):
@@ -244,7 +274,7 @@ class IndexRun:
             try:
                 known, described = idx.known_files(), idx.described_files()
                 for path in sorted(set(known) - set(self.files)):
-                    idx.drop_file(path)
+                    self._drop(idx, path)
                     report.removed.append(path)
                 jobs = {}
                 for k, path in enumerate(self.files):
@@ -255,21 +285,61 @@ class IndexRun:
                         report.cancelled = True
                         return
                 yield from self._describe(idx, jobs)
-                idx.pack()
+                if self.readonly:
+                    self.say(report.readonly_note())
+                else:
+                    idx.pack()
+            except sqlite3.OperationalError as exc:      # the disk filled up, the share went read-only
+                raise IndexUnwritable(report.db_path, str(exc), created=False) from None
             finally:
-                report.failed.update({p: e for p, e in idx.failures().items() if p not in report.failed})
-                report.shapes = idx.count()
+                report.failed.update({p: e for p, e in idx.failures().items()
+                                      if p not in report.failed and p not in report.stale})
+                report.shapes = idx.count(leaving_out=report.stale) + len(report.in_memory)
 
-    def _open_index(self) -> ShapeIndex:
-        """The index at the report's path, or this version's own beside an index of another version."""
+    def _open_index(self):
+        """The index at the report's path, or this version's own beside an index of another version; read
+        as it is when it cannot be written and the run allows it (``readonly`` None), or asked (True)."""
         path = self.report.db_path
+        if self.readonly is not False:
+            why = _why_not_here(path)
+            if self.readonly or why is not None:
+                self.readonly, self.report.readonly = True, why or "asked to read it only"
+                return self._open_to_read(path)
+        _LOG.debug("index %s: opening for writing", path)
         try:
-            return ShapeIndex(path, self.parameters.signature, log=self.say, wal=in_local_cache(path))
+            _make_folder(path)
+            idx = ShapeIndex(path, self.parameters.signature, log=self.say, wal=in_local_cache(path))
         except OtherVersionIndex as exc:
             own = versioned_path(path)
             self.say(f"{exc}: left as it is; this version uses {own}")
             self.report.db_path = own
-            return ShapeIndex(own, self.parameters.signature, log=self.say, wal=in_local_cache(own))
+            idx = ShapeIndex(own, self.parameters.signature, log=self.say, wal=in_local_cache(own))
+        self.report.index_state = idx.state
+        return idx
+
+    def _open_to_read(self, path: str):
+        """The index read as it is, or nothing (none there, or another version's): all described in memory."""
+        report = self.report
+        if os.path.exists(path) and os.path.getsize(path) > 0:
+            try:
+                idx = ShapeIndex(path, self.parameters.signature, readonly=True)
+                if idx.set_id is not None:
+                    report.index_state = f"read as it is ({report.readonly})"
+                    return idx
+                idx.close()
+                report.index_state = f"read as it is ({report.readonly}), without these parameters"
+            except OtherVersionIndex as exc:
+                report.index_state = f"not used ({exc}; {report.readonly})"
+        else:
+            report.index_state = f"not there and not created ({report.readonly})"
+        report.from_index = False
+        return _NoIndex()
+
+    def _drop(self, idx, path: str) -> None:
+        if self.readonly:
+            self.report.stale.add(path)
+        else:
+            idx.drop_file(path)
 
     def _walk(self):
         """Library files of the root (hidden ones left out), a step per folder; odd names and folders reported."""
@@ -330,7 +400,8 @@ class IndexRun:
         yield step
         same_content = old is not None and old.content_hash == state.content_hash
         if same_content and described:
-            idx.touch_file(path, state)
+            if not self.readonly:
+                idx.touch_file(path, state)
             report.verified.append(path)
             return None
         return _Job(path, state, same_content)
@@ -356,13 +427,24 @@ class IndexRun:
             except ValueError as exc:
                 error = f"{shown_name(job.path)}: {exc}"
         if error is not None and not result.recorded:
-            # Not the file's fault: reported, nothing recorded, so the next run reads it again.
+            # Not the file's fault: reported, logged, nothing recorded, so the next run reads it again.
             self.report.not_read[job.path] = error
+            if result.detail:
+                logs.failure(_LOG, error, result.detail)
+            else:
+                _LOG.error("%s", error)
             if not job.same_content or not os.path.exists(job.path):
-                idx.drop_file(job.path)       # its old descriptors describe content that is gone
+                self._drop(idx, job.path)       # its old descriptors describe content that is gone
             return
         if error is not None:
             self.report.failed[job.path] = error
+            _LOG.warning("unreadable (recorded against the file): %s", error)
+        if self.readonly:                       # for this query only
+            self.report.stale.add(job.path)
+            if error is None:
+                self.report.in_memory += [(Entry(job.path, name), d) for name, d in shapes]
+                self.report.indexed.append(job.path)
+            return
         if job.same_content:
             idx.touch_file(job.path, job.state)
             idx.put_described(job.path, shapes, error)
@@ -385,14 +467,81 @@ def index_library(root: str, parameters: DescriptorParameters = DescriptorParame
 def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHOD, top_k: int = DEFAULT_TOP_K,
                   index_tolerance: int | None | str = AUTO_TOLERANCE,
                   parameters: DescriptorParameters = DescriptorParameters(),
-                  db_path: str | None = None, rerank: bool | None = False) -> list[Entry]:
+                  db_path: str | None = None, rerank: bool | None = False,
+                  report: IndexReport | None = None) -> list[Entry]:
     """The ``top_k`` shapes of ``root``'s index most like ``query`` (index it first); ``rerank``: by the
-    neighbourhoods of the best results (:func:`~reeb_addon.core.rank`; None: the surfaces' default)."""
-    db_path = db_path or default_index_path(root)
+    neighbourhoods of the best results (:func:`~reeb_addon.core.rank`; None: the surfaces' default).
+    ``report``: of the run just made, whose shapes described in memory (an index it could not write)
+    are searched with the index's, and whose files changed since are left out of the index's."""
+    db_path = db_path or (report.db_path if report is not None else default_index_path(root))
+    ranking = dict(method=method, top_k=top_k, index_tolerance=index_tolerance, rerank=rerank)
+    if report is not None and (report.in_memory or report.stale or not report.from_index):
+        return _query_with_memory(query, db_path, parameters, report, ranking)
     if not os.path.exists(db_path):
         raise ValueError(f"{shown(root)} has no index yet: index it first")
     with ShapeIndex(db_path, parameters.signature, readonly=True) as idx:
         table, ids = idx.table()
-        ranked = rank(query, table, method=method, top_k=top_k, index_tolerance=index_tolerance, rerank=rerank)
+        ranked = rank(query, table, **ranking)
         entries = idx.entries_for(ids[[r.position for r in ranked]])
     return [Entry(e.path, e.name, r.dissimilarity, r.tier) for e, r in zip(entries, ranked)]
+
+
+def _query_with_memory(query, db_path, parameters, report: IndexReport, ranking: dict) -> list[Entry]:
+    """The ranking of the index's shapes still true to their files, and of those described in memory."""
+    entries, descriptors = [], []
+    if report.from_index:
+        with ShapeIndex(db_path, parameters.signature, readonly=True) as idx:
+            for e in idx.entries():
+                if e.path not in report.stale:
+                    entries.append(e)
+                    descriptors.append(idx.descriptor(e.path, e.name))
+    for e, d in report.in_memory:
+        entries.append(e)
+        descriptors.append(d)
+    ranked = rank(query, descriptors, **ranking)
+    return [Entry(entries[r.position].path, entries[r.position].name, r.dissimilarity, r.tier) for r in ranked]
+
+
+class _NoIndex:
+    """No index to read (none there and none can be made, or another version's): a run describes
+    every file in memory."""
+
+    def known_files(self):
+        return {}
+
+    def described_files(self):
+        return set()
+
+    def failures(self):
+        return {}
+
+    def count(self, leaving_out=()):
+        return 0
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        pass
+
+
+def _why_not_here(path: str) -> str | None:
+    """Why an index cannot be written at ``path`` (its folder not there and not to be made, read-only,
+    permission, disk full), or None."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        parent = folder
+        while parent and not os.path.isdir(parent):
+            parent = os.path.dirname(parent)
+        return why_unwritable(os.path.join(parent, INDEX_NAME)) if parent else "its folder does not exist"
+    return why_unwritable(path)
+
+
+def _make_folder(path: str) -> None:
+    """The folder of the index in the user's cache, made on first use."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder) and folder == os.path.abspath(cache_dir()):
+        try:
+            os.makedirs(folder, exist_ok=True)
+        except OSError as exc:
+            raise IndexUnwritable(path, os_reason(exc), created=True) from None

@@ -5,7 +5,9 @@ or :class:`MeshFileError` (a ``ValueError``) whose message names the file
 and the reason, whatever went wrong: missing, unreadable, empty, truncated,
 random bytes, no faces, content of another format than the name says.
 
-OBJ and PLY are parsed by :mod:`.obj_format` and :mod:`.ply_format` at numpy
+Our own parsers say what is wrong with a file's bytes by a ``ValueError``; any other exception of
+theirs is a bug of ours and is raised as it is (the file is not blamed). OBJ and PLY are parsed by
+:mod:`.obj_format` and :mod:`.ply_format` at numpy
 speed, with their polygons as the file lists them (Blender's exporters write
 quads and n-gons, concave ones too), cut into triangles that lie within each
 polygon (:mod:`reeb_addon.core.mesh.polygons`). STL and glTF are parsed by trimesh
@@ -70,7 +72,9 @@ def read_mesh_file(path: str, weld: bool = True) -> tuple[np.ndarray, np.ndarray
         if exc.name in _ENCODING_GUESSERS:   # asked for only when the bytes are not UTF-8 text: not this format
             raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or _unreadable(suffix, exc)}") from None
         raise EnvironmentProblem(f"{name}: a module the reader needs is missing here ({exc})") from None
-    except Exception as exc:  # a parser meeting bytes it does not expect raises anything
+    except Exception as exc:  # trimesh meeting bytes it does not expect raises anything; ours, ValueError only
+        if suffix[1:] in _OWN_PARSERS:
+            raise                       # a bug of ours, not the file's fault (never recorded against it)
         raise MeshFileError(f"{name}: {_what_is_wrong(data, suffix) or _unreadable(suffix, exc)}") from None
     if len(triangles) == 0:
         raise MeshFileError(f"{name}: {_other_format(data, suffix) or 'holds no faces (a skeleton needs a surface)'}")

@@ -41,7 +41,10 @@ length-checked.
 table. Only such a file, or a file with an index's name
 (``*`` :data:`INDEX_SUFFIX`), is ever replaced: one that fails SQLite's
 integrity check is renamed to ``<name>.corrupt-<time>`` and rebuilt (the
-caller is told). Anything else at the path - a folder, the user's mesh or
+caller is told; ``state`` says created, reused or set aside, and only a file
+that was there and unreadable is set aside). An index that cannot be
+written (read-only, permission denied, disk full) raises
+:class:`IndexUnwritable`, which says why and names the next step. Anything else at the path - a folder, the user's mesh or
 notes - is refused with :class:`IndexPathError` and left as it is
 (:func:`check_index_path`). An index written by another version of this
 schema is left untouched too: :class:`OtherVersionIndex` tells the caller,
@@ -54,6 +57,7 @@ SQLite's rollback journal, where one writer at a time holds the lock and
 readers wait. Either way there is one transaction per library file, so a
 process killed mid-indexing leaves the index with every file that was
 completed. A reader (``readonly=True``: a query) opens the file read-only
+(``mode=ro``, or ``immutable=1`` on a share that cannot lock)
 and writes nothing, not even its packed row (the writer packs at the end of
 a run, :meth:`ShapeIndex.pack`).
 """
@@ -61,10 +65,12 @@ a run, :meth:`ShapeIndex.pack`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import errno
 import hashlib
 import json
 import os
 import sqlite3
+import tempfile
 import time
 
 import numpy as np
@@ -111,6 +117,48 @@ _PACKED_PART = 64 << 20
 
 class IndexPathError(ValueError):
     """A path that must not be used as an index (a folder, or a file that is not an index of this tool)."""
+
+
+class IndexUnwritable(ValueError):
+    """An index that cannot be created or written at its path; the message says why and what to do."""
+
+    def __init__(self, path: str, why: str, created: bool):
+        super().__init__(f"index {path} could not be {'created' if created else 'written'} ({why}): give a "
+                         "writable place with --index PATH, or set XDG_CACHE_HOME to a writable folder "
+                         "for the default one")
+        self.why = why
+
+
+def why_unwritable(path: str) -> str | None:
+    """Why the index at ``path`` cannot be created or written here (read-only, permission denied, disk
+    full), or None when it can. Nothing is changed: the index is opened for writing and closed, and an
+    unnamed file is made and dropped in its folder, where SQLite keeps its journal."""
+    folder = os.path.dirname(os.path.abspath(path))
+    try:
+        if os.path.exists(path):
+            with open(path, "r+b"):
+                pass
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return os_reason(exc)
+    return None
+
+
+def os_reason(exc: OSError) -> str:
+    """An OSError as the few words a user acts on."""
+    return {errno.EROFS: "read-only file system", errno.EACCES: "permission denied", errno.EPERM:
+            "permission denied", errno.ENOSPC: "disk full", errno.EDQUOT: "disk quota exceeded",
+            errno.ENOENT: "its folder does not exist"}.get(exc.errno, exc.strerror or str(exc))
+
+
+def _sqlite_reason(exc: sqlite3.Error, path: str) -> str:
+    text = str(exc)
+    if "readonly" in text:
+        return "read-only"
+    if "full" in text:
+        return "disk full"
+    return why_unwritable(path) or text
 
 
 class OtherVersionIndex(Exception):
@@ -255,39 +303,64 @@ class ShapeIndex:
         return conn
 
     def _open(self, wal: bool):
+        """The index for writing; ``state`` says what happened: created, reused, or set aside and rebuilt."""
         check_index_path(self.db_path)
+        new = not os.path.exists(self.db_path) or os.path.getsize(self.db_path) == 0
+        why = why_unwritable(self.db_path)
+        if why is not None:
+            raise IndexUnwritable(self.db_path, why, created=new)
+        self.state = "created" if new else "reused"
         try:
-            conn = self._connect()
-            if conn.execute("PRAGMA quick_check").fetchone()[0] != "ok":
-                raise sqlite3.DatabaseError("integrity check failed")
-            version = _schema_version(conn)
-        except sqlite3.DatabaseError as exc:
+            try:
+                conn = self._connect()
+                if conn.execute("PRAGMA quick_check").fetchone()[0] != "ok":
+                    raise sqlite3.DatabaseError("integrity check failed")
+                version = _schema_version(conn)
+            except sqlite3.OperationalError:
+                raise                                     # cannot open, read-only, full: not the file's content
+            except sqlite3.DatabaseError as exc:          # not a database, malformed: the file's content
+                _close_quietly(locals().get("conn"))
+                conn, version = self._set_aside(exc), None
+            if version not in (None, str(SCHEMA_VERSION)):
+                conn.close()
+                raise OtherVersionIndex(self.db_path, version)
+            conn.execute(f"PRAGMA journal_mode = {'WAL' if wal else 'DELETE'}")
+            conn.executescript(_SCHEMA)
+            with conn:
+                conn.execute("BEGIN")
+                conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+        except sqlite3.OperationalError as exc:
             _close_quietly(locals().get("conn"))
-            conn, version = self._set_aside(exc), None
-        if version not in (None, str(SCHEMA_VERSION)):
-            conn.close()
-            raise OtherVersionIndex(self.db_path, version)
-        conn.execute(f"PRAGMA journal_mode = {'WAL' if wal else 'DELETE'}")
-        conn.executescript(_SCHEMA)
-        with conn:
-            conn.execute("BEGIN")
-            conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
-            conn.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+            raise IndexUnwritable(self.db_path, _sqlite_reason(exc, self.db_path), created=new) from None
         return conn
 
     def _set_aside(self, exc):
         """A damaged index of ours (or so named) is renamed, never deleted; a new one is made."""
         aside = f"{self.db_path}.corrupt-{time.strftime('%Y%m%d-%H%M%S')}"
-        for suffix in ("", "-wal", "-shm", "-journal"):
-            if os.path.exists(self.db_path + suffix):
-                os.replace(self.db_path + suffix, aside + suffix)
-        self.log(f"index {self.db_path} was unreadable ({exc}); moved to {aside} and rebuilt")
+        moved = []
+        try:
+            for suffix in ("", "-wal", "-shm", "-journal"):
+                if os.path.exists(self.db_path + suffix):
+                    os.replace(self.db_path + suffix, aside + suffix)
+                    moved.append(suffix)
+        except OSError as err:
+            raise IndexUnwritable(self.db_path, f"it is unreadable ({exc}) and could not be set aside: "
+                                  f"{os_reason(err)}", created=False) from None
+        self.log(f"index {self.db_path} was unreadable ({exc}); moved to {aside} and a new one created")
+        self.state = f"set aside (unreadable: moved to {aside}) and created anew"
         return self._connect()
 
     def _open_to_read(self):
+        self.state = "read as it is"
         try:
-            conn = sqlite3.connect(f"file:{_uri_path(self.db_path)}?mode=ro", uri=True, timeout=30)
-            version = _schema_version(conn)
+            try:
+                conn = sqlite3.connect(f"file:{_uri_path(self.db_path)}?mode=ro", uri=True, timeout=30)
+                version = _schema_version(conn)
+            except sqlite3.OperationalError:
+                # A file system without locks (a read-only share): read it as a file nothing changes.
+                conn = sqlite3.connect(f"file:{_uri_path(self.db_path)}?immutable=1", uri=True, timeout=30)
+                version = _schema_version(conn)
         except sqlite3.DatabaseError as exc:
             raise ValueError(f"index {self.db_path} cannot be read ({exc}): index the library again") from None
         if version != str(SCHEMA_VERSION):
@@ -420,9 +493,12 @@ class ShapeIndex:
         if self.conn.execute("SELECT 1 FROM packed WHERE set_id = ? LIMIT 1", (self.set_id,)).fetchone() is None:
             self._store_packed(self._gathered())
 
-    def count(self) -> int:
-        """Number of shapes under this view's parameters."""
-        return self.conn.execute("SELECT count(*) FROM shapes WHERE set_id = ?", (self.set_id,)).fetchone()[0]
+    def count(self, leaving_out=()) -> int:
+        """Number of shapes under this view's parameters (but those of the files ``leaving_out``)."""
+        total = self.conn.execute("SELECT count(*) FROM shapes WHERE set_id = ?", (self.set_id,)).fetchone()[0]
+        left = sum(self.conn.execute("SELECT count(*) FROM shapes WHERE set_id = ? AND path = ?",
+                                     (self.set_id, path)).fetchone()[0] for path in leaving_out)
+        return total - left
 
     def _gathered(self) -> tuple:
         rows = self.conn.execute("SELECT id, n_endpoints, n_loops, features, channels, profiles FROM shapes "
