@@ -27,7 +27,7 @@ from .field import FieldResult, compute_field, show_field_colours
 from .objects import (DESCRIPTOR_KEY_PROP, DESCRIPTOR_PROP, STATS_PROP, cached_descriptor,  # noqa: F401
                       object_descriptor, parameters)
 from .rig import WEIGHT_MODES, build_armature, rig_of
-from .search import (Match, asset_import_method, asset_library_path, bring_asset,  # noqa: F401
+from .search import (Match, asset_import_method, asset_library_path, bring_asset, folder_path,  # noqa: F401
                      find_similar, find_similar_steps, index_library, index_library_steps, match_preview,
                      search_steps)
 from .skeleton import (BEVEL_FRACTION, MARKER_FRACTION, SkeletonResult, build_skeleton,  # noqa: F401
@@ -37,6 +37,6 @@ __all__ = [
     "ReebError", "FieldResult", "SkeletonResult", "compute_field", "build_skeleton", "clear_skeleton",
     "clear_data", "clear_orphaned_skeletons", "object_descriptor",
     "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps", "search_steps",
-    "index_library", "index_library_steps", "bring_asset", "asset_import_method", "import_methods",
+    "index_library", "index_library_steps", "folder_path", "bring_asset", "asset_import_method", "import_methods",
     "show_field_colours", "parameters", "is_meshable", "match_preview", "build_armature", "rig_of", "WEIGHT_MODES",
 ]

@@ -56,6 +56,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
+    _check_own_mesh(obj)
     mode = _weight_mode(weights)
     try:
         per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
@@ -102,6 +103,21 @@ def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
     if w.shape[0] != len(obj.data.vertices):
         raise ReebError(f"'{obj.name}': the skeleton's vertices do not match the mesh's")
     return w, node
+
+
+def _check_own_mesh(obj) -> None:
+    """A linked duplicate whose shared mesh another object's rig already weights: vertex groups belong
+    to the mesh, so a second rig would take (and clearing it remove) the first one's groups."""
+    data = getattr(obj, "data", None)
+    if data is None or data.users < 2:
+        return
+    rigged = sorted(o.name for o in bpy.data.objects
+                    if o is not obj and o.data == data and armature_objects.find_for(o) is not None)
+    if rigged:
+        raise ReebError(f"'{obj.name}' shares its mesh data '{data.name}' with '{rigged[0]}', which has a rig: "
+                        "vertex groups belong to the mesh, so the two rigs would share (and clearing one would "
+                        f"remove) the same groups. Rig '{rigged[0]}' only, or give "
+                        f"'{obj.name}' its own mesh first (Object > Relations > Make Single User > Object & Data)")
 
 
 def rig_of(obj):

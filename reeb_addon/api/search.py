@@ -52,17 +52,18 @@ def asset_library_path(name: str) -> str:
 
 def index_library_steps(library, resolution: int = DEFAULT_RESOLUTION,
                         prune_threshold: float = DEFAULT_PRUNE_THRESHOLD, lam: float | None = None,
-                        paper: bool = False):
+                        paper: bool = False, readonly: bool | None = False):
     """:func:`index_library` a file at a time: yields (i, n, path) after each described file, returns the report.
 
-    Closing the generator early leaves the index with every file completed.
+    Closing the generator early leaves the index with every file completed. ``readonly`` None (a
+    search): an index that cannot be written is read as it is, what it lacks described in memory.
     """
     from ..library import indexer
 
     p = parameters(resolution, prune_threshold, lam, paper)
     root = _root_of(library)
     try:
-        run = indexer.IndexRun(root, p, db_path=_index_path(root))
+        run = indexer.IndexRun(root, p, db_path=_index_path(root), readonly=readonly)
         yield from run.steps()     # the folder walk and the hashing are steps too: Esc is answered at once
     except ValueError as exc:
         raise ReebError(str(exc)) from None
@@ -165,19 +166,21 @@ def _collection_steps(query, source: str, members: list, p, use_modifiers: bool,
 def _folder_steps(query, root: str, p, ranking: dict):
     from ..library import indexer
 
-    report = yield from index_library_steps(root, p.resolution, p.prune_threshold, p.lam, p.paper)
+    report = yield from index_library_steps(root, p.resolution, p.prune_threshold, p.lam, p.paper, readonly=None)
     if report.shapes == 0:
         raise ReebError(report.nothing_read(root))
     try:
-        entries = indexer.query_library(query, root, parameters=p, db_path=report.db_path, **ranking)
+        entries = indexer.query_library(query, root, parameters=p, db_path=report.db_path, report=report, **ranking)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
+    notes = "; ".join(n for n in (report.unread_formats(), report.readonly_note()) if n)
     return FolderMatches([Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries],
-                         report.unread_formats())
+                         notes)
 
 
 class FolderMatches(list):
-    """The matches of a folder library, and ``unread``: its files of formats not read ("" when none)."""
+    """The matches of a folder library, and ``unread``: what the user should know of the search ("" when
+    nothing): its files of formats not read, an index read as it is (it cannot be written)."""
 
     def __init__(self, matches, unread: str = ""):
         super().__init__(matches)
@@ -234,9 +237,19 @@ def _mesh_file_arrays(path: str):
         raise ReebError(str(exc)) from None
 
 
+def folder_path(text: str) -> str:
+    """A folder as Blender's file fields take it: ``~`` is the home folder, ``//`` the saved blend file's
+    folder, and a relative path is relative to the blend file's folder too when it is saved, else to the
+    current directory; absolute as it is."""
+    path = os.path.expanduser(bpy.path.abspath(text))
+    if not os.path.isabs(path) and bpy.data.filepath:
+        path = os.path.join(os.path.dirname(bpy.path.abspath(bpy.data.filepath)), path)
+    return os.path.abspath(path)
+
+
 def _root_of(library) -> str:
     """A folder given as such, or the folder of the asset library of that name."""
-    path = bpy.path.abspath(str(library))
+    path = os.path.expanduser(bpy.path.abspath(str(library)))
     if os.path.isdir(path):
         return path
     if bpy.context.preferences.filepaths.asset_libraries.get(str(library)) is None and \

@@ -66,7 +66,7 @@ def clear_skeleton(obj) -> int:
 
 
 def clear_orphaned_skeletons() -> int:
-    """Remove the skeleton objects whose source object was deleted; returns how many."""
+    """Remove the skeleton objects (markers, rigs) whose source object was deleted; returns how many."""
     return skeleton_objects.remove_objects(skeleton_objects.find_orphans())
 
 

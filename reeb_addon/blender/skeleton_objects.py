@@ -14,8 +14,11 @@ surface (the skeleton runs inside its mesh) and left out of renders unless
 
 Both carry ``["reeb_source"]`` (the source object) and ``["reeb_role"]``; that
 is how ``remove_for`` finds them again, and all it removes, with the
-materials this module made once nothing uses them. When the source is
-deleted the pointer turns empty: ``find_orphans`` lists such objects.
+materials this module made once nothing uses them. That pointer is a user of
+the source: when the source is deleted (it is in no collection then) or the
+pointer turns empty, ``find_orphans`` lists such objects, the rig (``["reeb_rig"]``)
+too, and the add-on's handler removes them (:mod:`reeb_addon.ui.registration`),
+so nothing keeps the deleted source, and ``bpy.data.orphans_purge`` removes it and its mesh.
 """
 
 from __future__ import annotations
@@ -84,9 +87,15 @@ def find_for(source) -> list:
 
 
 def find_orphans() -> list:
-    """Objects this module made whose source object is gone."""
-    return [ob for ob in bpy.data.objects if ob.get("reeb_role") and ob.get("reeb_source") is None
-            and ob.library is None]
+    """Objects the add-on made (skeleton, markers, rig) whose source object is gone: deleted (in no
+    collection: only our pointers keep it), or the pointer empty."""
+    out = []
+    for ob in bpy.data.objects:
+        if ob.library is None and (ob.get("reeb_role") or ob.get("reeb_rig") is not None):
+            source = ob.get("reeb_source")
+            if not isinstance(source, bpy.types.Object) or not source.users_collection:
+                out.append(ob)
+    return out
 
 
 def remove_for(source) -> int:

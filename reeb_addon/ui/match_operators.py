@@ -10,6 +10,7 @@ data, only names (the query's descriptor is taken at ``invoke``); loading a
 file or an undo stops it (``cancel`` ends timer, cursor and status text).
 """
 
+import logging
 import time
 
 import bpy
@@ -41,8 +42,15 @@ def _index_arguments(s):
     return dict(resolution=s.resolution, prune_threshold=s.prune_threshold, lam=None if s.lam_auto else s.lam)
 
 
+_LOG = logging.getLogger(__name__)
+
+
 def _failure(exc) -> str:
-    return str(exc) if isinstance(exc, ReebError) else one_line("search", exc)
+    """The one line to report; the log gets the traceback of what is not a ReebError."""
+    if isinstance(exc, ReebError):
+        return str(exc)
+    _LOG.error("%s", one_line("search", exc), exc_info=exc)
+    return one_line("search", exc)
 
 
 class SteppedWork:
@@ -70,8 +78,12 @@ class SteppedWork:
                     except StopIteration as done:
                         return self._report_end(done.value)
         except Exception as exc:  # noqa: BLE001 - reported in one line, never a traceback
-            self.report({"ERROR"}, _failure(exc))
-            return {"CANCELLED"}
+            return self.failed(context, exc)
+
+    def failed(self, context, exc):
+        """Report a failure in one line (the work's own ``failed`` may first undo what it showed)."""
+        self.report({"ERROR"}, _failure(exc))
+        return {"CANCELLED"}
 
     def invoke(self, context, event):
         if context.window is None:
@@ -87,8 +99,7 @@ class SteppedWork:
         try:
             self._work = self.work(context)
         except Exception as exc:  # noqa: BLE001
-            self.report({"ERROR"}, _failure(exc))
-            return {"CANCELLED"}
+            return self.failed(context, exc)
         self._epoch = _EPOCH[0]
         self._scene_name = context.scene.name
         self._timer = context.window_manager.event_timer_add(0.01, window=context.window)
@@ -131,8 +142,7 @@ class SteppedWork:
             return self._report_end(done.value)
         except Exception as exc:  # noqa: BLE001
             self.cancel(context)
-            self.report({"ERROR"}, _failure(exc))
-            return {"CANCELLED"}
+            return self.failed(context, exc)
         return {"RUNNING_MODAL"}
 
     def cancel(self, context):
@@ -240,6 +250,13 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
         search = api.search_steps(query, library_of(s), self.method, self.top_k, AUTO_TOLERANCE, p, self.use_modifiers,
                                   exclude=[ob], rerank=self.rerank and self.method == "fused")
         return _search_rows_previews(search, context.scene.name, ob.name, self.started)
+
+    def failed(self, context, exc):
+        """A failed search leaves no old results listed as if they were its own; the report says why."""
+        s = context.scene.reeb
+        s.results.clear()
+        s.query_name = ""
+        return super().failed(context, exc)
 
 
 def _search_rows_previews(search, scene_name: str, query_name: str, started: float):

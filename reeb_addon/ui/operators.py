@@ -7,6 +7,7 @@ None ends in a traceback: whatever an object raises is reported in one line
 from contextlib import contextmanager
 
 import bpy
+from bpy.app.handlers import persistent
 
 from .. import api
 from ..api import ReebError
@@ -196,6 +197,17 @@ class REEB_OT_clear_data(bpy.types.Operator):
                               f"value(s), {totals['skeleton_objects']} skeleton object(s) "
                               f"({orphans} orphaned)")
         return {"FINISHED"}
+
+
+@persistent
+def clear_left_behind(*_args):
+    """After a change or an undo: the skeletons, markers and rigs of a deleted source go with it (they
+    would keep it, and its mesh, in the file)."""
+    if any("reeb_source" in ob for ob in bpy.data.objects):
+        api.clear_orphaned_skeletons()
+
+
+HANDLERS = ("depsgraph_update_post", "undo_post", "redo_post")
 
 
 CLASSES = (REEB_OT_compute_field, REEB_OT_build_skeleton, REEB_OT_clear_skeleton, REEB_OT_clear_data)

@@ -65,7 +65,9 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
         "asset_library": StringProperty(name="Asset Library", description="Name of an asset library "
                                         "(Preferences > File Paths)"),
         "library_folder": StringProperty(name="Folder", subtype="DIR_PATH",
-                                         description="Folder of shapes (indexed incrementally)"),
+                                         description="Folder of shapes (indexed incrementally): absolute, ~ "
+                                         "(home), // or relative (to this blend file's folder; to the current "
+                                         "directory while it is unsaved)"),
         "method": properties.method(),
         "top_k": properties.top_k(),
         "rerank": properties.rerank(),
@@ -93,7 +95,7 @@ def library_of(settings):
     if settings.library_kind == "FOLDER":
         if not settings.library_folder:
             raise api.ReebError("Choose a library folder")
-        return bpy.path.abspath(settings.library_folder)
+        return api.folder_path(settings.library_folder)
     if not settings.asset_library:
         raise api.ReebError("Choose an asset library")
     return settings.asset_library
