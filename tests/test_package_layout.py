@@ -6,7 +6,7 @@ import pathlib
 
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "reeb_addon"
 # Lower numbers are lower layers; a module may import only from its own layer or below.
-LAYERS = {"core": 0, "errors": 0, "shapes": 0, "blender": 1, "library": 2, "api": 3, "__main__": 4,
+LAYERS = {"core": 0, "errors": 0, "shapes": 0, "logs": 0, "blender": 1, "library": 2, "api": 3, "__main__": 4,
           "ui": 4, "demo": 4, "__init__": 5}
 
 
