@@ -9,8 +9,8 @@ the glue to the core. The rig table sets the rig against the skeleton as
 ``api.build_skeleton`` makes it (read + analyse + curves and markers), in the
 same run: the bones (layout and armature, no weights), and our weights from
 the Reeb bands (computed and written as vertex groups, with the modifier);
-``--heat`` adds one run of Blender's automatic weights (read back and kept to
-the bands), which is much slower.
+``--heat`` adds one run of the whole build with Blender's automatic weights (on
+a normalised copy), which is much slower.
 """
 
 from __future__ import annotations

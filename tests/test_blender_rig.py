@@ -6,12 +6,17 @@ tools/test.sh; fixture ``real_mesh``): the hand and the elephant. ``bench/rig_pi
 checks on the others.
 """
 
+import os
+import sys
+
 import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
 
 import meshes  # noqa: E402
+import rig_bend  # noqa: E402  (the bench's bend measure: bench/rig_bend.py)
 from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
 from reeb_addon.blender.armature_objects import evaluated_positions  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
@@ -74,12 +79,10 @@ def _geodesic_nearest(vertices, triangles, sources):
 
 
 def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
-    """Point 4 of the rig's issue on a rigged object of triangles ``t``: chains = the branches of the pruned
-    skeleton (3 bones each), each endpoint at its chain's tip, the bones the core's layout and inside the
-    mesh's bounds, every vertex weighted, the rest pose exact, and bending a limb's chain by 90 degrees
-    moves (by more than 1 % of the size) vertices of that limb's bands only (no weight leaks onto other
-    limbs or the body), at least 90 % of them nearer to that limb's endpoint than to any other: in space,
-    or ``along_surface`` (Dijkstra over the mesh's edges); ``along_surface=None`` leaves that share out."""
+    """A rigged object of triangles ``t``: chains = the branches of the pruned skeleton (3 bones each), each
+    endpoint at its chain's tip, the bones the core's layout and inside the mesh's bounds, every vertex
+    weighted, the rest pose exact; heat weights bend every limb as cleanly as Blender's own, band weights
+    move one limb's bands only (``along_surface``: see :func:`_assert_band_weights_bend_one_limb`)."""
     v = positions(ob)
     s = analyse(v.astype(np.float64), t).skeleton
     chains = _chains(rig)
@@ -114,7 +117,31 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
     assert (_weights(ob) > 0).all()
     rest = positions(ob)
     assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
-    # Bending one limb moves that limb's vertices only.
+    if rig["reeb_rig_weights"] == "heat":
+        _assert_bends_as_cleanly_as_blenders_own(ob, rig, t)
+    else:
+        _assert_band_weights_bend_one_limb(ob, rig, s, layout, t, along_surface)
+    assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
+
+
+def _assert_bends_as_cleanly_as_blenders_own(ob, rig, t):
+    """Each limb chain turned 60 degrees at its first bone: edges stretched past 2x (or below 0.5x) and the
+    worst stretch, over all limbs, at most those of Blender's own Automatic Weights on the same bones (ours
+    run at another size), and on every limb within 1 % of them (the solver's noise across sizes)."""
+    rows, _ = rig_bend.compare(ob, rig, t)
+    assert len(rows) and (rows[:, 2] >= 0).all()                    # Blender's own found a solution
+    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-4), rows
+    assert (rows[:, 0] <= 1.01 * rows[:, 2]).all() and (rows[:, 1] <= rows[:, 3] * 1.01).all(), rows
+
+
+def _assert_band_weights_bend_one_limb(ob, rig, s, layout, t, along_surface):
+    """Band weights: bending a limb's chain by 90 degrees moves (by more than 1 % of the size) vertices of
+    that limb's bands only, at least 90 % of them nearer to its endpoint than to any other: in space, or
+    ``along_surface`` (Dijkstra over the mesh's edges); ``along_surface=None`` leaves that share out."""
+    rest = positions(ob)
+    size = float(np.ptp(rest, axis=0).max())
+    ends = s.positions[s.endpoints]
+    limbs = {k: c for k, c in _chains(rig).items() if k.startswith("limb.")}
     band_chain = layout.node_chain()[s.vertex_node]
     if along_surface is None:
         nearest = None
@@ -133,7 +160,6 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
         assert moved.sum() >= 10, name                          # a finger moves 20 of the hand's 1,197
         assert np.isin(band_chain[moved], layout.chains_below(layout.chain[layout.names.index(chain[0].name)])).all()
         assert nearest is None or (nearest[moved] == end).mean() >= 0.9, name
-    assert np.abs(evaluated_positions(ob) - rest).max() <= 1e-6
 
 
 @pytest.mark.parametrize("kind, weights, used", [("star", "AUTO", "heat"), ("star", "REEB", "reeb"),
@@ -144,45 +170,44 @@ def test_rig_follows_the_skeleton_and_poses_one_limb_at_a_time(addon, kind, weig
     ob = _rig_by_operator((kind, v, t), bones_per_branch=3, weights=weights)
     rig = addon.api.rig_of(ob)
     assert np.array_equal(positions(ob), v.astype(np.float32)) and len(ob.data.polygons) == len(t)   # untouched
-    assert rig.name == f"{kind} Reeb Rig" and rig.type == "ARMATURE" and rig.parent == ob
+    assert rig.name == f"{kind} Reeb Rig" and rig.type == "ARMATURE" and ob.parent == rig and rig.parent is None
     assert rig.users_collection[0].name == "Reeb Skeletons" and rig["reeb_rig_weights"] == used
     _assert_rig_of_the_skeleton(ob, rig, t)
 
 
-@pytest.mark.parametrize("weights", ["AUTO", "REEB"])
-def test_rig_of_a_real_hand_bends_one_finger_at_a_time(addon, real_mesh, weights):
-    """The issue's measure as written, in space: every finger and the wrist pass it (worst 0.91)."""
-    v, t = real_mesh("hand")
-    ob = _rig_by_operator(("hand", v, t), bones_per_branch=3, weights=weights)
+@pytest.mark.parametrize("name, weights", [("hand", "AUTO"), ("hand", "REEB"), ("elephant", "AUTO"),
+                                           ("elephant", "REEB"), ("man", "AUTO"), ("camel", "AUTO")])
+def test_rig_of_real_meshes_bends_as_cleanly_as_blenders_own(addon, real_mesh, name, weights):
+    """The bench's real meshes at 2 units (as bench/rig_bend.py): with AUTO, every limb turned 60 degrees
+    stretches no more edges past 2x, and none worse, than Blender's own Automatic Weights on the same bones;
+    with REEB (band weights), the bent limb's bands move only, the hand's nearest-endpoint share in space
+    and the elephant's along its surface at least 90 % (bench/rig_picture.py prints both measures)."""
+    v, t = real_mesh(name)
+    v = rig_bend.scaled(v)
+    ob = _rig_by_operator((name, v, t), bones_per_branch=3, weights=weights)
     rig = addon.api.rig_of(ob)
-    assert rig["reeb_rig_weights"] == {"AUTO": "heat", "REEB": "reeb"}[weights]
-    _assert_rig_of_the_skeleton(ob, rig, t)
+    assert rig["reeb_rig_weights"] == {"AUTO": "heat", "REEB": "reeb"}[weights] and rig["reeb_rig_note"] == ""
+    _assert_rig_of_the_skeleton(ob, rig, t, along_surface={"hand": False, "elephant": True}.get(name))
     assert np.array_equal(positions(ob), v.astype(np.float32))
 
 
-@pytest.mark.parametrize("weights", ["AUTO", "REEB"])
-def test_rig_of_a_real_elephant_bends_one_limb_at_a_time_along_its_surface(addon, real_mesh, weights):
-    """A character: the measure along the surface. In space one leg fails it (0.83), and not by its weights:
-    every vertex it moves lies in its own bands, but its upper half is nearer in space to the tip of a limb
-    that hangs beside it than to its foot (bench/rig_picture.py prints both measures)."""
-    v, t = real_mesh("elephant")
-    ob = _rig_by_operator(("elephant", v, t), bones_per_branch=3, weights=weights)
-    rig = addon.api.rig_of(ob)
-    assert rig["reeb_rig_weights"] == {"AUTO": "heat", "REEB": "reeb"}[weights]
-    _assert_rig_of_the_skeleton(ob, rig, t, along_surface=True)
-
-
-@pytest.mark.parametrize("weights", ["AUTO", "REEB"])
-def test_rig_of_the_real_man_bends_only_the_limb_it_turns(addon, real_mesh, weights):
-    """The man, whose hands hang beside his thighs: every vertex a limb's chain moves lies in that limb's
-    bands. Neither nearest-endpoint share holds for all his limbs (in space 1 of 7, along the surface 5
-    of 7 reach 90 %: his upper thighs are nearer to a hand's tip, or to a short branch's at his hips, than
-    to his feet; docs/BENCHMARKS.md), so it is left out here. Blender finds no heat solution on him."""
+def test_heat_runs_on_a_normalised_copy_where_blenders_own_fails(addon, real_mesh):
+    """The man one unit tall: Blender's own bone heat finds no solution at that size; ours (run at one
+    size) does, and its weights are those of the man at 2 units."""
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
     v, t = real_mesh("man")
-    ob = _rig_by_operator(("man", v, t), bones_per_branch=3, weights=weights)
-    rig = addon.api.rig_of(ob)
-    assert rig["reeb_rig_weights"] == "reeb"
-    _assert_rig_of_the_skeleton(ob, rig, t, along_surface=None)
+    v = rig_bend.scaled(v)
+    weights = {}
+    for size in (1.0, 2.0):
+        ob = mesh_object(f"man {size}", v * (size / 2.0), t)
+        rig = api.build_armature(ob, weights="AUTO")
+        assert rig["reeb_rig_weights"] == "heat" and rig["reeb_rig_note"] == ""
+        weights[size] = _group_weights(ob)
+        if size == 1.0:
+            rows, _ = rig_bend.compare(ob, rig, t)
+            assert (rows[:, 2] == -1).all()                           # Blender's own: no solution here
+    assert max(np.abs(weights[1.0][k] - weights[2.0][k]).max() for k in weights[2.0]) < 1e-3
 
 
 def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
@@ -238,19 +263,29 @@ def _group_weights(ob):
     return out
 
 
-def test_blender_weights_are_kept_to_the_bands_not_replaced(addon):
+def test_blender_weights_are_not_kept_to_the_bands(addon):
+    """A junction's band never follows the limbs hanging from it, so band-masked weights crumple knees and
+    hips: Blender's heat weights are kept as they are, and vertices of the body's bands near a hip follow
+    the leg they lie on (most of their weight on its bones), which band weights never do."""
     api = addon.api
     bpy.ops.wm.read_homefile(use_empty=True)
-    ob = mesh_object("Figure", *_shape("figure"))
-    assert api.build_armature(ob, weights="AUTO")["reeb_rig_weights"] == "heat"
-    heat = _group_weights(ob)
-    api.build_armature(ob, weights="REEB")
-    ours = _group_weights(ob)
-    assert heat.keys() == ours.keys()
-    total = sum(heat.values())
-    assert np.allclose(total, 1.0, atol=0.01)
-    # Same bones per band, Blender's proportions: the two differ where bones meet.
-    assert max(np.abs(heat[k] - ours[k]).max() for k in heat) > 0.1
+    v, t = _shape("figure")
+    ob = mesh_object("Figure", v, t)
+    s = analyse(v.astype(np.float64), t).skeleton
+    layout = rig_layout(s, 3)
+    band_chain = layout.node_chain()[s.vertex_node]
+    limb_bones = [n for n in layout.names if n.startswith("limb.")]
+    on_limb = {}
+    for mode in ("AUTO", "REEB"):
+        rig = api.build_armature(ob, weights=mode)
+        w = _group_weights(ob)
+        total = sum(w.values())
+        assert (total > 0).all()
+        on_limb[mode] = sum(w[n] for n in limb_bones if n in w) / total
+        del rig
+    body = ~np.isin(band_chain, np.flatnonzero(layout.chain_kind == "limb"))
+    assert (on_limb["REEB"][body] <= 0.5).all()                 # band weights: the body's bands stay
+    assert (on_limb["AUTO"][body] > 0.5).sum() >= 50            # heat: the hips' vertices follow the legs
 
 
 def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
@@ -264,7 +299,7 @@ def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
     ob = mesh_object("Soup", corners, np.arange(3 * len(t)).reshape(-1, 3))
     before = geometry_bytes(ob)
     rig = api.build_armature(ob, weights=True)
-    assert rig["reeb_rig_weights"] == "reeb"
+    assert rig["reeb_rig_weights"] == "reeb" and "no solution" in rig["reeb_rig_note"]
     assert (_weights(ob) > 0).all()
     assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones)
     assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-6 and geometry_bytes(ob) == before
@@ -338,3 +373,123 @@ def test_a_rig_hidden_in_the_viewport_gives_the_same_message(addon):
     with pytest.raises(api.ReebError, match="needs it visible"):
         api.build_armature(ob, weights="REEB")
     assert api.rig_of(ob) is None and list(ob.modifiers) == []
+
+
+def test_a_heat_fallback_is_a_warning_with_its_reason(addon, capfd):
+    """From the menu: the soup's fallback to the band weights is reported as a WARNING naming the reason."""
+    v, t = meshes.articulated("figure4", 2000)
+    corners = v[t].reshape(-1, 3) + np.random.default_rng(0).normal(0.0, 1e-5, (3 * len(t), 3))
+    capfd.readouterr()
+    ob = _rig_by_operator(("Soup", corners, np.arange(3 * len(t)).reshape(-1, 3)), weights="AUTO")
+    text = capfd.readouterr().out
+    warnings = [ln for ln in text.splitlines() if ln.startswith("Warning:") and "'Soup'" in ln]
+    assert len(warnings) == 1 and "no solution" in warnings[0] and "Reeb bands" in warnings[0]
+    assert addon.api.rig_of(ob)["reeb_rig_weights"] == "reeb"
+
+
+def _world(ob):
+    return np.array(ob.matrix_world)
+
+
+@pytest.mark.parametrize("scale", [0.02, 200.0])
+def test_the_same_weights_at_any_object_scale_and_the_mesh_a_child_of_the_rig(addon, scale):
+    """The figure at object scale 0.02 and 200, under a parent, moved and turned: the armature sits at its
+    world location and rotation with unit scale, the mesh is its child at exactly its world transform
+    (location, rotation, scale untouched), the weights are those at scale 1, the rest pose exact, and
+    clearing the rig gives the mesh its parent and parent inverse back."""
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = _shape("figure")
+    weights = {}
+    for s in (1.0, scale):
+        holder = bpy.data.objects.new("Holder", None)
+        bpy.context.scene.collection.objects.link(holder)
+        holder.location, holder.rotation_euler = (1.0, 2.0, 3.0), (0.3, 0.2, 0.1)
+        ob = mesh_object(f"Figure {s}", v, t)
+        ob.parent = holder
+        ob.location, ob.rotation_euler, ob.scale = (0.5, 0.0, 0.0), (0.0, 0.4, 0.0), (s, s, s)
+        bpy.context.view_layer.update()
+        world, inverse, basis = _world(ob), np.array(ob.matrix_parent_inverse), np.array(ob.matrix_basis)
+        rig = api.build_armature(ob, weights="AUTO")
+        bpy.context.view_layer.update()
+        assert ob.parent == rig and rig.parent is None and rig["reeb_rig_weights"] == "heat"
+        assert np.allclose(np.array(rig.matrix_world.to_scale()), 1.0, atol=1e-6)
+        assert np.allclose(np.array(rig.matrix_world.translation), world[:3, 3], atol=1e-6)
+        assert np.abs(_world(ob) - world).max() <= 1e-5 * max(s, 1.0)
+        assert np.array_equal(np.array(ob.matrix_basis), basis)
+        assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-5
+        weights[s] = _group_weights(ob)
+        assert api.clear_skeleton(ob) == 1
+        bpy.context.view_layer.update()
+        assert ob.parent == holder and np.array_equal(np.array(ob.matrix_parent_inverse), inverse)
+        assert np.abs(_world(ob) - world).max() <= 1e-6 * max(s, 1.0) and len(ob.vertex_groups) == 0
+    assert weights[1.0].keys() == weights[scale].keys()
+    assert max(np.abs(weights[1.0][k] - weights[scale][k]).max() for k in weights[1.0]) < 1e-3
+
+
+def test_a_non_uniform_scale_is_refused_and_nothing_is_left(addon):
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Star", *_shape("star"))
+    ob.scale = (1.0, 2.0, 1.0)
+    bpy.context.view_layer.update()
+    before = geometry_bytes(ob)
+    with pytest.raises(api.ReebError, match="apply scale first"):
+        api.build_armature(ob, weights="AUTO")
+    assert api.rig_of(ob) is None and ob.parent is None and list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
+    assert not bpy.data.armatures and geometry_bytes(ob) == before
+
+
+def test_ctrl_p_automatic_weights_works_on_the_rig(addon):
+    """Blender's own Ctrl+P ▸ With Automatic Weights, mesh selected and the rig active, re-weights the mesh
+    (the mesh is the rig's child: no "Loop in parents") and the mesh keeps its world transform."""
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Figure", *_shape("figure"))
+    ob.location = (1.0, 0.0, 0.5)
+    rig = api.build_armature(ob, weights="REEB")
+    bpy.context.view_layer.update()
+    world = _world(ob)
+    select_only(rig, ob)
+    with bpy.context.temp_override(active_object=rig, object=rig, selected_objects=[ob, rig],
+                                   selected_editable_objects=[ob, rig]):
+        assert bpy.ops.object.parent_set(type="ARMATURE_AUTO") == {"FINISHED"}
+    bpy.context.view_layer.update()
+    assert ob.parent == rig and np.abs(_world(ob) - world).max() <= 1e-6
+    assert (_weights(ob) > 0).all()
+
+
+@pytest.mark.parametrize("fmt", ["FBX", "GLTF"])
+def test_fbx_and_gltf_bring_back_the_armature_and_the_skinned_mesh(addon, tmp_path, fmt):
+    """Blender's own exporters and importers: the armature with every bone, the mesh its child with an
+    Armature modifier and a vertex group per deforming bone."""
+    api = addon.api
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Figure", *_shape("figure"))
+    rig = api.build_armature(ob, weights="REEB")
+    bones = sorted(rig.data.bones.keys())
+    select_only(rig, ob)
+    path = str(tmp_path / ("rig.fbx" if fmt == "FBX" else "rig.glb"))
+    if fmt == "FBX":
+        bpy.ops.export_scene.fbx(filepath=path, use_selection=True, add_leaf_bones=False)
+    else:
+        bpy.ops.export_scene.gltf(filepath=path, use_selection=True, export_format="GLB")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    if fmt == "FBX":
+        bpy.ops.import_scene.fbx(filepath=path)
+    else:
+        bpy.ops.import_scene.gltf(filepath=path)
+    arms = [o for o in bpy.context.scene.objects if o.type == "ARMATURE"]
+    skinned = [o for o in bpy.context.scene.objects if o.type == "MESH" and o.vertex_groups]   # not glTF's bone shape
+    assert len(arms) == 1 and len(skinned) == 1
+    assert sorted(arms[0].data.bones.keys()) == bones
+    mesh = skinned[0]
+    assert mesh.parent == arms[0]
+    assert [m.object for m in mesh.modifiers if m.type == "ARMATURE"] == [arms[0]]
+    groups = {g.name for g in mesh.vertex_groups}
+    assert groups <= set(bones) and {n for n in bones if n.startswith("limb.")} <= groups
+    rest = evaluated_positions(mesh)
+    limb = next(n for n in bones if n.startswith("limb.") and n.endswith(".1"))
+    arms[0].pose.bones[limb].rotation_mode = "XYZ"
+    arms[0].pose.bones[limb].rotation_euler = (1.0, 0.0, 0.0)
+    assert (np.linalg.norm(evaluated_positions(mesh) - rest, axis=1) > 0.01).sum() > 100    # it bends

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import bpy
+import numpy as np
+import scipy.sparse as sp
 
 from ..blender import armature_objects
 from ..blender.mesh_io import MeshData, is_meshable, read_object, writable
@@ -10,15 +12,15 @@ from ..core import ShapeAnalysis
 from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
                                DEFAULT_USE_MODIFIERS)
 from ..core.rig.bones import rig_layout
-from ..core.rig.weights import band_weights, weights_within_bands
+from ..core.rig.weights import band_weights
 from ..errors import ReebError
 from .objects import analysed, parameters
 
 
 # weights= of build_armature (True is "AUTO", False "NONE"): the operator's choices.
 WEIGHT_MODES = {
-    "AUTO": ("Automatic", "Blender's automatic (heat) weights kept to each band's bones; where they fail, "
-             "weights from the Reeb bands"),
+    "AUTO": ("Automatic", "Blender's automatic (bone heat) weights, computed on the mesh at a fixed size (the "
+             "same at any scale); where they fail, weights from the Reeb bands"),
     "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),
     "NONE": ("None", "Bones only: no vertex groups, no modifier"),
 }
@@ -40,10 +42,12 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
 
     A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
-    (Blender's automatic weights kept to the bones of each vertex's band and its neighbours, else ours
-    from the Reeb bands), "REEB" (ours), False / "NONE"; with
+    (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
+    any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
+    "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
-    ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none"). Positions, faces and
+    ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none") and ``["reeb_rig_note"]`` why
+    heat fell back (empty when it did not). Positions, faces and
     attributes of the mesh are never changed; the rest pose leaves it where it was.
 
     ``use_modifiers`` (default on): the bones come from the mesh as the viewport shows it, so a half
@@ -80,28 +84,33 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     view_layer = view_layer or bpy.context.view_layer
     rig = armature_objects.build(scene, view_layer, obj, layout)
     if mode != "NONE":
-        ours, vertex_node = _object_weights(obj, data, a, layout)
-        heat = armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO" else None
+        ours = _object_weights(obj, data, a, layout)
+        heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO"
+                     else (None, ""))
         if heat is None:
             armature_objects.write_weights(obj, rig, layout.names, ours, "reeb")
+        elif why:                                   # vertices heat left bare take the band weights
+            bare = heat.sum(axis=1) <= 1e-4
+            rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
+            armature_objects.write_weights(obj, rig, layout.names, rows.tocsr(), "heat")
         else:
-            kept = weights_within_bands(a.skeleton, layout, heat, ours, vertex_node)
-            armature_objects.write_weights(obj, rig, layout.names, kept, "heat")
+            armature_objects.keep_heat_groups(obj, rig, layout.names)
+        rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
+                                           f"{why}: those take weights from the Reeb bands" if why else "")
         armature_objects.add_modifier(obj, rig)
     return rig
 
 
 def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
-    """Our weights (m, n_bones) and the skeleton node (m,) of each of the object's own vertices (the
-    analysis may have welded some, or read the mesh with modifiers: ``data.inverse`` maps them)."""
+    """Our weights (m, n_bones) of each of the object's own vertices (the analysis may have welded some, or
+    read the mesh with modifiers: ``data.inverse`` maps them)."""
     w = band_weights(a.skeleton, layout, data.vertices, a.field)
-    node = a.skeleton.vertex_node
     inverse = getattr(data, "inverse", None)
     if inverse is not None:
-        w, node = w[inverse], node[inverse]
+        w = w[inverse]
     if w.shape[0] != len(obj.data.vertices):
         raise ReebError(f"'{obj.name}': the skeleton's vertices do not match the mesh's")
-    return w, node
+    return w
 
 
 def rig_of(obj):

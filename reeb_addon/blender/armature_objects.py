@@ -1,22 +1,29 @@
 """Rig out: a :class:`~reeb_addon.core.rig.bones.RigLayout` as an Armature, its weights as vertex groups.
 
 ``build(scene, view_layer, source, layout)`` makes ``"<source> Reeb Rig"`` in the "Reeb Skeletons"
-collection, parented to ``source`` with an identity parent inverse (the bones are in the source's
-local space and follow its transform). Bones are edit bones, so the armature enters Edit Mode for the
-build: Blender's mode switch acts on the view layer's active object, so the armature is made active
-for it and the previous active object and selection are restored after.
+collection at ``source``'s world location and rotation with unit scale (the bones carry the source's
+uniform scale; a non-uniform scale, a shear or a mirror is refused: "apply scale first"), and makes
+``source`` its child as Ctrl+P does, at exactly its world transform (the difference goes into its
+parent inverse; its location, rotation and scale are untouched); the parent it had is kept on the rig and
+given back by :func:`remove_for`. Bones are edit bones, so the armature enters Edit Mode for the build:
+Blender's mode switch acts on the view layer's active object, so the armature is made active for it and
+the previous active object and selection are restored after.
 
 Weights (``source`` a mesh): :func:`heat_weights` runs Blender's automatic weights
-(``parent_set(type='ARMATURE_AUTO')``) on a temporary object sharing the source's mesh, so the source's
-parent and modifiers are never touched, and reads them back as an array (:func:`_read_weights`, one
-evaluation per bone, no loop over vertices); they failed when a vertex is left unweighted.
-:func:`write_weights` writes the weights kept, one ``vertex_groups[...].add`` per bone and weight value
-(weights quantised to 1/255). :func:`add_modifier` adds the Armature modifier, first in the stack.
+(``parent_set(type='ARMATURE_AUTO')``) on a probe object sharing the source's mesh and a helper sharing the
+rig's armature, both placed by one normalising matrix (the mesh at HEAT_SIZE): Blender's bone heat depends
+on the object's size (it finds no solution on CGAL's man one unit tall, and is the same from 4 units up),
+so the weights are the same at any scale. The source's parent and modifiers are never touched. They are
+read back as an array (:func:`_read_weights`, one evaluation per bone, no loop over vertices) to tell
+whether heat failed (no vertex weighted) or left vertices bare; Blender's groups stay as it wrote them
+when it weighted every vertex (:func:`keep_heat_groups`). :func:`write_weights` writes other weights,
+one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1/255).
+:func:`add_modifier` adds the Armature modifier, first in the stack.
 
-The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns) and
-``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none"); :func:`remove_for` removes the
-modifier pointing at it, those groups and the armature. Positions, faces and every other attribute of
-the source's mesh are never written.
+The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
+``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none") and ``["reeb_rig_note"]`` (why heat
+fell back); :func:`remove_for` removes the modifier pointing at it, those groups and the armature.
+Positions, faces and every other attribute of the source's mesh are never written.
 """
 
 from __future__ import annotations
@@ -31,7 +38,11 @@ from .skeleton_objects import COLLECTION, collection
 
 RIG_PROP = "reeb_rig"
 WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "reeb" or "none"
+NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" when they did not)
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
+
+
+PARENT_PROP = "reeb_rig_parent"     # the source's parent before the rig: {"object", "type", "bone", "inverse"}
 
 
 def find_for(source):
@@ -41,7 +52,8 @@ def find_for(source):
 
 
 def remove_for(source) -> int:
-    """Remove ``source``'s rig, the Armature modifier driven by it and its vertex groups; returns 1 or 0."""
+    """Remove ``source``'s rig, the Armature modifier driven by it and its vertex groups, and give ``source``
+    back the parent it had before the rig (with its parent inverse); returns 1 or 0."""
     rig = find_for(source)
     if rig is None:
         return 0
@@ -51,11 +63,55 @@ def remove_for(source) -> int:
         owned = set(rig[RIG_PROP])
         for group in [g for g in source.vertex_groups if g.name in owned]:
             source.vertex_groups.remove(group)
+        if source.parent == rig:
+            _restore_parent(source, rig)
     data = rig.data
     bpy.data.objects.remove(rig)
     if data.users == 0:
         bpy.data.armatures.remove(data)
     return 1
+
+
+def _similarity(matrix, what: str):
+    """(translation, rotation quaternion, uniform scale) of a 4x4 ``matrix``; ReebError for a non-uniform
+    scale, a shear, a mirror or a zero scale (an armature's bones have one length in every direction)."""
+    a = np.array(matrix.to_3x3(), dtype=np.float64)
+    gram = a.T @ a
+    s2 = float(np.trace(gram)) / 3.0
+    if not s2 > 1e-24 or np.abs(gram - s2 * np.eye(3)).max() > 1e-4 * s2 or np.linalg.det(a) < 0:
+        raise ReebError(f"{what} has a non-uniform, negative or zero scale (or a shear): apply scale first "
+                        "(Object ▸ Apply ▸ Scale) to build a rig")
+    loc, rot, _ = matrix.decompose()
+    return loc, rot, float(np.sqrt(s2))
+
+
+def _parent_to_rig(source, rig) -> None:
+    """``source`` the child of ``rig`` (as Ctrl+P ▸ Object makes it), at exactly its world transform: its
+    location, rotation and scale untouched, the difference in its parent inverse. The parent it had is kept
+    on the rig for :func:`_restore_parent`."""
+    world = source.matrix_world.copy()
+    before = {"type": source.parent_type, "bone": source.parent_bone,
+              "inverse": [v for row in source.matrix_parent_inverse for v in row]}
+    if source.parent is not None:
+        before["object"] = source.parent
+    rig[PARENT_PROP] = before
+    source.parent = rig
+    source.parent_type = "OBJECT"
+    source.matrix_parent_inverse = rig.matrix_world.inverted() @ world @ source.matrix_basis.inverted()
+
+
+def _restore_parent(source, rig) -> None:
+    from mathutils import Matrix
+
+    before = rig.get(PARENT_PROP)
+    if before is None:
+        return
+    parent, inverse = before.get("object"), list(before["inverse"])
+    source.parent = parent
+    if parent is not None:
+        source.parent_type = before["type"]
+        source.parent_bone = before["bone"]
+    source.matrix_parent_inverse = Matrix([inverse[i:i + 4] for i in range(0, 16, 4)])
 
 
 @contextmanager
@@ -104,8 +160,13 @@ def _active(view_layer, ob):
 
 
 def build(scene, view_layer, source, layout):
-    """Replace ``source``'s rig with the bones of ``layout``; returns the armature object."""
+    """Replace ``source``'s rig with the bones of ``layout``; returns the armature object.
+
+    The armature sits at ``source``'s world location and rotation with unit scale (its bones carry the
+    source's uniform scale) and ``source`` becomes its child, at its own world transform."""
     remove_for(source)
+    view_layer.update()   # the source's world matrix with the parent it had before
+    loc, rot, scale = _similarity(source.matrix_world, f"'{source.name}'")
     arm = bpy.data.armatures.new(f"{source.name} Reeb Rig")
     arm.display_type = "OCTAHEDRAL"
     rig = bpy.data.objects.new(arm.name, arm)
@@ -113,9 +174,10 @@ def build(scene, view_layer, source, layout):
     rig["reeb_source"] = source
     rig[RIG_PROP] = []
     rig[WEIGHTS_PROP] = "none"
-    rig.parent = source
-    rig.matrix_parent_inverse.identity()
     rig.show_in_front = True
+    from mathutils import Matrix
+
+    rig.matrix_world = Matrix.LocRotScale(loc, rot, None)
     view_layer.update()   # the new object's visibility in this layer
     if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
         remove_for(source)
@@ -124,22 +186,25 @@ def build(scene, view_layer, source, layout):
     with _active(view_layer, rig):
         bpy.ops.object.mode_set(mode="EDIT")
         try:
-            _edit_bones(arm, layout)
+            _edit_bones(arm, layout, scale)
         finally:
             bpy.ops.object.mode_set(mode="OBJECT")
     if len(arm.bones) != layout.n_bones:
         remove_for(source)
         raise ReebError(f"'{source.name}' is too small for Blender's bones (some would have no length): "
                         "scale it up to build a rig")
+    if source.library is None:
+        _parent_to_rig(source, rig)
     return rig
 
 
-def _edit_bones(arm, layout) -> None:
+def _edit_bones(arm, layout, scale: float) -> None:
+    """The layout's bones (in the source's coordinates) in the armature's: ``scale`` times them."""
     bones = []
     for i, name in enumerate(layout.names):
         eb = arm.edit_bones.new(name)
-        eb.head = layout.heads[i]
-        eb.tail = layout.tails[i]
+        eb.head = scale * layout.heads[i]
+        eb.tail = scale * layout.tails[i]
         eb.align_roll(layout.z_axes[i])
         parent = int(layout.parents[i])
         if parent >= 0:
@@ -163,32 +228,71 @@ def _own_groups(rig, names) -> None:
     rig[RIG_PROP] = list(names)
 
 
+HEAT_SIZE = 8.0   # Blender's bone heat runs on the mesh at this size (its largest extent): heat depends on scale
+
+
+def _normalising(source) -> "Matrix":
+    """The matrix taking ``source``'s mesh (its own coordinates) to its bounding box centred at the origin with
+    its largest extent HEAT_SIZE."""
+    from mathutils import Matrix
+
+    n = len(source.data.vertices)
+    co = np.empty(3 * n, np.float32)
+    source.data.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3).astype(np.float64)
+    lo, hi = (co.min(0), co.max(0)) if n else (np.zeros(3), np.ones(3))
+    s = HEAT_SIZE / max(float((hi - lo).max()), 1e-30)
+    return Matrix.Translation(_vector(-s * 0.5 * (lo + hi))) @ Matrix.Scale(s, 4)
+
+
 def heat_weights(scene, view_layer, source, rig, names):
-    """Blender's automatic weights of ``source``'s mesh as (m, len(names)) float32, a column per bone of
-    ``names``, or None when they leave a vertex unweighted. The groups it made are removed again either way
-    (the caller writes the weights it keeps)."""
-    probe = bpy.data.objects.new(f"{source.name} Reeb Probe", source.data)
-    scene.collection.objects.link(probe)
-    probe.matrix_world = source.matrix_world
-    view_layer.update()
+    """Blender's automatic (bone heat) weights of ``source``'s own mesh on ``rig``'s bones, computed on a
+    normalised copy (the mesh at HEAT_SIZE, the same weights at any object or mesh scale) and not masked:
+    ``(weights, reason)``, weights (m, len(names)) float32 with a column per bone of ``names`` and ``reason``
+    "" where every vertex and bone got weight, else (weights or None, why). The groups Blender made stay on
+    the mesh when every vertex got weight and are removed otherwise (the caller writes what it keeps).
+
+    The probe object shares the source's mesh and a temporary armature object shares the rig's armature,
+    both placed by the normalising matrix, so the source's parent, transform and modifiers are never
+    touched and the rig's pose is not used."""
     before = set(source.vertex_groups.keys())
-    weights = None
+    norm = _normalising(source)
+    probe = bpy.data.objects.new(f"{source.name} Reeb Probe", source.data)
+    helper = bpy.data.objects.new(f"{rig.name} Reeb Probe", rig.data)
+    for ob in (probe, helper):
+        scene.collection.objects.link(ob)
+    probe.matrix_world = norm
+    # The rig's space in the source's, then normalised (the rig sits at the source's transform).
+    helper.matrix_world = norm @ source.matrix_world.inverted() @ rig.matrix_world
+    view_layer.update()
+    weights, reason = None, ""
     try:
-        with bpy.context.temp_override(active_object=rig, object=rig, selected_objects=[probe, rig],
-                                       selected_editable_objects=[probe, rig], view_layer=view_layer,
+        with bpy.context.temp_override(active_object=helper, object=helper, selected_objects=[probe, helper],
+                                       selected_editable_objects=[probe, helper], view_layer=view_layer,
                                        scene=scene):
             bpy.ops.object.parent_set(type="ARMATURE_AUTO")
-        if probe.parent == rig:
-            weights = _read_weights(probe, rig, names, view_layer)
-    except RuntimeError:
-        weights = None
+        if probe.parent == helper:
+            weights = _read_weights(probe, helper, names, view_layer)
+        else:
+            reason = "Blender's automatic weights did not parent the mesh"
+    except RuntimeError as exc:
+        reason = f"Blender's automatic weights failed ({str(exc).strip().splitlines()[-1][:120]})"
     finally:
         bpy.data.objects.remove(probe)
+        bpy.data.objects.remove(helper)
+    if weights is not None:
+        # Blender stops at the first bone its solver fails on (all of them, as its matrix is one for all);
+        # a bone no vertex sees as nearest gets no weight on a mesh where the others do.
+        bare = int((weights.sum(axis=1) <= 1e-4).sum())
+        if bare == len(weights):
+            reason = "Blender's heat weighting found no solution (as on small or open meshes, or loose parts)"
+            weights = None
+        elif bare:
+            reason = f"Blender's heat weighting left {bare} of {len(weights)} vertices without weight"
+    if weights is None or reason:
         for g in [g for g in source.vertex_groups if g.name not in before]:
             source.vertex_groups.remove(g)
-    if weights is None or not (weights.sum(axis=1) > 1e-4).all():
-        return None
-    return weights
+    return weights, reason
 
 
 def _read_weights(probe, rig, names, view_layer) -> np.ndarray:
@@ -202,19 +306,25 @@ def _read_weights(probe, rig, names, view_layer) -> np.ndarray:
     n = len(me.vertices)
     rest = np.empty(3 * n, np.float32)
     me.vertices.foreach_get("co", rest)
-    rest = rest.reshape(-1, 3)[:, 2].astype(np.float64)
-    shift = max(1.0, float(np.abs(rest).max()) if n else 1.0)
+    rest = rest.reshape(-1, 3).astype(np.float64)
     mod = next(m for m in probe.modifiers if m.type == "ARMATURE")
     roots = [pb for pb in rig.pose.bones if pb.parent is None]
+    # T in the probe's own coordinates (the rig and the probe may be placed and scaled differently), as long
+    # as the mesh is wide, so float32 positions give the weights to ~1e-6.
+    to_probe = (probe.matrix_world.inverted() @ rig.matrix_world).to_3x3()
+    up = np.array(to_probe @ _vector((0.0, 0.0, 1.0)), dtype=np.float64)
+    width = float(np.ptp(rest, axis=0).max()) if n else 1.0
+    lift = _vector((0.0, 0.0, max(width, 1e-30) / max(float(np.linalg.norm(up)), 1e-30)))
+    step = np.array(to_probe @ lift, dtype=np.float64)
     for pb in roots:
-        pb.location = pb.bone.matrix_local.to_3x3().inverted() @ _vector((0.0, 0.0, shift))
+        pb.location = pb.bone.matrix_local.to_3x3().inverted() @ lift
     out = np.zeros((n, len(names)), np.float32)
     try:
         for j, name in enumerate(names):
             if name not in probe.vertex_groups:
                 continue
             mod.vertex_group = name
-            out[:, j] = (evaluated_positions(probe)[:, 2] - rest) / shift
+            out[:, j] = (evaluated_positions(probe) - rest) @ step / (step @ step)
     finally:
         for pb in roots:
             pb.location = (0.0, 0.0, 0.0)
@@ -238,6 +348,12 @@ def _vector(x):
     from mathutils import Vector
 
     return Vector(tuple(float(c) for c in x))
+
+
+def keep_heat_groups(source, rig, names) -> None:
+    """Blender's heat groups (left on the mesh by :func:`heat_weights`) as the rig's weights, unquantised."""
+    _own_groups(rig, [name for name in names if name in source.vertex_groups])
+    rig[WEIGHTS_PROP] = "heat"
 
 
 def write_weights(source, rig, names, weights, used: str) -> None:

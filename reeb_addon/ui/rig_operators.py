@@ -56,6 +56,9 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
             scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers))
         if not done:
             return {"CANCELLED"}
+        for rig in done:
+            if rig.get("reeb_rig_note"):
+                self.report({"WARNING"}, f"'{rig['reeb_source'].name}': {rig['reeb_rig_note']}")
         rig = done[-1]
         chains = len({name.rsplit(".", 1)[0] for name in rig.data.bones.keys()})
         self.report({"INFO"}, f"Reeb rig of {len(done)} object(s); last: {len(rig.data.bones)} bones in {chains} "

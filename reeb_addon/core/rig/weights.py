@@ -1,9 +1,7 @@
-"""A rig from a Reeb skeleton, its skinning weights: from the level bands, or other weights kept to them.
+"""A rig from a Reeb skeleton, its skinning weights from the level bands (the fallback of Blender's heat).
 
 ``band_weights(skeleton, layout, vertices (m, 3), field (m,))`` -> scipy.sparse CSR (m, n), rows summing to 1;
-``weights_within_bands(skeleton, layout, weights (m, n), fallback, vertex_node (m,))`` keeps other weights
-(Blender's automatic ones) to the bones :func:`band_support` allows each vertex. ``layout`` is the
-:class:`~.bones.RigLayout` of the same skeleton.
+``layout`` is the :class:`~.bones.RigLayout` of the same skeleton.
 
 Weights
 -------
@@ -28,7 +26,7 @@ from ..mesh.kernels import flat_ranges
 from ..skeleton.reeb import NODE_JOINT, ReebSkeleton
 from .bones import RigLayout
 
-__all__ = ["band_weights", "band_support", "weights_within_bands"]
+__all__ = ["band_weights"]
 
 
 def band_weights(skeleton: ReebSkeleton, layout: RigLayout, vertices, field) -> sp.csr_matrix:
@@ -105,39 +103,3 @@ def _band_blend(skeleton: ReebSkeleton, node: np.ndarray, f: np.ndarray, dist: n
     where = np.arange(len(share)) + owner + 1
     cols[where], vals[where] = b_of[slot], share
     return sp.csr_matrix((vals, cols, indptr), shape=(m, k))
-
-
-def band_support(skeleton: ReebSkeleton, layout: RigLayout) -> sp.csr_matrix:
-    """(k, n_bones) bool CSR: the bones a vertex of each node may follow — its node's and its neighbours'
-    bones, except that a key node (the root, a junction) takes none from the chains hanging from it."""
-    adj = skeleton.adjacency().tocoo()
-    dist = layout.node_distance
-    key = skeleton.degree >= 3
-    key[skeleton.root] = True
-    keep = ~(key[adj.row] & (dist[adj.col] > dist[adj.row]))      # no step from a key node downstream
-    k = skeleton.n_nodes
-    reach = sp.coo_matrix((np.ones(int(keep.sum())), (adj.row[keep], adj.col[keep])), shape=(k, k)) + sp.eye(k)
-    support = (reach.tocsr() @ (layout.node_bones > 0).astype(np.float64)).tocsr()
-    support.data[:] = 1.0
-    return support.astype(bool)
-
-
-def weights_within_bands(skeleton: ReebSkeleton, layout: RigLayout, weights: np.ndarray, fallback: sp.csr_matrix,
-                         vertex_node: np.ndarray) -> sp.csr_matrix:
-    """Other weights (m, n_bones) dense (Blender's automatic ones) kept to :func:`band_support`, rows
-    renormalised; a vertex left with (almost) nothing, or with no node, takes its row of ``fallback``.
-
-    Bone-heat weights reach across the body (a bone's heat flows into every surface it sees), so
-    bending one limb would drag the body and the limbs beside it; kept to the bands they do not.
-    """
-    node = np.asarray(vertex_node, dtype=np.int64)
-    mask = band_support(skeleton, layout)[np.maximum(node, 0)]
-    kept = mask.multiply(sp.csr_matrix(np.asarray(weights, dtype=np.float64))).tocsr()
-    kept.eliminate_zeros()
-    sums = np.asarray(kept.sum(axis=1)).ravel()
-    use_kept = (sums > 1e-3) & (node >= 0)
-    kept = sp.diags(np.where(use_kept, 1.0 / np.maximum(sums, 1e-300), 0.0)) @ kept
-    rest = sp.diags((~use_kept).astype(np.float64)) @ fallback
-    out = (kept + rest).tocsr()
-    out.eliminate_zeros()
-    return out

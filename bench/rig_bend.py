@@ -1,0 +1,175 @@
+"""How cleanly a rig's limbs bend: our rig's weights against Blender's own Automatic Weights, one run.
+
+``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6]``
+
+Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
+``reeb_addon.shapes.figure``) is scaled to 2 units (its largest extent) and rigged by
+``api.build_armature(weights="AUTO")``. A second copy of the mesh gets Blender's own *Ctrl+P ▸ With
+Automatic Weights* (``parent_set(type="ARMATURE_AUTO")``) on a copy of the same bones. Then each limb
+chain in turn is turned 60° at its first bone (about the bone's own x axis, the same in both), and on
+both meshes every edge's length is compared with its rest length: an edge *stretched* past 2× or below
+0.5× is counted, and the worst stretch max(r, 1/r) kept. Printed per mesh: the sums over its limbs, the
+worst over them, and on how many limbs ours is at most Blender's on both counts, with each weighting's
+time (ours: the whole build, bones and weights; Blender's: its operator alone) and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, ".."))
+
+REAL = ("man", "armadillo", "camel", "cow", "elephant", "dino", "hand", "bear", "pig", "elk")
+TURN = 60.0
+SIZE = 2.0
+
+
+def scaled(v):
+    v = np.asarray(v, np.float64)
+    return (v - 0.5 * (v.min(0) + v.max(0))) * (SIZE / np.ptp(v, axis=0).max())
+
+
+def edges_of(triangles):
+    e = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
+    return np.unique(e, axis=0)
+
+
+def stretch(rest, bent, edges):
+    """(E,) max(r, 1/r) of each edge's length ratio r (bent / rest)."""
+    a = np.linalg.norm(rest[edges[:, 0]] - rest[edges[:, 1]], axis=1)
+    b = np.linalg.norm(bent[edges[:, 0]] - bent[edges[:, 1]], axis=1)
+    keep = a > 0
+    r = np.maximum(b[keep], 1e-12) / a[keep]
+    return np.maximum(r, 1.0 / r)
+
+
+def limb_chains(rig):
+    """{chain: its bone names from the first} of the chains that end at an endpoint."""
+    chains = {}
+    for bone in rig.data.bones:
+        if bone.name.startswith("limb."):
+            chains.setdefault(bone.name.split(".")[1], []).append(bone)
+    return {k: [b.name for b in sorted(v, key=lambda b: int(b.name.split(".")[2]))] for k, v in chains.items()}
+
+
+def blender_heat(ob, rig):
+    """A copy of ``ob`` skinned by Blender's own Automatic Weights on a copy of ``rig``'s bones: (mesh, armature,
+    seconds); the armature None when Blender weights nothing."""
+    import bpy
+
+    mesh = bpy.data.objects.new(ob.name + " heat", ob.data.copy())
+    arm = bpy.data.objects.new(rig.name + " heat", rig.data.copy())
+    for o in (mesh, arm):
+        bpy.context.scene.collection.objects.link(o)
+    mesh.matrix_world = ob.matrix_world
+    arm.matrix_world = rig.matrix_world
+    for g in list(mesh.vertex_groups):
+        mesh.vertex_groups.remove(g)
+    for m in list(mesh.modifiers):
+        mesh.modifiers.remove(m)
+    bpy.context.view_layer.update()
+    t = time.perf_counter()
+    with bpy.context.temp_override(active_object=arm, object=arm, selected_objects=[mesh, arm],
+                                   selected_editable_objects=[mesh, arm]):
+        bpy.ops.object.parent_set(type="ARMATURE_AUTO")
+    seconds = time.perf_counter() - t
+    return mesh, (arm if mesh.parent == arm and moves(mesh, arm) else None), seconds
+
+
+def moves(mesh, arm) -> bool:
+    """Whether any vertex of ``mesh`` follows ``arm``'s root bones (Blender's heat parents the mesh even
+    where it finds no solution, with every weight 0)."""
+    from reeb_addon.blender.armature_objects import evaluated_positions
+
+    rest = evaluated_positions(mesh)
+    roots = [pb for pb in arm.pose.bones if pb.parent is None]
+    for pb in roots:
+        pb.location = (0.0, 0.0, 1.0)
+    moved = bool((np.abs(evaluated_positions(mesh) - rest).max(axis=1) > 1e-3).any()) if len(rest) else False
+    for pb in roots:
+        pb.location = (0.0, 0.0, 0.0)
+    return moved
+
+
+def bend(rigs, chain, degrees):
+    for rig in rigs:
+        pb = rig.pose.bones[chain[0]]
+        pb.rotation_mode = "XYZ"
+        pb.rotation_euler = (np.radians(degrees), 0.0, 0.0)
+
+
+def compare(ob, rig, triangles):
+    """(limbs, 4) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or below
+    0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own Automatic
+    Weights on the same bones (-1 and nan when Blender weights nothing); and Blender's seconds."""
+    from reeb_addon.blender.armature_objects import evaluated_positions
+
+    heat_ob, heat_rig, heat_s = blender_heat(ob, rig)
+    rigs = [rig] + ([heat_rig] if heat_rig else [])
+    edges = edges_of(np.asarray(triangles))
+    rest = evaluated_positions(ob).astype(np.float64)
+    rows = []
+    for chain in limb_chains(rig).values():
+        bend(rigs, chain, TURN)
+        ours = stretch(rest, evaluated_positions(ob).astype(np.float64), edges)
+        heat = stretch(rest, evaluated_positions(heat_ob).astype(np.float64), edges) if heat_rig else None
+        bend(rigs, chain, 0.0)
+        rows.append(((ours > 2).sum(), ours.max(), (heat > 2).sum() if heat is not None else -1,
+                     heat.max() if heat is not None else np.nan))
+    return np.array(rows, dtype=np.float64).reshape(-1, 4), heat_s
+
+
+def measure(name, v, t):
+    import bpy
+
+    from reeb_addon import api
+    from reeb_addon.blender.mesh_io import new_mesh_object
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = new_mesh_object(name, scaled(v), t)
+    start = time.perf_counter()
+    rig = api.build_armature(ob, weights="AUTO")
+    ours_s = time.perf_counter() - start
+    rows, heat_s = compare(ob, rig, t)
+    heat_ran = bool(len(rows)) and rows[0, 2] >= 0
+    fine = int(((rows[:, 0] <= rows[:, 2]) & (rows[:, 1] <= rows[:, 3] * (1 + 1e-6))).sum())
+    return dict(vertices=len(v), bones=len(rig.data.bones), limbs=len(rows), used=rig["reeb_rig_weights"],
+                note=rig.get("reeb_rig_note", ""), ours=(int(rows[:, 0].sum()), rows[:, 1].max()),
+                heat=(int(rows[:, 2].sum()), rows[:, 3].max()) if heat_ran else None, fine=fine,
+                ours_s=ours_s, heat_s=heat_s)
+
+
+def main():
+    import real_meshes
+    from reeb_addon import shapes
+
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--meshes", nargs="*", default=list(REAL))
+    ap.add_argument("--figures", nargs="*", type=int, default=[3, 4, 6])
+    args = ap.parse_args()
+    items = list(real_meshes.load(tuple(args.meshes)).items())
+    items += [(f"figure {k}", shapes.figure(k, 0.5)) for k in args.figures]
+    print(f"| mesh | vertices | bones | limbs | our weights | edges past 2× or below 0.5× (ours / Blender heat) "
+          f"| worst stretch (ours / heat) | limbs ours ≤ heat on both | ours s (whole build) | heat s | ours / heat |")
+    print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|")
+    for name, (v, t) in items:
+        r = measure(name, v, t)
+        heat = f"{r['heat'][0]:,}" if r["heat"] else "failed"
+        worst = f"{r['heat'][1]:.1f}×" if r["heat"] else "–"
+        print(f"| {name} | {r['vertices']:,} | {r['bones']} | {r['limbs']} | {r['used']} | {r['ours'][0]:,} / {heat} "
+              f"| {r['ours'][1]:.1f}× / {worst} | {r['fine']} of {r['limbs']} | {r['ours_s']:.2f} | {r['heat_s']:.2f} "
+              f"| {r['ours_s'] / r['heat_s']:.2f} |")
+        if r["note"]:
+            print(f"|   | {r['note']} |")
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
