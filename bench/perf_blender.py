@@ -38,7 +38,7 @@ def main():
     from reeb_addon.core import analyse
 
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[50_000, 1_000_000])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[50_000, 1_000_000])
     ap.add_argument("--rig-sizes", type=int, nargs="*", default=[50_000])
     ap.add_argument("--heat", action="store_true", help="time Blender's automatic weights too (one run)")
     args = ap.parse_args()

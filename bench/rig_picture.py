@@ -197,7 +197,7 @@ def picture(name, mesh, out):
         bone_mesh(f"{ob.name} bones", rig, bone_colour)
         placed.append((ob, rig))
     path = os.path.join(out, "rig.png")
-    demo.render(path, width=1200, height=700, ortho_scale=5.0, target=(0.0, 0.0, 0.0), color_type="MATERIAL")
+    demo.render(path, width=1200, height=700, color_type="MATERIAL")
     return path, placed[1][1]["reeb_rig_weights"]
 
 
