@@ -285,7 +285,7 @@ def heat_weights(scene, view_layer, source, rig, names):
         # a bone no vertex sees as nearest gets no weight on a mesh where the others do.
         bare = int((weights.sum(axis=1) <= 1e-4).sum())
         if bare == len(weights):
-            reason = "Blender's heat weighting found no solution (as on small or open meshes, or loose parts)"
+            reason = "Blender's heat weighting found no solution for this mesh"
             weights = None
         elif bare:
             reason = f"Blender's heat weighting left {bare} of {len(weights)} vertices without weight"
