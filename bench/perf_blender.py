@@ -9,8 +9,8 @@ the glue to the core. The rig table sets the rig against the skeleton as
 ``api.build_skeleton`` makes it (read + analyse + curves and markers), in the
 same run: the bones (layout and armature, no weights), and our weights from
 the Reeb bands (computed and written as vertex groups, with the modifier);
-``--heat`` adds one run of Blender's automatic weights (read back and kept to
-the bands), which is much slower.
+``--heat`` adds one run of the whole build with Blender's automatic weights (on
+a normalised copy), which is much slower.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def main():
     from reeb_addon.core import analyse
 
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[50_000, 1_000_000])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[50_000, 1_000_000])
     ap.add_argument("--rig-sizes", type=int, nargs="*", default=[50_000])
     ap.add_argument("--heat", action="store_true", help="time Blender's automatic weights too (one run)")
     args = ap.parse_args()
