@@ -23,7 +23,11 @@ bpy = pytest.importorskip("bpy")
 
 from blender_helpers import select_only  # noqa: E402
 from reeb_addon.core.mesh.weld import weld_coincident  # noqa: E402
+from reeb_addon.blender.mesh_io import read_object  # noqa: E402
+from reeb_addon.core.parameters import DescriptorParameters  # noqa: E402
+from reeb_addon.core.search.fusion import fused_dissimilarity  # noqa: E402
 from reeb_addon.library.mesh_files import read_mesh_file  # noqa: E402
+from reeb_addon.library.reading import describe_with  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
@@ -162,10 +166,33 @@ def corpus(tmp_path_factory, addon):
     for path, members in written.items():
         expected[path] = _scene_geometry(members)
     outlines = {name: np.array(ob["outline"]).reshape(-1, 2) for name, ob in obs.items() if "outline" in ob}
+    parameters = DescriptorParameters()
+    _SCENE_DESCRIPTORS.update({name: describe_with(parameters, read_object(ob).vertices, read_object(ob).triangles)
+                               for name, ob in obs.items()})
     select_only(obs["cube"], obs["ell"])
     bpy.ops.export_scene.fbx(filepath=str(folder / "others.fbx"), use_selection=True)
     bpy.ops.wm.usd_export(filepath=str(folder / "others.usdz"), selected_objects_only=True)
     return folder, expected, outlines
+
+
+_SCENE_DESCRIPTORS: dict = {}
+
+
+def test_every_exported_file_gives_its_scene_objects_descriptor(corpus):
+    """One geometry, one descriptor: each single-object file (polygons or triangulated, Y-up or Z-up,
+    seams split or not, any of the four formats) is within fused D 0.01 of its scene object, compared
+    alone (the pair scales)."""
+    folder, expected, _ = corpus
+    parameters = DescriptorParameters()
+    far = {}
+    for path in expected:
+        name = os.path.basename(path).split(".")[0]
+        if name not in _SCENE_DESCRIPTORS:
+            continue                                        # the two-object file
+        d = fused_dissimilarity(_SCENE_DESCRIPTORS[name], describe_with(parameters, *read_mesh_file(path)))
+        if not d <= 0.01:
+            far[os.path.basename(path)] = round(d, 4)
+    assert far == {}
 
 
 def test_every_exported_file_reads_as_its_scene_objects(corpus):

@@ -83,6 +83,10 @@ _ORDER_SALTS = (0, 1)            # the triangle orders QEM is tried in (see _dec
 _MAX_PARTS = 64
 _DENSE_VERTICES = 700
 _JOIN_LENGTH = 2.0 ** -20   # edges shorter than this fraction of the bounding box are joined first
+# Lanczos asked for exactly k eigenpairs can skip one of a repeated eigenvalue (a cube's, a cylinder's:
+# symmetric meshes have them) and return the next instead, shifting every ratio after it (a Blender
+# cube and its OBJ, 1e-8 apart, differed by 0.1 in the spectrum); asked for a few more, it finds them.
+_SPARE_EIGENPAIRS = 8
 _SHIFT = -1e-2          # in units of the unit-area surface's eigenvalues (the first non-zero is ~10-40)
 
 
@@ -426,14 +430,16 @@ def _smallest_eigenpairs(stiffness, mass, count):
     n = stiffness.shape[0]
     if count >= n - 1:
         return _dense_eigenpairs(stiffness, mass, count)
+    asked = min(count + _SPARE_EIGENPAIRS, n - 2)
     try:
         # A fixed start vector: ARPACK's default is random, and the same mesh must give the same bytes.
         start = np.random.default_rng(0).random(n)
-        values, vectors = eigsh(stiffness, k=count, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
+        values, vectors = eigsh(stiffness, k=asked, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
                                 v0=start, OPinv=shifted_inverse(stiffness, mass, _SHIFT))
     except (ArpackNoConvergence, ArpackError, RuntimeError):
         return None
-    return np.asarray(values, dtype=np.float64), np.asarray(vectors, dtype=np.float64)
+    first = np.argsort(values)[:count]
+    return np.asarray(values[first], dtype=np.float64), np.asarray(vectors[:, first], dtype=np.float64)
 
 
 def _dense_eigenpairs(stiffness, mass, count):
