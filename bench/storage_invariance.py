@@ -46,8 +46,8 @@ def _arguments():
     return p.parse_args()
 
 
-def _quads(ob):
-    """Join the object's triangles into quads (Blender's own operator), in place on the bench's object."""
+def _in_edit_mode(ob, edit):
+    """Run ``edit()`` on all of the object's mesh in Edit Mode (Blender's own mesh operators)."""
     import bpy
 
     bpy.ops.object.select_all(action="DESELECT")
@@ -55,8 +55,15 @@ def _quads(ob):
     bpy.context.view_layer.objects.active = ob
     bpy.ops.object.mode_set(mode="EDIT")
     bpy.ops.mesh.select_all(action="SELECT")
-    bpy.ops.mesh.tris_convert_to_quads()
+    edit()
     bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def _quads(ob):
+    """Join the object's triangles into quads, in place on the bench's object."""
+    import bpy
+
+    _in_edit_mode(ob, bpy.ops.mesh.tris_convert_to_quads)
 
 
 def _listed_otherwise(v, t, rng):
@@ -125,13 +132,7 @@ def _uv_seams(ob):
     """Give the object UVs with seams (Smart UV Project), so the GLB export splits vertices there."""
     import bpy
 
-    bpy.ops.object.select_all(action="DESELECT")
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
-    bpy.ops.object.mode_set(mode="EDIT")
-    bpy.ops.mesh.select_all(action="SELECT")
-    bpy.ops.uv.smart_project(angle_limit=1.15)
-    bpy.ops.object.mode_set(mode="OBJECT")
+    _in_edit_mode(ob, lambda: bpy.ops.uv.smart_project(angle_limit=1.15))
 
 
 def _changes(name, v, t, folder, rng):
