@@ -1,11 +1,14 @@
 """One geometry, one descriptor: the fused D between a scene object and the same geometry stored
 otherwise, on the generated set and on the bench's real meshes (bpy, background mode).
 
-    .venv/bin/python bench/storage_invariance.py [--per-class 1] [--real armadillo,camel,...] [--out bench/out]
+    .venv/bin/python bench/storage_invariance.py [--per-class 1] [--real armadillo,camel,...] [--join-angle 10]
 
 Each mesh becomes a Blender object whose triangles are joined into quads where Blender can
-(``mesh.tris_convert_to_quads``), so that a triangulation method has something to choose; its
-descriptor, read as the add-on reads the object, is the reference. The same geometry is then
+(``mesh.tris_convert_to_quads``, pairs of triangles within ``--join-angle`` degrees of flat, as
+modelled quads are; Blender's default, 40, makes quads whose two halves meet at up to 40 degrees, and
+cutting such a quad along its other diagonal makes another surface), so that a triangulation
+method has something to choose; its descriptor, read as the add-on reads the object, is the
+reference. The same geometry is then
 
 * listed otherwise: vertices permuted, faces permuted, corners rolled;
 * triangulated otherwise: Blender's Triangulate modifier with each quad method (beauty, fixed,
@@ -42,7 +45,8 @@ def _arguments():
     p.add_argument("--per-class", type=int, default=1, help="generated shapes per class (default 1)")
     p.add_argument("--real", default="armadillo,camel,cow,elephant,hand,man,bear,dino,elk,pig",
                    help="the bench's real meshes to use, comma-separated")
-    p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
+    p.add_argument("--join-angle", type=float, default=10.0,
+                   help="triangles joined into quads within this many degrees of flat (default 10)")
     return p.parse_args()
 
 
@@ -59,11 +63,14 @@ def _in_edit_mode(ob, edit):
     bpy.ops.object.mode_set(mode="OBJECT")
 
 
-def _quads(ob):
-    """Join the object's triangles into quads, in place on the bench's object."""
+def _quads(ob, degrees):
+    """Join the object's triangles into quads within ``degrees`` of flat, in place on the bench's object."""
+    import math
+
     import bpy
 
-    _in_edit_mode(ob, bpy.ops.mesh.tris_convert_to_quads)
+    angle = math.radians(degrees)
+    _in_edit_mode(ob, lambda: bpy.ops.mesh.tris_convert_to_quads(face_threshold=angle, shape_threshold=angle))
 
 
 def _listed_otherwise(v, t, rng):
@@ -135,7 +142,7 @@ def _uv_seams(ob):
     _in_edit_mode(ob, lambda: bpy.ops.uv.smart_project(angle_limit=1.15))
 
 
-def _changes(name, v, t, folder, rng):
+def _changes(name, v, t, folder, rng, join_angle):
     """{change: fused D on the pair scales} of one mesh, and its reference's vertex and face counts."""
     from reeb_addon.blender.mesh_io import new_mesh_object, read_object
     from reeb_addon.core.parameters import DescriptorParameters
@@ -144,7 +151,7 @@ def _changes(name, v, t, folder, rng):
 
     p = DescriptorParameters()
     ob = new_mesh_object(name, v, t)
-    _quads(ob)
+    _quads(ob, join_angle)
     _uv_seams(ob)
     data = read_object(ob, use_modifiers=False)
     ref = describe_with(p, data.vertices, data.triangles)
@@ -174,7 +181,8 @@ def main():
     rows, worst = [], {}
     with tempfile.TemporaryDirectory() as folder:
         for i, (name, v, t) in enumerate(meshes):
-            d, n_v, n_f = _changes(f"m{i:02d}", np.asarray(v, np.float64), np.asarray(t, np.int64), folder, rng)
+            d, n_v, n_f = _changes(f"m{i:02d}", np.asarray(v, np.float64), np.asarray(t, np.int64), folder, rng,
+                                   args.join_angle)
             key = max(d, key=d.get)
             rows.append(f"| {name} | {n_v:,} | {n_f:,} | {d[key]:.4f} | {key[1]} |")
             for (kind, label), value in d.items():
