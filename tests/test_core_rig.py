@@ -6,7 +6,7 @@ import pytest
 import meshes
 from reeb_addon import shapes
 from reeb_addon.core import analyse
-from reeb_addon.core.parameters import BONES_PER_BRANCH
+from reeb_addon.core.parameters import BONES_PER_BRANCH, MIN_CHAIN_FRACTION
 from reeb_addon.core.rig.bones import CHAIN_LIMB, CHAIN_LOOP, rig_layout
 from reeb_addon.core.rig.weights import band_weights
 
@@ -49,13 +49,14 @@ def _on_polyline(points, polyline, tol):
 def test_a_chain_per_branch_subdivided_evenly_along_it(per_branch):
     v, t = star()
     s = analyse(v, t).skeleton
-    rig = rig_layout(s, per_branch)
+    rig = rig_layout(s, per_branch, mirror=False)
     size = np.ptp(v, axis=0).max()
     # Every branch long enough for a bone (here all but the root's stub to the ball's centre).
     branches = [b for b in s.branches() if np.linalg.norm(np.diff(s.positions[b], axis=0), axis=1).sum() > 1e-3 * size]
     n_chains = len(rig.chain_kind)
     assert n_chains == len(branches) and s.n_loops == 0
-    assert rig.n_bones == 1 + per_branch * n_chains and rig.names[0] == "root" and rig.chain[0] == -1
+    assert rig.n_bones == 2 + per_branch * n_chains and rig.names[:2] == ["root", "body"]
+    assert (rig.chain[:2] == -1).all()
     assert (rig.chain_kind == CHAIN_LIMB).sum() == len(s.endpoints) == 6
     for c in range(n_chains):
         bones = rig.chain_bones(c)
@@ -80,12 +81,12 @@ def test_a_chain_per_branch_subdivided_evenly_along_it(per_branch):
 def test_chains_hang_from_the_chain_arriving_at_their_start():
     v, t = meshes.articulated("figure4", 8000)
     s = analyse(v, t).skeleton
-    rig = rig_layout(s, 3)
+    rig = rig_layout(s, 3, mirror=False)
     for c in range(len(rig.chain_kind)):
         first = rig.chain_bones(c)[0]
         parent = rig.parents[first]
         if rig.chain_start[c] == s.root:
-            assert parent == 0 and np.allclose(rig.heads[0], s.positions[s.root])
+            assert parent == 1 and np.allclose(rig.heads[1], s.positions[s.root])
         else:
             assert rig.chain_end[rig.chain[parent]] == rig.chain_start[c]
             assert np.allclose(rig.tails[parent], rig.heads[first])
@@ -140,11 +141,17 @@ def test_loops_become_two_chains_that_meet_never_a_parent_cycle(genus):
     assert s.n_loops == genus
     rig = rig_layout(s, 3)
     loops = np.flatnonzero(rig.chain_kind == CHAIN_LOOP)
-    assert len(loops) == 2 * genus
-    tips = rig.tails[[rig.chain_bones(c)[-1] for c in loops]]
-    # Halves pair up at one meeting point each.
-    dist = np.linalg.norm(tips[:, None] - tips[None], axis=-1) + np.eye(len(tips)) * 1e9
-    assert (dist.min(1) < 1e-9).all()
+    whole = rig_layout(s, 3, min_chain_fraction=0.0)
+    assert len(np.flatnonzero(whole.chain_kind == CHAIN_LOOP)) == 2 * genus and 0 < len(loops) <= 2 * genus
+    size = np.linalg.norm(np.ptp(s.positions, axis=0))
+    for layout, near in ((whole, 1e-9), (rig, MIN_CHAIN_FRACTION.default * size)):
+        # Halves pair up at one meeting point each; a half too short for bones leaves its twin ending
+        # within that length of the tip of the chain arriving at the loop's other junction.
+        loop = np.flatnonzero(layout.chain_kind == CHAIN_LOOP)
+        tips = layout.tails[[layout.chain_bones(c)[-1] for c in range(len(layout.chain_kind))]]
+        dist = np.linalg.norm(tips[loop][:, None] - tips[None], axis=-1)
+        dist[np.arange(len(loop)), loop] = np.inf
+        assert (dist.min(1) < near).all()
     assert _depth_ok(rig.parents)
 
 
@@ -189,6 +196,65 @@ def test_band_weights_of_unused_vertices_and_several_parts():
     rig = rig_layout(s, 2)
     w = band_weights(s, rig, v2, a.field)
     assert np.allclose(np.asarray(w.sum(1)).ravel(), 1.0)
-    # The root bone alone has no parent; the two parts hang from it.
-    assert rig.names[0] == "root" and (rig.parents == -1).sum() == 1
-    assert (rig.parents == 0).sum() >= 2
+    # The root bone alone has no parent; the body bone hangs from it, the two parts from the body bone.
+    assert rig.names[:2] == ["root", "body"] and (rig.parents == -1).sum() == 1 and rig.parents[1] == 0
+    assert (rig.parents == 1).sum() >= 2
+
+
+def test_mirrored_chains_are_named_left_and_right_with_mirrored_bones_and_rolls():
+    v, t = star(6, spacing=0.08)
+    v = v + [0.3, 0.0, 0.0]                          # the mirror plane through the mesh's centre, not the origin
+    s = analyse(v, t).skeleton
+    rig = rig_layout(s, 3, points=v)
+    x0 = 0.5 * (v[:, 0].min() + v[:, 0].max())
+    names = rig.names
+    left = [n for n in names if n.endswith(".L")]
+    assert len(left) == 3 and sorted(n[:-2] + ".R" for n in left) == sorted(n for n in names if n.endswith(".R"))
+    flip = np.array([-1.0, 1.0, 1.0])
+    for name in left:
+        a, b = names.index(name), names.index(name[:-2] + ".R")
+        assert rig.tails[a, 0] > x0 and rig.tails[a, 0] > rig.heads[a, 0]              # +x is .L
+        assert np.allclose((rig.heads[a] - [x0, 0, 0]) * flip, rig.heads[b] - [x0, 0, 0])
+        assert np.allclose((rig.tails[a] - [x0, 0, 0]) * flip, rig.tails[b] - [x0, 0, 0])
+        assert np.allclose(rig.z_axes[a] * flip, rig.z_axes[b])
+        assert names[rig.parents[a]] == {True: "body"}.get(rig.parents[a] == 1, names[rig.parents[b]][:-2] + ".L")
+    # Chains on the plane (the ±y and ±z arms) and the body and root bones lie in it.
+    centre = [i for i, n in enumerate(names) if not n.endswith((".L", ".R"))]
+    assert len(centre) == 2 + 4 * 3
+    assert np.allclose(rig.heads[centre, 0], x0) and np.allclose(rig.tails[centre, 0], x0)
+    assert np.allclose(rig.z_axes[centre, 0], 0.0)
+    # Off: no names with a side; a shape with no mirror plane (the tetrahedral star): none either.
+    assert not any(n.endswith((".L", ".R")) for n in rig_layout(s, 3, mirror=False, points=v).names)
+    v4, t4 = star(4, spacing=0.08)
+    assert not any(n.endswith((".L", ".R")) for n in rig_layout(analyse(v4, t4).skeleton, 3, points=v4).names)
+
+
+def test_a_root_at_the_floor_that_deforms_nothing():
+    v, t = meshes.articulated("figure4", 8000)
+    a = analyse(v, t)
+    rig = rig_layout(a.skeleton, 3, points=v)
+    assert rig.names[0] == "root" and not rig.deform[0] and rig.deform[1:].all()
+    assert np.isclose(rig.heads[0, 2], v[:, 2].min()) and np.isclose(rig.tails[0, 2], v[:, 2].min())
+    assert np.allclose(rig.heads[0, :2], rig.heads[1, :2]) and rig.heads[1, 2] > rig.heads[0, 2]
+    assert rig.node_bones[:, 0].nnz == 0                 # no node (so no vertex) weighs on the root
+    w = band_weights(a.skeleton, rig, v, a.field)
+    assert w[:, 0].nnz == 0 and np.allclose(np.asarray(w.sum(1)).ravel(), 1.0)
+
+
+def test_no_chain_shorter_than_the_minimum_fraction():
+    assert MIN_CHAIN_FRACTION.minimum == 0.0 and 0.0 < MIN_CHAIN_FRACTION.default < MIN_CHAIN_FRACTION.maximum
+    v, t = meshes.articulated("figure6", 8000)
+    s = analyse(v, t).skeleton
+    size = np.linalg.norm(np.ptp(s.positions, axis=0))
+    counts = []
+    for fraction in (0.0, 0.1, 0.3):
+        rig = rig_layout(s, 3, min_chain_fraction=fraction)
+        lengths = np.array([np.linalg.norm(rig.tails[b] - rig.heads[b], axis=1).sum()
+                            for b in map(rig.chain_bones, range(len(rig.chain_kind)))])
+        assert lengths.min() >= fraction * size * 0.9       # bones are chords of the chain's polyline
+        assert _depth_ok(rig.parents) and (rig.parents[2:] >= 1).all()
+        counts.append(len(lengths))
+    assert counts[0] > counts[1] > counts[2]
+    for bad in (-0.1, 0.6, "x"):
+        with pytest.raises(ValueError, match="minimum chain length"):
+            rig_layout(s, 3, min_chain_fraction=bad)

@@ -39,7 +39,8 @@ import math
 __all__ = ["Bound", "canonical", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K", "INDEX_TOLERANCE", "DescriptorParameters",
            "DEFAULT_RESOLUTION", "DEFAULT_PRUNE_THRESHOLD", "DEFAULT_TOP_K", "DEFAULT_INDEX_TOLERANCE",
            "AUTO_TOLERANCE", "NO_INDEX", "check_index_tolerance", "index_tolerance_for",
-           "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH", "RERANK_NEIGHBOURS",
+           "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH",
+           "MIN_CHAIN_FRACTION", "DEFAULT_MIN_CHAIN_FRACTION", "DEFAULT_RIG_MIRROR", "RERANK_NEIGHBOURS",
            "RERANK_WEIGHT", "RERANK_ALPHA", "RERANK_DEPTH", "DEFAULT_RERANK", "DEFAULT_USE_MODIFIERS"]
 
 
@@ -87,6 +88,12 @@ INDEX_TOLERANCE = Bound("endpoint tolerance", 2, 0, 1_000, 8,
 
 # The rig (core/rig/bones.py): bones in each chain, one chain per branch of the pruned skeleton.
 BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain of the rig (a chain per branch)")
+# Chains shorter than this share of the skeleton's size (its bounding-box diagonal) get no bones: their
+# children hang from the chain they would have hung from, their band from the bones around it.
+MIN_CHAIN_FRACTION = Bound("minimum chain length", 0.04, 0.0, 0.5, 0.2,
+                           "Branches shorter than this share of the skeleton's size get no bones")
+# Paired chains of a mirror-symmetric shape are named .L/.R (Blender's X-Axis Mirror, Paste Flipped).
+DEFAULT_RIG_MIRROR = True
 
 # Re-ranking of the fused method's top results by the neighbourhood graph among them (core/search/rerank.py).
 # k, λ and α were chosen leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default:
@@ -110,6 +117,7 @@ DEFAULT_PRUNE_THRESHOLD = float(PRUNE_THRESHOLD.default)
 DEFAULT_TOP_K = int(TOP_K.default)
 DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
 DEFAULT_BONES_PER_BRANCH = int(BONES_PER_BRANCH.default)
+DEFAULT_MIN_CHAIN_FRACTION = float(MIN_CHAIN_FRACTION.default)
 # The ranking method of every rank and search unless told otherwise: core.rank, the API, the panel and
 # the CLI (see core.search.index.METHODS). It needs descriptors with channels, which analyse and describe
 # make by default. The paper's Algorithm 2 is PAPER_METHOD: the default of the endpoint-feature functions

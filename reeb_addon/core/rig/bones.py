@@ -18,13 +18,22 @@ A chain's first bone is parented to the last bone of the chain that arrives at i
 bone; parent distances from the root strictly decrease, so the bones form one tree under the root bone.
 
 Names say what a chain is: ``limb.NN.i`` ends at an endpoint, ``loop.NN.i`` is half of a loop,
-``trunk.NN.i`` joins the root and junctions (NN the chain, i the bone from 1). Rolls are consistent along
+``trunk.NN.i`` joins the root and junctions (NN the chain, i the bone from 1; ``.L``/``.R`` after it for
+a mirrored pair). Rolls are consistent along
 a chain: each bone's z axis is one reference axis of its chain made perpendicular to the bone: up (+z),
 or the front (-y) for a chain within 30 degrees of vertical (a spine, a leg).
 
-The root bone (bone 0) sits at the skeleton's root, half as long as the shortest bone hanging from it,
+The body bone (bone 1) sits at the skeleton's root, half as long as the shortest bone hanging from it,
 pointing (of the axes and diagonals) farthest from all of them; chains that hang from no other chain
-hang from it, so moving it moves everything.
+hang from it. Its parent, the root bone (bone 0), lies on the floor (the mesh's lowest z) under it,
+pointing +y, and deforms nothing: moving it moves everything. Chains shorter than
+``min_chain_fraction`` of the skeleton's size get no bones.
+
+Mirror: with ``mirror`` on, chains whose bone ends mirrored across the plane x = the mesh's centre (the
+object's local X, as Blender's X-Axis Mirror) lie within MIRROR_TOLERANCE of another chain's are a pair:
+both are made exactly mirrored (their average), named ``limb.NN.i.L`` (the +x one) and ``limb.NN.i.R``
+with one NN, the right one's rolls the mirror of the left's; a chain that is its own mirror image lies on
+the plane. A loop's halves never pair (they must keep meeting).
 """
 
 from __future__ import annotations
@@ -35,13 +44,18 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
-from ..parameters import BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH
+from ..parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_MIN_CHAIN_FRACTION, DEFAULT_RIG_MIRROR,
+                          MIN_CHAIN_FRACTION)
 from ..skeleton.reeb import ReebSkeleton
 
 __all__ = ["RigLayout", "rig_layout", "CHAIN_LIMB", "CHAIN_TRUNK", "CHAIN_LOOP", "MIN_LENGTH"]
 
 CHAIN_LIMB, CHAIN_TRUNK, CHAIN_LOOP = "limb", "trunk", "loop"
-ROOT_BONE = "root"
+ROOT_BONE = "root"            # at the floor, deforms nothing: moves the whole rig
+BODY_BONE = "body"            # at the skeleton's root: chains that hang from no other hang from it
+ROOT_LENGTH = 0.1             # the root bone's length, a share of the skeleton's extent
+# Two chains pair across the mirror plane when their bone ends, mirrored, lie this close (a share of the extent).
+MIRROR_TOLERANCE = 0.05
 # Chains shorter than this share of the skeleton's extent get no bones (Blender deletes zero-length bones).
 MIN_LENGTH = 1e-4
 
@@ -56,7 +70,10 @@ class RigLayout:
     chain_kind : (c,) str; chain_start / chain_end : (c,) int64 skeleton nodes (-1: a loop's meeting point).
     node_bones : (k, n) CSR weight of each skeleton node on each bone (rows sum to 1, or empty for nodes
     of chains too short for bones); node_distance : (k,) graph distance of each node from the root.
-    Bone 0 is the root bone (chain -1); every chain that hangs from no other hangs from it.
+    Bone 0 is the root bone at the floor (deforms nothing), bone 1 the body bone at the skeleton's root
+    (chain -1 both); every chain that hangs from no other hangs from the body bone. deform : (n,) bool.
+    chain_side : (c,) ".L", ".R" or ""; chain_partner : (c,) the chain's mirror twin (itself on the plane,
+    -1 for none).
     """
 
     heads: np.ndarray
@@ -71,6 +88,9 @@ class RigLayout:
     chain_end: np.ndarray
     node_bones: sp.csr_matrix
     node_distance: np.ndarray
+    deform: np.ndarray
+    chain_side: np.ndarray
+    chain_partner: np.ndarray
 
     @property
     def n_bones(self) -> int:
@@ -116,17 +136,25 @@ class _Chain:
     parent: int = -1          # chain arriving at its start, -1 at the root
 
 
-def rig_layout(skeleton: ReebSkeleton, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH) -> RigLayout:
-    """The bones of ``skeleton`` (pruned); see the module docstring. ValueError if nothing is long enough."""
+def rig_layout(skeleton: ReebSkeleton, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH,
+               min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR,
+               points=None) -> RigLayout:
+    """The bones of ``skeleton`` (pruned); see the module docstring. ``points`` (m, 3): the mesh, whose
+    lowest point and centre place the floor and the mirror plane (the skeleton's nodes when None).
+    ValueError if nothing is long enough."""
     n_per = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
+    min_fraction = MIN_CHAIN_FRACTION.check(min_chain_fraction)
     pos = np.asarray(skeleton.positions, dtype=np.float64)
     extent = float(np.linalg.norm(pos.max(0) - pos.min(0))) if len(pos) else 0.0
     dist, pred = _tree_from_root(skeleton)
     chains = sorted(_chains(skeleton, dist, pred), key=lambda c: (c.distance, c.start, c.kind))
-    chains = _linked(chains, [_length(c.points) > MIN_LENGTH * extent for c in chains])
+    chains = _linked(chains, [_length(c.points) > max(MIN_LENGTH, min_fraction) * extent for c in chains])
     if not chains or extent == 0.0:
         raise ValueError("the skeleton has no branch long enough for a bone")
-    return _bones(chains, n_per, dist, pos[skeleton.root], extent)
+    mesh = pos if points is None or not len(points) else np.asarray(points, dtype=np.float64)
+    centre = 0.5 * (mesh.min(0) + mesh.max(0))
+    return _bones(chains, n_per, dist, pos[skeleton.root], extent, float(mesh[:, 2].min()),
+                  float(centre[0]) if mirror else None)
 
 
 def _tree_from_root(skeleton: ReebSkeleton):
@@ -259,35 +287,97 @@ class _Polylines:
         return ends, owner
 
 
-def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndarray, extent: float) -> RigLayout:
-    """The root bone, then every chain subdivided evenly into bones; names, parents, rolls, node weights."""
+def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndarray, extent: float, floor: float,
+           mirror_x: float | None) -> RigLayout:
+    """The root bone at the floor, the body bone, then every chain subdivided evenly into bones (paired
+    across the mirror plane x = ``mirror_x`` when it is given); names, parents, rolls, node weights."""
     lines = _Polylines.of(chains, n_per, extent)
     ends, owner = lines.bone_ends()
+    begin = np.cumsum(lines.n + 1) - (lines.n + 1)          # each chain's first bone end
+    chain_parent = np.array([c.parent for c in chains])
+    # A chain is joined to its parent chain (connected) when that chain ends where it starts.
+    joined = np.array([c.parent >= 0 and chains[c.parent].end == c.start for c in chains])
+    kinds = np.array([c.kind for c in chains])
+    partner, side = (_mirror_pairs(ends, owner, lines.n, mirror_x, MIRROR_TOLERANCE * extent, kinds != CHAIN_LOOP)
+                     if mirror_x is not None else (np.full(len(chains), -1), np.full(len(chains), "")))
+    if (partner >= 0).any():
+        rows = np.flatnonzero(partner[owner] >= 0)
+        twin = begin[partner[owner[rows]]] + rows - begin[owner[rows]]
+        ends = ends.copy()
+        ends[rows] = 0.5 * (ends[rows] + _reflect(ends[twin], mirror_x))
+        for c in np.flatnonzero(joined).tolist():          # parents come first: heads at their tails
+            ends[begin[c]] = ends[begin[chain_parent[c]] + lines.n[chain_parent[c]]]
     is_tip = np.zeros(len(owner), bool)
     is_tip[np.cumsum(lines.n + 1) - 1] = True
     heads, tails = ends[~is_tip], ends[np.roll(~is_tip, 1)]
     chain = owner[~is_tip]
-    first = 1 + np.cumsum(lines.n) - lines.n                # bone index of each chain's first bone (0: root)
+    first = 2 + np.cumsum(lines.n) - lines.n                # bone index of each chain's first bone (0, 1: root, body)
     last = first + lines.n - 1
-    chain_parent = np.array([c.parent for c in chains])
-    parents = np.arange(len(chain))                          # bone b + 1's predecessor is bone b
+    parents = np.arange(len(chain)) + 1                      # bone b + 2's predecessor is bone b + 1
     starts_chain = np.zeros(len(chain), bool)
-    starts_chain[first - 1] = True
-    parents[starts_chain] = np.where(chain_parent >= 0, last[np.maximum(chain_parent, 0)], 0)
+    starts_chain[first - 2] = True
+    parents[starts_chain] = np.where(chain_parent >= 0, last[np.maximum(chain_parent, 0)], 1)
     d = tails - heads
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     z = _rolls(d, lines.points[lines.first + np.array([len(c.points) for c in chains]) - 1]
                - lines.points[lines.first], chain)
-    root = _root_bone(root_pos, heads[starts_chain & (parents == 0)], tails[starts_chain & (parents == 0)])
-    names = [ROOT_BONE] + [f"{c.kind}.{ci:02d}.{b + 1}" for ci, c in enumerate(chains) for b in range(lines.n[ci])]
+    right = np.flatnonzero(side[chain] == ".R")             # a right bone's roll mirrors its left twin's
+    if len(right):
+        bone_begin = np.cumsum(lines.n) - lines.n
+        z[right] = _reflect(z[bone_begin[partner[chain[right]]] + right - bone_begin[chain[right]]], 0.0)
+    symmetric = bool((partner >= 0).any())
+    if symmetric:
+        root_pos = np.array([mirror_x, root_pos[1], root_pos[2]])
+    hanging = starts_chain & (parents == 1)
+    body = _root_bone(root_pos, heads[hanging], tails[hanging], in_plane=symmetric)
+    root = np.array([[body[0, 0], body[0, 1], floor], [body[0, 0], body[0, 1] + ROOT_LENGTH * extent, floor],
+                     [0.0, 0.0, 1.0]])
+    number = np.where((partner >= 0), np.minimum(partner, np.arange(len(chains))), np.arange(len(chains)))
+    names = [ROOT_BONE, BODY_BONE] + [f"{c.kind}.{number[ci]:02d}.{b + 1}{side[ci]}" for ci, c in enumerate(chains)
+                                      for b in range(lines.n[ci])]
     return RigLayout(
-        heads=np.concatenate([root[:1], heads]), tails=np.concatenate([root[1:2], tails]),
-        z_axes=np.concatenate([root[2:], z]), parents=np.concatenate([[-1], parents]).astype(np.int64),
-        connected=np.concatenate([[False], ~starts_chain | (chain_parent[chain] >= 0)]), names=names,
-        chain=np.concatenate([[-1], chain]).astype(np.int64), chain_kind=np.array([c.kind for c in chains]),
+        heads=np.concatenate([root[:1], body[:1], heads]), tails=np.concatenate([root[1:2], body[1:2], tails]),
+        z_axes=np.concatenate([root[2:], body[2:], z]), parents=np.concatenate([[-1, 0], parents]).astype(np.int64),
+        connected=np.concatenate([[False, False], ~starts_chain | joined[chain]]), names=names,
+        chain=np.concatenate([[-1, -1], chain]).astype(np.int64), chain_kind=np.array([c.kind for c in chains]),
         chain_start=np.array([c.start for c in chains], dtype=np.int64),
         chain_end=np.array([c.end for c in chains], dtype=np.int64),
-        node_bones=_node_bones(chains, lines, first, len(dist)), node_distance=dist)
+        node_bones=_node_bones(chains, lines, first, len(dist)), node_distance=dist,
+        deform=np.arange(len(names)) != 0, chain_side=side, chain_partner=partner)
+
+
+def _reflect(p: np.ndarray, x0: float) -> np.ndarray:
+    """Points (or, x0 = 0, directions) mirrored across the plane x = x0."""
+    out = np.array(p, dtype=np.float64)
+    out[..., 0] = 2.0 * x0 - out[..., 0]
+    return out
+
+
+def _mirror_pairs(ends: np.ndarray, owner: np.ndarray, n: np.ndarray, x0: float, tol: float, may: np.ndarray):
+    """(c,) the partner of each chain: the chain of as many bones whose bone ends, mirrored across x = x0,
+    lie within ``tol`` of its own (itself: a chain on the plane; -1: none), closest pairs first; and (c,)
+    its side: ".L" (the +x one of a pair, Blender's convention), ".R", or "" (on the plane, or unpaired).
+    Only chains where ``may`` (c,) pair (not a loop's halves: their tips must stay at their meeting point)."""
+    partner = np.full(len(n), -1)
+    begin = np.cumsum(n + 1) - (n + 1)
+    mirrored = _reflect(ends, x0)
+    for count in np.unique(n).tolist():
+        ids = np.flatnonzero((n == count) & may)
+        idx = begin[ids][:, None] + np.arange(count + 1)
+        gap = np.linalg.norm(ends[idx][:, None] - mirrored[idx][None], axis=3).max(axis=2)
+        gap = np.maximum(gap, gap.T)
+        for flat in np.argsort(gap, axis=None).tolist():
+            a, b = divmod(flat, len(ids))
+            if gap[a, b] > tol:
+                break
+            if partner[ids[a]] < 0 and partner[ids[b]] < 0:
+                partner[ids[a]], partner[ids[b]] = ids[b], ids[a]
+    mean_x = np.bincount(owner, ends[:, 0]) / (n + 1)
+    paired = (partner >= 0) & (partner != np.arange(len(n)))
+    left = mean_x > np.where(paired, mean_x[np.maximum(partner, 0)], np.inf)
+    left |= paired & (mean_x == mean_x[np.maximum(partner, 0)]) & (np.arange(len(n)) < partner)
+    side = np.where(paired, np.where(left, ".L", ".R"), "")
+    return partner, side
 
 
 def _node_bones(chains: list[_Chain], lines: _Polylines, first: np.ndarray, n_nodes: int) -> sp.csr_matrix:
@@ -304,10 +394,10 @@ def _node_bones(chains: list[_Chain], lines: _Polylines, first: np.ndarray, n_no
     frac = np.where(hi == lo, 0.0, np.clip(x - lo, 0.0, 1.0))
     starts = np.unique([ch.start for ch in chains if ch.parent < 0])
     rows = np.concatenate([np.repeat(nodes[own], 2), starts])
-    cols = np.concatenate([(first[c][:, None] + np.stack([lo, hi], 1)).ravel(), np.zeros(len(starts), np.int64)])
+    cols = np.concatenate([(first[c][:, None] + np.stack([lo, hi], 1)).ravel(), np.ones(len(starts), np.int64)])
     vals = np.concatenate([np.stack([1.0 - frac, frac], 1).ravel(), np.ones(len(starts))])
     keep = vals > 0
-    return sp.coo_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_nodes, 1 + int(lines.n.sum()))).tocsr()
+    return sp.coo_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_nodes, 2 + int(lines.n.sum()))).tocsr()
 
 
 # Directions a root bone may take: the axes, then the cube's diagonals (+z first: Blender's up).
@@ -316,13 +406,15 @@ _ROOT_DIRECTIONS = np.concatenate([[[0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0]
     [1.0] * 6 + [3 ** 0.5] * 8)[:, None]
 
 
-def _root_bone(root_pos: np.ndarray, heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
-    """(3, 3): head, tail and z axis of the root bone: at the skeleton's root, half as long as the shortest
-    bone hanging from it, in the direction (of a fixed few) farthest in angle from every one of them."""
+def _root_bone(root_pos: np.ndarray, heads: np.ndarray, tails: np.ndarray, in_plane: bool = False) -> np.ndarray:
+    """(3, 3): head, tail and z axis of the body bone: at the skeleton's root, half as long as the shortest
+    bone hanging from it, in the direction (of a fixed few; ``in_plane``: of those in the mirror plane)
+    farthest in angle from every one of them."""
     d = tails - heads
     length = 0.5 * float(np.linalg.norm(d, axis=1).min())
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    direction = _ROOT_DIRECTIONS[int(np.argmin((_ROOT_DIRECTIONS @ d.T).max(axis=1)))]
+    options = _ROOT_DIRECTIONS[_ROOT_DIRECTIONS[:, 0] == 0] if in_plane else _ROOT_DIRECTIONS
+    direction = options[int(np.argmin((options @ d.T).max(axis=1)))]
     z = _rolls(direction[None], direction[None], np.zeros(1, np.int64))[0]
     return np.stack([root_pos, root_pos + length * direction, z])
 
