@@ -20,7 +20,7 @@ import rig_bend  # noqa: E402  (the bench's bend measure: bench/rig_bend.py)
 from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
 from reeb_addon.blender.armature_objects import evaluated_positions  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
-from reeb_addon.core.rig.bones import rig_layout  # noqa: E402
+from reeb_addon.core.rig.bones import MIRROR_TOLERANCE, rig_layout  # noqa: E402
 from test_core_rig import star  # noqa: E402
 
 pytestmark = pytest.mark.blender
@@ -51,9 +51,10 @@ def _weights(ob):
 def _chains(rig):
     out = {}
     for bone in rig.data.bones:
-        if bone.name != "root":
-            out.setdefault(bone.name.rsplit(".", 1)[0], []).append(bone)
-    return {k: sorted(v, key=lambda b: int(b.name.rsplit(".", 1)[1])) for k, v in out.items()}
+        if bone.name not in ("root", "body"):
+            base, side = (bone.name[:-2], bone.name[-2:]) if bone.name.endswith((".L", ".R")) else (bone.name, "")
+            out.setdefault(base.rsplit(".", 1)[0] + side, []).append((int(base.rsplit(".", 1)[1]), bone))
+    return {k: [b for _, b in sorted(v, key=lambda x: x[0])] for k, v in out.items()}
 
 
 def _rig_by_operator(ob, **kw):
@@ -87,29 +88,27 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
     s = analyse(v.astype(np.float64), t).skeleton
     chains = _chains(rig)
     size = float(np.ptp(v, axis=0).max())
-    # Chains = the branches of the pruned skeleton (those long enough for a bone; a loop's branch makes two).
-    long_enough = [b for b in s.branches()
-                   if np.linalg.norm(np.diff(s.positions[b], axis=0), axis=1).sum() > 1e-3 * size]
-    halves = sum(k.startswith("loop.") for k in chains) // 2
-    assert len(chains) == len(long_enough) + halves and all(len(c) == 3 for c in chains.values())
-    limbs = {k: c for k, c in chains.items() if k.startswith("limb.")}
-    ends = s.positions[s.endpoints]
-    assert len(limbs) == len(ends)
-    tips = np.array([c[-1].tail_local for c in limbs.values()])
-    tip_to_end = np.linalg.norm(tips[:, None] - ends[None], axis=-1)
-    assert (tip_to_end.min(axis=0) < 1e-4 * size).all()          # each endpoint at its chain's tip
-    # The armature is the core's layout: ends, parents and rolls (each bone's z axis) as computed.
-    layout = rig_layout(s, 3)
+    # The armature is the core's layout (chains of the branches long enough, mirrored pairs snapped
+    # together, the rig's origin on the mirror plane): ends, parents, rolls (each bone's z axis), deform.
+    layout = rig_layout(s, 3, points=v)
+    assert len(chains) == len(layout.chain_kind) and all(len(c) == 3 for c in chains.values())
+    extent = float(np.linalg.norm(np.ptp(s.positions, axis=0)))
+    for c in np.flatnonzero(layout.chain_kind == "limb"):       # each limb's tip at its endpoint
+        tip = layout.tails[layout.chain_bones(c)[-1]]
+        assert np.linalg.norm(tip - s.positions[layout.chain_end[c]]) <= 0.5 * MIRROR_TOLERANCE * extent
+    to_rig = np.array(rig.matrix_world.inverted() @ ob.matrix_world)
     assert sorted(rig.data.bones.keys()) == sorted(layout.names)
     for i, name in enumerate(layout.names):
         bone = rig.data.bones[name]
-        assert np.allclose(bone.head_local, layout.heads[i], atol=1e-5 * size)
-        assert np.allclose(bone.tail_local, layout.tails[i], atol=1e-5 * size)
+        assert np.allclose(bone.head_local, to_rig[:3, :3] @ layout.heads[i] + to_rig[:3, 3], atol=1e-5 * size)
+        assert np.allclose(bone.tail_local, to_rig[:3, :3] @ layout.tails[i] + to_rig[:3, 3], atol=1e-5 * size)
         z_axis = np.array(bone.matrix_local.col[2])[:3]          # in armature space (Bone.z_axis is the parent's)
-        assert np.allclose(z_axis, layout.z_axes[i], atol=1e-4), name
+        assert np.allclose(z_axis, to_rig[:3, :3] @ layout.z_axes[i], atol=1e-4), name
         parent = layout.parents[i]
         assert (bone.parent.name if bone.parent else None) == (layout.names[parent] if parent >= 0 else None)
-    lo, hi = v.min(0) - 1e-6 * size, v.max(0) + 1e-6 * size
+        assert bone.use_deform == bool(layout.deform[i]) and (name in ob.vertex_groups) == bone.use_deform
+    v_rig = v @ to_rig[:3, :3].T + to_rig[:3, 3]
+    lo, hi = v_rig.min(0) - 1e-6 * size, v_rig.max(0) + 1e-6 * size
     for bone in rig.data.bones:
         for p in (bone.head_local, bone.tail_local):
             assert (np.array(p) >= lo).all() and (np.array(p) <= hi).all(), bone.name
@@ -126,11 +125,11 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
 
 def _assert_bends_as_cleanly_as_blenders_own(ob, rig, t):
     """Each limb chain turned 60 degrees at its first bone: edges stretched past 2x (or below 0.5x) and the
-    worst stretch, over all limbs, at most those of Blender's own Automatic Weights on the same bones (ours
+    worst stretch, over all limbs, at most those of Blender's own Automatic Weights on the same bones (to the solver's noise, 0.1 %; ours
     run at another size), and on every limb within 1 % of them (the solver's noise across sizes)."""
     rows, _ = rig_bend.compare(ob, rig, t)
     assert len(rows) and (rows[:, 2] >= 0).all()                    # Blender's own found a solution
-    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-4), rows
+    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-3), rows
     assert (rows[:, 0] <= 1.01 * rows[:, 2]).all() and (rows[:, 1] <= rows[:, 3] * 1.01).all(), rows
 
 
@@ -210,7 +209,7 @@ def test_heat_runs_on_a_normalised_copy_where_blenders_own_fails(addon, real_mes
     assert max(np.abs(weights[1.0][k] - weights[2.0][k]).max() for k in weights[2.0]) < 1e-3
 
 
-def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
+def test_user_geometry_is_untouched_rerun_updates_in_place_and_clear_rig_removes(addon):
     api = addon.api
     bpy.ops.wm.read_homefile(use_empty=True)
     v, t = _shape("figure")
@@ -222,20 +221,52 @@ def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
     before, attributes = geometry_bytes(ob), sorted(ob.data.attributes.keys())
     rig = api.build_armature(ob, bones_per_branch=2, weights="REEB")
     n_bones = len(rig.data.bones)
-    assert len(ob.vertex_groups) == 1 + n_bones
+    assert len(ob.vertex_groups) == 1 + n_bones - 1                 # a group per bone but the root
+    # What an animator added to the rig: a new name, an action, an object constraint, a custom
+    # property, a bone constraint.
+    rig.name = "Hero"
+    action = bpy.data.actions.new("Walk")
+    rig.animation_data_create().action = action
+    rig.constraints.new("COPY_LOCATION")
+    rig["mine"] = 7
+    rig.pose.bones["body"].constraints.new("COPY_ROTATION")
     again = api.build_armature(ob, bones_per_branch=4, weights="REEB")
+    assert again == rig and again.name == "Hero" and again.animation_data.action == action and action.users >= 1
+    assert [c.type for c in again.constraints] == ["COPY_LOCATION"] and again["mine"] == 7
+    assert [c.type for c in again.pose.bones["body"].constraints] == ["COPY_ROTATION"]
     assert [o for o in bpy.data.objects if o.type == "ARMATURE"] == [again] and len(bpy.data.armatures) == 1
-    assert len(again.data.bones) - 1 == 2 * (n_bones - 1)          # the root bone, and 4 bones a chain
-    assert len(ob.vertex_groups) == 1 + len(again.data.bones)
+    assert len(again.data.bones) - 2 == 2 * (n_bones - 2)          # root and body, and 4 bones a chain
+    assert len(ob.vertex_groups) == 1 + len(again.data.bones) - 1
+    assert sorted(g.name for g in ob.vertex_groups) == sorted(["user group"] + again.data.bones.keys()[1:])
     assert [m.type for m in ob.modifiers] == ["ARMATURE"] and ob.modifiers[0].object == again
-    assert geometry_bytes(ob) == before and sorted(ob.data.attributes.keys()) == attributes
-    assert api.clear_skeleton(ob) == 1
+    assert ob.parent == again and geometry_bytes(ob) == before and sorted(ob.data.attributes.keys()) == attributes
+    assert api.clear_skeleton(ob) == 0 and api.rig_of(ob) == again            # the skeleton's clear leaves it
+    assert api.clear_rig(ob) == 1 and api.clear_rig(ob) == 0
     assert not [o for o in bpy.data.objects if o.type == "ARMATURE"] and len(bpy.data.armatures) == 0
-    assert list(ob.modifiers) == [] and [g.name for g in ob.vertex_groups] == ["user group"]
+    assert list(ob.modifiers) == [] and [g.name for g in ob.vertex_groups] == ["user group"] and ob.parent is None
     assert mine.weight(1) == 0.25 and geometry_bytes(ob) == before
     kept = np.empty(len(v), np.float32)
     ob.data.attributes["user_value"].data.foreach_get("value", kept)
     assert np.array_equal(kept, values)
+
+
+def test_clears_confirm_from_the_ui_and_run_from_scripts(addon):
+    override = _window_override()
+    ob = mesh_object("Star", *_shape("star"))
+    select_only(ob)
+    with bpy.context.temp_override(**override):
+        assert bpy.ops.reeb.build_skeleton() == {"FINISHED"}
+        assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
+        for idname in ("clear_skeleton", "clear_rig", "clear_data"):
+            op = getattr(bpy.ops.reeb, idname)
+            assert op("INVOKE_DEFAULT") != {"FINISHED"}              # the confirmation, nothing removed yet
+            assert addon.api.rig_of(ob) is not None
+        assert bpy.ops.reeb.clear_skeleton() == {"FINISHED"}
+        assert addon.api.rig_of(ob) is not None and not addon.api.skeleton_objects_of(ob)
+        assert bpy.ops.reeb.clear_rig() == {"FINISHED"} and addon.api.rig_of(ob) is None
+        assert not bpy.ops.reeb.clear_rig.poll()
+        assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
+        assert bpy.ops.reeb.clear_data() == {"FINISHED"} and addon.api.rig_of(ob) is None
 
 
 def test_bones_per_branch_and_no_weights(addon):

@@ -29,7 +29,7 @@ from .field import FieldResult, compute_field, show_field_colours
 # the skeleton's radii, cached_descriptor, asset_library_path.
 from .objects import (DESCRIPTOR_KEY_PROP, DESCRIPTOR_PROP, STATS_PROP, cached_descriptor,  # noqa: F401
                       object_descriptor, parameters)
-from .rig import WEIGHT_MODES, build_armature, rig_of
+from .rig import WEIGHT_MODES, build_armature, clear_rig, rig_of
 from .search import (Match, asset_import_method, asset_library_path, bring_asset, folder_path,  # noqa: F401
                      find_similar, find_similar_steps, index_library, index_library_steps, match_preview,
                      search_steps)
@@ -42,5 +42,5 @@ __all__ = [
     "skeleton_objects_of", "stats_of", "Match", "find_similar", "find_similar_steps", "search_steps",
     "index_library", "index_library_steps", "folder_path", "bring_asset", "asset_import_method", "import_methods",
     "asset_descriptor", "asset_key", "asset_library_of", "find_similar_to_asset", "find_similar_to_asset_steps",
-    "show_field_colours", "parameters", "is_meshable", "match_preview", "build_armature", "rig_of", "WEIGHT_MODES",
+    "show_field_colours", "parameters", "is_meshable", "match_preview", "build_armature", "rig_of", "clear_rig", "WEIGHT_MODES",
 ]

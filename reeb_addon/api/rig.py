@@ -9,8 +9,9 @@ import scipy.sparse as sp
 from ..blender import armature_objects
 from ..blender.mesh_io import MeshData, is_meshable, read_object, writable
 from ..core import ShapeAnalysis
-from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
-                               DEFAULT_USE_MODIFIERS)
+from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_MIN_CHAIN_FRACTION,
+                               DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_RIG_MIRROR, DEFAULT_USE_MODIFIERS,
+                               MIN_CHAIN_FRACTION)
 from ..core.rig.bones import rig_layout
 from ..core.rig.weights import band_weights
 from ..errors import ReebError
@@ -38,10 +39,16 @@ def _weight_mode(weights) -> str:
 def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weights=True,
                    resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None,
-                   use_modifiers: bool = DEFAULT_USE_MODIFIERS):
-    """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
+                   use_modifiers: bool = DEFAULT_USE_MODIFIERS,
+                   min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR):
+    """Build ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton, or rebuild it in place (the same
+    armature object, with its name, animation data, constraints and custom properties; its bones replaced,
+    the mesh re-weighted); returns the armature.
 
-    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
+    A non-deforming ``root`` bone at the floor, a ``body`` bone at the skeleton's root, and a chain of
+    ``bones_per_branch`` bones per branch at least ``min_chain_fraction`` of the skeleton's size long
+    (:mod:`.core.rig`); with ``mirror``, chains paired across the mesh's local X mirror plane are named
+    ``.L``/``.R`` with mirrored rolls (X-Axis Mirror, Paste Flipped). ``weights``: True / "AUTO"
     (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
     any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
     "REEB" (ours), False / "NONE"; with
@@ -64,6 +71,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     mode = _weight_mode(weights)
     try:
         per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
+        min_fraction = MIN_CHAIN_FRACTION.check(min_chain_fraction)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     p = parameters(resolution, prune_threshold, lam, paper)
@@ -76,26 +84,29 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
         data = read_object(obj, use_modifiers)
     a = analysed(obj, data, p, channels=False)
     try:
-        layout = rig_layout(a.skeleton, per_branch)
+        layout = rig_layout(a.skeleton, per_branch, min_fraction, bool(mirror), data.vertices)
     except ValueError as exc:
         raise ReebError(f"'{obj.name}': {exc}") from None
+    deform = [name for name, d in zip(layout.names, layout.deform) if d]
     if mode != "NONE":
-        armature_objects.check_group_names(obj, layout.names)
+        armature_objects.check_group_names(obj, deform)
     scene = scene or bpy.context.scene
     view_layer = view_layer or bpy.context.view_layer
     rig = armature_objects.build(scene, view_layer, obj, layout)
+    if mode == "NONE" and obj.library is None:
+        armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        ours = _object_weights(obj, data, a, layout)
-        heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO"
+        ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
+        heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, deform) if mode == "AUTO"
                      else (None, ""))
         if heat is None:
-            armature_objects.write_weights(obj, rig, layout.names, ours, "reeb")
+            armature_objects.write_weights(obj, rig, deform, ours, "reeb")
         elif why:                                   # vertices heat left bare take the band weights
             bare = heat.sum(axis=1) <= 1e-4
             rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
-            armature_objects.write_weights(obj, rig, layout.names, rows.tocsr(), "heat")
+            armature_objects.write_weights(obj, rig, deform, rows.tocsr(), "heat")
         else:
-            armature_objects.keep_heat_groups(obj, rig, layout.names)
+            armature_objects.keep_heat_groups(obj, rig, deform)
         rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
                                            f"{why}: those take weights from the Reeb bands" if why else "")
         armature_objects.add_modifier(obj, rig)
@@ -132,3 +143,9 @@ def _check_own_mesh(obj) -> None:
 def rig_of(obj):
     """``obj``'s rig (an armature object), or None."""
     return armature_objects.find_for(obj)
+
+
+def clear_rig(obj) -> int:
+    """Remove ``obj``'s rig (``obj`` the rigged object or its rig) with its Armature modifier and vertex
+    groups, and give the object back the parent it had before; returns 1, or 0 when it had none."""
+    return armature_objects.remove_for(obj.get("reeb_source") or obj)

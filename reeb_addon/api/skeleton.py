@@ -60,9 +60,9 @@ def build_skeleton(obj, resolution: int = DEFAULT_RESOLUTION, prune_threshold: f
 
 
 def clear_skeleton(obj) -> int:
-    """Remove ``obj``'s skeleton objects (and the add-on's materials nothing else uses) and its rig (with
-    the rig's modifier and vertex groups); returns how many objects."""
-    return armature_objects.remove_for(obj) + skeleton_objects.remove_for(obj)
+    """Remove ``obj``'s skeleton objects (and the add-on's materials nothing else uses); its rig stays
+    (:func:`.rig.clear_rig` removes it); returns how many objects."""
+    return skeleton_objects.remove_for(obj)
 
 
 def clear_orphaned_skeletons() -> int:
@@ -75,7 +75,8 @@ def clear_data(obj) -> dict:
     attributes, descriptor, figures, skeleton objects, rig; returns the counts removed, ``{"attributes",
     "properties", "skeleton_objects"}``. A linked mesh keeps its field; in Edit Mode: ReebError."""
     source = obj.get("reeb_source") or obj
-    removed = {"attributes": 0, "properties": 0, "skeleton_objects": clear_skeleton(source)}
+    removed = {"attributes": 0, "properties": 0,
+               "skeleton_objects": clear_skeleton(source) + armature_objects.remove_for(source)}
     if source.type == "MESH" and writable(source):
         if in_edit_mode(source) and any(n in source.data.attributes for n in
                                         (field_attributes.FIELD_ATTRIBUTE, field_attributes.COLOR_ATTRIBUTE)):

@@ -58,8 +58,7 @@ def remove_for(source) -> int:
     if rig is None:
         return 0
     if source.library is None:
-        for mod in [m for m in source.modifiers if m.type == "ARMATURE" and m.object == rig]:
-            source.modifiers.remove(mod)
+        remove_modifier(source, rig)
         owned = set(rig[RIG_PROP])
         for group in [g for g in source.vertex_groups if g.name in owned]:
             source.vertex_groups.remove(group)
@@ -160,52 +159,86 @@ def _active(view_layer, ob):
 
 
 def build(scene, view_layer, source, layout):
-    """Replace ``source``'s rig with the bones of ``layout``; returns the armature object.
+    """``source``'s rig with the bones of ``layout``, built in place when it has one; returns the armature.
 
-    The armature sits at ``source``'s world location and rotation with unit scale (its bones carry the
-    source's uniform scale) and ``source`` becomes its child, at its own world transform."""
-    remove_for(source)
-    view_layer.update()   # the source's world matrix with the parent it had before
-    loc, rot, scale = _similarity(source.matrix_world, f"'{source.name}'")
-    arm = bpy.data.armatures.new(f"{source.name} Reeb Rig")
-    arm.display_type = "OCTAHEDRAL"
-    rig = bpy.data.objects.new(arm.name, arm)
-    collection(scene).objects.link(rig)
-    rig["reeb_source"] = source
+    A new armature sits at ``source``'s world rotation with unit scale, its origin on the mirror plane
+    (``source``'s origin when the layout has no mirrored chains), its bones carrying the source's uniform
+    scale, and ``source`` becomes its child, at its own world transform. A rig built before is updated:
+    its object (name, transform, animation data and action, constraints, custom properties) and its
+    armature stay, its bones are replaced in Edit Mode (a bone of the same name is moved, keeping its pose
+    channel's constraints and its collections), the vertex groups it owned are removed for new weights,
+    and the source keeps whatever parent it has now."""
+    rig = find_for(source)
+    fresh = rig is None
+    if fresh:
+        view_layer.update()   # the source's world matrix with its parent
+        loc, rot, _ = _similarity(source.matrix_world, f"'{source.name}'")
+        arm = bpy.data.armatures.new(f"{source.name} Reeb Rig")
+        arm.display_type = "OCTAHEDRAL"
+        rig = bpy.data.objects.new(arm.name, arm)
+        collection(scene).objects.link(rig)
+        rig["reeb_source"] = source
+        rig.show_in_front = True
+        from mathutils import Matrix
+
+        plane = float(layout.heads[1, 0]) if (layout.chain_partner >= 0).any() else 0.0
+        rig.matrix_world = Matrix.LocRotScale(source.matrix_world @ _vector((plane, 0.0, 0.0)), rot, None)
+    else:
+        _similarity(rig.matrix_world, f"the rig '{rig.name}'")
+        owned = set(rig.get(RIG_PROP, []))
+        if source.library is None:
+            for group in [g for g in source.vertex_groups if g.name in owned]:
+                source.vertex_groups.remove(group)
     rig[RIG_PROP] = []
     rig[WEIGHTS_PROP] = "none"
-    rig.show_in_front = True
-    from mathutils import Matrix
-
-    rig.matrix_world = Matrix.LocRotScale(loc, rot, None)
-    view_layer.update()   # the new object's visibility in this layer
+    rig[NOTE_PROP] = ""
+    view_layer.update()   # the new object's visibility in this layer, the rig's world matrix
     if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
-        remove_for(source)
+        if fresh:
+            remove_for(source)
         raise ReebError(f"the rig of '{source.name}' is built in Edit Mode, which needs it visible: show the "
-                        f"'{COLLECTION}' collection in this view layer")
+                        f"'{COLLECTION}' collection in this view layer" + ("" if fresh else " and the rig"))
+    # The layout (the source's coordinates) in the armature's: a similarity (the source's uniform scale).
+    to_rig = rig.matrix_world.inverted() @ source.matrix_world
+    _, _, scale = _similarity(to_rig, f"'{source.name}' relative to its rig")
     with _active(view_layer, rig):
         bpy.ops.object.mode_set(mode="EDIT")
         try:
-            _edit_bones(arm, layout, scale)
+            _edit_bones(rig.data, layout, to_rig, scale)
         finally:
             bpy.ops.object.mode_set(mode="OBJECT")
-    if len(arm.bones) != layout.n_bones:
-        remove_for(source)
+    if len(rig.data.bones) != layout.n_bones:
+        if fresh:
+            remove_for(source)
         raise ReebError(f"'{source.name}' is too small for Blender's bones (some would have no length): "
                         "scale it up to build a rig")
-    if source.library is None:
+    if fresh and source.library is None:
         _parent_to_rig(source, rig)
     return rig
 
 
-def _edit_bones(arm, layout, scale: float) -> None:
-    """The layout's bones (in the source's coordinates) in the armature's: ``scale`` times them."""
+def _edit_bones(arm, layout, to_rig, scale: float) -> None:
+    """The layout's bones (in the source's coordinates) in the armature's (``to_rig``, a similarity of
+    ``scale``): bones of the layout's names are reused, the others removed, the missing ones added."""
+    edit = arm.edit_bones
+    names = set(layout.names)
+    for eb in list(edit):
+        if eb.name not in names:
+            edit.remove(eb)
+    for eb in edit:
+        eb.use_connect = False
+        eb.parent = None
+    m = np.array(to_rig, dtype=np.float64)
+    heads = layout.heads @ m[:3, :3].T + m[:3, 3]
+    tails = layout.tails @ m[:3, :3].T + m[:3, 3]
+    z_axes = layout.z_axes @ (m[:3, :3] / scale).T
     bones = []
     for i, name in enumerate(layout.names):
-        eb = arm.edit_bones.new(name)
-        eb.head = scale * layout.heads[i]
-        eb.tail = scale * layout.tails[i]
-        eb.align_roll(layout.z_axes[i])
+        eb = edit.get(name) or edit.new(name)
+        eb.head = heads[i]
+        eb.tail = tails[i]
+        eb.align_roll(z_axes[i])
+        eb.use_deform = bool(layout.deform[i])
         parent = int(layout.parents[i])
         if parent >= 0:
             eb.parent = bones[parent]
@@ -213,9 +246,19 @@ def _edit_bones(arm, layout, scale: float) -> None:
         bones.append(eb)
 
 
+def remove_modifier(source, rig) -> None:
+    """Remove the Armature modifiers of ``source`` driven by ``rig``."""
+    for mod in [m for m in source.modifiers if m.type == "ARMATURE" and m.object == rig]:
+        source.modifiers.remove(mod)
+
+
 def add_modifier(source, rig):
     """The Armature modifier driven by ``rig``, first in ``source``'s stack: the weights are of its own
-    vertices, so it bends the own mesh and the user's modifiers (a Mirror, a Subdivision) follow it."""
+    vertices, so it bends the own mesh and the user's modifiers (a Mirror, a Subdivision) follow it. A
+    rig rebuilt in place keeps the modifier it had (where the user may have moved it)."""
+    mod = next((m for m in source.modifiers if m.type == "ARMATURE" and m.object == rig), None)
+    if mod is not None:
+        return mod
     mod = source.modifiers.new(rig.name, "ARMATURE")
     source.modifiers.move(len(source.modifiers) - 1, 0)
     mod.object = rig

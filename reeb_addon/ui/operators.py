@@ -138,8 +138,16 @@ class REEB_OT_build_skeleton(PreferenceDefaults, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class REEB_OT_clear_skeleton(bpy.types.Operator):
-    """Remove the Reeb skeletons of the selected objects (and their markers)"""
+class ConfirmFromUI:
+    """A destructive operator asks first when invoked from the UI (a button, a menu, F3); scripts calling
+    ``bpy.ops`` (EXEC_DEFAULT) run it directly."""
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_confirm(self, event)
+
+
+class REEB_OT_clear_skeleton(ConfirmFromUI, bpy.types.Operator):
+    """Remove the Reeb skeletons of the selected objects (and their markers); their rigs stay"""
 
     bl_idname = "reeb.clear_skeleton"
     bl_label = "Clear Reeb Skeleton"
@@ -166,9 +174,9 @@ class REEB_OT_clear_skeleton(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class REEB_OT_clear_data(bpy.types.Operator):
+class REEB_OT_clear_data(ConfirmFromUI, bpy.types.Operator):
     """Remove everything the add-on stored for the selected objects (field attributes, descriptor, figures,
-    skeleton), and skeletons whose source object was deleted"""
+    skeleton, rig), and skeletons whose source object was deleted"""
 
     bl_idname = "reeb.clear_data"
     bl_label = "Clear Reeb Data"

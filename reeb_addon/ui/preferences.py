@@ -14,6 +14,7 @@ class ReebPreferences(bpy.types.AddonPreferences):
     bl_idname = ADDON_ID
     __annotations__ = {
         **properties.skeleton_parameters(),
+        **properties.rig_parameters(),
         "index_beside_library": BoolProperty(
             name="Index Beside Library", default=False,
             description="Keep each folder's index in the folder itself (.reeb_index.sqlite, shared with the "
@@ -35,6 +36,9 @@ class ReebPreferences(bpy.types.AddonPreferences):
         col.prop(self, "use_modifiers")
         col.prop(self, "marker_size")
         col.prop(self, "in_renders")
+        col = layout.column(heading="Rig")
+        for name in properties.RIG_SETTINGS:
+            col.prop(self, name)
         layout.separator()
         layout.prop(self, "index_beside_library")
 
@@ -56,6 +60,7 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
 
     __annotations__ = {
         **properties.skeleton_parameters(),
+        **properties.rig_parameters(),
         "library_kind": EnumProperty(name="Library", items=[
             ("COLLECTION", "Collection", "Objects of a collection of this file (nested ones included)"),
             ("ASSET_LIBRARY", "Asset Library", "Marked object assets of an asset library from the Preferences"),

@@ -6,8 +6,9 @@ through these functions, so a default or a bound is written once.
 
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
-from ..core.parameters import (DEFAULT_METHOD, DEFAULT_RERANK, DEFAULT_USE_MODIFIERS, LAM, PRUNE_THRESHOLD, RESOLUTION,
-                               TOP_K)
+from ..api.rig import WEIGHT_MODES
+from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_METHOD, DEFAULT_RERANK, DEFAULT_RIG_MIRROR,
+                               DEFAULT_USE_MODIFIERS, LAM, MIN_CHAIN_FRACTION, PRUNE_THRESHOLD, RESOLUTION, TOP_K)
 
 
 def resolution():
@@ -70,3 +71,37 @@ def skeleton_parameters() -> dict:
     """The parameters shared by preferences, scene settings and the skeleton operator."""
     return {"resolution": resolution(), "prune_threshold": prune_threshold(), "lam_auto": lam_auto(), "lam": lam(),
             "use_modifiers": use_modifiers(), "marker_size": marker_size(), "in_renders": in_renders()}
+
+
+def bones_per_branch():
+    return IntProperty(name="Bones per Branch", description=BONES_PER_BRANCH.description,
+                       default=int(BONES_PER_BRANCH.default), min=int(BONES_PER_BRANCH.minimum),
+                       max=int(BONES_PER_BRANCH.maximum), soft_max=int(BONES_PER_BRANCH.soft_max))
+
+
+def rig_weights():
+    return EnumProperty(name="Weights", default="AUTO",
+                        items=[(key, label, text) for key, (label, text) in WEIGHT_MODES.items()])
+
+
+def min_chain_fraction():
+    return FloatProperty(name="Minimum Chain", description=MIN_CHAIN_FRACTION.description,
+                         default=MIN_CHAIN_FRACTION.default, min=MIN_CHAIN_FRACTION.minimum,
+                         max=MIN_CHAIN_FRACTION.maximum, soft_max=MIN_CHAIN_FRACTION.soft_max, precision=3,
+                         subtype="FACTOR")
+
+
+def rig_mirror():
+    return BoolProperty(name="Mirror (.L/.R)", description="Name the chains paired across the object's local X "
+                        "mirror plane .L and .R, with mirrored rolls (X-Axis Mirror, Paste Flipped)",
+                        default=DEFAULT_RIG_MIRROR)
+
+
+# The rig's settings: the operator's, the preferences' and the sidebar's (one name each, so the
+# preferences fill what a script did not set).
+RIG_SETTINGS = ("bones_per_branch", "weights", "min_chain_fraction", "mirror")
+
+
+def rig_parameters() -> dict:
+    """The rig's parameters shared by preferences, scene settings and the rig operator."""
+    return dict(zip(RIG_SETTINGS, (bones_per_branch(), rig_weights(), min_chain_fraction(), rig_mirror())))

@@ -2,12 +2,9 @@
 the sidebar's Skeleton section (a sub-panel, "Rig"); a thin wrapper of :func:`reeb_addon.api.build_armature`."""
 
 import bpy
-from bpy.props import EnumProperty, IntProperty
-
 from .. import api
-from ..core.parameters import BONES_PER_BRANCH
 from . import properties
-from .operators import PreferenceDefaults, selected_meshables
+from .operators import ConfirmFromUI, PreferenceDefaults, one_line, selected_meshables
 
 WEIGHTS_USED = {"heat": "Blender's automatic weights", "reeb": "weights from the Reeb bands", "none": "no weights"}
 
@@ -28,11 +25,10 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
     bl_label = "Build Reeb Rig"
     bl_options = {"REGISTER", "UNDO"}
 
-    bones_per_branch: IntProperty(name="Bones per Branch", description=BONES_PER_BRANCH.description,
-                                  default=int(BONES_PER_BRANCH.default), min=int(BONES_PER_BRANCH.minimum),
-                                  max=int(BONES_PER_BRANCH.maximum), soft_max=int(BONES_PER_BRANCH.soft_max))
-    weights: EnumProperty(name="Weights", default="AUTO",
-                          items=[(key, label, text) for key, (label, text) in api.WEIGHT_MODES.items()])
+    bones_per_branch: properties.bones_per_branch()
+    weights: properties.rig_weights()
+    min_chain_fraction: properties.min_chain_fraction()
+    mirror: properties.rig_mirror()
     resolution: properties.resolution()
     prune_threshold: properties.prune_threshold()
     lam_auto: properties.lam_auto()
@@ -53,21 +49,55 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
         self.fill_defaults(context)
         done, _ = self.run_each(context, _sources(context), lambda ob: api.build_armature(
             ob, self.bones_per_branch, self.weights, self.resolution, self.prune_threshold, self.lam_value(),
-            scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers))
+            scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers,
+            min_chain_fraction=self.min_chain_fraction, mirror=self.mirror))
         if not done:
             return {"CANCELLED"}
         for rig in done:
             if rig.get("reeb_rig_note"):
                 self.report({"WARNING"}, f"'{rig['reeb_source'].name}': {rig['reeb_rig_note']}")
         rig = done[-1]
-        chains = len({name.rsplit(".", 1)[0] for name in rig.data.bones.keys()})
+        chains = sum(name.endswith((".1", ".1.L", ".1.R")) for name in rig.data.bones.keys())
         self.report({"INFO"}, f"Reeb rig of {len(done)} object(s); last: {len(rig.data.bones)} bones in {chains} "
                               f"chains, {WEIGHTS_USED.get(rig.get('reeb_rig_weights'), 'no weights')}")
         return {"FINISHED"}
 
 
+class REEB_OT_clear_rig(ConfirmFromUI, bpy.types.Operator):
+    """Remove the Reeb rigs of the selected objects (or of the selected rigs) with their Armature modifiers
+    and vertex groups; each object gets back the parent it had before its rig"""
+
+    bl_idname = "reeb.clear_rig"
+    bl_label = "Clear Reeb Rig"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.mode != "OBJECT":
+            cls.poll_message_set("A rig is cleared in Object Mode")
+            return False
+        if not any(api.rig_of(ob.get("reeb_source") or ob) for ob in context.selected_objects):
+            cls.poll_message_set("Select an object with a Reeb rig, or the rig")
+            return False
+        return True
+
+    def execute(self, context):
+        sources = {ob.get("reeb_source") or ob for ob in context.selected_objects} - {None}
+        try:
+            removed = sum(api.clear_rig(ob) for ob in sources)
+        except Exception as exc:  # noqa: BLE001
+            self.report({"ERROR"}, one_line("selection", exc))
+            return {"CANCELLED"}
+        if not removed:
+            self.report({"WARNING"}, "No Reeb rig to clear in the selection")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Removed {removed} rig(s)")
+        return {"FINISHED"}
+
+
 def menu_entry(self, context):
     self.layout.operator(REEB_OT_build_armature.bl_idname, icon="ARMATURE_DATA")
+    self.layout.operator(REEB_OT_clear_rig.bl_idname, icon="X")
 
 
 class VIEW3D_PT_reeb_rig(bpy.types.Panel):
@@ -81,9 +111,17 @@ class VIEW3D_PT_reeb_rig(bpy.types.Panel):
 
     def draw(self, context):
         s = context.scene.reeb
-        op = self.layout.operator(REEB_OT_build_armature.bl_idname, icon="ARMATURE_DATA")
-        for name in ("resolution", "prune_threshold", "lam_auto", "lam", "use_modifiers"):
+        layout = self.layout
+        col = layout.column()
+        col.use_property_split = True
+        col.use_property_decorate = False
+        for name in properties.RIG_SETTINGS:
+            col.prop(s, name)
+        row = layout.row(align=True)
+        op = row.operator(REEB_OT_build_armature.bl_idname, icon="ARMATURE_DATA")
+        for name in ("resolution", "prune_threshold", "lam_auto", "lam", "use_modifiers") + properties.RIG_SETTINGS:
             setattr(op, name, getattr(s, name))
+        row.operator(REEB_OT_clear_rig.bl_idname, text="", icon="X")
 
     @classmethod
     def register(cls):
@@ -95,4 +133,4 @@ class VIEW3D_PT_reeb_rig(bpy.types.Panel):
         bpy.types.VIEW3D_MT_reeb.remove(menu_entry)
 
 
-CLASSES = (REEB_OT_build_armature, VIEW3D_PT_reeb_rig)
+CLASSES = (REEB_OT_build_armature, REEB_OT_clear_rig, VIEW3D_PT_reeb_rig)
