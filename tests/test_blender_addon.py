@@ -261,6 +261,7 @@ class _RecordingLayout:
     def __init__(self, log):
         self.log = log
         self.use_property_split = False
+        self.use_property_decorate = True
         self.active = True
 
     def prop(self, data, name, **kw):
@@ -281,6 +282,11 @@ class _RecordingLayout:
 
     def label(self, **kw):
         self.log.append(("label", kw.get("text")))
+
+    def row(self, **kw):
+        return self
+
+    column = row
 
     def separator(self, **kw):
         pass

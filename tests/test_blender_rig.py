@@ -524,3 +524,55 @@ def test_fbx_and_gltf_bring_back_the_armature_and_the_skinned_mesh(addon, tmp_pa
     arms[0].pose.bones[limb].rotation_mode = "XYZ"
     arms[0].pose.bones[limb].rotation_euler = (1.0, 0.0, 0.0)
     assert (np.linalg.norm(evaluated_positions(mesh) - rest, axis=1) > 0.01).sum() > 100    # it bends
+
+
+def test_mirrored_limbs_are_named_for_blenders_x_axis_mirror_and_the_root_deforms_nothing(addon):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = _shape("star")
+    ob = mesh_object("Star", v + np.array([0.4, 0.0, 0.0]), t)       # the mirror plane off the object's origin
+    rig = addon.api.build_armature(ob, weights="REEB")
+    bones = rig.data.bones
+    left = [b for b in bones if b.name.endswith(".L")]
+    assert len(left) == 3 * 2
+    for b in left:
+        r = bones[bpy.utils.flip_name(b.name)]                       # Blender's own pairing of names
+        flip = np.diag([-1.0, 1.0, 1.0])
+        assert np.array(b.head_local)[0] >= -1e-6 and np.array(b.tail_local)[0] > 0   # +X is .L
+        # Mirrored across the armature's X = 0, as X-Axis Mirror and Paste Flipped read them.
+        assert np.allclose(flip @ np.array(b.head_local), r.head_local, atol=1e-5)
+        assert np.allclose(flip @ np.array(b.tail_local), r.tail_local, atol=1e-5)
+        assert np.allclose(flip @ np.array(b.matrix_local.col[2])[:3], np.array(r.matrix_local.col[2])[:3], atol=1e-4)
+    root = bones["root"]
+    assert not root.use_deform and "root" not in ob.vertex_groups and root.parent is None
+    low = float((np.array(ob.matrix_world) @ np.c_[positions(ob), np.ones(len(v))].T)[2].min())
+    assert np.isclose((rig.matrix_world @ root.head_local).z, low, atol=1e-5)
+    assert all(b.use_deform for b in bones if b.name != "root")
+    again = addon.api.build_armature(ob, weights="REEB", mirror=False)
+    assert again == rig and not [b for b in again.data.bones if b.name.endswith((".L", ".R"))]
+
+
+def test_rig_settings_in_the_sidebar_and_the_preferences(addon):
+    from test_blender_addon import _RecordingLayout
+
+    prefs = addon.ui.preferences.preferences()
+    for name in addon.ui.properties.RIG_SETTINGS:
+        assert hasattr(prefs, name) and hasattr(bpy.context.scene.reeb, name)
+    assert prefs.min_chain_fraction == addon.core.parameters.MIN_CHAIN_FRACTION.default
+    override = _window_override()
+    s = bpy.context.scene.reeb
+    s.bones_per_branch, s.weights, s.min_chain_fraction, s.mirror = 2, "REEB", 0.1, False
+    log = []
+    addon.ui.rig_operators.VIEW3D_PT_reeb_rig.draw(type("PanelSelf", (), {"layout": _RecordingLayout(log)})(),
+                                                    bpy.context)
+    assert all(("prop", name) in log for name in addon.ui.properties.RIG_SETTINGS), log
+    # A script's call takes the preferences' defaults.
+    prefs.bones_per_branch, prefs.weights = 2, "NONE"
+    try:
+        ob = mesh_object("Star", *_shape("star"))
+        select_only(ob)
+        with bpy.context.temp_override(**override):
+            assert bpy.ops.reeb.build_armature() == {"FINISHED"}
+        rig = addon.api.rig_of(ob)
+        assert rig["reeb_rig_weights"] == "none" and len(rig.data.bones) == 2 + 2 * 6
+    finally:
+        prefs.bones_per_branch, prefs.weights = 3, "AUTO"
