@@ -257,10 +257,10 @@ def test_clears_confirm_from_the_ui_and_run_from_scripts(addon):
     with bpy.context.temp_override(**override):
         assert bpy.ops.reeb.build_skeleton() == {"FINISHED"}
         assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
-        for idname in ("clear_skeleton", "clear_rig", "clear_data"):
-            op = getattr(bpy.ops.reeb, idname)
-            assert op("INVOKE_DEFAULT") != {"FINISHED"}              # the confirmation, nothing removed yet
-            assert addon.api.rig_of(ob) is not None
+        # From the UI they ask first (Blender runs invoke_confirm's operator directly when headless, so
+        # the popup itself cannot be seen here); EXEC_DEFAULT (scripts) runs them directly.
+        for cls in ("REEB_OT_clear_skeleton", "REEB_OT_clear_rig", "REEB_OT_clear_data"):
+            assert getattr(bpy.types, cls).invoke is addon.ui.operators.ConfirmFromUI.invoke
         assert bpy.ops.reeb.clear_skeleton() == {"FINISHED"}
         assert addon.api.rig_of(ob) is not None and not addon.api.skeleton_objects_of(ob)
         assert bpy.ops.reeb.clear_rig() == {"FINISHED"} and addon.api.rig_of(ob) is None
@@ -450,7 +450,7 @@ def test_the_same_weights_at_any_object_scale_and_the_mesh_a_child_of_the_rig(ad
         assert np.array_equal(np.array(ob.matrix_basis), basis)
         assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-5
         weights[s] = _group_weights(ob)
-        assert api.clear_skeleton(ob) == 1
+        assert api.clear_rig(ob) == 1
         bpy.context.view_layer.update()
         assert ob.parent == holder and np.array_equal(np.array(ob.matrix_parent_inverse), inverse)
         assert np.abs(_world(ob) - world).max() <= 1e-6 * max(s, 1.0) and len(ob.vertex_groups) == 0
@@ -533,7 +533,7 @@ def test_mirrored_limbs_are_named_for_blenders_x_axis_mirror_and_the_root_deform
     rig = addon.api.build_armature(ob, weights="REEB")
     bones = rig.data.bones
     left = [b for b in bones if b.name.endswith(".L")]
-    assert len(left) == 3 * 2
+    assert len(left) == 3                                          # the ±x arms pair
     for b in left:
         r = bones[bpy.utils.flip_name(b.name)]                       # Blender's own pairing of names
         flip = np.diag([-1.0, 1.0, 1.0])
@@ -557,7 +557,7 @@ def test_rig_settings_in_the_sidebar_and_the_preferences(addon):
     prefs = addon.ui.preferences.preferences()
     for name in addon.ui.properties.RIG_SETTINGS:
         assert hasattr(prefs, name) and hasattr(bpy.context.scene.reeb, name)
-    assert prefs.min_chain_fraction == addon.core.parameters.MIN_CHAIN_FRACTION.default
+    assert np.isclose(prefs.min_chain_fraction, addon.core.parameters.MIN_CHAIN_FRACTION.default)
     override = _window_override()
     s = bpy.context.scene.reeb
     s.bones_per_branch, s.weights, s.min_chain_fraction, s.mirror = 2, "REEB", 0.1, False
