@@ -332,7 +332,7 @@ def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
     rig = api.build_armature(ob, weights=True)
     assert rig["reeb_rig_weights"] == "reeb" and "no solution" in rig["reeb_rig_note"]
     assert (_weights(ob) > 0).all()
-    assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones)
+    assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones if b.use_deform)
     assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-6 and geometry_bytes(ob) == before
 
 
@@ -341,7 +341,7 @@ def test_loops_make_two_chains_that_meet(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     v, t = meshes.genus(2)
     ob = mesh_object("Eight", v, t)
-    rig = api.build_armature(ob, weights="REEB")
+    rig = api.build_armature(ob, weights="REEB", min_chain_fraction=0.0)     # the default drops short halves
     loops = {k: c for k, c in _chains(rig).items() if k.startswith("loop.")}
     assert len(loops) == 4
     tips = np.array([c[-1].tail_local for c in loops.values()])
@@ -381,18 +381,26 @@ def test_operator_is_undoable_and_sits_in_the_menu_and_the_skeleton_panel(addon)
     assert addon.api.rig_of(ob) is not None
 
 
-def test_a_hidden_rig_collection_gives_a_clear_message_and_leaves_nothing(addon):
+def test_a_hidden_rig_collection_gives_a_clear_message_and_changes_nothing(addon):
     api = addon.api
     bpy.ops.wm.read_homefile(use_empty=True)
     ob = mesh_object("Star", *_shape("star"))
-    api.build_armature(ob, weights=False)
+    rig = api.build_armature(ob, weights=False)
+    bones = rig.data.bones.keys()
     layer = bpy.context.view_layer.layer_collection.children["Reeb Skeletons"]
     layer.exclude = True
     before = geometry_bytes(ob)
     with pytest.raises(api.ReebError, match="Reeb Skeletons"):
+        api.build_armature(ob, weights="REEB", bones_per_branch=2)
+    # The rig built before stays as it was (a rebuild is in place); nothing new on the mesh.
+    assert api.rig_of(ob) == rig and rig.data.bones.keys() == bones
+    assert list(ob.modifiers) == [] and len(ob.vertex_groups) == 0 and geometry_bytes(ob) == before
+    layer.exclude = False
+    api.clear_rig(ob)
+    layer.exclude = True
+    with pytest.raises(api.ReebError, match="Reeb Skeletons"):       # a new rig: nothing is left
         api.build_armature(ob, weights="REEB")
     assert api.rig_of(ob) is None and list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
-    assert geometry_bytes(ob) == before
 
 
 def test_a_rig_hidden_in_the_viewport_gives_the_same_message(addon):
@@ -403,7 +411,7 @@ def test_a_rig_hidden_in_the_viewport_gives_the_same_message(addon):
     bpy.context.view_layer.layer_collection.children["Reeb Skeletons"].hide_viewport = True
     with pytest.raises(api.ReebError, match="needs it visible"):
         api.build_armature(ob, weights="REEB")
-    assert api.rig_of(ob) is None and list(ob.modifiers) == []
+    assert api.rig_of(ob) is not None and list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
 
 
 def test_a_heat_fallback_is_a_warning_with_its_reason(addon, capfd):

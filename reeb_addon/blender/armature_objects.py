@@ -183,7 +183,13 @@ def build(scene, view_layer, source, layout):
 
         plane = float(layout.heads[1, 0]) if (layout.chain_partner >= 0).any() else 0.0
         rig.matrix_world = Matrix.LocRotScale(source.matrix_world @ _vector((plane, 0.0, 0.0)), rot, None)
-    else:
+    view_layer.update()   # the new object's visibility in this layer, the rig's world matrix
+    if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
+        if fresh:
+            remove_for(source)
+        raise ReebError(f"the rig of '{source.name}' is built in Edit Mode, which needs it visible: show the "
+                        f"'{COLLECTION}' collection in this view layer" + ("" if fresh else " and the rig"))
+    if not fresh:                 # checked before anything of the rig built before changes
         _similarity(rig.matrix_world, f"the rig '{rig.name}'")
         owned = set(rig.get(RIG_PROP, []))
         if source.library is None:
@@ -192,12 +198,6 @@ def build(scene, view_layer, source, layout):
     rig[RIG_PROP] = []
     rig[WEIGHTS_PROP] = "none"
     rig[NOTE_PROP] = ""
-    view_layer.update()   # the new object's visibility in this layer, the rig's world matrix
-    if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
-        if fresh:
-            remove_for(source)
-        raise ReebError(f"the rig of '{source.name}' is built in Edit Mode, which needs it visible: show the "
-                        f"'{COLLECTION}' collection in this view layer" + ("" if fresh else " and the rig"))
     # The layout (the source's coordinates) in the armature's: a similarity (the source's uniform scale).
     to_rig = rig.matrix_world.inverted() @ source.matrix_world
     _, _, scale = _similarity(to_rig, f"'{source.name}' relative to its rig")
