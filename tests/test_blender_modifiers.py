@@ -108,7 +108,7 @@ def test_rig_of_a_mirrored_half_has_bones_on_both_sides(sidebar, addon):
     assert (heads[:, 1] > 0.3).any() and (heads[:, 1] < -0.3).any()
     # The weights are of the half's own vertices, and the Armature modifier bends them before the Mirror.
     assert [m.type for m in half.modifiers] == ["ARMATURE", "MIRROR"]
-    assert len(half.vertex_groups) == len(rig.data.bones)
+    assert len(half.vertex_groups) == len(rig.data.bones) - 1           # every bone but the root
     assert geometry_bytes(half) == geometry
     # Rebuilt (the rig's own modifier is left out of the reading), and off: the half's bones only.
     assert sidebar("reeb.build_armature", weights="REEB") == {"FINISHED"}

@@ -7,8 +7,10 @@ add-on logs to the system console and its user folder."""
 import logging
 import os
 
+import numpy as np
 import pytest
 
+from blender_helpers import select_only
 from file_helpers import write_off
 from reeb_addon import shapes
 
@@ -74,6 +76,41 @@ def test_linked_duplicates_are_told_their_mesh_is_shared(sidebar, addon):
     with pytest.raises(addon.api.ReebError, match="shares its mesh data .* with 'A', which has a rig"):
         addon.api.build_armature(b, weights="REEB")
     assert set(a.vertex_groups.keys()) == groups and groups          # A's rig and groups untouched
+
+
+def test_linked_duplicates_rigged_all_share_one_rig_and_one_set_of_groups(sidebar, addon):
+    api = addon.api
+    a = _sphere(sidebar, "A")
+    b = a.copy()
+    bpy.context.scene.collection.objects.link(b)
+    b.name = "B"
+    b.location.x += 3.0
+    c = a.copy()
+    bpy.context.scene.collection.objects.link(c)
+    c.name = "C"
+    rig_a = api.build_armature(a, weights="REEB")
+    groups = set(a.vertex_groups.keys())
+    rig_b = api.build_armature(b, weights="REEB", rig_shared="ALL")
+    # B's rig: its own object, a linked duplicate of A's (one armature), placed to B as A's is to A.
+    assert rig_b != rig_a and rig_b.data == rig_a.data and b.parent == rig_b and api.rig_of(b) == rig_b
+    assert [m.object for m in b.modifiers if m.type == "ARMATURE"] == [rig_b] and set(b.vertex_groups.keys()) == groups
+    assert np.allclose(np.array(rig_b.matrix_world.translation) - np.array(rig_a.matrix_world.translation),
+                       [3.0, 0.0, 0.0], atol=1e-6)
+    assert api.rig_of(c) is None                                   # only the one asked for
+    # Rebuilding A (the default, REFUSE) rebuilds the shared armature; B follows it.
+    api.build_armature(a, weights="REEB", bones_per_branch=2)
+    assert rig_b.data == rig_a.data and rig_b["reeb_rig"] == rig_a["reeb_rig"] and api.rig_of(a) == rig_a
+    # From the menu with Rig All: the duplicate without a rig gets one too.
+    select_only(a)
+    assert sidebar("reeb.build_armature", weights="REEB", rig_shared="ALL") == {"FINISHED"}
+    assert api.rig_of(c) is not None and api.rig_of(c).data == rig_a.data and c.parent == api.rig_of(c)
+    # Clearing one leaves the others their groups; the last takes them.
+    groups = set(a.vertex_groups.keys())
+    assert api.clear_rig(b) == 1 and b.parent is None and not [m for m in b.modifiers if m.type == "ARMATURE"]
+    assert set(a.vertex_groups.keys()) == groups and groups and api.rig_of(a) == rig_a
+    assert api.clear_rig(c) == 1 and api.clear_rig(a) == 1
+    assert len(a.vertex_groups) == 0 and not [o for o in bpy.data.objects if o.type == "ARMATURE"]
+    assert len(bpy.data.armatures) == 0
 
 
 def test_the_folder_field_takes_home_blend_relative_and_relative_paths(sidebar, addon, tmp_path, monkeypatch):

@@ -40,7 +40,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
                    resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None,
                    use_modifiers: bool = DEFAULT_USE_MODIFIERS,
-                   min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR):
+                   min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR,
+                   rig_shared: str = "REFUSE"):
     """Build ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton, or rebuild it in place (the same
     armature object, with its name, animation data, constraints and custom properties; its bones replaced,
     the mesh re-weighted); returns the armature.
@@ -48,7 +49,13 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     A non-deforming ``root`` bone at the floor, a ``body`` bone at the skeleton's root, and a chain of
     ``bones_per_branch`` bones per branch at least ``min_chain_fraction`` of the skeleton's size long
     (:mod:`.core.rig`); with ``mirror``, chains paired across the mesh's local X mirror plane are named
-    ``.L``/``.R`` with mirrored rolls (X-Axis Mirror, Paste Flipped). ``weights``: True / "AUTO"
+    ``.L``/``.R`` with mirrored rolls (X-Axis Mirror, Paste Flipped).
+
+    Linked duplicates (objects sharing ``obj``'s mesh): vertex groups belong to the mesh, so they share one
+    set of groups. ``rig_shared`` "REFUSE" (default) refuses a second rig of a mesh another object's rig
+    weights; "ALL" gives every object sharing the mesh its rig as a linked duplicate of one rig (its own
+    armature object sharing one armature, as Alt+D makes it), the mesh's groups shared; rebuilding any of
+    them rebuilds the shared armature and groups, and clearing one leaves the others theirs. ``weights``: True / "AUTO"
     (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
     any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
     "REEB" (ours), False / "NONE"; with
@@ -67,7 +74,9 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
-    _check_own_mesh(obj)
+    if rig_shared not in SHARED_MODES:
+        raise ReebError(f"rig_shared must be one of {', '.join(SHARED_MODES)}, got {rig_shared!r}")
+    sharer = _rigged_sharer(obj, rig_shared)
     mode = _weight_mode(weights)
     try:
         per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
@@ -77,6 +86,11 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     p = parameters(resolution, prune_threshold, lam, paper)
     if bpy.context.mode != "OBJECT":
         raise ReebError("a rig is built in Object Mode: leave the current mode first")
+    scene = scene or bpy.context.scene
+    view_layer = view_layer or bpy.context.view_layer
+    if sharer is not None and armature_objects.find_for(obj) is None:
+        rig = armature_objects.link_duplicate(view_layer, obj, sharer)
+        return rig
     if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
         why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
         raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
@@ -90,8 +104,6 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     deform = [name for name, d in zip(layout.names, layout.deform) if d]
     if mode != "NONE":
         armature_objects.check_group_names(obj, deform)
-    scene = scene or bpy.context.scene
-    view_layer = view_layer or bpy.context.view_layer
     rig = armature_objects.build(scene, view_layer, obj, layout)
     if mode == "NONE" and obj.library is None:
         armature_objects.remove_modifier(obj, rig)
@@ -110,6 +122,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
         rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
                                            f"{why}: those take weights from the Reeb bands" if why else "")
         armature_objects.add_modifier(obj, rig)
+    if obj.data is not None and obj.data.users > 1:
+        armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
 
 
@@ -125,19 +139,36 @@ def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
     return w
 
 
-def _check_own_mesh(obj) -> None:
-    """A linked duplicate whose shared mesh another object's rig already weights: vertex groups belong
-    to the mesh, so a second rig would take (and clearing it remove) the first one's groups."""
+# rig_shared= of build_armature: the operator's choices.
+SHARED_MODES = {
+    "REFUSE": ("Refuse", "A mesh shared with an object that has a rig is not rigged again (its vertex groups "
+               "are the other rig's)"),
+    "ALL": ("Rig All", "Every object sharing the mesh gets its rig: linked duplicates of one rig, one set of "
+            "vertex groups"),
+}
+
+
+def _rigged_sharer(obj, rig_shared: str):
+    """Another object sharing ``obj``'s mesh that has a rig (None when there is none); with "REFUSE", a
+    ReebError instead: vertex groups belong to the mesh, so a second rig would take (and clearing it
+    remove) the first one's groups."""
     data = getattr(obj, "data", None)
     if data is None or data.users < 2:
-        return
-    rigged = sorted(o.name for o in bpy.data.objects
-                    if o is not obj and o.data == data and armature_objects.find_for(o) is not None)
-    if rigged:
-        raise ReebError(f"'{obj.name}' shares its mesh data '{data.name}' with '{rigged[0]}', which has a rig: "
-                        "vertex groups belong to the mesh, so the two rigs would share (and clearing one would "
-                        f"remove) the same groups. Rig '{rigged[0]}' only, or give "
+        return None
+    own = armature_objects.find_for(obj)
+    rigged = sorted((o for o in bpy.data.objects if o is not obj and o.data == data
+                     and armature_objects.find_for(o) is not None
+                     and (own is None or armature_objects.find_for(o).data != own.data)),   # not a linked duplicate
+                    key=lambda o: o.name)
+    if not rigged:
+        return None
+    if rig_shared == "REFUSE":
+        name = rigged[0].name
+        raise ReebError(f"'{obj.name}' shares its mesh data '{data.name}' with '{name}', which has a rig: "
+                        "vertex groups belong to the mesh, so the two rigs would share the same groups. Rig "
+                        f"both (Shared Mesh: Rig All; rig_shared='ALL'), rig '{name}' only, or give "
                         f"'{obj.name}' its own mesh first (Object > Relations > Make Single User > Object & Data)")
+    return rigged[0]
 
 
 def rig_of(obj):

@@ -59,7 +59,9 @@ def remove_for(source) -> int:
         return 0
     if source.library is None:
         remove_modifier(source, rig)
-        owned = set(rig[RIG_PROP])
+        # Linked duplicates share the mesh's groups: they stay while another object of the mesh has a rig.
+        shared = any(o is not source and o.data == source.data and find_for(o) is not None for o in bpy.data.objects)
+        owned = set() if shared else set(rig[RIG_PROP])
         for group in [g for g in source.vertex_groups if g.name in owned]:
             source.vertex_groups.remove(group)
         if source.parent == rig:
@@ -244,6 +246,51 @@ def _edit_bones(arm, layout, to_rig, scale: float) -> None:
             eb.parent = bones[parent]
             eb.use_connect = bool(layout.connected[i])
         bones.append(eb)
+
+
+def link_duplicate(view_layer, source, sharer):
+    """``source``'s rig as a linked duplicate of ``sharer``'s (the two share one mesh, so one set of vertex
+    groups): its own armature object sharing that rig's armature, placed to ``source`` as that rig is to
+    ``sharer``, ``source`` its child with the Armature modifier; returns it."""
+    other = find_for(sharer)
+    view_layer.update()
+    _similarity(source.matrix_world, f"'{source.name}'")
+    rig = bpy.data.objects.new(f"{source.name} Reeb Rig", other.data)
+    for coll in other.users_collection:
+        coll.objects.link(rig)
+    rig.show_in_front = True
+    rig["reeb_source"] = source
+    _copy_props(other, rig)
+    rig.matrix_world = source.matrix_world @ sharer.matrix_world.inverted() @ other.matrix_world
+    view_layer.update()
+    if source.library is None:
+        _parent_to_rig(source, rig)
+        if rig[RIG_PROP]:
+            add_modifier(source, rig)
+    return rig
+
+
+def _copy_props(rig, to) -> None:
+    to[RIG_PROP] = list(rig.get(RIG_PROP, []))
+    to[WEIGHTS_PROP] = rig.get(WEIGHTS_PROP, "none")
+    to[NOTE_PROP] = rig.get(NOTE_PROP, "")
+
+
+def share_with_duplicates(view_layer, source, rig, link: bool) -> None:
+    """Every other object sharing ``source``'s mesh: a linked duplicate of ``rig`` when it has no rig (and
+    ``link``); its rig (sharing ``rig``'s armature) told the groups and weights of ``rig`` when it has one."""
+    for ob in [o for o in bpy.data.objects if o is not source and o.data == source.data]:
+        other = find_for(ob)
+        if other is None and link:
+            link_duplicate(view_layer, ob, source)
+        elif other is None:
+            continue
+        elif other.data == rig.data:
+            _copy_props(rig, other)
+            if ob.library is None and rig[RIG_PROP]:
+                add_modifier(ob, other)
+            elif ob.library is None:
+                remove_modifier(ob, other)
 
 
 def remove_modifier(source, rig) -> None:

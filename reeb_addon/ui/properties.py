@@ -6,7 +6,7 @@ through these functions, so a default or a bound is written once.
 
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
-from ..api.rig import WEIGHT_MODES
+from ..api.rig import SHARED_MODES, WEIGHT_MODES
 from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_METHOD, DEFAULT_RERANK, DEFAULT_RIG_MIRROR,
                                DEFAULT_USE_MODIFIERS, LAM, MIN_CHAIN_FRACTION, PRUNE_THRESHOLD, RESOLUTION, TOP_K)
 
@@ -95,6 +95,12 @@ def rig_mirror():
     return BoolProperty(name="Mirror (.L/.R)", description="Name the chains paired across the object's local X "
                         "mirror plane .L and .R, with mirrored rolls (X-Axis Mirror, Paste Flipped)",
                         default=DEFAULT_RIG_MIRROR)
+
+
+def rig_shared():
+    return EnumProperty(name="Shared Mesh", default="REFUSE", description="Linked duplicates (objects sharing "
+                        "one mesh, so one set of vertex groups)",
+                        items=[(key, label, text) for key, (label, text) in SHARED_MODES.items()])
 
 
 # The rig's settings: the operator's, the preferences' and the sidebar's (one name each, so the

@@ -29,6 +29,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
     weights: properties.rig_weights()
     min_chain_fraction: properties.min_chain_fraction()
     mirror: properties.rig_mirror()
+    rig_shared: properties.rig_shared()
     resolution: properties.resolution()
     prune_threshold: properties.prune_threshold()
     lam_auto: properties.lam_auto()
@@ -50,7 +51,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
         done, _ = self.run_each(context, _sources(context), lambda ob: api.build_armature(
             ob, self.bones_per_branch, self.weights, self.resolution, self.prune_threshold, self.lam_value(),
             scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers,
-            min_chain_fraction=self.min_chain_fraction, mirror=self.mirror))
+            min_chain_fraction=self.min_chain_fraction, mirror=self.mirror, rig_shared=self.rig_shared))
         if not done:
             return {"CANCELLED"}
         for rig in done:
