@@ -68,8 +68,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     with a Mirror modifier gets the whole model's rig, bones on both sides. Vertex groups belong to the
     object's own vertices, so each takes the weights of its nearest vertex of the evaluated mesh (its
     own where the modifiers keep the vertex count), and the Armature modifier is put first in the stack:
-    it bends the own mesh, and the modifiers after it (the Mirror) follow. The bones have no .L/.R names,
-    so the Mirror modifier gives a mirrored copy its original's groups: bending a bone on the own side
+    it bends the own mesh, and the modifiers after it (the Mirror) follow: bending a bone on the own side
     bends the mirrored side as its mirror image, and the bones of the mirrored side move nothing.
     """
     if not is_meshable(obj):

@@ -1,7 +1,8 @@
 """Rig out: a :class:`~reeb_addon.core.rig.bones.RigLayout` as an Armature, its weights as vertex groups.
 
 ``build(scene, view_layer, source, layout)`` makes ``"<source> Reeb Rig"`` in the "Reeb Skeletons"
-collection at ``source``'s world location and rotation with unit scale (the bones carry the source's
+collection at ``source``'s world rotation with unit scale, its origin on the mirror plane (or at the
+source's origin), or rebuilds the one it has in place (see :func:`build`) (the bones carry the source's
 uniform scale; a non-uniform scale, a shear or a mirror is refused: "apply scale first"), and makes
 ``source`` its child as Ctrl+P does, at exactly its world transform (the difference goes into its
 parent inverse; its location, rotation and scale are untouched); the parent it had is kept on the rig and
@@ -22,7 +23,8 @@ one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
 ``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none") and ``["reeb_rig_note"]`` (why heat
-fell back); :func:`remove_for` removes the modifier pointing at it, those groups and the armature.
+fell back); :func:`remove_for` removes the modifier pointing at it, those groups (unless another object
+sharing the mesh still has a rig: :func:`link_duplicate`) and the armature.
 Positions, faces and every other attribute of the source's mesh are never written.
 """
 
