@@ -138,6 +138,22 @@ class REEB_OT_build_skeleton(PreferenceDefaults, bpy.types.Operator):
         return {"FINISHED"}
 
 
+def clear_selected(op, context, clear, what: str, counted: str):
+    """``clear`` (an api function returning a count) on the selected objects' sources, once each; one
+    report: how many ``counted`` were removed, a warning when there was no ``what``."""
+    sources = {ob.get("reeb_source") or ob for ob in context.selected_objects} - {None}
+    try:
+        removed = sum(clear(ob) for ob in sources)
+    except Exception as exc:  # noqa: BLE001
+        op.report({"ERROR"}, one_line("selection", exc))
+        return {"CANCELLED"}
+    if not removed:
+        op.report({"WARNING"}, f"No {what} to clear in the selection")
+        return {"CANCELLED"}
+    op.report({"INFO"}, f"Removed {removed} {counted}")
+    return {"FINISHED"}
+
+
 class ConfirmFromUI:
     """A destructive operator asks first when invoked from the UI (a button, a menu, F3); scripts calling
     ``bpy.ops`` (EXEC_DEFAULT) run it directly."""
@@ -161,17 +177,7 @@ class REEB_OT_clear_skeleton(ConfirmFromUI, bpy.types.Operator):
         return True
 
     def execute(self, context):
-        sources = {ob.get("reeb_source") or ob for ob in context.selected_objects}
-        try:
-            removed = sum(api.clear_skeleton(ob) for ob in sources if ob is not None)
-        except Exception as exc:  # noqa: BLE001
-            self.report({"ERROR"}, one_line("selection", exc))
-            return {"CANCELLED"}
-        if not removed:
-            self.report({"WARNING"}, "No Reeb skeleton to clear in the selection")
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"Removed {removed} skeleton object(s)")
-        return {"FINISHED"}
+        return clear_selected(self, context, api.clear_skeleton, "Reeb skeleton", "skeleton object(s)")
 
 
 class REEB_OT_clear_data(ConfirmFromUI, bpy.types.Operator):

@@ -4,7 +4,7 @@ the sidebar's Skeleton section (a sub-panel, "Rig"); a thin wrapper of :func:`re
 import bpy
 from .. import api
 from . import properties
-from .operators import ConfirmFromUI, PreferenceDefaults, one_line, selected_meshables
+from .operators import ConfirmFromUI, PreferenceDefaults, clear_selected, selected_meshables
 
 WEIGHTS_USED = {"heat": "Blender's automatic weights", "reeb": "weights from the Reeb bands", "none": "no weights"}
 
@@ -83,17 +83,7 @@ class REEB_OT_clear_rig(ConfirmFromUI, bpy.types.Operator):
         return True
 
     def execute(self, context):
-        sources = {ob.get("reeb_source") or ob for ob in context.selected_objects} - {None}
-        try:
-            removed = sum(api.clear_rig(ob) for ob in sources)
-        except Exception as exc:  # noqa: BLE001
-            self.report({"ERROR"}, one_line("selection", exc))
-            return {"CANCELLED"}
-        if not removed:
-            self.report({"WARNING"}, "No Reeb rig to clear in the selection")
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"Removed {removed} rig(s)")
-        return {"FINISHED"}
+        return clear_selected(self, context, api.clear_rig, "Reeb rig", "rig(s)")
 
 
 def menu_entry(self, context):
