@@ -51,12 +51,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     (:mod:`.core.rig`); with ``mirror``, chains paired across the mesh's local X mirror plane are named
     ``.L``/``.R`` with mirrored rolls (X-Axis Mirror, Paste Flipped).
 
-    Linked duplicates (objects sharing ``obj``'s mesh): vertex groups belong to the mesh, so they share one
-    set of groups. ``rig_shared`` "REFUSE" (default) refuses a second rig of a mesh another object's rig
-    weights; "ALL" gives every object sharing the mesh its rig as a linked duplicate of one rig (its own
-    armature object sharing one armature, as Alt+D makes it), the mesh's groups shared; rebuilding any of
-    them rebuilds the shared armature and groups, and clearing one leaves the others theirs. ``weights``: True / "AUTO"
-    (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
+    ``weights``: True / "AUTO" (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
     any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
     "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
@@ -70,6 +65,12 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     own where the modifiers keep the vertex count), and the Armature modifier is put first in the stack:
     it bends the own mesh, and the modifiers after it (the Mirror) follow: bending a bone on the own side
     bends the mirrored side as its mirror image, and the bones of the mirrored side move nothing.
+
+    Linked duplicates (objects sharing ``obj``'s mesh): vertex groups belong to the mesh, so they share one
+    set of groups. ``rig_shared`` "REFUSE" (default) refuses a second rig of a mesh another object's rig
+    weights; "ALL" gives every object sharing the mesh its rig as a linked duplicate of one rig (its own
+    armature object sharing one armature, as Alt+D makes it), the mesh's groups shared; rebuilding any of
+    them rebuilds the shared armature and groups, and clearing one leaves the others theirs.
     """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
@@ -88,8 +89,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     scene = scene or bpy.context.scene
     view_layer = view_layer or bpy.context.view_layer
     if sharer is not None and armature_objects.find_for(obj) is None:
-        rig = armature_objects.link_duplicate(view_layer, obj, sharer)
-        return rig
+        return armature_objects.link_duplicate(view_layer, obj, sharer)
     if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
         why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
         raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
@@ -100,30 +100,36 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
         layout = rig_layout(a.skeleton, per_branch, min_fraction, bool(mirror), data.vertices)
     except ValueError as exc:
         raise ReebError(f"'{obj.name}': {exc}") from None
-    deform = [name for name, d in zip(layout.names, layout.deform) if d]
     if mode != "NONE":
-        armature_objects.check_group_names(obj, deform)
+        armature_objects.check_group_names(obj, layout.deform_names())
     rig = armature_objects.build(scene, view_layer, obj, layout)
     if mode == "NONE" and obj.library is None:
         armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
-        heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, deform) if mode == "AUTO"
-                     else (None, ""))
-        if heat is None:
-            armature_objects.write_weights(obj, rig, deform, ours, "reeb")
-        elif why:                                   # vertices heat left bare take the band weights
-            bare = heat.sum(axis=1) <= 1e-4
-            rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
-            armature_objects.write_weights(obj, rig, deform, rows.tocsr(), "heat")
-        else:
-            armature_objects.keep_heat_groups(obj, rig, deform)
-        rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
-                                           f"{why}: those take weights from the Reeb bands" if why else "")
-        armature_objects.add_modifier(obj, rig)
+        _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer)
     if obj.data is not None and obj.data.users > 1:
         armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
+
+
+def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool, scene, view_layer) -> None:
+    """A vertex group per deforming bone on ``obj`` (Blender's heat weights with ``heat_first``, the band
+    weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier."""
+    deform = layout.deform_names()
+    ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
+    heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, deform) if heat_first
+                 else (None, ""))
+    if heat is None:
+        armature_objects.write_weights(obj, rig, deform, ours, "reeb")
+    elif why:                                   # vertices heat left bare take the band weights
+        bare = heat.sum(axis=1) <= 1e-4
+        rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
+        armature_objects.write_weights(obj, rig, deform, rows.tocsr(), "heat")
+    else:
+        armature_objects.keep_heat_groups(obj, rig, deform)
+    rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
+                                       f"{why}: those take weights from the Reeb bands" if why else "")
+    armature_objects.add_modifier(obj, rig)
 
 
 def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):

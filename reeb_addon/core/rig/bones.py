@@ -96,6 +96,10 @@ class RigLayout:
     def n_bones(self) -> int:
         return len(self.heads)
 
+    def deform_names(self) -> list:
+        """Names of the bones that deform (every bone but the root): one vertex group each."""
+        return [name for name, d in zip(self.names, self.deform) if d]
+
     def chain_bones(self, c: int) -> np.ndarray:
         """Bones of chain ``c``, from its start to its tip."""
         return np.flatnonzero(self.chain == c)
