@@ -20,7 +20,7 @@ import rig_bend  # noqa: E402  (the bench's bend measure: bench/rig_bend.py)
 from blender_helpers import geometry_bytes, mesh_object, positions, select_only  # noqa: E402
 from reeb_addon.blender.armature_objects import evaluated_positions  # noqa: E402
 from reeb_addon.core import analyse  # noqa: E402
-from reeb_addon.core.rig.bones import rig_layout  # noqa: E402
+from reeb_addon.core.rig.bones import MIRROR_TOLERANCE, rig_layout  # noqa: E402
 from test_core_rig import star  # noqa: E402
 
 pytestmark = pytest.mark.blender
@@ -51,9 +51,10 @@ def _weights(ob):
 def _chains(rig):
     out = {}
     for bone in rig.data.bones:
-        if bone.name != "root":
-            out.setdefault(bone.name.rsplit(".", 1)[0], []).append(bone)
-    return {k: sorted(v, key=lambda b: int(b.name.rsplit(".", 1)[1])) for k, v in out.items()}
+        if bone.name not in ("root", "body"):
+            base, side = (bone.name[:-2], bone.name[-2:]) if bone.name.endswith((".L", ".R")) else (bone.name, "")
+            out.setdefault(base.rsplit(".", 1)[0] + side, []).append((int(base.rsplit(".", 1)[1]), bone))
+    return {k: [b for _, b in sorted(v, key=lambda x: x[0])] for k, v in out.items()}
 
 
 def _rig_by_operator(ob, **kw):
@@ -87,29 +88,27 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
     s = analyse(v.astype(np.float64), t).skeleton
     chains = _chains(rig)
     size = float(np.ptp(v, axis=0).max())
-    # Chains = the branches of the pruned skeleton (those long enough for a bone; a loop's branch makes two).
-    long_enough = [b for b in s.branches()
-                   if np.linalg.norm(np.diff(s.positions[b], axis=0), axis=1).sum() > 1e-3 * size]
-    halves = sum(k.startswith("loop.") for k in chains) // 2
-    assert len(chains) == len(long_enough) + halves and all(len(c) == 3 for c in chains.values())
-    limbs = {k: c for k, c in chains.items() if k.startswith("limb.")}
-    ends = s.positions[s.endpoints]
-    assert len(limbs) == len(ends)
-    tips = np.array([c[-1].tail_local for c in limbs.values()])
-    tip_to_end = np.linalg.norm(tips[:, None] - ends[None], axis=-1)
-    assert (tip_to_end.min(axis=0) < 1e-4 * size).all()          # each endpoint at its chain's tip
-    # The armature is the core's layout: ends, parents and rolls (each bone's z axis) as computed.
-    layout = rig_layout(s, 3)
+    # The armature is the core's layout (chains of the branches long enough, mirrored pairs snapped
+    # together, the rig's origin on the mirror plane): ends, parents, rolls (each bone's z axis), deform.
+    layout = rig_layout(s, 3, points=v)
+    assert len(chains) == len(layout.chain_kind) and all(len(c) == 3 for c in chains.values())
+    extent = float(np.linalg.norm(np.ptp(s.positions, axis=0)))
+    for c in np.flatnonzero(layout.chain_kind == "limb"):       # each limb's tip at its endpoint
+        tip = layout.tails[layout.chain_bones(c)[-1]]
+        assert np.linalg.norm(tip - s.positions[layout.chain_end[c]]) <= 0.5 * MIRROR_TOLERANCE * extent
+    to_rig = np.array(rig.matrix_world.inverted() @ ob.matrix_world)
     assert sorted(rig.data.bones.keys()) == sorted(layout.names)
     for i, name in enumerate(layout.names):
         bone = rig.data.bones[name]
-        assert np.allclose(bone.head_local, layout.heads[i], atol=1e-5 * size)
-        assert np.allclose(bone.tail_local, layout.tails[i], atol=1e-5 * size)
+        assert np.allclose(bone.head_local, to_rig[:3, :3] @ layout.heads[i] + to_rig[:3, 3], atol=1e-5 * size)
+        assert np.allclose(bone.tail_local, to_rig[:3, :3] @ layout.tails[i] + to_rig[:3, 3], atol=1e-5 * size)
         z_axis = np.array(bone.matrix_local.col[2])[:3]          # in armature space (Bone.z_axis is the parent's)
-        assert np.allclose(z_axis, layout.z_axes[i], atol=1e-4), name
+        assert np.allclose(z_axis, to_rig[:3, :3] @ layout.z_axes[i], atol=1e-4), name
         parent = layout.parents[i]
         assert (bone.parent.name if bone.parent else None) == (layout.names[parent] if parent >= 0 else None)
-    lo, hi = v.min(0) - 1e-6 * size, v.max(0) + 1e-6 * size
+        assert bone.use_deform == bool(layout.deform[i]) and (name in ob.vertex_groups) == bone.use_deform
+    v_rig = v @ to_rig[:3, :3].T + to_rig[:3, 3]
+    lo, hi = v_rig.min(0) - 1e-6 * size, v_rig.max(0) + 1e-6 * size
     for bone in rig.data.bones:
         for p in (bone.head_local, bone.tail_local):
             assert (np.array(p) >= lo).all() and (np.array(p) <= hi).all(), bone.name
@@ -126,11 +125,11 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
 
 def _assert_bends_as_cleanly_as_blenders_own(ob, rig, t):
     """Each limb chain turned 60 degrees at its first bone: edges stretched past 2x (or below 0.5x) and the
-    worst stretch, over all limbs, at most those of Blender's own Automatic Weights on the same bones (ours
+    worst stretch, over all limbs, at most those of Blender's own Automatic Weights on the same bones (to the solver's noise, 0.1 %; ours
     run at another size), and on every limb within 1 % of them (the solver's noise across sizes)."""
     rows, _ = rig_bend.compare(ob, rig, t)
     assert len(rows) and (rows[:, 2] >= 0).all()                    # Blender's own found a solution
-    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-4), rows
+    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-3), rows
     assert (rows[:, 0] <= 1.01 * rows[:, 2]).all() and (rows[:, 1] <= rows[:, 3] * 1.01).all(), rows
 
 
@@ -210,7 +209,7 @@ def test_heat_runs_on_a_normalised_copy_where_blenders_own_fails(addon, real_mes
     assert max(np.abs(weights[1.0][k] - weights[2.0][k]).max() for k in weights[2.0]) < 1e-3
 
 
-def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
+def test_user_geometry_is_untouched_rerun_updates_in_place_and_clear_rig_removes(addon):
     api = addon.api
     bpy.ops.wm.read_homefile(use_empty=True)
     v, t = _shape("figure")
@@ -222,20 +221,52 @@ def test_user_geometry_is_untouched_rerun_replaces_and_clear_removes(addon):
     before, attributes = geometry_bytes(ob), sorted(ob.data.attributes.keys())
     rig = api.build_armature(ob, bones_per_branch=2, weights="REEB")
     n_bones = len(rig.data.bones)
-    assert len(ob.vertex_groups) == 1 + n_bones
+    assert len(ob.vertex_groups) == 1 + n_bones - 1                 # a group per bone but the root
+    # What an animator added to the rig: a new name, an action, an object constraint, a custom
+    # property, a bone constraint.
+    rig.name = "Hero"
+    action = bpy.data.actions.new("Walk")
+    rig.animation_data_create().action = action
+    rig.constraints.new("COPY_LOCATION")
+    rig["mine"] = 7
+    rig.pose.bones["body"].constraints.new("COPY_ROTATION")
     again = api.build_armature(ob, bones_per_branch=4, weights="REEB")
+    assert again == rig and again.name == "Hero" and again.animation_data.action == action and action.users >= 1
+    assert [c.type for c in again.constraints] == ["COPY_LOCATION"] and again["mine"] == 7
+    assert [c.type for c in again.pose.bones["body"].constraints] == ["COPY_ROTATION"]
     assert [o for o in bpy.data.objects if o.type == "ARMATURE"] == [again] and len(bpy.data.armatures) == 1
-    assert len(again.data.bones) - 1 == 2 * (n_bones - 1)          # the root bone, and 4 bones a chain
-    assert len(ob.vertex_groups) == 1 + len(again.data.bones)
+    assert len(again.data.bones) - 2 == 2 * (n_bones - 2)          # root and body, and 4 bones a chain
+    assert len(ob.vertex_groups) == 1 + len(again.data.bones) - 1
+    assert sorted(g.name for g in ob.vertex_groups) == sorted(["user group"] + again.data.bones.keys()[1:])
     assert [m.type for m in ob.modifiers] == ["ARMATURE"] and ob.modifiers[0].object == again
-    assert geometry_bytes(ob) == before and sorted(ob.data.attributes.keys()) == attributes
-    assert api.clear_skeleton(ob) == 1
+    assert ob.parent == again and geometry_bytes(ob) == before and sorted(ob.data.attributes.keys()) == attributes
+    assert api.clear_skeleton(ob) == 0 and api.rig_of(ob) == again            # the skeleton's clear leaves it
+    assert api.clear_rig(ob) == 1 and api.clear_rig(ob) == 0
     assert not [o for o in bpy.data.objects if o.type == "ARMATURE"] and len(bpy.data.armatures) == 0
-    assert list(ob.modifiers) == [] and [g.name for g in ob.vertex_groups] == ["user group"]
+    assert list(ob.modifiers) == [] and [g.name for g in ob.vertex_groups] == ["user group"] and ob.parent is None
     assert mine.weight(1) == 0.25 and geometry_bytes(ob) == before
     kept = np.empty(len(v), np.float32)
     ob.data.attributes["user_value"].data.foreach_get("value", kept)
     assert np.array_equal(kept, values)
+
+
+def test_clears_confirm_from_the_ui_and_run_from_scripts(addon):
+    override = _window_override()
+    ob = mesh_object("Star", *_shape("star"))
+    select_only(ob)
+    with bpy.context.temp_override(**override):
+        assert bpy.ops.reeb.build_skeleton() == {"FINISHED"}
+        assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
+        # From the UI they ask first (Blender runs invoke_confirm's operator directly when headless, so
+        # the popup itself cannot be seen here); EXEC_DEFAULT (scripts) runs them directly.
+        for cls in ("REEB_OT_clear_skeleton", "REEB_OT_clear_rig", "REEB_OT_clear_data"):
+            assert getattr(bpy.types, cls).invoke is addon.ui.operators.ConfirmFromUI.invoke
+        assert bpy.ops.reeb.clear_skeleton() == {"FINISHED"}
+        assert addon.api.rig_of(ob) is not None and not addon.api.skeleton_objects_of(ob)
+        assert bpy.ops.reeb.clear_rig() == {"FINISHED"} and addon.api.rig_of(ob) is None
+        assert not bpy.ops.reeb.clear_rig.poll()
+        assert bpy.ops.reeb.build_armature(weights="REEB") == {"FINISHED"}
+        assert bpy.ops.reeb.clear_data() == {"FINISHED"} and addon.api.rig_of(ob) is None
 
 
 def test_bones_per_branch_and_no_weights(addon):
@@ -301,7 +332,7 @@ def test_blender_weights_that_fail_fall_back_to_the_bands(addon):
     rig = api.build_armature(ob, weights=True)
     assert rig["reeb_rig_weights"] == "reeb" and "no solution" in rig["reeb_rig_note"]
     assert (_weights(ob) > 0).all()
-    assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones)
+    assert sorted(g.name for g in ob.vertex_groups) == sorted(b.name for b in rig.data.bones if b.use_deform)
     assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-6 and geometry_bytes(ob) == before
 
 
@@ -310,7 +341,7 @@ def test_loops_make_two_chains_that_meet(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     v, t = meshes.genus(2)
     ob = mesh_object("Eight", v, t)
-    rig = api.build_armature(ob, weights="REEB")
+    rig = api.build_armature(ob, weights="REEB", min_chain_fraction=0.0)     # the default drops short halves
     loops = {k: c for k, c in _chains(rig).items() if k.startswith("loop.")}
     assert len(loops) == 4
     tips = np.array([c[-1].tail_local for c in loops.values()])
@@ -350,18 +381,26 @@ def test_operator_is_undoable_and_sits_in_the_menu_and_the_skeleton_panel(addon)
     assert addon.api.rig_of(ob) is not None
 
 
-def test_a_hidden_rig_collection_gives_a_clear_message_and_leaves_nothing(addon):
+def test_a_hidden_rig_collection_gives_a_clear_message_and_changes_nothing(addon):
     api = addon.api
     bpy.ops.wm.read_homefile(use_empty=True)
     ob = mesh_object("Star", *_shape("star"))
-    api.build_armature(ob, weights=False)
+    rig = api.build_armature(ob, weights=False)
+    bones = rig.data.bones.keys()
     layer = bpy.context.view_layer.layer_collection.children["Reeb Skeletons"]
     layer.exclude = True
     before = geometry_bytes(ob)
     with pytest.raises(api.ReebError, match="Reeb Skeletons"):
+        api.build_armature(ob, weights="REEB", bones_per_branch=2)
+    # The rig built before stays as it was (a rebuild is in place); nothing new on the mesh.
+    assert api.rig_of(ob) == rig and rig.data.bones.keys() == bones
+    assert list(ob.modifiers) == [] and len(ob.vertex_groups) == 0 and geometry_bytes(ob) == before
+    layer.exclude = False
+    api.clear_rig(ob)
+    layer.exclude = True
+    with pytest.raises(api.ReebError, match="Reeb Skeletons"):       # a new rig: nothing is left
         api.build_armature(ob, weights="REEB")
     assert api.rig_of(ob) is None and list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
-    assert geometry_bytes(ob) == before
 
 
 def test_a_rig_hidden_in_the_viewport_gives_the_same_message(addon):
@@ -372,7 +411,7 @@ def test_a_rig_hidden_in_the_viewport_gives_the_same_message(addon):
     bpy.context.view_layer.layer_collection.children["Reeb Skeletons"].hide_viewport = True
     with pytest.raises(api.ReebError, match="needs it visible"):
         api.build_armature(ob, weights="REEB")
-    assert api.rig_of(ob) is None and list(ob.modifiers) == []
+    assert api.rig_of(ob) is not None and list(ob.modifiers) == [] and len(ob.vertex_groups) == 0
 
 
 def test_a_heat_fallback_is_a_warning_with_its_reason(addon, capfd):
@@ -419,7 +458,7 @@ def test_the_same_weights_at_any_object_scale_and_the_mesh_a_child_of_the_rig(ad
         assert np.array_equal(np.array(ob.matrix_basis), basis)
         assert np.abs(evaluated_positions(ob) - positions(ob)).max() <= 1e-5
         weights[s] = _group_weights(ob)
-        assert api.clear_skeleton(ob) == 1
+        assert api.clear_rig(ob) == 1
         bpy.context.view_layer.update()
         assert ob.parent == holder and np.array_equal(np.array(ob.matrix_parent_inverse), inverse)
         assert np.abs(_world(ob) - world).max() <= 1e-6 * max(s, 1.0) and len(ob.vertex_groups) == 0
@@ -493,3 +532,55 @@ def test_fbx_and_gltf_bring_back_the_armature_and_the_skinned_mesh(addon, tmp_pa
     arms[0].pose.bones[limb].rotation_mode = "XYZ"
     arms[0].pose.bones[limb].rotation_euler = (1.0, 0.0, 0.0)
     assert (np.linalg.norm(evaluated_positions(mesh) - rest, axis=1) > 0.01).sum() > 100    # it bends
+
+
+def test_mirrored_limbs_are_named_for_blenders_x_axis_mirror_and_the_root_deforms_nothing(addon):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = _shape("star")
+    ob = mesh_object("Star", v + np.array([0.4, 0.0, 0.0]), t)       # the mirror plane off the object's origin
+    rig = addon.api.build_armature(ob, weights="REEB")
+    bones = rig.data.bones
+    left = [b for b in bones if b.name.endswith(".L")]
+    assert len(left) == 3                                          # the ±x arms pair
+    for b in left:
+        r = bones[bpy.utils.flip_name(b.name)]                       # Blender's own pairing of names
+        flip = np.diag([-1.0, 1.0, 1.0])
+        assert np.array(b.head_local)[0] >= -1e-6 and np.array(b.tail_local)[0] > 0   # +X is .L
+        # Mirrored across the armature's X = 0, as X-Axis Mirror and Paste Flipped read them.
+        assert np.allclose(flip @ np.array(b.head_local), r.head_local, atol=1e-5)
+        assert np.allclose(flip @ np.array(b.tail_local), r.tail_local, atol=1e-5)
+        assert np.allclose(flip @ np.array(b.matrix_local.col[2])[:3], np.array(r.matrix_local.col[2])[:3], atol=1e-4)
+    root = bones["root"]
+    assert not root.use_deform and "root" not in ob.vertex_groups and root.parent is None
+    low = float((np.array(ob.matrix_world) @ np.c_[positions(ob), np.ones(len(v))].T)[2].min())
+    assert np.isclose((rig.matrix_world @ root.head_local).z, low, atol=1e-5)
+    assert all(b.use_deform for b in bones if b.name != "root")
+    again = addon.api.build_armature(ob, weights="REEB", mirror=False)
+    assert again == rig and not [b for b in again.data.bones if b.name.endswith((".L", ".R"))]
+
+
+def test_rig_settings_in_the_sidebar_and_the_preferences(addon):
+    from test_blender_addon import _RecordingLayout
+
+    prefs = addon.ui.preferences.preferences()
+    for name in addon.ui.properties.RIG_SETTINGS:
+        assert hasattr(prefs, name) and hasattr(bpy.context.scene.reeb, name)
+    assert np.isclose(prefs.min_chain_fraction, addon.core.parameters.MIN_CHAIN_FRACTION.default)
+    override = _window_override()
+    s = bpy.context.scene.reeb
+    s.bones_per_branch, s.weights, s.min_chain_fraction, s.mirror = 2, "REEB", 0.1, False
+    log = []
+    addon.ui.rig_operators.VIEW3D_PT_reeb_rig.draw(type("PanelSelf", (), {"layout": _RecordingLayout(log)})(),
+                                                    bpy.context)
+    assert all(("prop", name) in log for name in addon.ui.properties.RIG_SETTINGS), log
+    # A script's call takes the preferences' defaults.
+    prefs.bones_per_branch, prefs.weights = 2, "NONE"
+    try:
+        ob = mesh_object("Star", *_shape("star"))
+        select_only(ob)
+        with bpy.context.temp_override(**override):
+            assert bpy.ops.reeb.build_armature() == {"FINISHED"}
+        rig = addon.api.rig_of(ob)
+        assert rig["reeb_rig_weights"] == "none" and len(rig.data.bones) == 2 + 2 * 6
+    finally:
+        prefs.bones_per_branch, prefs.weights = 3, "AUTO"

@@ -9,8 +9,9 @@ import scipy.sparse as sp
 from ..blender import armature_objects
 from ..blender.mesh_io import MeshData, is_meshable, read_object, writable
 from ..core import ShapeAnalysis
-from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION,
-                               DEFAULT_USE_MODIFIERS)
+from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_MIN_CHAIN_FRACTION,
+                               DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_RIG_MIRROR, DEFAULT_USE_MODIFIERS,
+                               MIN_CHAIN_FRACTION)
 from ..core.rig.bones import rig_layout
 from ..core.rig.weights import band_weights
 from ..errors import ReebError
@@ -38,11 +39,19 @@ def _weight_mode(weights) -> str:
 def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weights=True,
                    resolution: int = DEFAULT_RESOLUTION, prune_threshold: float = DEFAULT_PRUNE_THRESHOLD,
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None,
-                   use_modifiers: bool = DEFAULT_USE_MODIFIERS):
-    """Build (or rebuild) ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton; returns the armature.
+                   use_modifiers: bool = DEFAULT_USE_MODIFIERS,
+                   min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR,
+                   rig_shared: str = "REFUSE"):
+    """Build ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton, or rebuild it in place (the same
+    armature object, with its name, animation data, constraints and custom properties; its bones replaced,
+    the mesh re-weighted); returns the armature.
 
-    A chain of ``bones_per_branch`` bones per branch (:mod:`.core.rig`). ``weights``: True / "AUTO"
-    (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
+    A non-deforming ``root`` bone at the floor, a ``body`` bone at the skeleton's root, and a chain of
+    ``bones_per_branch`` bones per branch at least ``min_chain_fraction`` of the skeleton's size long
+    (:mod:`.core.rig`); with ``mirror``, chains paired across the mesh's local X mirror plane are named
+    ``.L``/``.R`` with mirrored rolls (X-Axis Mirror, Paste Flipped).
+
+    ``weights``: True / "AUTO" (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
     any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
     "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
@@ -54,21 +63,33 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     with a Mirror modifier gets the whole model's rig, bones on both sides. Vertex groups belong to the
     object's own vertices, so each takes the weights of its nearest vertex of the evaluated mesh (its
     own where the modifiers keep the vertex count), and the Armature modifier is put first in the stack:
-    it bends the own mesh, and the modifiers after it (the Mirror) follow. The bones have no .L/.R names,
-    so the Mirror modifier gives a mirrored copy its original's groups: bending a bone on the own side
+    it bends the own mesh, and the modifiers after it (the Mirror) follow: bending a bone on the own side
     bends the mirrored side as its mirror image, and the bones of the mirrored side move nothing.
+
+    Linked duplicates (objects sharing ``obj``'s mesh): vertex groups belong to the mesh, so they share one
+    set of groups. ``rig_shared`` "REFUSE" (default) refuses a second rig of a mesh another object's rig
+    weights; "ALL" gives every object sharing the mesh its rig as a linked duplicate of one rig (its own
+    armature object sharing one armature, as Alt+D makes it), the mesh's groups shared; rebuilding any of
+    them rebuilds the shared armature and groups, and clearing one leaves the others theirs.
     """
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
-    _check_own_mesh(obj)
+    if rig_shared not in SHARED_MODES:
+        raise ReebError(f"rig_shared must be one of {', '.join(SHARED_MODES)}, got {rig_shared!r}")
+    sharer = _rigged_sharer(obj, rig_shared)
     mode = _weight_mode(weights)
     try:
         per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
+        min_fraction = MIN_CHAIN_FRACTION.check(min_chain_fraction)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     p = parameters(resolution, prune_threshold, lam, paper)
     if bpy.context.mode != "OBJECT":
         raise ReebError("a rig is built in Object Mode: leave the current mode first")
+    scene = scene or bpy.context.scene
+    view_layer = view_layer or bpy.context.view_layer
+    if sharer is not None and armature_objects.find_for(obj) is None:
+        return armature_objects.link_duplicate(view_layer, obj, sharer)
     if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
         why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
         raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
@@ -76,30 +97,39 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
         data = read_object(obj, use_modifiers)
     a = analysed(obj, data, p, channels=False)
     try:
-        layout = rig_layout(a.skeleton, per_branch)
+        layout = rig_layout(a.skeleton, per_branch, min_fraction, bool(mirror), data.vertices)
     except ValueError as exc:
         raise ReebError(f"'{obj.name}': {exc}") from None
     if mode != "NONE":
-        armature_objects.check_group_names(obj, layout.names)
-    scene = scene or bpy.context.scene
-    view_layer = view_layer or bpy.context.view_layer
+        armature_objects.check_group_names(obj, layout.deform_names())
     rig = armature_objects.build(scene, view_layer, obj, layout)
+    if mode == "NONE" and obj.library is None:
+        armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        ours = _object_weights(obj, data, a, layout)
-        heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, layout.names) if mode == "AUTO"
-                     else (None, ""))
-        if heat is None:
-            armature_objects.write_weights(obj, rig, layout.names, ours, "reeb")
-        elif why:                                   # vertices heat left bare take the band weights
-            bare = heat.sum(axis=1) <= 1e-4
-            rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
-            armature_objects.write_weights(obj, rig, layout.names, rows.tocsr(), "heat")
-        else:
-            armature_objects.keep_heat_groups(obj, rig, layout.names)
-        rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
-                                           f"{why}: those take weights from the Reeb bands" if why else "")
-        armature_objects.add_modifier(obj, rig)
+        _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer)
+    if obj.data is not None and obj.data.users > 1:
+        armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
+
+
+def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool, scene, view_layer) -> None:
+    """A vertex group per deforming bone on ``obj`` (Blender's heat weights with ``heat_first``, the band
+    weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier."""
+    deform = layout.deform_names()
+    ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
+    heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, deform) if heat_first
+                 else (None, ""))
+    if heat is None:
+        armature_objects.write_weights(obj, rig, deform, ours, "reeb")
+    elif why:                                   # vertices heat left bare take the band weights
+        bare = heat.sum(axis=1) <= 1e-4
+        rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
+        armature_objects.write_weights(obj, rig, deform, rows.tocsr(), "heat")
+    else:
+        armature_objects.keep_heat_groups(obj, rig, deform)
+    rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
+                                       f"{why}: those take weights from the Reeb bands" if why else "")
+    armature_objects.add_modifier(obj, rig)
 
 
 def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
@@ -114,21 +144,44 @@ def _object_weights(obj, data: MeshData, a: ShapeAnalysis, layout):
     return w
 
 
-def _check_own_mesh(obj) -> None:
-    """A linked duplicate whose shared mesh another object's rig already weights: vertex groups belong
-    to the mesh, so a second rig would take (and clearing it remove) the first one's groups."""
+# rig_shared= of build_armature: the operator's choices.
+SHARED_MODES = {
+    "REFUSE": ("Refuse", "A mesh shared with an object that has a rig is not rigged again (its vertex groups "
+               "are the other rig's)"),
+    "ALL": ("Rig All", "Every object sharing the mesh gets its rig: linked duplicates of one rig, one set of "
+            "vertex groups"),
+}
+
+
+def _rigged_sharer(obj, rig_shared: str):
+    """Another object sharing ``obj``'s mesh that has a rig (None when there is none); with "REFUSE", a
+    ReebError instead: vertex groups belong to the mesh, so a second rig would take (and clearing it
+    remove) the first one's groups."""
     data = getattr(obj, "data", None)
     if data is None or data.users < 2:
-        return
-    rigged = sorted(o.name for o in bpy.data.objects
-                    if o is not obj and o.data == data and armature_objects.find_for(o) is not None)
-    if rigged:
-        raise ReebError(f"'{obj.name}' shares its mesh data '{data.name}' with '{rigged[0]}', which has a rig: "
-                        "vertex groups belong to the mesh, so the two rigs would share (and clearing one would "
-                        f"remove) the same groups. Rig '{rigged[0]}' only, or give "
+        return None
+    own = armature_objects.find_for(obj)
+    rigged = sorted((o for o in bpy.data.objects if o is not obj and o.data == data
+                     and armature_objects.find_for(o) is not None
+                     and (own is None or armature_objects.find_for(o).data != own.data)),   # not a linked duplicate
+                    key=lambda o: o.name)
+    if not rigged:
+        return None
+    if rig_shared == "REFUSE":
+        name = rigged[0].name
+        raise ReebError(f"'{obj.name}' shares its mesh data '{data.name}' with '{name}', which has a rig: "
+                        "vertex groups belong to the mesh, so the two rigs would share the same groups. Rig "
+                        f"both (Shared Mesh: Rig All; rig_shared='ALL'), rig '{name}' only, or give "
                         f"'{obj.name}' its own mesh first (Object > Relations > Make Single User > Object & Data)")
+    return rigged[0]
 
 
 def rig_of(obj):
     """``obj``'s rig (an armature object), or None."""
     return armature_objects.find_for(obj)
+
+
+def clear_rig(obj) -> int:
+    """Remove ``obj``'s rig (``obj`` the rigged object or its rig) with its Armature modifier and vertex
+    groups, and give the object back the parent it had before; returns 1, or 0 when it had none."""
+    return armature_objects.remove_for(obj.get("reeb_source") or obj)

@@ -1,7 +1,8 @@
 """Rig out: a :class:`~reeb_addon.core.rig.bones.RigLayout` as an Armature, its weights as vertex groups.
 
 ``build(scene, view_layer, source, layout)`` makes ``"<source> Reeb Rig"`` in the "Reeb Skeletons"
-collection at ``source``'s world location and rotation with unit scale (the bones carry the source's
+collection at ``source``'s world rotation with unit scale, its origin on the mirror plane (or at the
+source's origin), or rebuilds the one it has in place (see :func:`build`) (the bones carry the source's
 uniform scale; a non-uniform scale, a shear or a mirror is refused: "apply scale first"), and makes
 ``source`` its child as Ctrl+P does, at exactly its world transform (the difference goes into its
 parent inverse; its location, rotation and scale are untouched); the parent it had is kept on the rig and
@@ -22,7 +23,8 @@ one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
 ``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none") and ``["reeb_rig_note"]`` (why heat
-fell back); :func:`remove_for` removes the modifier pointing at it, those groups and the armature.
+fell back); :func:`remove_for` removes the modifier pointing at it, those groups (unless another object
+sharing the mesh still has a rig: :func:`link_duplicate`) and the armature.
 Positions, faces and every other attribute of the source's mesh are never written.
 """
 
@@ -58,9 +60,10 @@ def remove_for(source) -> int:
     if rig is None:
         return 0
     if source.library is None:
-        for mod in [m for m in source.modifiers if m.type == "ARMATURE" and m.object == rig]:
-            source.modifiers.remove(mod)
-        owned = set(rig[RIG_PROP])
+        remove_modifier(source, rig)
+        # Linked duplicates share the mesh's groups: they stay while another object of the mesh has a rig.
+        shared = any(o is not source and o.data == source.data and find_for(o) is not None for o in bpy.data.objects)
+        owned = set() if shared else set(rig[RIG_PROP])
         for group in [g for g in source.vertex_groups if g.name in owned]:
             source.vertex_groups.remove(group)
         if source.parent == rig:
@@ -160,52 +163,86 @@ def _active(view_layer, ob):
 
 
 def build(scene, view_layer, source, layout):
-    """Replace ``source``'s rig with the bones of ``layout``; returns the armature object.
+    """``source``'s rig with the bones of ``layout``, built in place when it has one; returns the armature.
 
-    The armature sits at ``source``'s world location and rotation with unit scale (its bones carry the
-    source's uniform scale) and ``source`` becomes its child, at its own world transform."""
-    remove_for(source)
-    view_layer.update()   # the source's world matrix with the parent it had before
-    loc, rot, scale = _similarity(source.matrix_world, f"'{source.name}'")
-    arm = bpy.data.armatures.new(f"{source.name} Reeb Rig")
-    arm.display_type = "OCTAHEDRAL"
-    rig = bpy.data.objects.new(arm.name, arm)
-    collection(scene).objects.link(rig)
-    rig["reeb_source"] = source
+    A new armature sits at ``source``'s world rotation with unit scale, its origin on the mirror plane
+    (``source``'s origin when the layout has no mirrored chains), its bones carrying the source's uniform
+    scale, and ``source`` becomes its child, at its own world transform. A rig built before is updated:
+    its object (name, transform, animation data and action, constraints, custom properties) and its
+    armature stay, its bones are replaced in Edit Mode (a bone of the same name is moved, keeping its pose
+    channel's constraints and its collections), the vertex groups it owned are removed for new weights,
+    and the source keeps whatever parent it has now."""
+    rig = find_for(source)
+    fresh = rig is None
+    if fresh:
+        view_layer.update()   # the source's world matrix with its parent
+        loc, rot, _ = _similarity(source.matrix_world, f"'{source.name}'")
+        arm = bpy.data.armatures.new(f"{source.name} Reeb Rig")
+        arm.display_type = "OCTAHEDRAL"
+        rig = bpy.data.objects.new(arm.name, arm)
+        collection(scene).objects.link(rig)
+        rig["reeb_source"] = source
+        rig.show_in_front = True
+        from mathutils import Matrix
+
+        plane = float(layout.heads[1, 0]) if (layout.chain_partner >= 0).any() else 0.0
+        rig.matrix_world = Matrix.LocRotScale(source.matrix_world @ _vector((plane, 0.0, 0.0)), rot, None)
+    view_layer.update()   # the new object's visibility in this layer, the rig's world matrix
+    if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
+        if fresh:
+            remove_for(source)
+        raise ReebError(f"the rig of '{source.name}' is built in Edit Mode, which needs it visible: show the "
+                        f"'{COLLECTION}' collection in this view layer" + ("" if fresh else " and the rig"))
+    if not fresh:                 # checked before anything of the rig built before changes
+        _similarity(rig.matrix_world, f"the rig '{rig.name}'")
+        owned = set(rig.get(RIG_PROP, []))
+        if source.library is None:
+            for group in [g for g in source.vertex_groups if g.name in owned]:
+                source.vertex_groups.remove(group)
     rig[RIG_PROP] = []
     rig[WEIGHTS_PROP] = "none"
-    rig.show_in_front = True
-    from mathutils import Matrix
-
-    rig.matrix_world = Matrix.LocRotScale(loc, rot, None)
-    view_layer.update()   # the new object's visibility in this layer
-    if rig.name not in view_layer.objects or not rig.visible_get(view_layer=view_layer):
-        remove_for(source)
-        raise ReebError(f"the rig of '{source.name}' is built in Edit Mode, which needs it visible: show the "
-                        f"'{COLLECTION}' collection in this view layer")
+    rig[NOTE_PROP] = ""
+    # The layout (the source's coordinates) in the armature's: a similarity (the source's uniform scale).
+    to_rig = rig.matrix_world.inverted() @ source.matrix_world
+    _, _, scale = _similarity(to_rig, f"'{source.name}' relative to its rig")
     with _active(view_layer, rig):
         bpy.ops.object.mode_set(mode="EDIT")
         try:
-            _edit_bones(arm, layout, scale)
+            _edit_bones(rig.data, layout, to_rig, scale)
         finally:
             bpy.ops.object.mode_set(mode="OBJECT")
-    if len(arm.bones) != layout.n_bones:
-        remove_for(source)
+    if len(rig.data.bones) != layout.n_bones:
+        if fresh:
+            remove_for(source)
         raise ReebError(f"'{source.name}' is too small for Blender's bones (some would have no length): "
                         "scale it up to build a rig")
-    if source.library is None:
+    if fresh and source.library is None:
         _parent_to_rig(source, rig)
     return rig
 
 
-def _edit_bones(arm, layout, scale: float) -> None:
-    """The layout's bones (in the source's coordinates) in the armature's: ``scale`` times them."""
+def _edit_bones(arm, layout, to_rig, scale: float) -> None:
+    """The layout's bones (in the source's coordinates) in the armature's (``to_rig``, a similarity of
+    ``scale``): bones of the layout's names are reused, the others removed, the missing ones added."""
+    edit = arm.edit_bones
+    names = set(layout.names)
+    for eb in list(edit):
+        if eb.name not in names:
+            edit.remove(eb)
+    for eb in edit:
+        eb.use_connect = False
+        eb.parent = None
+    m = np.array(to_rig, dtype=np.float64)
+    heads = layout.heads @ m[:3, :3].T + m[:3, 3]
+    tails = layout.tails @ m[:3, :3].T + m[:3, 3]
+    z_axes = layout.z_axes @ (m[:3, :3] / scale).T
     bones = []
     for i, name in enumerate(layout.names):
-        eb = arm.edit_bones.new(name)
-        eb.head = scale * layout.heads[i]
-        eb.tail = scale * layout.tails[i]
-        eb.align_roll(layout.z_axes[i])
+        eb = edit.get(name) or edit.new(name)
+        eb.head = heads[i]
+        eb.tail = tails[i]
+        eb.align_roll(z_axes[i])
+        eb.use_deform = bool(layout.deform[i])
         parent = int(layout.parents[i])
         if parent >= 0:
             eb.parent = bones[parent]
@@ -213,9 +250,64 @@ def _edit_bones(arm, layout, scale: float) -> None:
         bones.append(eb)
 
 
+def link_duplicate(view_layer, source, sharer):
+    """``source``'s rig as a linked duplicate of ``sharer``'s (the two share one mesh, so one set of vertex
+    groups): its own armature object sharing that rig's armature, placed to ``source`` as that rig is to
+    ``sharer``, ``source`` its child with the Armature modifier; returns it."""
+    other = find_for(sharer)
+    view_layer.update()
+    _similarity(source.matrix_world, f"'{source.name}'")
+    rig = bpy.data.objects.new(f"{source.name} Reeb Rig", other.data)
+    for coll in other.users_collection:
+        coll.objects.link(rig)
+    rig.show_in_front = True
+    rig["reeb_source"] = source
+    _copy_props(other, rig)
+    rig.matrix_world = source.matrix_world @ sharer.matrix_world.inverted() @ other.matrix_world
+    view_layer.update()
+    if source.library is None:
+        _parent_to_rig(source, rig)
+        if rig[RIG_PROP]:
+            add_modifier(source, rig)
+    return rig
+
+
+def _copy_props(rig, to) -> None:
+    to[RIG_PROP] = list(rig.get(RIG_PROP, []))
+    to[WEIGHTS_PROP] = rig.get(WEIGHTS_PROP, "none")
+    to[NOTE_PROP] = rig.get(NOTE_PROP, "")
+
+
+def share_with_duplicates(view_layer, source, rig, link: bool) -> None:
+    """Every other object sharing ``source``'s mesh: a linked duplicate of ``rig`` when it has no rig (and
+    ``link``); its rig (sharing ``rig``'s armature) told the groups and weights of ``rig`` when it has one."""
+    for ob in [o for o in bpy.data.objects if o is not source and o.data == source.data]:
+        other = find_for(ob)
+        if other is None and link:
+            link_duplicate(view_layer, ob, source)
+        elif other is None:
+            continue
+        elif other.data == rig.data:
+            _copy_props(rig, other)
+            if ob.library is None and rig[RIG_PROP]:
+                add_modifier(ob, other)
+            elif ob.library is None:
+                remove_modifier(ob, other)
+
+
+def remove_modifier(source, rig) -> None:
+    """Remove the Armature modifiers of ``source`` driven by ``rig``."""
+    for mod in [m for m in source.modifiers if m.type == "ARMATURE" and m.object == rig]:
+        source.modifiers.remove(mod)
+
+
 def add_modifier(source, rig):
     """The Armature modifier driven by ``rig``, first in ``source``'s stack: the weights are of its own
-    vertices, so it bends the own mesh and the user's modifiers (a Mirror, a Subdivision) follow it."""
+    vertices, so it bends the own mesh and the user's modifiers (a Mirror, a Subdivision) follow it. A
+    rig rebuilt in place keeps the modifier it had (where the user may have moved it)."""
+    mod = next((m for m in source.modifiers if m.type == "ARMATURE" and m.object == rig), None)
+    if mod is not None:
+        return mod
     mod = source.modifiers.new(rig.name, "ARMATURE")
     source.modifiers.move(len(source.modifiers) - 1, 0)
     mod.object = rig

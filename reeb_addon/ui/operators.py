@@ -138,8 +138,32 @@ class REEB_OT_build_skeleton(PreferenceDefaults, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class REEB_OT_clear_skeleton(bpy.types.Operator):
-    """Remove the Reeb skeletons of the selected objects (and their markers)"""
+def clear_selected(op, context, clear, what: str, counted: str):
+    """``clear`` (an api function returning a count) on the selected objects' sources, once each; one
+    report: how many ``counted`` were removed, a warning when there was no ``what``."""
+    sources = {ob.get("reeb_source") or ob for ob in context.selected_objects} - {None}
+    try:
+        removed = sum(clear(ob) for ob in sources)
+    except Exception as exc:  # noqa: BLE001
+        op.report({"ERROR"}, one_line("selection", exc))
+        return {"CANCELLED"}
+    if not removed:
+        op.report({"WARNING"}, f"No {what} to clear in the selection")
+        return {"CANCELLED"}
+    op.report({"INFO"}, f"Removed {removed} {counted}")
+    return {"FINISHED"}
+
+
+class ConfirmFromUI:
+    """A destructive operator asks first when invoked from the UI (a button, a menu, F3); scripts calling
+    ``bpy.ops`` (EXEC_DEFAULT) run it directly."""
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_confirm(self, event)
+
+
+class REEB_OT_clear_skeleton(ConfirmFromUI, bpy.types.Operator):
+    """Remove the Reeb skeletons of the selected objects (and their markers); their rigs stay"""
 
     bl_idname = "reeb.clear_skeleton"
     bl_label = "Clear Reeb Skeleton"
@@ -153,22 +177,12 @@ class REEB_OT_clear_skeleton(bpy.types.Operator):
         return True
 
     def execute(self, context):
-        sources = {ob.get("reeb_source") or ob for ob in context.selected_objects}
-        try:
-            removed = sum(api.clear_skeleton(ob) for ob in sources if ob is not None)
-        except Exception as exc:  # noqa: BLE001
-            self.report({"ERROR"}, one_line("selection", exc))
-            return {"CANCELLED"}
-        if not removed:
-            self.report({"WARNING"}, "No Reeb skeleton to clear in the selection")
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"Removed {removed} skeleton object(s)")
-        return {"FINISHED"}
+        return clear_selected(self, context, api.clear_skeleton, "Reeb skeleton", "skeleton object(s)")
 
 
-class REEB_OT_clear_data(bpy.types.Operator):
+class REEB_OT_clear_data(ConfirmFromUI, bpy.types.Operator):
     """Remove everything the add-on stored for the selected objects (field attributes, descriptor, figures,
-    skeleton), and skeletons whose source object was deleted"""
+    skeleton, rig), and skeletons whose source object was deleted"""
 
     bl_idname = "reeb.clear_data"
     bl_label = "Clear Reeb Data"
