@@ -19,8 +19,8 @@ reference. The same geometry is then
   library's reader, and saved as a marked asset in a .blend that the library reads.
 
 The fused D is taken on the pair scales (:data:`reeb_addon.core.search.fusion.PAIR_SCALES`), the D of
-two shapes compared alone; a library's local scales never fall below half of them, so a library
-shows a copy at most twice this. Prints one row per mesh (its worst D and where) and the worst D of
+two shapes compared alone; a library's local scales never fall below a quarter of them, so a library
+shows a copy at most four times this. Prints one row per mesh (its worst D and where) and the worst D of
 each kind of change over every mesh, as markdown.
 """
 

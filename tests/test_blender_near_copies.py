@@ -1,7 +1,7 @@
 """Near-copies stay near: a folder of one model's exports (written by Blender's own exporters), its
 LODs (Blender's Decimate modifier at 50 % and 10 %) and variants, among other shapes. Searched from
 the scene object, the model's own files come first at D <= 0.02, in a folder of its exports alone
-and in the crowded one alike (the library's local scales never fall below half the pair scales)."""
+and in the crowded one alike (the library's local scales never fall below a quarter of the pair scales)."""
 
 import bpy
 import numpy as np

@@ -79,8 +79,10 @@ PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks
 # A local scale is never below this share of the channel's pair scale. Among near-copies (one model's
 # exports, LODs, variants) the k-th neighbour is itself a near-copy: dividing by its tiny distance blew
 # a file's storage noise up to D 0.36-0.98 between exports of one cylinder. With the floor a copy's D is
-# at most 1 / SCALE_FLOOR times its D on the pair scales, however crowded the library.
-SCALE_FLOOR = 0.5
+# at most 1 / SCALE_FLOOR times its D on the pair scales, however crowded the library: the largest a
+# Blender export moves the D on the pair scales (bench/storage_invariance.py, near-planar quads) is
+# about 0.005, and 0.005 / 0.25 keeps a copy within 0.02.
+SCALE_FLOOR = 0.25
 _FLOORS = {c: SCALE_FLOOR * PAIR_SCALES[c] for c in PAIR_SCALES}
 _DISTANCES = {"spectrum": spectrum_distances, "sh": sh_distances, "d2": d2_distances, "hks": hks_distances}
 
