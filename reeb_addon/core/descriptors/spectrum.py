@@ -174,7 +174,8 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
     """About ``target`` vertices (p, 3) and their triangles (q, 3): see "The proxy" in the module docstring.
 
     Meshes at or under ``target`` vertices get their coincident vertices joined and are refined
-    (:func:`_refined`) towards ``target``.
+    (:func:`_refined`) towards ``target`` or :data:`PROXY_VERTICES`, whichever is smaller (a larger
+    ``target`` asks for no decimation, not for more resolution than a proxy's).
     """
     v = in_canonical_axes(v)              # a Y-up export decimates as its Z-up original, bit for bit
     used = _used(len(v), t)
@@ -204,7 +205,7 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
             t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
         n_used = int(_used(len(v), t).sum())
     if n_used <= target:
-        return _refined(v, t, n_used, target)
+        return _refined(v, t, n_used, min(target, PROXY_VERTICES))
     # QEM's error thresholds are absolute: decimate in units of the bounding box, so scale and place
     # do not change the collapses (at 1e-3 they had left a table open).
     pv, pt = _decimated((v - lo) / size, t, n_used, int(round(len(t) * target / n_used)))

@@ -45,6 +45,9 @@ _CROSSINGS_PER_AREA = 1.5
 _KEY_STEPS = 1
 _AXIS_KEYS = (np.uint64(0x632BE59BD9B4E019), np.uint64(0xD6E8FEB86659FD93), np.uint64(0xA0761D6478BD642F))
 _ROW_MULTIPLIER = np.uint64(0x9E3779B97F4A7C15)     # 2^64 / golden ratio: neighbouring rows far apart
+# Rows crossed (summed over triangles) per crossing and triangle at most: a surface far thinner than
+# it is long (needles, slivers spanning the mesh) would otherwise cross rows without end, at no area.
+_ROW_BUDGET = 16
 
 
 def lattice_crossings(vertices, triangles, n: int, area=None):
@@ -61,9 +64,15 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     used[t.ravel()] = True
     h = np.sqrt(_CROSSINGS_PER_AREA * total / n)
     centre = (v if used.all() else v[used]).mean(axis=0)
-    g = (v - centre) / h - 0.5                  # lattice lines at integer coordinates
     corners = [np.ascontiguousarray(t[:, i]) for i in range(3)]
-    parts = [_axis_crossings(g, corners, a) for a in range(3)]
+    budget = _ROW_BUDGET * (n + len(t))
+    while True:
+        g = (v - centre) / h - 0.5              # lattice lines at integer coordinates
+        parts = [_axis_crossings(g, corners, a, budget) for a in range(3)]
+        over = max((p for p in parts if not isinstance(p, tuple)), default=None)
+        if over is None:
+            break
+        h *= 1.5 * over / budget                # a surface of slivers much longer than it is wide
     parts = [p for p in parts if len(p[0])]
     if not parts:
         return None
@@ -72,9 +81,10 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     return (points[order] + 0.5) * h + centre, weights[order]
 
 
-def _axis_crossings(g, corners, a: int):
+def _axis_crossings(g, corners, a: int, budget: int):
     """Crossings of the lines along axis ``a`` (lattice units): points (q, 3), weights (q,), and their
-    keys (q,) and tie keys (q,) (see the module docstring)."""
+    keys (q,) and tie keys (q,) (see the module docstring); or, where the triangles cross more than
+    ``budget`` rows in all, that number (the caller spaces the lattice wider)."""
     pa, qa = (a + 1) % 3, (a + 2) % 3
     u, w = np.ascontiguousarray(g[:, pa]), np.ascontiguousarray(g[:, qa])
     # The first row at or above each vertex: a triangle crosses rows where its corners' differ. Most
@@ -84,7 +94,11 @@ def _axis_crossings(g, corners, a: int):
     hit = np.flatnonzero((r0 != r1) | (r1 != r2))
     r0, r1, r2 = r0[hit], r1[hit], r2[hit]
     first = np.minimum(np.minimum(r0, r1), r2)
-    owner, row = flat_ranges(first, np.maximum(np.maximum(r0, r1), r2) - first)
+    rows = np.maximum(np.maximum(r0, r1), r2) - first
+    crossed = int(rows.sum(dtype=np.int64))
+    if crossed > budget:
+        return crossed
+    owner, row = flat_ranges(first, rows)
     tri = np.stack([c[hit] for c in corners], 1)
     lo, hi = _row_span(u, w, tri[owner], row.astype(np.float64))
     start = np.ceil(lo)
