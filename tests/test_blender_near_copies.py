@@ -1,7 +1,10 @@
 """Near-copies stay near: a folder of one model's exports (written by Blender's own exporters), its
 LODs (Blender's Decimate modifier at 50 % and 10 %) and variants, among other shapes. Searched from
 the scene object, the model's own files come first at D <= 0.02, in a folder of its exports alone
-and in the crowded one alike (the library's local scales never fall below a quarter of the pair scales)."""
+and in the crowded one alike (the library's local scales never fall below a quarter of the pair scales,
+so crowding multiplies a copy's D by at most four)."""
+
+import math
 
 import bpy
 import numpy as np
@@ -11,16 +14,19 @@ pytestmark = pytest.mark.blender
 
 from blender_helpers import mesh_object, select_only  # noqa: E402
 from reeb_addon import api, shapes  # noqa: E402
+from reeb_addon.core.search.fusion import SCALE_FLOOR  # noqa: E402
 
 
 def _model():
-    """A four-limbed figure joined into quads where Blender can (as modelled meshes are)."""
+    """A four-limbed figure, its triangles joined into quads within 10 degrees of flat (as modelled quads
+    are: Blender's default of 40 makes quads whose other diagonal is another surface, see
+    bench/storage_invariance.py)."""
     v, t = shapes.figure(4, 0.3, spacing=0.06, seed=5)
     ob = mesh_object("model", v, t)
     select_only(ob)
     bpy.ops.object.mode_set(mode="EDIT")
     bpy.ops.mesh.select_all(action="SELECT")
-    bpy.ops.mesh.tris_convert_to_quads()
+    bpy.ops.mesh.tris_convert_to_quads(face_threshold=math.radians(10), shape_threshold=math.radians(10))
     bpy.ops.object.mode_set(mode="OBJECT")
     return ob
 
@@ -93,7 +99,8 @@ def test_a_models_own_files_come_first_near_zero_however_crowded_the_library(add
     assert max(shown[n] for n in own) <= 0.02, shown
     # The LODs are the nearest of the rest: the model itself, coarser.
     assert set(names[len(own):len(own) + len(lods)]) == set(lods), names
-    # The D shown for one file is about the same in the sparse and the crowded library.
+    # Crowded with near-copies, a file's D is at most 1 / SCALE_FLOOR times its D in the sparse folder
+    # (pair scales there): the near-copies' local scales stop at the floor (they were 0 before it).
     for n in own:
-        assert abs(shown[n] - shown_alone[n]) <= 0.01, (n, shown[n], shown_alone[n])
+        assert shown[n] <= shown_alone[n] / SCALE_FLOOR + 1e-6, (n, shown[n], shown_alone[n])
     assert np.isfinite(list(shown.values())).all()

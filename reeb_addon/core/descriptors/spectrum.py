@@ -86,7 +86,7 @@ _JOIN_LENGTH = 2.0 ** -20   # edges shorter than this fraction of the bounding b
 # Lanczos asked for exactly k eigenpairs can skip one of a repeated eigenvalue (a cube's, a cylinder's:
 # symmetric meshes have them) and return the next instead, shifting every ratio after it (a Blender
 # cube and its OBJ, 1e-8 apart, differed by 0.1 in the spectrum); asked for a few more, it finds them.
-_SPARE_EIGENPAIRS = 8
+_SPARE_EIGENPAIRS = 4
 _SHIFT = -1e-2          # in units of the unit-area surface's eigenvalues (the first non-zero is ~10-40)
 
 
