@@ -144,8 +144,16 @@ lib.objects.link(sphere)
 matches = api.find_similar(torus, lib, method="optimal")
 folder = os.path.join(USER, "shapes")
 os.makedirs(folder)
-with open(os.path.join(folder, "tri.obj"), "w") as fh:
+with open(os.path.join(folder, "tri.obj"), "w") as fh:     # our own OBJ reader
     fh.write("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n")
+with open(os.path.join(folder, "tet.stl"), "w") as fh:     # STL goes through the bundled trimesh
+    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
+    fh.write("solid tet\n")
+    for face in ((0, 2, 1), (0, 1, 3), (1, 2, 3), (0, 3, 2)):
+        fh.write("facet normal 0 0 0\nouter loop\n")
+        fh.write("".join("vertex %d %d %d\n" % corners[i] for i in face))
+        fh.write("endloop\nendfacet\n")
+    fh.write("endsolid tet\n")
 folder_matches = api.find_similar(torus, folder)
 import fast_simplification     # bundled for the search's decimation
 print("RESULT", loops, len(bpy.data.objects), "reeb_field" in torus.data.attributes,
@@ -171,8 +179,8 @@ def test_installed_zip_works_from_the_user_folder_with_its_own_wheels(build, tmp
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
     lines = out.stdout.splitlines()
     result = [ln for ln in lines if ln.startswith("RESULT")][0]
-    # One loop, torus + skeleton + markers + 3 library objects, the sphere ranked last, one folder shape.
-    assert result.split()[1:] == ["1", "6", "True", "Sphere", "1"]
+    # One loop, torus + skeleton + markers + 3 library objects, the sphere ranked last, two folder shapes.
+    assert result.split()[1:] == ["1", "6", "True", "Sphere", "2"]
     (site,) = [ln.split(None, 1)[1] for ln in lines if ln.startswith("SITE ")]
     origins = {ln.split()[1]: ln.split(None, 2)[2] for ln in lines if ln.startswith("FROM ")}
     assert set(origins) == set(BUNDLED)
