@@ -375,6 +375,6 @@ def test_near_duplicate_vertices_are_joined_and_their_folded_triangles_dropped()
     t = np.asarray(t, np.int64)
     v = v.copy()
     v[t[0, 1]] = v[t[0, 0]] + 1e-9                               # an edge far under 2^-20 of the box
-    pv, pt = surface_proxy(v, t)
+    pv, pt = surface_proxy(v, t, len(v))                         # at its own size: neither cut nor refined
     assert len(pv) == len(v) - 1 and len(pt) == len(t) - 2      # the two triangles on that edge fold
     assert _closed_euler(pt) == _closed_euler(t) == 0

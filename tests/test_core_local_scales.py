@@ -8,7 +8,8 @@ import pytest
 
 from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, rank
-from reeb_addon.core.search.fusion import CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, combine_rows, kth_positive
+from reeb_addon.core.search.fusion import (CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, SCALE_FLOOR, combine_rows,
+                                           kth_positive)
 from reeb_addon.library import indexer
 
 pytestmark = pytest.mark.slow      # the search layer, seconds a test: left out of tools/test.sh --quick
@@ -37,12 +38,14 @@ def test_kth_positive_skips_zeros_and_gaps():
 
 def test_each_scale_is_the_distance_to_the_kth_neighbour(library):
     """Exactly for the vector channels; for the paths among the candidates of smallest bound: never below
-    the true k-th neighbour's distance, and equal to it for most shapes of a small library."""
+    the true k-th neighbour's distance, and equal to it for most shapes of a small library; never below
+    the floor (SCALE_FLOOR of the channel's pair scale) either."""
     table = FusedTable.from_descriptors(library)
     paths_equal = 0
     for i in range(len(library)):
         rows = table.channel_rows(library[i])
-        want = {c: kth_positive(np.delete(rows[c], i), LOCAL_SCALE_K) for c in CHANNELS}
+        want = {c: max(kth_positive(np.delete(rows[c], i), LOCAL_SCALE_K), SCALE_FLOOR * PAIR_SCALES[c])
+                for c in CHANNELS}
         got = dict(zip(CHANNELS, table.scales[i]))
         assert np.allclose([got[c] for c in CHANNELS if c != "paths"], [want[c] for c in CHANNELS if c != "paths"])
         assert got["paths"] >= want["paths"] - 1e-9

@@ -61,7 +61,9 @@ def _sh_of_points(p, w) -> np.ndarray:
     # Each shell's coefficients: one product of the shells' indicator (SHELLS, P) with the weighted harmonics.
     in_shell = np.zeros((SHELLS, len(p)))
     in_shell[shell, np.arange(len(p))] = w / total
-    coefficients = in_shell @ harmonics                                  # (SHELLS, (LMAX + 1)^2)
+    # einsum's own loops, not BLAS: a BLAS product's summation order follows its thread count, so a
+    # one-thread worker (Dask, a pool) would write other bytes than this process.
+    coefficients = np.einsum("sp,pk->sk", in_shell, harmonics)           # (SHELLS, (LMAX + 1)^2)
     energy = np.zeros((SHELLS, LMAX + 1))
     np.add.at(energy.T, degrees, (coefficients ** 2).T)
     feats = np.sqrt(energy)

@@ -26,7 +26,8 @@ same points turned.
 The order: by a hash of each crossing's position in lattice units (its line, and its place along
 the line to half the spacing, so an OBJ's 6 decimals or another diagonal move few), its coordinates' absolute values
 sorted (:func:`~..mesh.weld.axis_symmetric_hashes`: a turned copy's crossings hash alike), ties by a
-hash that sees the axes (points a mirror of the mesh maps onto each other), never by the triangle.
+hash that sees the axes (points a mirror of the mesh maps onto each other), then by position, never by
+the triangle.
 """
 
 from __future__ import annotations
@@ -77,7 +78,9 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     if not parts:
         return None
     points, weights, keys, ties = (np.concatenate(x) for x in zip(*parts))
-    order = np.lexsort((ties, keys))
+    # Last, the exact place: two crossings of one line within half a spacing share both keys, and
+    # their order must not be the triangles'.
+    order = np.lexsort((points[:, 0], points[:, 1], points[:, 2], ties, keys))
     return (points[order] + 0.5) * h + centre, weights[order]
 
 
