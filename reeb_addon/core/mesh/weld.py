@@ -21,18 +21,18 @@ spectrum's proxy) then depends on the surface alone.
 
 ``position_hashes(vertices (m, 3))`` -> (m,) uint64: a 64-bit hash of each
 vertex's position (its coordinates' bits), the same wherever the vertex is
-listed (the weld's exact test). ``frame_hashes(vertices (m, 3))`` -> (m,) uint64:
-a hash of each vertex's position in the mesh's own frame, quantised, so a moved or
-scaled copy of the mesh hashes alike (its coordinates' bits all differ); the
-triangle order and what draws samples from it (the extrinsic channels' samples)
-use these, so they depend on neither listing order nor placement or size.
+listed (the weld's exact test). The triangle order hashes each vertex's position
+in the mesh's own frame instead, quantised (``_frame_cells``), so a moved or scaled
+copy of the mesh hashes alike (its coordinates' bits all differ) and the order
+depends on neither listing order nor placement or size. ``axis_symmetric_hashes``
+and ``in_canonical_axes`` make turns and mirrors of the axes (Y-up exports) alike.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes", "frame_hashes",
+__all__ = ["weld_coincident", "may_have_coincident", "geometric_order", "position_hashes",
            "axis_symmetric_hashes", "in_canonical_axes", "COARSE_CELLS", "mix_bits"]
 
 _TURNS = np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]])
@@ -168,12 +168,6 @@ def in_canonical_axes(vertices: np.ndarray) -> np.ndarray:
     return v[:, axes] * np.where(skew < 0, -1.0, 1.0)
 
 
-def frame_hashes(vertices: np.ndarray, cells: int = FRAME_CELLS) -> np.ndarray:
-    """(m,) uint64 hash of each vertex of ``vertices`` (m, 3) from its position relative to the vertices'
-    mean, over their largest distance from it, in ``cells`` cells per radius."""
-    return _row_hashes(_frame_cells(vertices, cells)[0])
-
-
 def mix_bits(z: np.ndarray) -> np.ndarray:
     """SplitMix64's finaliser: every input bit reaches every output bit (float32 values widened to
     float64 have 29 zero low bits, which a plain multiply would keep)."""
@@ -187,7 +181,7 @@ def geometric_order(vertices: np.ndarray, triangles: np.ndarray, salt: int = 0):
 
     Key of a triangle: a hash of its corners' coarse hashes (their wrapping sum, which no order of
     the corners changes, in :data:`COARSE_CELLS`, so a carrier's rounding moves few triangles) and
-    ``salt`` (another salt, another such order), ties by the fine :func:`frame_hashes`; each triangle is
+    ``salt`` (another salt, another such order), ties by the hashes of fine frame cells (:data:`FRAME_CELLS`); each triangle is
     turned (cyclically) to start at its corner of least hash. Triangles go by block, then by key: the
     block is the cube of side 1/:data:`BLOCK_CELLS` of the mesh's radius that holds that first corner, and
     blocks go in an order of their own hash, unrelated to where they are (two blocks whose hashes share
