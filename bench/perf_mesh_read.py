@@ -49,7 +49,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
     v, t = torus_of(args.vertices)
-    half = len(t) // 2
+    half = len(t) // 4 * 2        # even: the quads pair triangles 2i and 2i + 1
     quads = np.column_stack([t[:half:2, 0], t[:half:2, 1], t[:half:2, 2], t[1:half:2, 2]])  # 4 corners a row
     with tempfile.TemporaryDirectory() as tmp:
         files = {"triangles": os.path.join(tmp, "tri.off"), "mixed 3/4": os.path.join(tmp, "mixed.off")}
