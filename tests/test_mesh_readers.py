@@ -78,6 +78,28 @@ def test_non_planar_quads_are_cut_along_one_diagonal():
     assert sorted(map(sorted, t.tolist())) == [[0, 1, 2], [0, 2, 3]]             # through the reflex corner
 
 
+def test_many_concave_quads_are_cut_within_them_all_at_once():
+    # Darts (one reflex corner) and quads with one straight corner, at every roll and both windings,
+    # mixed with convex quads: each cut inside its quad, the quad's area, its winding, no flat triangle.
+    rng = np.random.default_rng(4)
+    dart = np.array([[0, 0], [2, 0], [0.6, 0.6], [0, 2]], float)
+    straight = np.array([[0, 0], [1, 0], [2, 0], [1, 2]], float)
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    outlines = [np.roll(shape[::w], r, axis=0) * rng.uniform(0.5, 2) + rng.normal(size=2)
+                for shape in (dart, straight, square) for r in range(4) for w in (1, -1) for _ in range(3)]
+    v = np.concatenate([np.column_stack([q, np.zeros(4)]) for q in outlines])
+    t = triangulate_polygons(v, np.arange(len(v)), np.full(len(outlines), 4))
+    assert t.shape == (2 * len(outlines), 3)
+    owner = t[:, 0] // 4
+    assert (t // 4 == owner[:, None]).all()                       # each triangle within one quad's corners
+    for i, q in enumerate(outlines):
+        mine = t[owner == i]
+        assert np.isclose(_area(v, mine), _outline_area(q), rtol=1e-12)
+        assert _inside(v[mine, :2].mean(axis=1), q).all()
+        signed = np.cross(v[mine[:, 1]] - v[mine[:, 0]], v[mine[:, 2]] - v[mine[:, 0]])[:, 2]
+        assert (np.sign(signed) == np.sign(_signed(q))).all() and (np.abs(signed) > 1e-9).all()
+
+
 # -- PLY --------------------------------------------------------------------------------------------
 
 

@@ -7,18 +7,19 @@
 running sum of ``sizes``, as a mesh file or Blender's loops hold them); faces of
 fewer than 3 corners carry no surface and give nothing. Triangles keep their
 polygon's winding; ``T = sum(sizes - 2)`` over the polygons of 3 corners or more,
-the convex polygons' triangles first (in polygon order), then the others'. Triangles keep their
-polygon's winding and come polygon by polygon (``T = sum(sizes - 2)`` when no
-polygon has fewer than 3 corners).
+the convex polygons' triangles first (in polygon order), then the others'.
 
 Triangles are taken as they are; a polygon of 4 or more corners is looked at in
 its best-fit plane (the Newell normal: a non-planar quad has one too). A polygon
 that turns the same way at every corner, by more than a rounding error, and
 once around, is convex: it is fanned from its first corner, for all such
-polygons at once. Any other polygon (concave: an L, a star; or with collinear
-corners, whose fan would hold triangles of no area) is cut by ear clipping in
-that plane, polygon by polygon: a fan of a concave polygon leaves the face and
-overlaps itself, so its triangles' area is not the polygon's.
+polygons at once. A quad with one corner that does not turn that way (a dart,
+or a triangle with a corner on one edge) is cut along the diagonal from that
+corner, which lies inside it, for all such quads at once. Any other polygon
+(concave: an L, a star; or with several collinear corners, whose fan would hold
+triangles of no area) is cut by ear clipping in that plane, polygon by polygon:
+a fan of a concave polygon leaves the face and overlaps itself, so its
+triangles' area is not the polygon's.
 """
 
 from __future__ import annotations
@@ -41,17 +42,20 @@ def triangulate_polygons(vertices: np.ndarray, corners: np.ndarray, sizes: np.nd
     starts = np.cumsum(sizes) - sizes
     big = sizes >= 4
     convex = np.ones(len(sizes), bool)
+    dart_corner = np.full(len(sizes), -1, np.int64)      # a quad's one corner that does not turn, or -1
     if big.any():
         if len(corners) and (corners.min() < 0 or corners.max() >= len(v)):
             raise ValueError("a face refers to a vertex the file does not have")
-        convex[big] = _strictly_convex(v, corners, starts[big], sizes[big])
+        convex[big], dart_corner[big] = _convexity(v, corners, starts[big], sizes[big])
     fanned = fan_triangles(corners, starts[convex], sizes[convex])
-    concave = np.flatnonzero(~convex)
-    if len(concave) == 0:
+    darts = np.flatnonzero(~convex & (dart_corner >= 0))
+    concave = np.flatnonzero(~convex & (dart_corner < 0))
+    if len(darts) == 0 and len(concave) == 0:
         return fanned
+    split = _quads_from_corner(corners, starts[darts], dart_corner[darts])
     clipped = [corners[s:s + k][_ear_clip(_in_plane(v[corners[s:s + k]]))]
                for s, k in zip(starts[concave].tolist(), sizes[concave].tolist())]
-    return np.concatenate([fanned] + clipped)
+    return np.concatenate([fanned, split] + clipped)
 
 
 def fan_triangles(corners: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
@@ -67,8 +71,19 @@ def fan_triangles(corners: np.ndarray, starts: np.ndarray, sizes: np.ndarray) ->
     return np.stack([corners[face_start], corners[face_start + j], corners[face_start + j + 1]], axis=1)
 
 
-def _strictly_convex(v, corners, starts, sizes) -> np.ndarray:
-    """(P,) bool: each polygon turns the same way at every corner by more than ``_STRAIGHT``, once around."""
+def _quads_from_corner(corners, starts, corner) -> np.ndarray:
+    """(2 Q, 3): quads (their first positions ``starts``) cut along the diagonal from local ``corner``."""
+    at = [corners[starts + (corner + i) % 4] for i in range(4)]
+    return np.concatenate([np.stack([at[0], at[1], at[2]], axis=1), np.stack([at[0], at[2], at[3]], axis=1)])
+
+
+def _convexity(v, corners, starts, sizes):
+    """For polygons of 4 or more corners: ((P,) bool, (P,) int64).
+
+    The bool: the polygon turns the same way at every corner by more than ``_STRAIGHT``, once around
+    (convex: a fan from any corner lies in it). The int: for a quad that turns that way at three corners
+    only, the local index of the fourth (a reflex or straight corner: the diagonal from it lies inside the
+    quad, and neither triangle is flat); -1 otherwise."""
     first = np.cumsum(sizes) - sizes                      # each polygon's first position in the flat arrays
     owner = np.repeat(np.arange(len(sizes)), sizes)
     within = np.arange(int(sizes.sum())) - first[owner]
@@ -83,10 +98,16 @@ def _strictly_convex(v, corners, starts, sizes) -> np.ndarray:
     before = edge[first[owner] + (within - 1) % sizes[owner]]
     turn = np.einsum("ij,ij->i", np.cross(before, edge), unit[owner])
     scale = np.linalg.norm(before, axis=1) * np.linalg.norm(edge, axis=1)
-    ok = np.logical_and.reduceat(turn > _STRAIGHT * scale, first) & (length > 0)
+    turns = turn > _STRAIGHT * scale
+    ok = np.logical_and.reduceat(turns, first) & (length > 0)
     # Once around: the turning angles sum to 2 pi (a pentagram turns the same way at every corner, twice).
     angle = np.arctan2(np.maximum(turn, 0.0), np.einsum("ij,ij->i", before, edge))
-    return ok & (np.add.reduceat(angle, first) < 3 * np.pi)
+    convex = ok & (np.add.reduceat(angle, first) < 3 * np.pi)
+    # A quad with three turning corners is simple (a crossed quad turns two ways at two corners each).
+    dart = (sizes == 4) & (np.add.reduceat(turns, first) == 3) & (length > 0)
+    first_four = turns[first[:, None] + np.arange(4)]      # every polygon here has 4 corners or more
+    corner = np.where(dart, np.argmin(first_four, axis=1), -1)
+    return convex, corner
 
 
 def _in_plane(points: np.ndarray) -> np.ndarray:
