@@ -258,3 +258,81 @@ def test_no_chain_shorter_than_the_minimum_fraction():
     for bad in (-0.1, 0.6, "x"):
         with pytest.raises(ValueError, match="minimum chain length"):
             rig_layout(s, 3, min_chain_fraction=bad)
+
+
+def test_joints_go_where_a_polyline_bends():
+    """A chain of known bends (a polyline turning 70 degrees at 0.35 and 50 at 0.75 of its length, jittered):
+    the joints lie at the bends, not at the thirds; a straight chain keeps its equal bones."""
+    from reeb_addon.core.rig import bones
+
+    rng = np.random.default_rng(3)
+    s = np.linspace(0.0, 1.0, 81)
+    turn = np.where(s < 0.35, 0.0, np.radians(70)) + np.where(s < 0.75, 0.0, np.radians(50))
+    step = np.stack([np.cos(turn), np.sin(turn), np.zeros_like(s)], 1)[:-1] * np.diff(s)[:, None]
+    bent = np.concatenate([[[0.0, 0.0, 0.0]], np.cumsum(step, axis=0)]) + rng.normal(0, 0.004, (81, 3))
+    straight = np.stack([s, np.zeros_like(s), np.zeros_like(s)], 1) + rng.normal(0, 0.004, (81, 3))
+    chains = [bones._Chain(CHAIN_LIMB, 0, 1, p, np.arange(81), 0.0) for p in (bent, straight)]
+    lines = bones._Polylines.of(chains, 3, 1.0)
+    ends = lines.joint_arcs()
+    length = lines.length
+    bent_joints, straight_joints = ends[1:3] / length[0], ends[5:7] / length[1]
+    assert np.abs(bent_joints - [0.35, 0.75]).max() < 0.02
+    assert np.allclose(straight_joints, [1 / 3, 2 / 3])
+    assert ends[0] == 0 and ends[3] == length[0] and ends[4] == 0 and ends[7] == length[1]
+
+
+def _limb_misfit(s, layout):
+    """Per limb chain: the farthest of its skeleton nodes from its bones, a share of the chain's length."""
+    node_chain = layout.node_chain()
+    out = []
+    for c in np.flatnonzero(layout.chain_kind == CHAIN_LIMB):
+        b = layout.chain_bones(c)
+        p, h, d = s.positions[node_chain == c], layout.heads[b], layout.tails[b] - layout.heads[b]
+        t = np.clip(((p[:, None] - h[None]) * d[None]).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0, 1)
+        gap = np.linalg.norm(h[None] + t[..., None] * d[None] - p[:, None], axis=-1).min(1)
+        out.append(gap.max() / np.linalg.norm(d, axis=1).sum())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", ["man", "hand", "elephant", "figure"])
+def test_joints_at_the_bends_fit_the_limbs_better_than_equal_arcs(name, real_mesh, monkeypatch):
+    """On real meshes and a figure with bent knees: the bones follow the limbs' skeleton closer with joints
+    at its bends than at equal arc lengths (the farthest node from the bones, summed over the limbs), every
+    bone at least half its even share, the same bones."""
+    from reeb_addon.core.rig import bones
+
+    v, t = shapes.figure(4, 0.0) if name == "figure" else real_mesh(name)
+    s = analyse(v, t).skeleton
+    at_bends = rig_layout(s, 3, mirror=False)
+    monkeypatch.setattr(bones, "BEND_DEVIATION", np.inf)      # no bend found: equal arc lengths
+    even = rig_layout(s, 3, mirror=False)
+    assert at_bends.names == even.names
+    ours, equal = _limb_misfit(s, at_bends), _limb_misfit(s, even)
+    assert ours.sum() < 0.9 * equal.sum(), (ours, equal)
+    for c in range(len(at_bends.chain_kind)):
+        b = at_bends.chain_bones(c)
+        lengths = np.linalg.norm(at_bends.tails[b] - at_bends.heads[b], axis=1)
+        assert lengths.min() >= 0.5 * bones.BEND_GAP * lengths.sum() / len(b)
+
+
+def test_weights_carried_from_a_proxy_interpolate_on_its_surface():
+    """A figure's QEM proxy: weights linear in position on the proxy come back to every vertex as the
+    proxy's values at the vertex's closest point on it (against every triangle tried, by brute force, on a
+    sample), and rows of a partition of unity stay one."""
+    from reeb_addon.core.rig.proxy import carried_weights, closest_barycentric, heat_proxy
+
+    v, t = shapes.figure(4, 0.5, spacing=0.035)
+    pv, pt = heat_proxy(v, t, 4000)
+    assert 3000 < len(pv) < 5000 and len(pv) < len(v) / 3
+    lo, hi = pv.min(0), pv.max(0)
+    linear = (pv - lo) / (hi - lo)                                  # three weights linear in x, y, z
+    weights = np.concatenate([linear, 1.0 - linear], axis=1) / 3.0  # rows summing to 1
+    carried = carried_weights(v, pv, pt, weights).toarray()
+    assert carried.shape == (len(v), 6) and np.allclose(carried.sum(1), 1.0)
+    sample = np.random.default_rng(0).choice(len(v), 200, replace=False)
+    b, d = closest_barycentric(v[sample][:, None, :], pv[pt][None])        # every proxy triangle
+    best = np.argmin(d, axis=1)
+    nearest = np.einsum("sk,skd->sd", b[np.arange(len(sample)), best], pv[pt[best]])
+    err = np.abs(carried[sample, :3] - (nearest - lo) / (hi - lo) / 3.0).max(axis=1)
+    # The closest triangle is sought among the nearest centroids' few: exact but for rare near-ties.
+    assert (err < 1e-6).mean() >= 0.95 and err.max() < 2e-3

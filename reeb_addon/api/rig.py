@@ -7,12 +7,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..blender import armature_objects
-from ..blender.mesh_io import MeshData, is_meshable, read_object, writable
+from ..blender.mesh_io import MeshData, is_meshable, mesh_arrays, read_object, writable
 from ..core import ShapeAnalysis
 from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_MIN_CHAIN_FRACTION,
                                DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_RIG_MIRROR, DEFAULT_USE_MODIFIERS,
                                MIN_CHAIN_FRACTION)
 from ..core.rig.bones import rig_layout
+from ..core.rig.proxy import HEAT_VERTICES, carried_weights, heat_proxy
 from ..core.rig.weights import band_weights
 from ..errors import ReebError
 from .objects import analysed, parameters
@@ -41,7 +42,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None,
                    use_modifiers: bool = DEFAULT_USE_MODIFIERS,
                    min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR,
-                   rig_shared: str = "REFUSE"):
+                   rig_shared: str = "REFUSE", progress=None):
     """Build ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton, or rebuild it in place (the same
     armature object, with its name, animation data, constraints and custom properties; its bones replaced,
     the mesh re-weighted); returns the armature.
@@ -71,7 +72,13 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     weights; "ALL" gives every object sharing the mesh its rig as a linked duplicate of one rig (its own
     armature object sharing one armature, as Alt+D makes it), the mesh's groups shared; rebuilding any of
     them rebuilds the shared armature and groups, and clearing one leaves the others theirs.
+
+    ``progress``: called as ``progress(fraction, what)`` before each step (the operator shows it in the
+    window's progress and status bar). A mesh of more than ``core.rig.proxy.HEAT_VERTICES`` vertices gets
+    its heat weights on a decimated proxy of that many, carried back to every vertex (``["reeb_rig_proxy"]``
+    the proxy's vertex count, 0 when the heat ran on the mesh itself).
     """
+    progress = progress or (lambda fraction, what: None)
     if not is_meshable(obj):
         raise ReebError(f"'{obj.name}' is a {obj.type.lower()} object, not something with a surface")
     if rig_shared not in SHARED_MODES:
@@ -93,6 +100,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if mode != "NONE" and (obj.type != "MESH" or not writable(obj)):
         why = "linked from a library" if obj.type == "MESH" else f"a {obj.type.lower()}, not a mesh"
         raise ReebError(f"'{obj.name}' cannot take weights ({why}): build its rig with weights off")
+    progress(0.0, "reading the mesh and its skeleton")
     with armature_objects.rig_at_rest(obj):
         data = read_object(obj, use_modifiers)
     a = analysed(obj, data, p, channels=False)
@@ -102,28 +110,52 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
         raise ReebError(f"'{obj.name}': {exc}") from None
     if mode != "NONE":
         armature_objects.check_group_names(obj, layout.deform_names())
+    progress(0.3, "building the bones")
     rig = armature_objects.build(scene, view_layer, obj, layout)
     if mode == "NONE" and obj.library is None:
         armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer)
+        _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer, progress)
     if obj.data is not None and obj.data.users > 1:
         armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
 
 
-def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool, scene, view_layer) -> None:
+def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool, scene, view_layer,
+           progress) -> None:
     """A vertex group per deforming bone on ``obj`` (Blender's heat weights with ``heat_first``, the band
-    weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier."""
+    weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier.
+
+    A mesh of more than HEAT_VERTICES vertices gets its heat on a decimated proxy (:mod:`.core.rig.proxy`),
+    the weights carried back to every vertex; the rig's ``["reeb_rig_proxy"]`` says how many vertices the
+    heat ran on (0: the mesh itself)."""
     deform = layout.deform_names()
     ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
-    heat, why = (armature_objects.heat_weights(scene, view_layer, obj, rig, deform) if heat_first
-                 else (None, ""))
+    rig[armature_objects.PROXY_PROP] = 0
+    heat, why, proxied = None, "", False
+    if heat_first and len(obj.data.vertices) > HEAT_VERTICES:
+        progress(0.4, "decimating a proxy for the heat weights")
+        own_v, own_t = mesh_arrays(obj.data)
+        pv, pt = heat_proxy(own_v, own_t, HEAT_VERTICES)
+        progress(0.5, f"Blender's heat weights on a proxy of {len(pv):,} vertices")
+        heat_p, why = armature_objects.heat_weights(scene, view_layer, obj, rig, deform, proxy=(pv, pt))
+        if heat_p is not None:
+            progress(0.85, "carrying the weights to every vertex")
+            heat = carried_weights(own_v, pv, pt, heat_p)
+            rig[armature_objects.PROXY_PROP] = len(pv)
+            proxied = True
+    elif heat_first:
+        progress(0.5, "Blender's heat weights")
+        heat, why = armature_objects.heat_weights(scene, view_layer, obj, rig, deform)
+    progress(0.9, "writing vertex groups")
     if heat is None:
         armature_objects.write_weights(obj, rig, deform, ours, "reeb")
-    elif why:                                   # vertices heat left bare take the band weights
-        bare = heat.sum(axis=1) <= 1e-4
-        rows = sp.diags((~bare).astype(np.float64)) @ sp.csr_matrix(heat) + sp.diags(bare.astype(np.float64)) @ ours
+    elif why or proxied:                        # vertices heat left bare take the band weights
+        heat = sp.csr_matrix(heat)
+        bare = np.asarray(heat.sum(axis=1)).ravel() <= 1e-4
+        why = why or (f"the heat weights left {int(bare.sum())} of {len(bare)} vertices without weight"
+                      if bare.any() else "")
+        rows = sp.diags((~bare).astype(np.float64)) @ heat + sp.diags(bare.astype(np.float64)) @ ours
         armature_objects.write_weights(obj, rig, deform, rows.tocsr(), "heat")
     else:
         armature_objects.keep_heat_groups(obj, rig, deform)

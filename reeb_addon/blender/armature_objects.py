@@ -36,6 +36,7 @@ import bpy
 import numpy as np
 
 from ..errors import ReebError
+from .mesh_io import new_mesh
 from .skeleton_objects import COLLECTION, collection
 
 RIG_PROP = "reeb_rig"
@@ -44,6 +45,7 @@ NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" w
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
 
 
+PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
 PARENT_PROP = "reeb_rig_parent"     # the source's parent before the rig: {"object", "type", "bone", "inverse"}
 
 
@@ -276,6 +278,7 @@ def _copy_props(rig, to) -> None:
     to[RIG_PROP] = list(rig.get(RIG_PROP, []))
     to[WEIGHTS_PROP] = rig.get(WEIGHTS_PROP, "none")
     to[NOTE_PROP] = rig.get(NOTE_PROP, "")
+    to[PROXY_PROP] = rig.get(PROXY_PROP, 0)
 
 
 def share_with_duplicates(view_layer, source, rig, link: bool) -> None:
@@ -337,7 +340,7 @@ def _normalising(source) -> "Matrix":
     return Matrix.Translation(_vector(-s * 0.5 * (lo + hi))) @ Matrix.Scale(s, 4)
 
 
-def heat_weights(scene, view_layer, source, rig, names):
+def heat_weights(scene, view_layer, source, rig, names, proxy=None):
     """Blender's automatic (bone heat) weights of ``source``'s own mesh on ``rig``'s bones, computed on a
     normalised copy (the mesh at HEAT_SIZE, the same weights at any object or mesh scale) and not masked:
     ``(weights, reason)``, weights (m, len(names)) float32 with a column per bone of ``names`` and ``reason``
@@ -346,10 +349,15 @@ def heat_weights(scene, view_layer, source, rig, names):
 
     The probe object shares the source's mesh and a temporary armature object shares the rig's armature,
     both placed by the normalising matrix, so the source's parent, transform and modifiers are never
-    touched and the rig's pose is not used."""
+    touched and the rig's pose is not used.
+
+    ``proxy`` (vertices (p, 3), triangles (q, 3) in the source's own coordinates, e.g. a decimated copy of
+    its mesh): the heat runs on a temporary mesh of it instead, the weights (p, len(names)) are the proxy's
+    and no group is left on the source."""
     before = set(source.vertex_groups.keys())
     norm = _normalising(source)
-    probe = bpy.data.objects.new(f"{source.name} Reeb Probe", source.data)
+    proxy_mesh = new_mesh(f"{source.name} Reeb Proxy", *proxy) if proxy is not None else None
+    probe = bpy.data.objects.new(f"{source.name} Reeb Probe", proxy_mesh or source.data)
     helper = bpy.data.objects.new(f"{rig.name} Reeb Probe", rig.data)
     for ob in (probe, helper):
         scene.collection.objects.link(ob)
@@ -372,6 +380,8 @@ def heat_weights(scene, view_layer, source, rig, names):
     finally:
         bpy.data.objects.remove(probe)
         bpy.data.objects.remove(helper)
+        if proxy_mesh is not None:
+            bpy.data.meshes.remove(proxy_mesh)
     if weights is not None:
         # Blender stops at the first bone its solver fails on (all of them, as its matrix is one for all);
         # a bone no vertex sees as nearest gets no weight on a mesh where the others do.

@@ -48,10 +48,19 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
 
     def execute(self, context):
         self.fill_defaults(context)
-        done, _ = self.run_each(context, _sources(context), lambda ob: api.build_armature(
-            ob, self.bones_per_branch, self.weights, self.resolution, self.prune_threshold, self.lam_value(),
-            scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers,
-            min_chain_fraction=self.min_chain_fraction, mirror=self.mirror, rig_shared=self.rig_shared))
+        sources = _sources(context)
+        wm = context.window_manager
+        wm.progress_begin(0, len(sources))
+        try:
+            done, _ = self.run_each(context, sources, lambda ob: api.build_armature(
+                ob, self.bones_per_branch, self.weights, self.resolution, self.prune_threshold, self.lam_value(),
+                scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers,
+                min_chain_fraction=self.min_chain_fraction, mirror=self.mirror, rig_shared=self.rig_shared,
+                progress=_progress(context, sources.index(ob))))
+        finally:
+            wm.progress_end()
+            if context.workspace is not None:
+                context.workspace.status_text_set(None)
         if not done:
             return {"CANCELLED"}
         for rig in done:
@@ -59,9 +68,24 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
                 self.report({"WARNING"}, f"'{rig['reeb_source'].name}': {rig['reeb_rig_note']}")
         rig = done[-1]
         chains = sum(name.endswith((".1", ".1.L", ".1.R")) for name in rig.data.bones.keys())
+        proxy = rig.get("reeb_rig_proxy", 0) if rig.get("reeb_rig_weights") == "heat" else 0
         self.report({"INFO"}, f"Reeb rig of {len(done)} object(s); last: {len(rig.data.bones)} bones in {chains} "
-                              f"chains, {WEIGHTS_USED.get(rig.get('reeb_rig_weights'), 'no weights')}")
+                              f"chains, {WEIGHTS_USED.get(rig.get('reeb_rig_weights'), 'no weights')}"
+                              + (f" (on a proxy of {proxy:,} vertices)" if proxy else ""))
         return {"FINISHED"}
+
+
+def _progress(context, index: int):
+    """``progress(fraction, what)`` for the ``index``-th object: the window's progress cursor and the status
+    bar's text (each step of a build is one blocking call, so the status bar says which one is running)."""
+    wm, workspace = context.window_manager, context.workspace
+
+    def report(fraction: float, what: str) -> None:
+        wm.progress_update(index + fraction)
+        if workspace is not None:
+            workspace.status_text_set(f"Reeb rig: {what}")
+
+    return report
 
 
 class REEB_OT_clear_rig(ConfirmFromUI, bpy.types.Operator):

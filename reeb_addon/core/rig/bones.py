@@ -9,7 +9,7 @@ Bones
 -----
 The skeleton (pruned, see :mod:`..skeleton.pruning`) is cut into *branches*: maximal paths whose inner nodes have
 degree 2, between *key nodes* (the root, junctions, endpoints). Each branch becomes one chain of
-``bones_per_branch`` bones of equal length along the branch's polyline (arc-length subdivision). Chains
+``bones_per_branch`` bones along the branch's polyline, jointed where it bends (see Joints). Chains
 point away from the root: a shortest-path tree from the root (Dijkstra over the edge lengths) orients
 them. On a branch that closes a loop the tree arrives from both ends; the edge it never uses holds the
 point farthest from the root along the graph, ``t = (len + d_b - d_a) / 2`` from its end ``a``, and the
@@ -28,6 +28,16 @@ pointing (of the axes and diagonals) farthest from all of them; chains that hang
 hang from it. Its parent, the root bone (bone 0), lies on the floor (the mesh's lowest z) under it,
 pointing +y, and deforms nothing: moving it moves everything. Chains shorter than
 ``min_chain_fraction`` of the skeleton's size get no bones.
+
+Joints
+------
+A chain's joints go where its polyline bends (an elbow, a knee), not at equal arc lengths, found as
+Douglas & Peucker (1973) simplify a line: the polyline point farthest from the chord of its span (first the
+whole chain) becomes a joint when it lies more than BEND_DEVIATION of the chord's length from it, and its
+span is split there; again, up to ``bones_per_branch - 1`` joints, none nearer than BEND_GAP of a bone's
+even length to another or to an end (one band centre a few percent off the axis is no bend). The other joints
+split the spans between bends evenly, each span one bone at least and the rest by length (largest
+remainder). A straight chain keeps its equal bones. Node weights interpolate between the bones' centres.
 
 Mirror: with ``mirror`` on, chains whose bone ends mirrored across the plane x = the mesh's centre (the
 object's local X, as Blender's X-Axis Mirror) lie within MIRROR_TOLERANCE of another chain's are a pair:
@@ -58,6 +68,13 @@ ROOT_LENGTH = 0.1             # the root bone's length, a share of the skeleton'
 MIRROR_TOLERANCE = 0.05
 # Chains shorter than this share of the skeleton's extent get no bones (Blender deletes zero-length bones).
 MIN_LENGTH = 1e-4
+# Joints at bends (see "Joints"): a bend is a polyline point farther than BEND_DEVIATION of its span's chord
+# from that chord (an apex that far from the middle of its base turns the line by 2 atan(2 * 0.1), 23 degrees),
+# no joint nearer than BEND_GAP of a bone's even length to another or to an end. Set a priori from what the
+# words mean (a joint is where the limb visibly turns; a bone no shorter than half its share), not fitted to
+# any mesh or to the bending bench.
+BEND_DEVIATION = 0.1
+BEND_GAP = 0.5
 
 
 @dataclass
@@ -279,16 +296,63 @@ class _Polylines:
         n = np.maximum(1, np.minimum(n_per, length // (MIN_LENGTH * extent))).astype(np.int64)
         return cls(points, chain, arc, length, first, n)
 
-    def bone_ends(self) -> tuple[np.ndarray, np.ndarray]:
-        """(sum(n + 1), 3) bone ends at equal arc lengths, chain after chain, and the chain of each."""
+    def _along(self, owner: np.ndarray, arc: np.ndarray) -> np.ndarray:
+        """(len(arc), 3) the points at arc lengths ``arc`` along the chains ``owner``."""
         # One increasing coordinate over all chains (each shifted past the previous), so one interp.
         shift = np.cumsum(self.length + 1.0) - (self.length + 1.0)
         x = self.arc + shift[self.chain]
+        target = shift[owner] + np.clip(arc, 0.0, self.length[owner])
+        return np.stack([np.interp(target, x, self.points[:, i]) for i in range(3)], 1)
+
+    def joint_arcs(self) -> np.ndarray:
+        """(sum(n + 1),) arc length of each bone end, chain after chain: see "Joints" in the module docstring."""
+        out = []
+        for c, (length, n) in enumerate(zip(self.length.tolist(), self.n.tolist())):
+            out.append(_joints(self, c, length, n))
+        return np.concatenate(out)
+
+    def bone_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sum(n + 1), 3) bone ends, chain after chain (joints at the bends, see :meth:`joint_arcs`), and the
+        chain of each."""
         owner = np.repeat(np.arange(len(self.n)), self.n + 1)
-        j = np.arange(len(owner)) - np.repeat(np.cumsum(self.n + 1) - (self.n + 1), self.n + 1)
-        target = shift[owner] + self.length[owner] * j / self.n[owner]
-        ends = np.stack([np.interp(target, x, self.points[:, i]) for i in range(3)], 1)
-        return ends, owner
+        return self._along(owner, self.joint_arcs()), owner
+
+
+def _joints(lines: "_Polylines", c: int, length: float, n: int) -> np.ndarray:
+    """(n + 1,) arc lengths of chain ``c``'s bone ends: its bends first, then even splits between them."""
+    if n < 2:
+        return np.array([0.0, length])
+    at = lines.chain == c
+    points, arc = lines.points[at], lines.arc[at]
+    gap = BEND_GAP * length / n                       # no joint nearer than this to another or an end
+    bends = []
+    for _ in range(n - 1):
+        cuts = np.array([0.0] + sorted(bends) + [length])
+        span = np.clip(np.searchsorted(cuts, arc, side="right") - 1, 0, len(cuts) - 2)
+        ends = lines._along(np.full(len(cuts), c), cuts)
+        pa, chord = ends[span], ends[span + 1] - ends[span]
+        size = np.linalg.norm(chord, axis=1)
+        off = points - pa
+        t = np.einsum("ij,ij->i", off, chord) / np.maximum(size * size, 1e-300)
+        deviation = np.linalg.norm(off - t[:, None] * chord, axis=1) / np.maximum(size, 1e-300)
+        deviation[(arc < cuts[span] + gap) | (arc > cuts[span + 1] - gap)] = -1.0
+        best = int(np.argmax(deviation))
+        if deviation[best] < BEND_DEVIATION:
+            break
+        bends.append(float(arc[best]))
+    cuts = np.array([0.0] + sorted(bends) + [length])
+    # The other joints split the spans between bends evenly: one bone each, the rest by largest remainder.
+    span = np.diff(cuts)
+    count = np.ones(len(span), np.int64)
+    share = span / length * n - 1.0
+    extra = n - len(span)
+    if extra > 0:
+        base = np.floor(np.maximum(share, 0.0) * extra / max(np.maximum(share, 0.0).sum(), 1e-300)).astype(np.int64)
+        count += base
+        rest = extra - int(base.sum())
+        count[np.argsort(-(span / count), kind="stable")[:rest]] += 1
+    return np.concatenate([np.linspace(a, b, k, endpoint=False) for a, b, k in zip(cuts[:-1], cuts[1:], count)]
+                          + [[length]])
 
 
 def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndarray, extent: float, floor: float,
@@ -392,7 +456,7 @@ def _node_bones(chains: list[_Chain], lines: _Polylines, first: np.ndarray, n_no
     own[lines.first] = False
     c = lines.chain[own]
     n = lines.n[c]
-    x = lines.arc[own] / lines.length[c] * n - 0.5                 # position in bone-centre units
+    x = _bone_centre_units(lines, c, lines.arc[own])              # position in bone-centre units
     lo = np.clip(np.floor(x), 0, n - 1).astype(np.int64)
     hi = np.minimum(lo + 1, n - 1)
     frac = np.where(hi == lo, 0.0, np.clip(x - lo, 0.0, 1.0))
@@ -402,6 +466,22 @@ def _node_bones(chains: list[_Chain], lines: _Polylines, first: np.ndarray, n_no
     vals = np.concatenate([np.stack([1.0 - frac, frac], 1).ravel(), np.ones(len(starts))])
     keep = vals > 0
     return sp.coo_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n_nodes, 2 + int(lines.n.sum()))).tocsr()
+
+
+def _bone_centre_units(lines: _Polylines, c: np.ndarray, arc: np.ndarray) -> np.ndarray:
+    """Each arc position on chain ``c`` as a position among its bones' centres: 0 at the first bone's centre,
+    1 at the second's, linear between them (-0.5 at the chain's start, n - 0.5 at its tip)."""
+    ends = lines.joint_arcs()
+    begin = np.cumsum(lines.n + 1) - (lines.n + 1)
+    out = np.empty(len(arc))
+    for ci in np.unique(c).tolist():
+        at = c == ci
+        e = ends[begin[ci]:begin[ci] + lines.n[ci] + 1]
+        centres = 0.5 * (e[:-1] + e[1:])
+        knots = np.concatenate([[e[0]], centres, [e[-1]]])
+        units = np.concatenate([[-0.5], np.arange(len(centres), dtype=np.float64), [len(centres) - 0.5]])
+        out[at] = np.interp(arc[at], knots, units)
+    return out
 
 
 # Directions a root bone may take: the axes, then the cube's diagonals (+z first: Blender's up).
