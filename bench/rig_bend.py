@@ -1,9 +1,9 @@
 """How cleanly a rig's limbs bend: our rig's weights against Blender's own Automatic Weights, one run.
 
-``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6]``
+``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6] [--sized 50000 200000]``
 
 Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
-``reeb_addon.shapes.figure``) is scaled to 2 units (its largest extent) and rigged by
+``reeb_addon.shapes.figure``, and figure 4 at ``--sized`` vertex counts, where our heat runs on a proxy) is scaled to 2 units (its largest extent) and rigged by
 ``api.build_armature(weights="AUTO")``. A second copy of the mesh gets Blender's own *Ctrl+P ▸ With
 Automatic Weights* (``parent_set(type="ARMATURE_AUTO")``) on a copy of the same bones. Then each limb
 chain in turn is turned 60° at its first bone (about the bone's own x axis, the same in both), and on
@@ -140,10 +140,19 @@ def measure(name, v, t):
     rows, heat_s = compare(ob, rig, t)
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
     fine = int(((rows[:, 0] <= rows[:, 2]) & (rows[:, 1] <= rows[:, 3] * (1 + 1e-6))).sum())
-    return dict(vertices=len(v), bones=len(rig.data.bones), limbs=len(rows), used=rig["reeb_rig_weights"],
+    used = rig["reeb_rig_weights"] + (f" (proxy {rig['reeb_rig_proxy']:,})" if rig.get("reeb_rig_proxy") else "")
+    return dict(vertices=len(v), bones=len(rig.data.bones), limbs=len(rows), used=used,
                 note=rig.get("reeb_rig_note", ""), ours=(int(rows[:, 0].sum()), rows[:, 1].max()),
                 heat=(int(rows[:, 2].sum()), rows[:, 3].max()) if heat_ran else None, fine=fine,
                 ours_s=ours_s, heat_s=heat_s)
+
+
+def sized_figure(n):
+    """``shapes.figure(4, 0.5)`` at about ``n`` vertices (its spacing from a probe's vertex count)."""
+    from reeb_addon import shapes
+
+    probe = 0.06
+    return shapes.figure(4, 0.5, spacing=probe * np.sqrt(len(shapes.figure(4, 0.5, spacing=probe)[0]) / n))
 
 
 def main():
@@ -153,9 +162,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--meshes", nargs="*", default=list(REAL))
     ap.add_argument("--figures", nargs="*", type=int, default=[3, 4, 6])
+    ap.add_argument("--sized", nargs="*", type=int, default=[50_000, 200_000],
+                    help="figure 4 at about these many vertices (heavy meshes: our heat runs on a proxy)")
     args = ap.parse_args()
     items = list(real_meshes.load(tuple(args.meshes)).items())
     items += [(f"figure {k}", shapes.figure(k, 0.5)) for k in args.figures]
+    items += [(f"figure 4, {n // 1000}k", sized_figure(n)) for n in args.sized]
     print(f"| mesh | vertices | bones | limbs | our weights | edges past 2× or below 0.5× (ours / Blender heat) "
           f"| worst stretch (ours / heat) | limbs ours ≤ heat on both | ours s (whole build) | heat s | ours / heat |")
     print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|")

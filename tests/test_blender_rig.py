@@ -584,3 +584,105 @@ def test_rig_settings_in_the_sidebar_and_the_preferences(addon):
         assert rig["reeb_rig_weights"] == "none" and len(rig.data.bones) == 2 + 2 * 6
     finally:
         prefs.bones_per_branch, prefs.weights = 3, "AUTO"
+
+
+def test_a_heavy_mesh_gets_its_heat_on_a_proxy_and_bends_as_cleanly(addon, monkeypatch):
+    """Above HEAT_VERTICES the heat runs on a QEM proxy of that many vertices and the weights come back to
+    every vertex (the limit lowered here, so the test mesh counts as heavy): the operator says so and shows
+    its steps, and the limbs bend about as cleanly as with Blender's own heat on the whole mesh (edges past
+    2x summed over the limbs, the worst stretch)."""
+    import reeb_addon.api.rig as ours_in_the_tree
+    rig_module = sys.modules[addon.api.build_armature.__module__]
+    for module in {rig_module, ours_in_the_tree}:
+        monkeypatch.setattr(module, "HEAT_VERTICES", 2000)
+    v, t = _shape("figure")
+    ob = _rig_by_operator(("Figure", v, t), weights="AUTO")
+    rig = addon.api.rig_of(ob)
+    assert rig["reeb_rig_weights"] == "heat" and 1500 < rig["reeb_rig_proxy"] < 2500 and not rig["reeb_rig_note"]
+    assert (_weights(ob) > 0).all() and "Reeb Proxy" not in " ".join(bpy.data.meshes.keys())
+    rows, _ = rig_bend.compare(ob, rig, t)
+    # A proxy of a quarter of the vertices (at 200k: a tenth) bends within 5 % of the whole mesh's heat.
+    assert (rows[:, 2] >= 0).all() and rows[:, 0].sum() <= 1.05 * rows[:, 2].sum(), rows
+    assert rows[:, 1].max() <= rows[:, 3].max() * 1.05, rows
+
+
+def test_a_bone_collection_per_limb_and_the_users_own_kept(addon):
+    """One bone collection per chain, named as its bones (a mirrored pair's two matching, as Blender's
+    name flip reads them) and Body for the root and body bones; a rebuild in place remakes them and leaves
+    the user's own collection, with its bones, alone."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Star", *_shape("star"))
+    rig = addon.api.build_armature(ob, weights="NONE")
+    arm = rig.data
+
+    def ours():
+        return {c.name: sorted(b.name for b in c.bones) for c in arm.collections_all if c.name != "Mine"}
+
+    first = ours()
+    assert first["Body"] == ["body", "root"]
+    assert sum(len(b) for b in first.values()) == len(arm.bones)       # each bone in one of them
+    for name, bones in first.items():
+        assert all(b.startswith(name.rsplit(".", 1)[0] if name.endswith((".L", ".R")) else name) for b in bones
+                   if name != "Body")
+        if name.endswith(".L"):
+            assert sorted(bpy.utils.flip_name(b) for b in bones) == first[bpy.utils.flip_name(name)]
+    assert len([n for n in first if n.endswith((".L", ".R"))]) == 2 and len(first) == 1 + 6
+    mine = arm.collections.new("Mine")
+    mine.assign(arm.bones["body"])
+    again = addon.api.build_armature(ob, weights="NONE", bones_per_branch=2, mirror=False)
+    assert again == rig and "Mine" in arm.collections_all and [b.name for b in mine.bones] == ["body"]
+    second = ours()
+    assert set(second) == {"Body"} | {n.rsplit(".", 1)[0] for n in first if n != "Body"} - {""} or \
+        not [n for n in second if n.endswith((".L", ".R"))]
+    assert sum(len(b) for b in second.values()) == len(arm.bones) == 2 + 2 * 6
+
+
+def _select_pose_bone(rig, name):
+    """Only bone ``name`` selected in Pose Mode (the selection is the pose bone's from Blender 5.0, the
+    bone's before)."""
+    for pb in rig.pose.bones:
+        (pb if hasattr(pb, "select") else pb.bone).select = pb.name == name
+
+
+def test_paste_flipped_and_x_axis_mirror_reach_the_partner(addon):
+    """Blender's own mirror tools on the rig, as an animator uses them in the 3D view: a .L bone's pose
+    copied and pasted flipped onto its .R twin arrives mirrored; with X-Axis Mirror on, moving a .L bone's
+    tail in Edit Mode moves the .R twin's tail by the mirrored amount."""
+    override = _window_override()
+    ob = mesh_object("Star", *_shape("star"))
+    rig = addon.api.build_armature(ob, weights="NONE")
+    left = next(b.name for b in rig.data.bones if b.name.endswith(".1.L"))
+    right = bpy.utils.flip_name(left)
+    select_only(rig)
+    bpy.context.view_layer.objects.active = rig
+    with bpy.context.temp_override(**override, active_object=rig, object=rig):
+        bpy.ops.object.mode_set(mode="POSE")
+        try:
+            pose = rig.pose.bones
+            pose[left].rotation_mode = pose[right].rotation_mode = "QUATERNION"
+            pose[left].rotation_quaternion = (0.9, 0.3, 0.2, 0.1)
+            pose[left].rotation_quaternion.normalize()
+            pose[left].location = (0.05, 0.02, -0.03)
+            _select_pose_bone(rig, left)
+            assert bpy.ops.pose.copy() == {"FINISHED"}
+            _select_pose_bone(rig, right)
+            assert bpy.ops.pose.paste(flipped=True) == {"FINISHED"}
+            bpy.context.view_layer.update()
+            # Mirrored across the armature's X = 0: the pose matrices' reflections agree.
+            flip = np.diag([-1.0, 1.0, 1.0, 1.0])
+            assert np.allclose(flip @ np.array(pose[left].matrix) @ flip, np.array(pose[right].matrix), atol=1e-4)
+            assert not np.allclose(np.array(pose[right].matrix_basis), np.eye(4), atol=1e-3)
+        finally:
+            bpy.ops.object.mode_set(mode="OBJECT")
+        rig.data.use_mirror_x = True
+        bpy.ops.object.mode_set(mode="EDIT")
+        try:
+            edit = rig.data.edit_bones
+            before_left, before_right = np.array(edit[left].tail), np.array(edit[right].tail)
+            bpy.ops.armature.select_all(action="DESELECT")
+            edit[left].select_tail = True
+            bpy.ops.transform.translate(value=(0.0, 0.0, 0.1), mirror=True)
+            assert np.allclose(np.array(edit[left].tail) - before_left, (0.0, 0.0, 0.1), atol=1e-5)
+            assert np.allclose(np.array(edit[right].tail) - before_right, (0.0, 0.0, 0.1), atol=1e-5)
+        finally:
+            bpy.ops.object.mode_set(mode="OBJECT")

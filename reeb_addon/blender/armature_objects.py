@@ -22,9 +22,12 @@ one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1
 :func:`add_modifier` adds the Armature modifier, first in the stack.
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
-``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none") and ``["reeb_rig_note"]`` (why heat
+``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none"), ``["reeb_rig_proxy"]`` (the vertex count of
+the proxy the heat ran on, 0: the mesh itself) and ``["reeb_rig_note"]`` (why heat
 fell back); :func:`remove_for` removes the modifier pointing at it, those groups (unless another object
 sharing the mesh still has a rig: :func:`link_duplicate`) and the armature.
+Bone collections: one per chain and ``Body`` (the root and body bones), their names on the armature's
+``["reeb_rig_collections"]``; a rebuild reuses them and leaves the user's own collections alone.
 Positions, faces and every other attribute of the source's mesh are never written.
 """
 
@@ -46,6 +49,7 @@ LEVELS = 255                        # weights are written in steps of 1 / LEVELS
 
 
 PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
+COLLECTIONS_PROP = "reeb_rig_collections"   # on the armature: the bone collections the rig made
 PARENT_PROP = "reeb_rig_parent"     # the source's parent before the rig: {"object", "type", "bone", "inverse"}
 
 
@@ -218,6 +222,7 @@ def build(scene, view_layer, source, layout):
             remove_for(source)
         raise ReebError(f"'{source.name}' is too small for Blender's bones (some would have no length): "
                         "scale it up to build a rig")
+    _bone_collections(rig.data, layout)
     if fresh and source.library is None:
         _parent_to_rig(source, rig)
     return rig
@@ -250,6 +255,30 @@ def _edit_bones(arm, layout, to_rig, scale: float) -> None:
             eb.parent = bones[parent]
             eb.use_connect = bool(layout.connected[i])
         bones.append(eb)
+
+
+def _bone_collections(arm, layout) -> None:
+    """A bone collection per chain and one for the root and body (``layout.collection_names()``), each bone
+    in its own. The collections the rig made before (``arm[COLLECTIONS_PROP]``) are reused by name (their
+    order, colour and visibility kept) and emptied of the rig's bones first, or removed when no chain needs
+    them; the user's own collections, and the rig's bones in them, are left alone."""
+    wanted = layout.collection_names()
+    ours = set(arm.get(COLLECTIONS_PROP, []))
+    for coll in [c for c in arm.collections_all if c.name in ours]:
+        if coll.name not in wanted:
+            arm.collections.remove(coll)
+            continue
+        for bone in list(coll.bones):
+            coll.unassign(bone)
+    made = {}
+    for name, coll_name in zip(layout.names, wanted):
+        coll = made.get(coll_name)
+        if coll is None:
+            # A user's collection of the same name stays theirs: Blender names ours "<name>.001" then.
+            coll = (arm.collections_all.get(coll_name) if coll_name in ours else None) or arm.collections.new(coll_name)
+            made[coll_name] = coll
+        coll.assign(arm.bones[name])
+    arm[COLLECTIONS_PROP] = [coll.name for coll in made.values()]
 
 
 def link_duplicate(view_layer, source, sharer):

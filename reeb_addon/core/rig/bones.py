@@ -19,7 +19,8 @@ bone; parent distances from the root strictly decrease, so the bones form one tr
 
 Names say what a chain is: ``limb.NN.i`` ends at an endpoint, ``loop.NN.i`` is half of a loop,
 ``trunk.NN.i`` joins the root and junctions (NN the chain, i the bone from 1; ``.L``/``.R`` after it for
-a mirrored pair). Rolls are consistent along
+a mirrored pair). Bone collections (``layout.collection_names()``): one per chain, named as its bones
+without the bone number (``limb.03.L``, ``limb.03.R``), and ``Body`` for the root and body bones. Rolls are consistent along
 a chain: each bone's z axis is one reference axis of its chain made perpendicular to the bone: up (+z),
 or the front (-y) for a chain within 30 degrees of vertical (a spine, a leg).
 
@@ -63,6 +64,7 @@ __all__ = ["RigLayout", "rig_layout", "CHAIN_LIMB", "CHAIN_TRUNK", "CHAIN_LOOP",
 CHAIN_LIMB, CHAIN_TRUNK, CHAIN_LOOP = "limb", "trunk", "loop"
 ROOT_BONE = "root"            # at the floor, deforms nothing: moves the whole rig
 BODY_BONE = "body"            # at the skeleton's root: chains that hang from no other hang from it
+BODY_COLLECTION = "Body"      # the bone collection of the root and body bones (each chain has its own)
 ROOT_LENGTH = 0.1             # the root bone's length, a share of the skeleton's extent
 # Two chains pair across the mirror plane when their bone ends, mirrored, lie this close (a share of the extent).
 MIRROR_TOLERANCE = 0.05
@@ -116,6 +118,18 @@ class RigLayout:
     def deform_names(self) -> list:
         """Names of the bones that deform (every bone but the root): one vertex group each."""
         return [name for name, d in zip(self.names, self.deform) if d]
+
+    def collection_names(self) -> list:
+        """Each bone's bone collection: ``BODY_COLLECTION`` for the root and body bones, else its chain's name,
+        its bones' without the bone number (``limb.03.L`` for ``limb.03.2.L``: a mirrored pair's two match)."""
+        out = []
+        for name, c in zip(self.names, self.chain.tolist()):
+            if c < 0:
+                out.append(BODY_COLLECTION)
+                continue
+            kind, number = name.split(".")[:2]
+            out.append(f"{kind}.{number}{self.chain_side[c]}")
+        return out
 
     def chain_bones(self, c: int) -> np.ndarray:
         """Bones of chain ``c``, from its start to its tip."""
