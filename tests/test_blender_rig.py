@@ -507,6 +507,8 @@ def test_fbx_and_gltf_bring_back_the_armature_and_the_skinned_mesh(addon, tmp_pa
     ob = mesh_object("Figure", *_shape("figure"))
     rig = api.build_armature(ob, weights="REEB")
     bones = sorted(rig.data.bones.keys())
+    # The exporters write the groups that weight some vertex (a band-weighted bone may have none).
+    weighted = {ob.vertex_groups[g.group].name for v in ob.data.vertices for g in v.groups if g.weight > 0}
     select_only(rig, ob)
     path = str(tmp_path / ("rig.fbx" if fmt == "FBX" else "rig.glb"))
     if fmt == "FBX":
@@ -526,7 +528,7 @@ def test_fbx_and_gltf_bring_back_the_armature_and_the_skinned_mesh(addon, tmp_pa
     assert mesh.parent == arms[0]
     assert [m.object for m in mesh.modifiers if m.type == "ARMATURE"] == [arms[0]]
     groups = {g.name for g in mesh.vertex_groups}
-    assert groups <= set(bones) and {n for n in bones if n.startswith("limb.")} <= groups
+    assert groups <= set(bones) and weighted <= groups and len(weighted) >= len(bones) - 4
     rest = evaluated_positions(mesh)
     limb = next(n for n in bones if n.startswith("limb.") and n.endswith(".1"))
     arms[0].pose.bones[limb].rotation_mode = "XYZ"
