@@ -10,7 +10,7 @@ the glue to the core. The rig table sets the rig against the skeleton as
 same run: the bones (layout and armature, no weights), and our weights from
 the Reeb bands (computed and written as vertex groups, with the modifier);
 ``--heat`` adds one run of the whole build with Blender's automatic weights (on
-a normalised copy), which is much slower.
+a normalised copy; above 20k vertices on a proxy of 20k, see core/rig/proxy.py), which is much slower.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def rig_table(sizes, heat: bool):
 
     print()
     print("| shape | vertices | bones | skeleton ms (core ms) | rig ms | rig / skeleton (/ core) | band weights ms "
-          "(of it: computed) | weights / skeleton (/ core) |" + (" heat weights ms |" if heat else ""))
+          "(of it: computed) | weights / skeleton (/ core) |" + (" whole build with heat ms (weights) |" if heat else ""))
     print("|---|--:|--:|--:|--:|--:|--:|--:|" + ("--:|" if heat else ""))
     for n in sizes:
         probe = 0.06
@@ -85,7 +85,10 @@ def rig_table(sizes, heat: bool):
             ob = new_mesh_object(name, v, t)
             scene, layer = bpy.context.scene, bpy.context.view_layer
             t_skel, _ = timed(lambda: api.build_skeleton(ob))
-            t_core, a = timed(lambda: analyse(read_object(ob).vertices, t, channels=False))
+            # The analysis of the mesh as read (welded: a marching-cubes surface at 200k has coincident
+            # vertices), its per-vertex results taken back to the object's vertices through the weld.
+            data = read_object(ob)
+            t_core, a = timed(lambda: analyse(data.vertices, data.triangles, channels=False))
 
             def bones():
                 return armature_objects.build(scene, layer, ob, rig_layout(a.skeleton, 3))
@@ -97,9 +100,12 @@ def rig_table(sizes, heat: bool):
                 armature_objects.remove_for(ob)
                 rig = armature_objects.build(scene, layer, ob, layout)
                 t0 = time.perf_counter()
-                w = band_weights(a.skeleton, layout, v, a.field)
+                w = band_weights(a.skeleton, layout, data.vertices, a.field)
+                if data.inverse is not None:
+                    w = w[data.inverse]
                 t1 = time.perf_counter()
-                armature_objects.write_weights(ob, rig, layout.names, w, "reeb")
+                deform = np.flatnonzero(layout.deform)
+                armature_objects.write_weights(ob, rig, layout.deform_names(), w[:, deform], "reeb")
                 armature_objects.add_modifier(ob, rig)
                 return time.perf_counter() - t0, t1 - t0
 
@@ -110,8 +116,10 @@ def rig_table(sizes, heat: bool):
                    f"{t_w / t_skel:.2f} ({t_w / t_core:.2f}) |")
             if heat:
                 t0 = time.perf_counter()
-                api.build_armature(ob, weights="AUTO")
-                row += f" {1000 * (time.perf_counter() - t0):.0f} |"
+                rig = api.build_armature(ob, weights="AUTO")
+                proxy = rig.get("reeb_rig_proxy", 0)
+                row += (f" {1000 * (time.perf_counter() - t0):.0f} ({rig['reeb_rig_weights']}"
+                        + (f", proxy {proxy:,}" if proxy else "") + ") |")
             print(row)
             sys.stdout.flush()
 

@@ -55,7 +55,8 @@ def limb_chains(rig):
     chains = {}
     for bone in rig.data.bones:
         if bone.name.startswith("limb."):
-            chains.setdefault(bone.name.split(".")[1], []).append(bone)
+            parts = bone.name.split(".")
+            chains.setdefault(".".join([parts[1]] + parts[3:]), []).append(bone)   # a pair's .L and .R apart
     return {k: [b.name for b in sorted(v, key=lambda b: int(b.name.split(".")[2]))] for k, v in chains.items()}
 
 

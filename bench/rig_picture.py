@@ -144,31 +144,42 @@ def _turn(rig, name, world_axis, degrees):
     pb.rotation_quaternion = Quaternion(local.normalized(), np.radians(degrees))
 
 
+def _middle_joint(rig, chain, first):
+    """The bone of ``chain`` after ``first`` whose head (a joint at a bend of the skeleton: a knee, an elbow)
+    lies nearest the middle of the stretch from ``first``'s head to the chain's tip."""
+    bones = rig.data.bones
+    middle = 0.5 * (np.array(bones[chain[first]].head_local) + np.array(bones[chain[-1]].tail_local))
+    return min(chain[first + 1:], key=lambda n: np.linalg.norm(np.array(bones[n].head_local) - middle))
+
+
 def pose(rig):
-    """An upright figure (z up, facing -y) posed as an artist would: arms raised sideways and bent at the
-    elbow, one leg lifted sideways with its knee bent, the head turned (each chain's first bone
-    runs from the body's junction to the shoulder or hip, so the limb turns at its second). Limbs are told apart by
-    where their chains start and end; short branches (fingers) are left alone."""
+    """An upright figure (z up, facing -y) posed as an artist would, every bend in the picture's plane (the
+    front view) so it shows: arms raised sideways at the shoulder and bent up at the elbow, one leg lifted
+    sideways with its knee bent, the head turned. The elbow and the knee are the joints the rig put at the
+    skeleton's bends (the joint nearest the limb's middle); each arm's first bone runs from the chest's
+    junction to the shoulder, each leg's from the pelvis to the hip and thigh. Limbs are told apart by where
+    their chains start and end; short branches (fingers) are left alone."""
     bones = rig.data.bones
     root_z = bones["root"].head_local[2]
     size = max(np.ptp([b.head_local[i] for b in bones]) for i in range(3))
     legs = []
     for chain in limb_chains(rig).values():
         start, tip = np.array(bones[chain[0]].head_local), np.array(bones[chain[-1]].tail_local)
-        if np.linalg.norm(tip - start) < 0.2 * size:
+        if np.linalg.norm(tip - start) < 0.2 * size or len(chain) < 3:
             continue
+        side = np.sign(tip[0] - start[0]) or 1.0
         if tip[2] > start[2] + 0.05 * size:                         # the head
             _turn(rig, chain[0], (0, 0, 1), 25)
         elif start[2] > root_z + 0.05 * size:                       # an arm: its first bone runs to the shoulder
-            side = np.sign(tip[0] - start[0]) or 1.0
-            _turn(rig, chain[1], (0, 1, 0), -side * 50)
-            _turn(rig, chain[2], (1, 0, 0), -40)
+            _turn(rig, chain[1], (0, 1, 0), -side * 55)
+            _turn(rig, _middle_joint(rig, chain, 1), (0, 1, 0), -side * 70)
         else:
             legs.append((tip[0], chain))
-    for k, (_, chain) in enumerate(sorted(legs)):                    # first bone: to the hip
+    for k, (_, chain) in enumerate(sorted(legs)):
         if k == 0:                                                   # one leg lifted sideways, knee bent
-            _turn(rig, chain[1], (0, 1, 0), 30)
-            _turn(rig, chain[2], (0, 1, 0), -45)
+            side = np.sign(bones[chain[-1]].tail_local[0] - bones[chain[0]].head_local[0]) or 1.0
+            _turn(rig, chain[0], (0, 1, 0), side * 35)
+            _turn(rig, _middle_joint(rig, chain, 0), (0, 1, 0), -side * 75)
 
 
 def picture(name, mesh, out):

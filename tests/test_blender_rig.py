@@ -589,14 +589,15 @@ def test_rig_settings_in_the_sidebar_and_the_preferences(addon):
 
 
 def test_a_heavy_mesh_gets_its_heat_on_a_proxy_and_bends_as_cleanly(addon, monkeypatch):
-    """Above HEAT_VERTICES the heat runs on a QEM proxy of that many vertices and the weights come back to
-    every vertex (the limit lowered here, so the test mesh counts as heavy): the operator says so and shows
+    """Above PROXY_ABOVE the heat runs on a QEM proxy of HEAT_VERTICES and the weights come back to every
+    vertex (the limits lowered here, so the test mesh counts as heavy): the operator says so and shows
     its steps, and the limbs bend about as cleanly as with Blender's own heat on the whole mesh (edges past
     2x summed over the limbs, the worst stretch)."""
     import reeb_addon.api.rig as ours_in_the_tree
     rig_module = sys.modules[addon.api.build_armature.__module__]
     for module in {rig_module, ours_in_the_tree}:
         monkeypatch.setattr(module, "HEAT_VERTICES", 2000)
+        monkeypatch.setattr(module, "PROXY_ABOVE", 4000)
     v, t = _shape("figure")
     ob = _rig_by_operator(("Figure", v, t), weights="AUTO")
     rig = addon.api.rig_of(ob)

@@ -13,7 +13,7 @@ from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAU
                                DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_RIG_MIRROR, DEFAULT_USE_MODIFIERS,
                                MIN_CHAIN_FRACTION)
 from ..core.rig.bones import rig_layout
-from ..core.rig.proxy import HEAT_VERTICES, carried_weights, heat_proxy
+from ..core.rig.proxy import HEAT_VERTICES, PROXY_ABOVE, carried_weights, heat_proxy
 from ..core.rig.weights import band_weights
 from ..errors import ReebError
 from .objects import analysed, parameters
@@ -73,10 +73,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     armature object sharing one armature, as Alt+D makes it), the mesh's groups shared; rebuilding any of
     them rebuilds the shared armature and groups, and clearing one leaves the others theirs.
 
-    ``progress``: called as ``progress(fraction, what)`` before each step (the operator shows it in the
-    window's progress and status bar). A mesh of more than ``core.rig.proxy.HEAT_VERTICES`` vertices gets
-    its heat weights on a decimated proxy of that many, carried back to every vertex (``["reeb_rig_proxy"]``
-    the proxy's vertex count, 0 when the heat ran on the mesh itself).
+    ``progress(fraction, what)`` is called before each step. Above ``core.rig.proxy.PROXY_ABOVE`` vertices
+    the heat runs on a proxy of ``HEAT_VERTICES`` (``["reeb_rig_proxy"]`` its vertex count, else 0).
     """
     progress = progress or (lambda fraction, what: None)
     if not is_meshable(obj):
@@ -126,14 +124,15 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool,
     """A vertex group per deforming bone on ``obj`` (Blender's heat weights with ``heat_first``, the band
     weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier.
 
-    A mesh of more than HEAT_VERTICES vertices gets its heat on a decimated proxy (:mod:`.core.rig.proxy`),
+    A mesh of more than PROXY_ABOVE vertices gets its heat on a decimated proxy of HEAT_VERTICES
+    (:mod:`.core.rig.proxy`),
     the weights carried back to every vertex; the rig's ``["reeb_rig_proxy"]`` says how many vertices the
     heat ran on (0: the mesh itself)."""
     deform = layout.deform_names()
     ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
     rig[armature_objects.PROXY_PROP] = 0
     heat, why, proxied = None, "", False
-    if heat_first and len(obj.data.vertices) > HEAT_VERTICES:
+    if heat_first and len(obj.data.vertices) > PROXY_ABOVE:
         progress(0.4, "decimating a proxy for the heat weights")
         own_v, own_t = mesh_arrays(obj.data)
         pv, pt = heat_proxy(own_v, own_t, HEAT_VERTICES)

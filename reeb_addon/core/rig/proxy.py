@@ -27,12 +27,14 @@ from scipy.spatial import cKDTree
 
 from ..mesh.weld import weld_coincident
 
-__all__ = ["heat_proxy", "carried_weights", "HEAT_VERTICES", "CANDIDATES"]
+__all__ = ["heat_proxy", "carried_weights", "HEAT_VERTICES", "PROXY_ABOVE", "CANDIDATES"]
 
-# Meshes above this many vertices get their heat weights on a proxy of this many. Chosen by time alone, on
-# meshes outside the bending bench (tori of 10k-80k vertices): Blender's heat takes about 2 s at 20k
-# vertices on this machine and grows faster than linearly; the bending counts were not used to choose it.
+# Meshes above PROXY_ABOVE vertices get their heat weights on a proxy of HEAT_VERTICES (a proxy at least
+# halves the mesh: a light decimation saves little time and moves every vertex). Chosen by time alone:
+# Blender's heat takes about 2 s at 20k vertices on this machine and grows faster than linearly (6-7 s
+# on a 20k torus under load, bench/perf_blender.py --heat); the bending counts were not used to choose them.
 HEAT_VERTICES = 20_000
+PROXY_ABOVE = 2 * HEAT_VERTICES
 CANDIDATES = 8        # proxy triangles (by nearest centroid) tried for each vertex's closest point
 BLOCK = 1 << 15       # vertices per block of the closest-point search (bounds its memory)
 
