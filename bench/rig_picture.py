@@ -170,16 +170,16 @@ def pose(rig):
         side = np.sign(tip[0] - start[0]) or 1.0
         if tip[2] > start[2] + 0.05 * size:                         # the head
             _turn(rig, chain[0], (0, 0, 1), 25)
-        elif start[2] > root_z + 0.05 * size:                       # an arm: its first bone runs to the shoulder
+        elif tip[2] < root_z + 0.15 * size:                         # a leg: it ends at the floor
+            knee = np.array(bones[_middle_joint(rig, chain, 0)].head_local)
+            legs.append((float(np.linalg.norm(knee - 0.5 * (start + tip))), side, chain))
+        else:                                                       # an arm: its first bone runs to the shoulder
             _turn(rig, chain[1], (0, 1, 0), -side * 55)
             _turn(rig, _middle_joint(rig, chain, 1), (0, 1, 0), -side * 70)
-        else:
-            legs.append((tip[0], chain))
-    for k, (_, chain) in enumerate(sorted(legs)):
-        if k == 0:                                                   # one leg lifted sideways, knee bent
-            side = np.sign(bones[chain[-1]].tail_local[0] - bones[chain[0]].head_local[0]) or 1.0
-            _turn(rig, chain[0], (0, 1, 0), side * 35)
-            _turn(rig, _middle_joint(rig, chain, 0), (0, 1, 0), -side * 75)
+    if legs:                    # one leg lifted sideways, its knee bent: the one jointed nearest its middle
+        _, side, chain = min(legs, key=lambda leg: leg[0])
+        _turn(rig, chain[0], (0, 1, 0), -side * 35)
+        _turn(rig, _middle_joint(rig, chain, 0), (0, 1, 0), side * 80)
 
 
 def picture(name, mesh, out):
