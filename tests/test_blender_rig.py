@@ -593,18 +593,17 @@ def test_a_heavy_mesh_gets_its_heat_on_a_proxy_and_bends_as_cleanly(addon, monke
     vertex (the limits lowered here, so the test mesh counts as heavy): the operator says so and shows
     its steps, and the limbs bend about as cleanly as with Blender's own heat on the whole mesh (edges past
     2x summed over the limbs, the worst stretch)."""
-    import reeb_addon.api.rig as ours_in_the_tree
-    rig_module = sys.modules[addon.api.build_armature.__module__]
-    for module in {rig_module, ours_in_the_tree}:
-        monkeypatch.setattr(module, "HEAT_VERTICES", 2000)
-        monkeypatch.setattr(module, "PROXY_ABOVE", 4000)
+    # The module the operator's call runs in (the add-on's own, however often it was enabled).
+    called = addon.ui.rig_operators.api.build_armature.__globals__
+    monkeypatch.setitem(called, "HEAT_VERTICES", 2000)
+    monkeypatch.setitem(called, "PROXY_ABOVE", 3000)       # the figure has 3,948 vertices
     v, t = _shape("figure")
     ob = _rig_by_operator(("Figure", v, t), weights="AUTO")
     rig = addon.api.rig_of(ob)
     assert rig["reeb_rig_weights"] == "heat" and 1500 < rig["reeb_rig_proxy"] < 2500 and not rig["reeb_rig_note"]
     assert (_weights(ob) > 0).all() and "Reeb Proxy" not in " ".join(bpy.data.meshes.keys())
     rows, _ = rig_bend.compare(ob, rig, t)
-    # A proxy of a quarter of the vertices (at 200k: a tenth) bends within 5 % of the whole mesh's heat.
+    # A proxy of half the vertices bends within 5 % of the whole mesh's heat.
     assert (rows[:, 2] >= 0).all() and rows[:, 0].sum() <= 1.05 * rows[:, 2].sum(), rows
     assert rows[:, 1].max() <= rows[:, 3].max() * 1.05, rows
 
@@ -635,8 +634,8 @@ def test_a_bone_collection_per_limb_and_the_users_own_kept(addon):
     again = addon.api.build_armature(ob, weights="NONE", bones_per_branch=2, mirror=False)
     assert again == rig and "Mine" in arm.collections_all and [b.name for b in mine.bones] == ["body"]
     second = ours()
-    assert set(second) == {"Body"} | {n.rsplit(".", 1)[0] for n in first if n != "Body"} - {""} or \
-        not [n for n in second if n.endswith((".L", ".R"))]
+    assert "Body" in second and not [n for n in second if n.endswith((".L", ".R"))] and len(second) == 1 + 6
+    assert sorted(arm["reeb_rig_collections"]) == sorted(second)
     assert sum(len(b) for b in second.values()) == len(arm.bones) == 2 + 2 * 6
 
 

@@ -125,9 +125,8 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool,
     weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier.
 
     A mesh of more than PROXY_ABOVE vertices gets its heat on a decimated proxy of HEAT_VERTICES
-    (:mod:`.core.rig.proxy`),
-    the weights carried back to every vertex; the rig's ``["reeb_rig_proxy"]`` says how many vertices the
-    heat ran on (0: the mesh itself)."""
+    (:mod:`.core.rig.proxy`), the weights carried back to every vertex; the rig's ``["reeb_rig_proxy"]``
+    says how many vertices the heat ran on (0: the mesh itself)."""
     deform = layout.deform_names()
     ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
     rig[armature_objects.PROXY_PROP] = 0
