@@ -44,7 +44,7 @@ def _arguments():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--per-class", type=int, default=1, help="generated shapes per class (default 1)")
     p.add_argument("--real", default="armadillo,camel,cow,elephant,hand,man,bear,dino,elk,pig",
-                   help="the bench's real meshes to use, comma-separated")
+                   help="the bench's real meshes to use, comma-separated (\"\" for none)")
     p.add_argument("--join-angle", type=float, default=10.0,
                    help="triangles joined into quads within this many degrees of flat (default 10)")
     return p.parse_args()
@@ -177,7 +177,9 @@ def main():
     bpy.ops.wm.read_homefile(use_empty=True)
     rng = np.random.default_rng(0)
     meshes = [(f"{c}", v, t) for c, v, t in dataset.make(args.per_class, seed=3)]
-    meshes += [(n, v, t) for n, (v, t) in real_meshes.load(tuple(args.real.split(","))).items()]
+    real = tuple(name for name in args.real.split(",") if name)         # --real "": the generated set only
+    if real:
+        meshes += [(n, v, t) for n, (v, t) in real_meshes.load(real).items()]
     rows, worst = [], {}
     with tempfile.TemporaryDirectory() as folder:
         for i, (name, v, t) in enumerate(meshes):

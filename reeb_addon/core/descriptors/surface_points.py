@@ -56,7 +56,9 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     see the module docstring. ``area``: the (F,) triangle areas when the caller has them.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    t = np.asarray(triangles).reshape(-1, 3)
+    if t.dtype not in (np.int32, np.int64):
+        t = t.astype(np.int64)
     area = triangle_areas(v, t) if area is None else area
     total = float(area.sum())
     if not (total > 0 and np.isfinite(total)):
@@ -80,8 +82,22 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     points, weights, keys, ties = (np.concatenate(x) for x in zip(*parts))
     # Last, the exact place: two crossings of one line within half a spacing share both keys, and
     # their order must not be the triangles'.
-    order = np.lexsort((points[:, 0], points[:, 1], points[:, 2], ties, keys))
+    order = _key_order(keys, ties, points)
     return (points[order] + 0.5) * h + centre, weights[order]
+
+
+def _key_order(keys, ties, points):
+    """``np.lexsort((points[:, 0], points[:, 1], points[:, 2], ties, keys))``, the points looked at only
+    where both keys tie (crossings of one line within half a spacing: a few in a thousand)."""
+    order = np.lexsort((ties, keys))
+    k, t = keys[order], ties[order]
+    tied = np.flatnonzero((k[1:] == k[:-1]) & (t[1:] == t[:-1]))
+    if len(tied):
+        at = np.unique(np.r_[tied, tied + 1])          # positions in runs of equal keys, ascending
+        rows = order[at]
+        p = points[rows]
+        order[at] = rows[np.lexsort((p[:, 0], p[:, 1], p[:, 2], t[at], k[at]))]
+    return order
 
 
 def _axis_crossings(g, corners, a: int, budget: int):
@@ -101,14 +117,13 @@ def _axis_crossings(g, corners, a: int, budget: int):
     crossed = int(rows.sum(dtype=np.int64))
     if crossed > budget:
         return crossed
-    owner, row = flat_ranges(first, rows)
     tri = np.stack([c[hit] for c in corners], 1)
-    lo, hi = _row_span(u, w, tri[owner], row.astype(np.float64))
+    tri, row, lo, hi = _row_spans(u, w, tri, first, rows, r0, r1, r2)
     start = np.ceil(lo)
     count = np.ceil(hi) - start
     ok = np.isfinite(count) & (count > 0)      # a triangle seen edge-on spans nothing
     inner, col = flat_ranges(start[ok].astype(np.int64), count[ok].astype(np.int64))
-    tri = tri[owner[ok][inner]]
+    tri = tri[ok][inner]
     row = row[ok][inner]
     # The triangle's plane gives the crossing's coordinate along the axis (normals only where it crosses).
     nrm = _unit_normals(g, tri)
@@ -131,6 +146,50 @@ def _unit_normals(g, tri):
     n[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
     n[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     return n / np.maximum(np.sqrt(np.einsum("ij,ij->i", n, n)), 1e-300)[:, None]
+
+
+def _row_spans(u, w, tri, first, rows, r0, r1, r2):
+    """(tri, row, lo, hi): each row that each triangle of ``tri`` (s, 3) crosses (from ``first``,
+    ``rows`` many; ``r0``, ``r1``, ``r2`` the first row at or above each corner), the triangle
+    repeated per row, and where the row enters and leaves its projection (:func:`_row_span`).
+
+    Most triangles of a fine mesh cross one row, through the two edges at the corner alone on its
+    side: those get the two edges' crossings only (:func:`_edge_crossing`, the same arithmetic as
+    :func:`_row_span`'s, so the same numbers); the rest go through :func:`_row_span`.
+    """
+    single = rows == 1
+    one = np.flatnonzero(single)
+    many = np.flatnonzero(~single)
+    t1 = tri[one]
+    lone = _lone_corner(r0[one], r1[one], r2[one])
+    pick = np.arange(len(one))
+    alone = t1[pick, lone]
+    row1 = first[one].astype(np.float64)
+    at1 = _edge_crossing(u, w, alone, t1[pick, (lone + 1) % 3], row1)
+    at2 = _edge_crossing(u, w, alone, t1[pick, (lone + 2) % 3], row1)
+    if len(many) == 0:
+        return t1, row1, np.minimum(at1, at2), np.maximum(at1, at2)
+    owner, row = flat_ranges(first[many], rows[many])
+    tn = tri[many][owner]
+    row = row.astype(np.float64)
+    lo, hi = _row_span(u, w, tn, row)
+    return (np.concatenate([t1, tn]), np.concatenate([row1, row]),
+            np.concatenate([np.minimum(at1, at2), lo]), np.concatenate([np.maximum(at1, at2), hi]))
+
+
+def _lone_corner(r0, r1, r2):
+    """(s,) which corner of a triangle crossing one row is alone on its side of it (``r0``, ``r1``,
+    ``r2``: the first row at or above each corner, two of them equal)."""
+    return np.where(r0 == r1, 2, np.where(r1 == r2, 0, 1))
+
+
+def _edge_crossing(u, w, a, b, row):
+    """(s,) where row ``row`` (s,) crosses the edges from vertices ``a`` to ``b`` (s,), which it does
+    cross: from the two ends in the order of their indices, as :func:`_row_span` computes it."""
+    i, j = np.minimum(a, b), np.maximum(a, b)
+    wi = w[i]
+    ui = u[i]
+    return ui + (row - wi) * ((u[j] - ui) / (w[j] - wi))
 
 
 def _row_span(u, w, tri, row):
