@@ -119,13 +119,30 @@ def _d2_of_points(p, w) -> np.ndarray:
     if len(p) < 2:
         return np.full(D2_BINS, np.nan)
     partners = min(_D2_PARTNERS, len(p) - 1)
-    d = np.concatenate([np.linalg.norm(p - np.roll(p, -k, axis=0), axis=1) for k in range(1, partners + 1)])
-    pw = np.concatenate([w * np.roll(w, -k) for k in range(1, partners + 1)])
+    d, pw = _next_partners(p, w, partners)
     mean = (d * pw).sum() / pw.sum()
     if not mean > 0:
         return np.full(D2_BINS, np.nan)
     h, _ = np.histogram(d / mean, bins=D2_BINS, range=(0.0, _D2_MAX_RATIO), weights=pw)
     return h / h.sum()
+
+
+def _next_partners(p, w, partners: int):
+    """(distances, weight products), each (partners * P,): every point of ``p`` (P, 3) with each of the
+    next ``partners`` in order (cyclic), partner by partner; ``np.linalg.norm(p - np.roll(p, -k, axis=0),
+    axis=1)`` and ``w * np.roll(w, -k)`` for k = 1..partners, concatenated, without a roll per partner."""
+    n = len(p)
+    after = np.concatenate([p, p[:partners]])                   # point i + k at row i + k, wrapped
+    w_after = np.concatenate([w, w[:partners]])
+    x = np.empty((partners, n, 3))
+    for k in range(1, partners + 1):
+        np.subtract(p, after[k:k + n], out=x[k - 1])
+    x *= x
+    d = np.sqrt(x[:, :, 0] + x[:, :, 1] + x[:, :, 2]).ravel()      # the sum norm takes, in its order
+    pw = np.empty((partners, n))
+    for k in range(1, partners + 1):
+        np.multiply(w, w_after[k:k + n], out=pw[k - 1])
+    return d, pw.ravel()
 
 
 def sh_distances(rows, query) -> np.ndarray:

@@ -161,11 +161,18 @@ def in_canonical_axes(vertices: np.ndarray) -> np.ndarray:
     v = np.asarray(vertices, dtype=np.float64)
     if len(v) == 0:
         return v
-    centred = v - v.mean(axis=0)
-    spread = np.einsum("ij,ij->j", centred, centred)
+    # Column by column (a reduction along axis 0 of an (m, 3) array is many times slower in numpy);
+    # a mirrored column gives exactly the negated mean, centred values and third moment.
+    spread, skew = np.empty(3), np.empty(3)
+    for j in range(3):
+        c = v[:, j] - v[:, j].mean()
+        square = c * c
+        spread[j], skew[j] = square.sum(), (square * c).sum()
     axes = np.argsort(-spread, kind="stable")
-    skew = np.einsum("ij,ij,ij->j", centred, centred, centred)[axes]
-    return v[:, axes] * np.where(skew < 0, -1.0, 1.0)
+    sign = np.where(skew[axes] < 0, -1.0, 1.0)
+    if (axes == np.arange(3)).all() and (sign > 0).all():
+        return v.copy()
+    return v[:, axes] * sign
 
 
 def mix_bits(z: np.ndarray) -> np.ndarray:
