@@ -1,5 +1,5 @@
 """The paths channel's intrinsic field (biharmonic distance on the spectrum's proxy) and its skeleton:
-the formula, the centre, the root, and what it is for: a bent limb keeps its endpoint and its profile."""
+the formula, the centre, and what it is for: a bent limb keeps its endpoint and its profile."""
 
 import os
 import sys
@@ -9,12 +9,9 @@ import pytest
 
 from reeb_addon import shapes
 from reeb_addon.core import analyse, describe
-from reeb_addon.core.descriptors.intrinsic_field import (_root_at_anchors, intrinsic_field, intrinsic_profiles,
-                                                         intrinsic_skeleton)
+from reeb_addon.core.descriptors.intrinsic_field import intrinsic_field, intrinsic_profiles, intrinsic_skeleton
 from reeb_addon.core.descriptors.path_profiles import PROFILE_SIZE, path_profiles, profile_distances
 from reeb_addon.core.descriptors.spectrum import laplace_eigenpairs
-from reeb_addon.core.skeleton.pruning import prune
-from reeb_addon.core.skeleton.reeb import skeleton_of_checked
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
 import real_poses  # noqa: E402  (the bench's re-posing along a mesh's own skeleton)
@@ -29,10 +26,7 @@ def _paper_profiles(a) -> np.ndarray:
     return path_profiles(a.skeleton, a.endpoint_nodes, a.field.radius / np.sqrt(a.skeleton.area.sum()))
 
 
-def test_the_field_is_the_biharmonic_distance_from_the_embeddings_centroid():
-    """The distance d(x) from the centroid of the embedding: d(x)² = Σ_y M_y d_B(x, y)² less the
-    embedding's spread about its centroid (half the mean of that sum); the field is d less its least
-    value, over its range, 0 at the centre, the vertex of least mean squared distance."""
+def test_the_field_is_the_biharmonic_distance_from_the_vertex_of_least_mean_squared_distance():
     v, t = shapes.figure(3, 0.3, spacing=0.09)
     pairs = laplace_eigenpairs(v, t, proxy_vertices=1500)
     assert len(pairs.vertices) < 2500           # small enough for the full pair matrix below
@@ -43,8 +37,9 @@ def test_the_field_is_the_biharmonic_distance_from_the_embeddings_centroid():
     d2 = sq[:, None] + sq[None, :] - 2 * e @ e.T                   # (p, p) squared biharmonic distances
     mean_sq = d2 @ pairs.mass
     assert len(centres) == 1 and centres[0] == np.argmin(mean_sq)
-    distance = values * top + np.sqrt(mean_sq.min() - mean_sq @ pairs.mass / 2)   # from the centroid
-    assert np.ptp(distance ** 2 - mean_sq) <= 1e-9 * mean_sq.max()
+    direct = np.sqrt(np.maximum(d2[centres[0]], 0))
+    assert top == pytest.approx(direct.max(), rel=1e-6)
+    assert np.allclose(values, direct / direct.max(), atol=1e-6)
     assert values[centres[0]] == 0 and values.max() == pytest.approx(1.0) and values.min() >= 0
 
 
@@ -55,33 +50,8 @@ def test_each_loose_part_gets_its_own_centre():
     pairs = laplace_eigenpairs(v, t)
     values, centres, _ = intrinsic_field(pairs)
     assert pairs.n_parts == 2 and len(centres) == 2
-    left = pairs.vertices[:, 0] < pairs.vertices[:, 0].mean()
-    assert left[centres].sum() == 1                                              # one in each part
-    for centre in centres:
-        side = left == left[centre]
-        assert values[centre] == values[side].min()
-        # Each part measured from its own centroid: the two copies' fields alike.
-    assert values[left].max() == pytest.approx(values[~left].max(), rel=0.05)
-
-
-def test_the_paths_do_not_depend_on_the_vertex_the_root_starts_at():
-    """The root sits at the mean of the nodes it joins: a cut of the surface that moves the vertex
-    nearest the centroid across a flat valley of the field (the real dino's did) moves no profile."""
-    v, t = shapes.figure(4, 0.3, spacing=0.07)
-    pairs = laplace_eigenpairs(v, t)
-    found = intrinsic_skeleton(pairs, 22, 0.01)
-    sk = found.skeleton
-    a, b = sk.edges[:, 0], sk.edges[:, 1]
-    anchors = np.r_[a[b == sk.root], b[a == sk.root]]
-    assert np.allclose(sk.positions[sk.root], sk.area[anchors] @ sk.positions[anchors] / sk.area[anchors].sum())
-    values, centres, _ = intrinsic_field(pairs)
-    far = int(np.argmax(np.linalg.norm(pairs.vertices - pairs.vertices[centres[0]], axis=1)))
-    raw = skeleton_of_checked(np.ascontiguousarray(pairs.vertices), pairs.triangles.astype(np.int32), values,
-                              pairs.vertices[far], 22, refine_loops=True)
-    moved = _root_at_anchors(prune(raw, 0.01))
-    assert not np.allclose(raw.positions[raw.root], sk.positions[sk.root])
-    assert np.array_equal(path_profiles(moved, found.endpoint_nodes, found.field_length),
-                          path_profiles(sk, found.endpoint_nodes, found.field_length))
+    assert np.allclose(values[centres], 0)
+    assert (pairs.vertices[centres, 0] < pairs.vertices[:, 0].mean()).sum() == 1     # one in each part
 
 
 @pytest.mark.slow
@@ -90,8 +60,7 @@ def test_bent_limbs_keep_the_paths_endpoints_and_profiles_where_the_papers_field
     """The same character bent along its own skeleton (bench/real_poses.py's re-posing: the same
     triangles, each limb turned up to 60 degrees about its junction), moved and scaled: the intrinsic
     skeleton keeps its endpoint count, and its path profiles move by at most 20 % of their size; on the
-    paper's field the endpoint count changes and the same profiles move, on average, 1.4 times as far
-    (1.46 for six limbs since the field is measured from the embedding's centroid, 1.77 from the centre vertex)."""
+    paper's field the endpoint count changes and the same profiles move, on average, 1.5 times as far."""
     v, t = shapes.figure(limbs, 0.0, spacing=0.05)
     straight = analyse(v, t, channels=True)
     reference, paper_reference = straight.descriptor.channels.profiles, _paper_profiles(straight)
@@ -110,7 +79,7 @@ def test_bent_limbs_keep_the_paths_endpoints_and_profiles_where_the_papers_field
         paper_moves.append(_profile_distance(paper_reference, _paper_profiles(a)) / paper_size)
     assert max(moves) <= 0.2
     assert set(paper_counts) != {len(straight.endpoint_nodes)}
-    assert np.mean(paper_moves) > 1.4 * np.mean(moves)
+    assert np.mean(paper_moves) > 1.5 * np.mean(moves)
 
 
 def test_the_paths_channel_is_invariant_to_rotation_translation_and_scale():

@@ -81,9 +81,7 @@ from ..core.search.fusion import CHANNELS
 
 # 3: faults of content only; heat kernel; local scales. 4: intrinsic path profiles. 5: the spectrum's proxy
 # decimated in QEM's block order (a shape's version-4 descriptor is up to fused D 0.03 from its own).
-# 6: lattice crossings, canonical axes. 7: the paths' field measured from the embedding's centroid, the
-# root at the mean of its nodes (another triangulation no longer flips the centre vertex).
-SCHEMA_VERSION = 7
+SCHEMA_VERSION = 6
 INDEX_SUFFIX = ".reeb_index.sqlite"
 INDEX_NAME = INDEX_SUFFIX             # the file name of an index kept beside its library (opt-in)
 APPLICATION_ID = 0x52454542           # "REEB": SQLite's header field naming the application of a file

@@ -16,32 +16,19 @@ bent limb keeps it, and it is smooth and global (no cut locus, unlike a
 geodesic distance; not dominated by small features, unlike a diffusion
 distance at small t).
 
-**Centre.** Each loose part is measured from its centroid in the embedding
-``e(x) = (φ_i(x) / λ_i)_i`` (where d_B is the Euclidean distance), its mass-weighted
-mean ē: ``d(x) = |e(x) − ē|``, and ``Σ_y M_y d_B(x, y)² = d(x)² + Σ_y M_y d(y)²``, so
-d is least at the vertex of least mean squared biharmonic distance to the part, its
-*centre* c. This is the intrinsic counterpart of the paper's centroid, and it
-moves continuously with the surface. Version 4 measured d_B(x, c) from the centre
-vertex itself, and a vertex picked as a minimum can jump: a flat valley of the
-field has several near-equal minima far apart. The real dino's triangulations
-(Blender's longest-diagonal cut of its non-planar quads against the scene's) took
-its centre 0.22 √A across the body, moved the field's largest value by 3 % and
-every endpoint's profile with it (fused D 0.022; 0.0016 now; the bear 0.019 ->
-0.004, its centre 0.02 √A away and 2.8 %).
+**Centre.** Each loose part's centre c is its vertex of least mean squared
+biharmonic distance to the part, ``Σ_y M_y d_B(x, y)² = Σ_i (φ_i(x)² + 1)/λ_i²``
+(φ_i is M-orthogonal to the constants and of unit M-norm), i.e. the vertex
+minimising ``Σ_i φ_i(x)² / λ_i²``: intrinsic, found in one pass.
 
-**Field.** ``f(x) = (d(x) − d(c)) / max_y (d(y) − d(c))`` in [0, 1] (c the centre of
-x's part), 0 at the centre as the paper's normalised mixture distance is at its
-centroid (the least and the largest value of a continuous field are continuous
-too); the descriptor's R bands and pruning threshold then give the
+**Field.** ``f(x) = d_B(x, c) / max_y d_B(y, c)`` in [0, 1] (c the centre of
+x's part), the intrinsic counterpart of the paper's normalised mixture
+distance; the descriptor's R bands and pruning threshold then give the
 skeleton, as for the paper's field, but on the proxy's 4,000 vertices (cheap;
 the bands are taken of an intrinsic function, so the proxy's vertex positions
 matter for the node positions only).
 
-**Root.** The skeleton's root sits at the area-weighted mean of the nodes it joins
-(each part's lowest component), not at the centre vertex: the paths' last stretch
-then does not follow which vertex happens to be least.
-
-**Length.** The profiles' first number is the endpoint's rise d − d(c) above the centre
+**Length.** The profiles' first number is the endpoint's d_B from the centre
 as a length (:data:`BIHARMONIC_UNIT` times d_B on the unit-area surface):
 on the unit-area sphere, with its first 24 non-zero eigenpairs (degrees
 l = 1..4), that factor makes two antipodal points' d_B their geodesic
@@ -50,7 +37,7 @@ so it reads in the units of √(surface area) of the other lengths. Fixed by tha
 formula, not fitted to any set.
 
 ``intrinsic_field(pairs)`` -> (values (p,) in [0, 1], centre vertices (parts,),
-scale: the largest rise on the unit-area proxy); ``intrinsic_skeleton(pairs,
+scale: the largest d_B on the unit-area proxy); ``intrinsic_skeleton(pairs,
 resolution, prune_threshold)`` -> :class:`IntrinsicSkeleton` (the pruned
 skeleton on the proxy, its endpoint nodes in canonical order, the field and
 the length its range stands for), or
@@ -62,7 +49,7 @@ without area).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -97,7 +84,7 @@ class IntrinsicSkeleton:
     skeleton : :class:`~..skeleton.reeb.ReebSkeleton` on the proxy (positions in unit-area proxy units);
     endpoint_nodes : (n,) its endpoints, in :func:`~.features.endpoint_features`' canonical order;
     values : (p,) the field on the proxy's vertices;
-    field_length : the length the field's range [0, 1] stands for (BIHARMONIC_UNIT times the largest rise).
+    field_length : the length the field's range [0, 1] stands for (BIHARMONIC_UNIT times the largest d_B).
     """
 
     skeleton: ReebSkeleton
@@ -107,26 +94,21 @@ class IntrinsicSkeleton:
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
-    """(values (p,) in [0, 1], centre (parts,) vertex ids, largest distance) of the proxy; see the module docstring."""
+    """(values (p,) in [0, 1], centre (parts,) vertex ids, largest d_B) of the proxy; see the module docstring."""
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
-    n_parts = int(part.max()) + 1
-    # Each part's centroid in the embedding (its mass-weighted mean), the distance from it, and
-    # the part's vertex nearest it (where the root sits): a mean moves continuously with the surface.
-    mass = np.bincount(part, weights=pairs.mass, minlength=n_parts)
-    mean = np.stack([np.bincount(part, weights=pairs.mass * embedded[:, i], minlength=n_parts)
-                     for i in range(embedded.shape[1])], 1) / np.maximum(mass, 1e-300)[:, None]
-    diff = embedded - mean[part]
-    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    order = np.lexsort((distance, part))
+    energy = np.einsum("ij,ij->i", embedded, embedded)
+    # Per part, its vertex of least energy (lexsort: by part, then energy; the first of each part).
+    order = np.lexsort((energy, part))
     first = np.r_[True, part[order[1:]] != part[order[:-1]]]
     centres = order[first]
-    # From each part's least distance, over the largest rise: 0 at the centres, as the paper's field is
-    # 0 at its centroid (the least and the largest of a continuous field move continuously too).
-    rise = distance - distance[centres][part]          # centres in part order (the lexsort's first key)
-    top = float(rise.max())
-    return (rise / top if top > 0 else np.zeros_like(rise)), centres, top
+    centre_of = np.empty(int(part.max()) + 1, np.int64)
+    centre_of[part[centres]] = centres
+    diff = embedded - embedded[centre_of[part]]
+    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    top = float(distance.max())
+    return (distance / top if top > 0 else np.zeros_like(distance)), centres, top
 
 
 def _parts(pairs: Eigenpairs) -> np.ndarray:
@@ -146,23 +128,9 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
     # The root at the (first part's) centre vertex: an intrinsic point, not the centroid in space.
     raw = skeleton_of_checked(v, tri, values, v[centres[0]], resolution, refine_loops=True)
-    pruned = _root_at_anchors(prune(raw, prune_threshold))
+    pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
-
-
-def _root_at_anchors(skeleton: ReebSkeleton) -> ReebSkeleton:
-    """The skeleton with its root at the area-weighted mean of the nodes it joins (each part's lowest
-    component): the vertex nearest the embedding's centroid can jump across a flat valley of the field
-    when the surface is cut into other triangles, and the paths' last stretch with it; a mean cannot."""
-    a, b = skeleton.edges[:, 0], skeleton.edges[:, 1]
-    anchors = np.r_[a[b == skeleton.root], b[a == skeleton.root]]
-    weight = skeleton.area[anchors]
-    if len(anchors) == 0 or not weight.sum() > 0:
-        return skeleton
-    positions = skeleton.positions.copy()
-    positions[skeleton.root] = weight @ skeleton.positions[anchors] / weight.sum()
-    return replace(skeleton, positions=positions)
 
 
 def intrinsic_profiles(pairs: Eigenpairs | None, resolution: int, prune_threshold: float) -> np.ndarray:

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mesh.kernels import flat_ranges, triangle_areas
+from ..mesh.kernels import corners_apart, flat_ranges, triangle_areas
 from ..mesh.weld import axis_symmetric_hashes, mix_bits
 
 __all__ = ["lattice_crossings"]
@@ -66,12 +66,17 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     used = np.zeros(len(v), bool)
     used[t.ravel()] = True
     h = np.sqrt(_CROSSINGS_PER_AREA * total / n)
-    centre = (v if used.all() else v[used]).mean(axis=0)
+    inside = v if used.all() else v[used]
+    centre = np.array([inside[:, i].mean() for i in range(3)])     # by column: axis 0 of (m, 3) is slow
     corners = [np.ascontiguousarray(t[:, i]) for i in range(3)]
     budget = _ROW_BUDGET * (n + len(t))
     while True:
-        g = (v - centre) / h - 0.5              # lattice lines at integer coordinates
-        parts = [_axis_crossings(g, corners, a, budget) for a in range(3)]
+        g = [(v[:, i] - centre[i]) / h - 0.5 for i in range(3)]       # lattice lines at integer coordinates
+        # The first row at or above each vertex, per coordinate: a triangle crosses rows of a
+        # coordinate where its corners' differ (most triangles of a fine mesh cross none).
+        above = [np.ceil(x).astype(np.int32) for x in g]
+        apart = corners_apart(above, corners)
+        parts = [_axis_crossings(g, above, apart, corners, a, budget) for a in range(3)]
         over = max((p for p in parts if not isinstance(p, tuple)), default=None)
         if over is None:
             break
@@ -100,18 +105,19 @@ def _key_order(keys, ties, points):
     return order
 
 
-def _axis_crossings(g, corners, a: int, budget: int):
-    """Crossings of the lines along axis ``a`` (lattice units): points (q, 3), weights (q,), and their
-    keys (q,) and tie keys (q,) (see the module docstring); or, where the triangles cross more than
-    ``budget`` rows in all, that number (the caller spaces the lattice wider)."""
+def _axis_crossings(g, above, apart, corners, a: int, budget: int):
+    """Crossings of the lines along axis ``a`` (lattice units; ``g`` the vertices' three coordinates,
+    ``above`` the first row at or above each, ``apart`` the triangles' bit sets of the coordinates in
+    which their corners' rows differ, :func:`~..mesh.kernels.corners_apart`): points (q, 3), weights (q,), and their keys (q,) and tie keys (q,) (see the module
+    docstring); or, where the triangles cross more than ``budget`` rows in all, that number (the caller
+    spaces the lattice wider)."""
     pa, qa = (a + 1) % 3, (a + 2) % 3
-    u, w = np.ascontiguousarray(g[:, pa]), np.ascontiguousarray(g[:, qa])
-    # The first row at or above each vertex: a triangle crosses rows where its corners' differ. Most
-    # triangles of a fine mesh lie between two rows, and 32-bit gathers find them cheapest.
-    above = np.ceil(w).astype(np.int32)
-    r0, r1, r2 = (np.take(above, c) for c in corners)
-    hit = np.flatnonzero((r0 != r1) | (r1 != r2))
-    r0, r1, r2 = r0[hit], r1[hit], r2[hit]
+    u, w = g[pa], g[qa]
+    # A triangle crosses a line of this axis only if it crosses a row (its corners' rows differ) and
+    # a column: where all its corners share a column strip (k - 1, k], so does its span.
+    both = np.uint8((1 << pa) | (1 << qa))
+    hit = np.flatnonzero((apart & both) == both)
+    r0, r1, r2 = (np.take(above[qa], c[hit]) for c in corners)
     first = np.minimum(np.minimum(r0, r1), r2)
     rows = np.maximum(np.maximum(r0, r1), r2) - first
     crossed = int(rows.sum(dtype=np.int64))
@@ -126,26 +132,25 @@ def _axis_crossings(g, corners, a: int, budget: int):
     tri = tri[ok][inner]
     row = row[ok][inner]
     # The triangle's plane gives the crossing's coordinate along the axis (normals only where it crosses).
-    nrm = _unit_normals(g, tri)
-    p0 = g[tri[:, 0]]
-    along = p0[:, a] - (nrm[:, pa] * (col - p0[:, pa]) + nrm[:, qa] * (row - p0[:, qa])) / nrm[:, a]
+    nrm, p0 = _unit_normals(g, tri)
+    along = p0[a] - (nrm[pa] * (col - p0[pa]) + nrm[qa] * (row - p0[qa])) / nrm[a]
     points = np.empty((len(tri), 3))
     points[:, a], points[:, pa], points[:, qa] = along, col, row
     cells = np.rint((points + 0.5) * (2 * _KEY_STEPS)).astype(np.int64)    # half-integers land on integers
     ties = mix_bits(mix_bits(col.astype(np.uint64) ^ _AXIS_KEYS[a]) + row.astype(np.uint64) * _ROW_MULTIPLIER
                     + mix_bits(cells[:, a].astype(np.uint64)))
-    return points, np.abs(nrm[:, a]), axis_symmetric_hashes(cells), ties
+    return points, np.abs(nrm[a]), axis_symmetric_hashes(cells), ties
 
 
 def _unit_normals(g, tri):
-    """(s, 3) unit normals of the triangles ``tri`` (s, 3) of the points ``g``."""
-    p0 = g[tri[:, 0]]
-    u, v = g[tri[:, 1]] - p0, g[tri[:, 2]] - p0
-    n = np.empty_like(u)
-    n[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    n[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    n[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    return n / np.maximum(np.sqrt(np.einsum("ij,ij->i", n, n)), 1e-300)[:, None]
+    """The unit normals of the triangles ``tri`` (s, 3) of the points whose coordinates are ``g`` (three
+    (m,) arrays), and their first corners: two lists of three (s,) arrays, one per coordinate."""
+    p0 = [x[tri[:, 0]] for x in g]
+    u = [x[tri[:, 1]] - x0 for x, x0 in zip(g, p0)]
+    v = [x[tri[:, 2]] - x0 for x, x0 in zip(g, p0)]
+    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    length = np.maximum(np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1e-300)
+    return [x / length for x in n], p0
 
 
 def _row_spans(u, w, tri, first, rows, r0, r1, r2):

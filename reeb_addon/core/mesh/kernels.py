@@ -11,6 +11,7 @@ each with a fallback to the public API should a scipy move them.
 * :func:`triangle_areas` - areas of triangles, a cache-sized block at a time;
 * :func:`in_local_order` - triangles reordered by vertex block when their order jumps around;
 * :func:`flat_ranges` - the integer ranges [s, s + c) flattened;
+* :func:`corners_apart` - per integer vertex field, which triangles' corners differ in it (a bit set);
 * :func:`rows_by_count` - per-entry row blocks grouped by their count, as views where the layout allows;
 * :func:`shifted_inverse` - x -> (L - σM)⁻¹ x for shift-invert Lanczos, from one symmetric sparse LU.
 """
@@ -30,8 +31,8 @@ except ImportError:  # pragma: no cover - a scipy that moved them; the public pa
 
 from .threads import in_background
 
-__all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges", "rows_by_count",
-           "shifted_inverse"]
+__all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges", "corners_apart",
+           "rows_by_count", "shifted_inverse"]
 
 # Edges per CSR index from which the two counting sorts run side by side (below, a thread's
 # start and its GIL hand-overs cost more than it saves).
@@ -41,6 +42,8 @@ _PARALLEL_EDGES = 1 << 18
 _LOCAL_BLOCK_BITS = 10
 _LOCAL_MIN_TRIANGLES = 1 << 17
 _LOCAL_MAX_JUMPS = 0.4
+# Bits per field where corners_apart packs three integer fields into one 32-bit word.
+_PACKED_BITS = 10
 
 
 def grouped(keys: np.ndarray, n_groups: int, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +172,35 @@ def flat_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.
     first = np.cumsum(counts) - counts
     value = starts.astype(np.int64)[owner] + (np.arange(int(counts.sum())) - first[owner])
     return owner, value
+
+
+def corners_apart(fields, corners) -> np.ndarray:
+    """(F,) uint8 bit set: bit i where a triangle's corners do not all share the value of integer
+    vertex field i (three (m,) int32 arrays; ``corners`` the triangles' three corner columns, (F,)
+    each), i.e. ``(f[c0] != f[c1]) | (f[c1] != f[c2])`` for field f = fields[i].
+
+    Where each field spans fewer than 2^10 values the three go into one 32-bit word per vertex: one
+    gather per corner instead of three (the gathers are most of the cost on a fine mesh).
+    """
+    lows = [int(f.min()) if len(f) else 0 for f in fields]
+    spans = [int(f.max()) - low if len(f) else 0 for f, low in zip(fields, lows)]
+    out = np.zeros(len(corners[0]), np.uint8)
+    if max(spans) >= 1 << _PACKED_BITS:
+        for i, f in enumerate(fields):
+            r0, r1, r2 = (np.take(f, c) for c in corners)
+            out |= ((r0 != r1) | (r1 != r2)).view(np.uint8) << np.uint8(i)
+        return out
+    packed = np.zeros(len(fields[0]), np.int32)
+    for f, low in zip(fields, lows):
+        packed <<= _PACKED_BITS
+        packed |= f - np.int32(low)
+    w0, w1, w2 = (np.take(packed, c) for c in corners)
+    differ = (w0 ^ w1) | (w1 ^ w2)
+    field_bits = np.int32((1 << _PACKED_BITS) - 1)
+    for i in range(3):
+        apart = (differ & (field_bits << np.int32(_PACKED_BITS * (2 - i)))) != 0
+        out |= apart.view(np.uint8) << np.uint8(i)
+    return out
 
 
 def rows_by_count(counts: np.ndarray, rows: np.ndarray) -> dict:
