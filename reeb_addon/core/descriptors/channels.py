@@ -32,7 +32,6 @@ from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .intrinsic_field import intrinsic_profiles
 from .path_profiles import PROFILE_SIZE
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
-from ..mesh.threads import in_background
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 
@@ -76,10 +75,12 @@ def shape_channels(vertices, triangles, resolution, prune_threshold, areas=None)
     """
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
-    # Neither depends on the order of the faces: the samples need none, the proxy puts its own in order.
-    extrinsic = in_background(extrinsic_channels, vertices, triangles, areas)   # numpy work, beside the proxy's
+    # Neither depends on the order of the faces: the crossings need none, the proxy puts its own in order.
+    # One after the other: on a worker thread the crossings' many mid-sized numpy steps hold the GIL
+    # between calls and stall the proxy's (ab_core.py at 50k: the torus 1.26x the release before with
+    # the worker, 0.88x without; genus-2 1.03x, 1.00x), and QEM holds the GIL throughout anyway.
+    sh, d2 = extrinsic_channels(vertices, triangles, areas)
     pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
-    sh, d2 = extrinsic.result()
     return ShapeChannels(
         profiles=intrinsic_profiles(pairs, resolution, prune_threshold),
         spectrum=normalized_spectrum(pairs),
