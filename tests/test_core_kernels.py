@@ -195,3 +195,20 @@ def test_the_geometric_order_keeps_a_blocks_triangles_together_and_depends_on_po
     renumbered = rng.permutation(len(v))
     again = weld.geometric_order(v[renumbered], np.argsort(renumbered)[t])[0]
     assert np.array_equal(v[renumbered][again], v[ordered])
+
+
+@pytest.mark.parametrize("span", [40, 5000])          # packed into one word, and one field too wide for it
+def test_corners_apart_is_the_plain_comparison_per_field(span):
+    rng = np.random.default_rng(span)
+    m, f = 300, 900
+    fields = [rng.integers(-span // 2, span // 2, m).astype(np.int32) for _ in range(2)]
+    fields.append(rng.integers(0, 3, m).astype(np.int32))                  # few values: most corners agree
+    tri = rng.integers(0, m, (f, 3))
+    corners = [np.ascontiguousarray(tri[:, i]) for i in range(3)]
+    bits = kernels.corners_apart(fields, corners)
+    assert bits.dtype == np.uint8 and bits.shape == (f,)
+    for i, field in enumerate(fields):
+        r = field[tri]
+        want = (r[:, 0] != r[:, 1]) | (r[:, 1] != r[:, 2])
+        assert np.array_equal((bits >> i) & 1 == 1, want)
+    assert 0 < ((bits >> 2) & 1).sum() < f
