@@ -108,8 +108,9 @@ def _key_order(keys, ties, points):
 def _axis_crossings(g, above, apart, corners, a: int, budget: int):
     """Crossings of the lines along axis ``a`` (lattice units; ``g`` the vertices' three coordinates,
     ``above`` the first row at or above each, ``apart`` the triangles' bit sets of the coordinates in
-    which their corners' rows differ, :func:`~..mesh.kernels.corners_apart`): points (q, 3), weights (q,), and their keys (q,) and tie keys (q,) (see the module
-    docstring); or, where the triangles cross more than ``budget`` rows in all, that number (the caller
+    which their corners' rows differ, :func:`~..mesh.kernels.corners_apart`): points (q, 3), weights
+    (q,), and their keys (q,) and tie keys (q,) (see the module docstring); or, where the triangles that
+    cross both a row and a column cross more than ``budget`` rows in all, that number (the caller
     spaces the lattice wider)."""
     pa, qa = (a + 1) % 3, (a + 2) % 3
     u, w = g[pa], g[qa]
