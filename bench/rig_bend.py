@@ -1,16 +1,20 @@
 """How cleanly a rig's limbs bend: our rig's weights against Blender's own Automatic Weights, one run.
 
-``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6] [--sized 50000 200000]``
+``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6] [--sized 50000 200000]
+[--size 2] [--limbs]``
 
 Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
 ``reeb_addon.shapes.figure``, and figure 4 at ``--sized`` vertex counts, where our heat runs on a proxy) is scaled to 2 units (its largest extent) and rigged by
 ``api.build_armature(weights="AUTO")``. A second copy of the mesh gets Blender's own *Ctrl+P ▸ With
 Automatic Weights* (``parent_set(type="ARMATURE_AUTO")``) on a copy of the same bones. Then each limb
 chain in turn is turned 60° at its first bone (about the bone's own x axis, the same in both), and on
-both meshes every edge's length is compared with its rest length: an edge *stretched* past 2× or below
+both meshes every edge's length (and on a third copy rigged with ``weights="HEAT"``, our own bone heat,
+``core/rig/heat.py``, the "own" columns) is compared with its rest length: an edge *stretched* past 2× or below
 0.5× is counted, and the worst stretch max(r, 1/r) kept. Printed per mesh: the sums over its limbs, the
 worst over them, and on how many limbs ours is at most Blender's on both counts, with each weighting's
-time (ours: the whole build, bones and weights; Blender's: its operator alone) and their ratio.
+time (ours: the whole build, bones and weights; Blender's: its operator alone) and their ratio; the
+own heat's counts, on how many limbs it is at most Blender's on both, and its whole build's time.
+``--size`` scales every mesh to that many units instead of 2; ``--limbs`` prints a row per limb too.
 """
 
 from __future__ import annotations
@@ -106,14 +110,15 @@ def bend(rigs, chain, degrees):
         pb.rotation_euler = (np.radians(degrees), 0.0, 0.0)
 
 
-def compare(ob, rig, triangles):
-    """(limbs, 4) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or below
+def compare(ob, rig, triangles, own=None):
+    """(limbs, 6) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or below
     0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own Automatic
-    Weights on the same bones (-1 and nan when Blender weights nothing); and Blender's seconds."""
+    Weights on the same bones (-1 and nan when Blender weights nothing), then on ``own`` (object, rig: the same
+    bones, our own bone heat); and Blender's seconds."""
     from reeb_addon.blender.armature_objects import evaluated_positions
 
     heat_ob, heat_rig, heat_s = blender_heat(ob, rig)
-    rigs = [rig] + ([heat_rig] if heat_rig else [])
+    rigs = [rig] + ([heat_rig] if heat_rig else []) + ([own[1]] if own else [])
     edges = edges_of(np.asarray(triangles))
     rest = evaluated_positions(ob).astype(np.float64)
     rows = []
@@ -121,10 +126,13 @@ def compare(ob, rig, triangles):
         bend(rigs, chain, TURN)
         ours = stretch(rest, evaluated_positions(ob).astype(np.float64), edges)
         heat = stretch(rest, evaluated_positions(heat_ob).astype(np.float64), edges) if heat_rig else None
+        mine = stretch(rest, evaluated_positions(own[0]).astype(np.float64), edges) if own else None
         bend(rigs, chain, 0.0)
         rows.append(((ours > 2).sum(), ours.max(), (heat > 2).sum() if heat is not None else -1,
-                     heat.max() if heat is not None else np.nan))
-    return np.array(rows, dtype=np.float64).reshape(-1, 4), heat_s
+                     heat.max() if heat is not None else np.nan,
+                     (mine > 2).sum() if mine is not None else -1, mine.max() if mine is not None else np.nan))
+    names = list(limb_chains(rig))
+    return np.array(rows, dtype=np.float64).reshape(-1, 6), heat_s, names
 
 
 def measure(name, v, t):
@@ -138,14 +146,23 @@ def measure(name, v, t):
     start = time.perf_counter()
     rig = api.build_armature(ob, weights="AUTO")
     ours_s = time.perf_counter() - start
-    rows, heat_s = compare(ob, rig, t)
+    own_ob = new_mesh_object(name + " own", scaled(v), t)
+    start = time.perf_counter()
+    own_rig = api.build_armature(own_ob, weights="HEAT")
+    own_s = time.perf_counter() - start
+    if sorted(own_rig.data.bones.keys()) != sorted(rig.data.bones.keys()):
+        raise RuntimeError(f"{name}: the two builds made different bones")
+    rows, heat_s, limbs = compare(ob, rig, t, own=(own_ob, own_rig))
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
     fine = int(((rows[:, 0] <= rows[:, 2]) & (rows[:, 1] <= rows[:, 3] * (1 + 1e-6))).sum())
+    own_fine = int(((rows[:, 4] <= rows[:, 2]) & (rows[:, 5] <= rows[:, 3] * (1 + 1e-6))).sum())
     used = rig["reeb_rig_weights"] + (f" (proxy {rig['reeb_rig_proxy']:,})" if rig.get("reeb_rig_proxy") else "")
     return dict(vertices=len(v), bones=len(rig.data.bones), limbs=len(rows), used=used,
                 note=rig.get("reeb_rig_note", ""), ours=(int(rows[:, 0].sum()), rows[:, 1].max()),
                 heat=(int(rows[:, 2].sum()), rows[:, 3].max()) if heat_ran else None, fine=fine,
-                ours_s=ours_s, heat_s=heat_s)
+                ours_s=ours_s, heat_s=heat_s, own=(int(rows[:, 4].sum()), rows[:, 5].max()), own_fine=own_fine,
+                own_s=own_s, own_used=own_rig["reeb_rig_weights"], own_note=own_rig.get("reeb_rig_note", ""),
+                rows=rows, limb_names=limbs)
 
 
 def sized_figure(n):
@@ -157,6 +174,7 @@ def sized_figure(n):
 
 
 def main():
+    global SIZE
     import real_meshes
     from reeb_addon import shapes
 
@@ -165,22 +183,36 @@ def main():
     ap.add_argument("--figures", nargs="*", type=int, default=[3, 4, 6])
     ap.add_argument("--sized", nargs="*", type=int, default=[50_000, 200_000],
                     help="figure 4 at about these many vertices (heavy meshes: our heat runs on a proxy)")
+    ap.add_argument("--size", type=float, default=SIZE, help="every mesh scaled to this largest extent (units)")
+    ap.add_argument("--limbs", action="store_true", help="a row per limb too")
     args = ap.parse_args()
+    SIZE = args.size
+    print(f"meshes scaled to {SIZE:g} units")
     items = list(real_meshes.load(tuple(args.meshes)).items())
     items += [(f"figure {k}", shapes.figure(k, 0.5)) for k in args.figures]
     items += [(f"figure 4, {n // 1000}k", sized_figure(n)) for n in args.sized]
     print(f"| mesh | vertices | bones | limbs | our weights | edges past 2× or below 0.5× (ours / Blender heat) "
-          f"| worst stretch (ours / heat) | limbs ours ≤ heat on both | ours s (whole build) | heat s | ours / heat |")
-    print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|")
+          f"| worst stretch (ours / heat) | limbs ours ≤ heat on both | ours s (whole build) | heat s | ours / heat "
+          f"| own heat: edges | own worst | limbs own ≤ heat on both | own s (whole build) |")
+    print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
     for name, (v, t) in items:
         r = measure(name, v, t)
         heat = f"{r['heat'][0]:,}" if r["heat"] else "failed"
         worst = f"{r['heat'][1]:.1f}×" if r["heat"] else "–"
         print(f"| {name} | {r['vertices']:,} | {r['bones']} | {r['limbs']} | {r['used']} | {r['ours'][0]:,} / {heat} "
               f"| {r['ours'][1]:.1f}× / {worst} | {r['fine']} of {r['limbs']} | {r['ours_s']:.2f} | {r['heat_s']:.2f} "
-              f"| {r['ours_s'] / r['heat_s']:.2f} |")
+              f"| {r['ours_s'] / r['heat_s']:.2f} | {r['own'][0]:,} | {r['own'][1]:.1f}× "
+              f"| {r['own_fine'] if r['heat'] else '–'} of {r['limbs']} | {r['own_s']:.2f} |")
         if r["note"]:
             print(f"|   | {r['note']} |")
+        if r["own_note"] or r["own_used"] != "bone heat":
+            print(f"|   | own heat: {r['own_used']}, {r['own_note']} |")
+        if args.limbs:
+            for limb, row in zip(r["limb_names"], r["rows"]):
+                heat = f"{int(row[2]):,} / {row[3]:.1f}×" if row[2] >= 0 else "failed"
+                flag = "" if row[2] < 0 or (row[4] <= row[2] and row[5] <= row[3] * (1 + 1e-6)) else " **worse**"
+                print(f"|   | limb {limb}: ours {int(row[0]):,} / {row[1]:.1f}×, Blender heat {heat}, "
+                      f"own heat {int(row[4]):,} / {row[5]:.1f}×{flag} |")
         sys.stdout.flush()
 
 

@@ -13,6 +13,7 @@ from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAU
                                DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_RIG_MIRROR, DEFAULT_USE_MODIFIERS,
                                MIN_CHAIN_FRACTION)
 from ..core.rig.bones import rig_layout
+from ..core.rig.heat import bone_heat
 from ..core.rig.proxy import HEAT_VERTICES, PROXY_ABOVE, carried_weights, heat_proxy
 from ..core.rig.weights import band_weights
 from ..errors import ReebError
@@ -23,6 +24,8 @@ from .objects import analysed, parameters
 WEIGHT_MODES = {
     "AUTO": ("Automatic", "Blender's automatic (bone heat) weights, computed on the mesh at a fixed size (the "
              "same at any scale); where they fail, weights from the Reeb bands"),
+    "HEAT": ("Bone Heat (ours)", "Our own bone heat (Baran & Popovic 2007, as Blender's, with its visibility "
+             "test on a grid), the same at any scale by construction; where it fails, weights from the Reeb bands"),
     "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),
     "NONE": ("None", "Bones only: no vertex groups, no modifier"),
 }
@@ -113,7 +116,10 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if mode == "NONE" and obj.library is None:
         armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer, progress)
+        if mode == "HEAT":
+            _weigh_own_heat(obj, data, a, layout, rig, progress)
+        else:
+            _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer, progress)
     if obj.data is not None and obj.data.users > 1:
         armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
@@ -159,6 +165,45 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool,
         armature_objects.keep_heat_groups(obj, rig, deform)
     rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
                                        f"{why}: those take weights from the Reeb bands" if why else "")
+    armature_objects.add_modifier(obj, rig)
+
+
+def _weigh_own_heat(obj, data: MeshData, a: ShapeAnalysis, layout, rig, progress) -> None:
+    """A vertex group per deforming bone on ``obj`` from our own bone heat (:mod:`.core.rig.heat`), on a
+    decimated proxy above PROXY_ABOVE vertices (the weights carried back); the band weights where it fails,
+    with the reason in the rig's note; and the Armature modifier."""
+    deform = layout.deform_names()
+    keep = np.flatnonzero(layout.deform)
+    own_v, own_t = mesh_arrays(obj.data)
+    rig[armature_objects.PROXY_PROP] = 0
+    heavy = len(own_v) > PROXY_ABOVE
+    if heavy:
+        progress(0.4, "decimating a proxy for the heat weights")
+        pv, pt = heat_proxy(own_v, own_t, HEAT_VERTICES)
+    else:
+        pv, pt = own_v, own_t
+    where = f" on a proxy of {len(pv):,} vertices" if heavy else ""
+
+    def step(done, total):
+        progress(0.5 + 0.35 * done / total, f"bone heat{where}: bone {done} of {total}")
+
+    heat, why = None, ""
+    try:
+        heat = bone_heat(pv, pt, layout.heads[keep], layout.tails[keep], progress=step)
+    except (RuntimeError, ValueError, MemoryError) as exc:
+        why = f"our bone heat failed ({str(exc).strip()[:120]})"
+    if heat is not None and heavy:
+        progress(0.85, "carrying the weights to every vertex")
+        heat = carried_weights(own_v, pv, pt, heat)
+        rig[armature_objects.PROXY_PROP] = len(pv)
+    progress(0.9, "writing vertex groups")
+    if heat is None:
+        ours = _object_weights(obj, data, a, layout)[:, keep]
+        armature_objects.write_weights(obj, rig, deform, ours, "reeb")
+        rig[armature_objects.NOTE_PROP] = f"{why}: weights from the Reeb bands"
+    else:
+        armature_objects.write_weights(obj, rig, deform, heat, "bone heat", armature_objects.FINE_LEVELS)
+        rig[armature_objects.NOTE_PROP] = ""
     armature_objects.add_modifier(obj, rig)
 
 

@@ -46,6 +46,7 @@ RIG_PROP = "reeb_rig"
 WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "reeb" or "none"
 NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" when they did not)
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
+FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (our bone heat: as fine as Blender's own float groups)
 
 
 PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
@@ -487,14 +488,15 @@ def keep_heat_groups(source, rig, names) -> None:
     rig[WEIGHTS_PROP] = "heat"
 
 
-def write_weights(source, rig, names, weights, used: str) -> None:
+def write_weights(source, rig, names, weights, used: str, levels: int = LEVELS) -> None:
     """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone.
 
     ``group.add`` takes a list of vertices and one weight, so the weights are rounded to steps of
-    1 / LEVELS, sorted once by (bone, step), and each run of one bone and one step is one call.
+    1 / ``levels``, sorted once by (bone, step), and each run of one bone and one step is one call (more levels,
+    more calls: up to one per weight).
     """
     coo = weights.tocoo()
-    step = np.rint(coo.data * LEVELS).astype(np.int64)
+    step = np.rint(coo.data * levels).astype(np.int64)
     keep = step > 0
     bone, step, vertex = coo.col[keep], step[keep], coo.row[keep]
     order = np.lexsort((step, bone))
@@ -505,7 +507,7 @@ def write_weights(source, rig, names, weights, used: str) -> None:
     stops = np.concatenate([cuts, [len(vertices)]]).astype(np.int64)
     groups = [source.vertex_groups.new(name=name) for name in names]
     for start, stop, b, value in zip(starts.tolist(), stops.tolist(), bone[starts].tolist(),
-                                     (step[starts] / LEVELS).tolist() if len(vertices) else []):
+                                     (step[starts] / levels).tolist() if len(vertices) else []):
         groups[b].add(vertices[start:stop], value, "REPLACE")
     _own_groups(rig, names)
     rig[WEIGHTS_PROP] = used
