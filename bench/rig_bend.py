@@ -14,7 +14,8 @@ both meshes every edge's length (and on a third copy rigged with ``weights="HEAT
 worst over them, and on how many limbs ours is at most Blender's on both counts, with each weighting's
 time (ours: the whole build, bones and weights; Blender's: its operator alone) and their ratio; the
 own heat's counts, on how many limbs it is at most Blender's on both, and its whole build's time.
-``--size`` scales every mesh to that many units instead of 2; ``--limbs`` prints a row per limb too.
+``--size`` scales every mesh to that many units instead of 2; ``--limbs`` prints a row per limb too;
+``--own-no-limit`` runs our heat without Blender's weight limit.
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def bend(rigs, chain, degrees):
 
 
 def compare(ob, rig, triangles, own=None):
-    """(limbs, 6) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or below
+    """(limbs, 4) (with ``own``: 6) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or below
     0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own Automatic
     Weights on the same bones (-1 and nan when Blender weights nothing), then on ``own`` (object, rig: the same
     bones, our own bone heat); and Blender's seconds."""
@@ -131,8 +132,8 @@ def compare(ob, rig, triangles, own=None):
         rows.append(((ours > 2).sum(), ours.max(), (heat > 2).sum() if heat is not None else -1,
                      heat.max() if heat is not None else np.nan,
                      (mine > 2).sum() if mine is not None else -1, mine.max() if mine is not None else np.nan))
-    names = list(limb_chains(rig))
-    return np.array(rows, dtype=np.float64).reshape(-1, 6), heat_s, names
+    rows = np.array(rows, dtype=np.float64).reshape(-1, 6)
+    return (rows if own else rows[:, :4]), heat_s
 
 
 def measure(name, v, t):
@@ -152,7 +153,8 @@ def measure(name, v, t):
     own_s = time.perf_counter() - start
     if sorted(own_rig.data.bones.keys()) != sorted(rig.data.bones.keys()):
         raise RuntimeError(f"{name}: the two builds made different bones")
-    rows, heat_s, limbs = compare(ob, rig, t, own=(own_ob, own_rig))
+    rows, heat_s = compare(ob, rig, t, own=(own_ob, own_rig))
+    limbs = list(limb_chains(rig))
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
     fine = int(((rows[:, 0] <= rows[:, 2]) & (rows[:, 1] <= rows[:, 3] * (1 + 1e-6))).sum())
     own_fine = int(((rows[:, 4] <= rows[:, 2]) & (rows[:, 5] <= rows[:, 3] * (1 + 1e-6))).sum())
@@ -185,9 +187,15 @@ def main():
                     help="figure 4 at about these many vertices (heavy meshes: our heat runs on a proxy)")
     ap.add_argument("--size", type=float, default=SIZE, help="every mesh scaled to this largest extent (units)")
     ap.add_argument("--limbs", action="store_true", help="a row per limb too")
+    ap.add_argument("--own-no-limit", action="store_true",
+                    help="our own heat without Blender's weight limit (core.rig.heat.LIMIT off)")
     args = ap.parse_args()
     SIZE = args.size
-    print(f"meshes scaled to {SIZE:g} units")
+    if args.own_no_limit:
+        from reeb_addon.core.rig import heat
+
+        heat.LIMIT = False
+    print(f"meshes scaled to {SIZE:g} units" + (", own heat without the weight limit" if args.own_no_limit else ""))
     items = list(real_meshes.load(tuple(args.meshes)).items())
     items += [(f"figure {k}", shapes.figure(k, 0.5)) for k in args.figures]
     items += [(f"figure 4, {n // 1000}k", sized_figure(n)) for n in args.sized]
@@ -209,10 +217,10 @@ def main():
             print(f"|   | own heat: {r['own_used']}, {r['own_note']} |")
         if args.limbs:
             for limb, row in zip(r["limb_names"], r["rows"]):
-                heat = f"{int(row[2]):,} / {row[3]:.1f}×" if row[2] >= 0 else "failed"
+                heat = f"{int(row[2]):,} / {row[3]:.3f}×" if row[2] >= 0 else "failed"
                 flag = "" if row[2] < 0 or (row[4] <= row[2] and row[5] <= row[3] * (1 + 1e-6)) else " **worse**"
-                print(f"|   | limb {limb}: ours {int(row[0]):,} / {row[1]:.1f}×, Blender heat {heat}, "
-                      f"own heat {int(row[4]):,} / {row[5]:.1f}×{flag} |")
+                print(f"|   | limb {limb}: ours {int(row[0]):,} / {row[1]:.3f}×, Blender heat {heat}, "
+                      f"own heat {int(row[4]):,} / {row[5]:.3f}×{flag} |")
         sys.stdout.flush()
 
 

@@ -688,3 +688,28 @@ def test_paste_flipped_and_x_axis_mirror_reach_the_partner(addon):
             assert np.allclose(np.array(edit[right].tail) - before_right, (0.0, 0.0, 0.1), atol=1e-5)
         finally:
             bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def test_the_operators_bone_heat_is_our_own_and_the_same_at_any_size(addon):
+    """weights='HEAT' (our own bone heat, core/rig/heat.py) from the operator: the rig says so, every vertex is
+    weighted, the groups are the core's weights on the rig's deforming bones, and the star at 1/50 of its size
+    gets the same weights."""
+    from reeb_addon.blender.mesh_io import mesh_arrays
+    from reeb_addon.core.rig.heat import bone_heat
+
+    v, t = _shape("star")
+    weights = {}
+    for scale in (1.0, 0.02):
+        ob = _rig_by_operator((f"star {scale}", v * scale, t), weights="HEAT")
+        rig = addon.api.rig_of(ob)
+        assert rig["reeb_rig_weights"] == "bone heat" and rig["reeb_rig_note"] == ""
+        weights[scale] = _group_weights(ob)
+        assert (_weights(ob) > 0.999).all()
+        names = [b.name for b in rig.data.bones if b.use_deform]
+        to_mesh = np.array(ob.matrix_world.inverted() @ rig.matrix_world)
+        heads = np.array([rig.data.bones[n].head_local for n in names]) @ to_mesh[:3, :3].T + to_mesh[:3, 3]
+        tails = np.array([rig.data.bones[n].tail_local for n in names]) @ to_mesh[:3, :3].T + to_mesh[:3, 3]
+        core = bone_heat(*mesh_arrays(ob.data), heads, tails).toarray()
+        assert max(np.abs(weights[scale].get(n, 0) - core[:, j]).max() for j, n in enumerate(names)) < 1e-4
+    assert weights[1.0].keys() == weights[0.02].keys()
+    assert max(np.abs(weights[1.0][k] - weights[0.02][k]).max() for k in weights[1.0]) < 1e-4

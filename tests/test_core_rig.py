@@ -336,3 +336,72 @@ def test_weights_carried_from_a_proxy_interpolate_on_its_surface():
     err = np.abs(carried[sample, :3] - (nearest - lo) / (hi - lo) / 3.0).max(axis=1)
     # The closest triangle is sought among the nearest centroids' few: exact but for rare near-ties.
     assert (err < 1e-6).mean() >= 0.95 and err.max() < 2e-3
+
+
+# Our own bone heat (core/rig/heat.py).
+
+def _bar(rings=41, around=16):
+    """A closed tube along x from -1 to 1 (radius 0.2, ``rings`` rings of ``around`` vertices, a fan at each end:
+    well-shaped triangles, so its heat is well conditioned) and its two bones meeting at x = 0."""
+    x = np.linspace(-1.0, 1.0, rings)
+    a = np.linspace(0.0, 2 * np.pi, around, endpoint=False)
+    ring = np.stack([np.zeros_like(a), 0.2 * np.cos(a), 0.2 * np.sin(a)], axis=1)
+    v = np.concatenate([ring + [xi, 0, 0] for xi in x] + [[[-1.1, 0, 0], [1.1, 0, 0]]])
+    r, k = np.meshgrid(np.arange(rings - 1), np.arange(around), indexing="ij")
+    p0, p1 = r * around + k, r * around + (k + 1) % around
+    q0, q1 = p0 + around, p1 + around
+    side = np.concatenate([np.stack([p0, p1, q1], -1).reshape(-1, 3), np.stack([p0, q1, q0], -1).reshape(-1, 3)])
+    first, last = len(v) - 2, len(v) - 1
+    k = np.arange(around)
+    caps = np.concatenate([np.stack([np.full(around, first), (k + 1) % around, k], -1),
+                           np.stack([np.full(around, last), (rings - 1) * around + k,
+                                     (rings - 1) * around + (k + 1) % around], -1)])
+    t = np.concatenate([side, caps])
+    return v, t, np.array([[-1.0, 0, 0], [0.0, 0, 0]]), np.array([[0.0, 0, 0], [1.0, 0, 0]])
+
+
+def test_bone_heat_rows_sum_to_one_and_a_two_bone_bar_bends_smoothly():
+    from reeb_addon.core.rig.heat import bone_heat
+
+    v, t, heads, tails = _bar()
+    steps = []
+    w = bone_heat(v, t, heads, tails, progress=lambda done, total: steps.append((done, total))).toarray()
+    assert steps == [(1, 2), (2, 2)]
+    assert np.abs(w.sum(axis=1) - 1).max() < 1e-12 and (w >= 0).all()
+    first = w[:, 0]
+    assert (first[v[:, 0] < -0.6] > 0.999).all() and (first[v[:, 0] > 0.6] < 1e-3).all()
+    # Smooth across the joint: each ring one weight (the tube is round), falling along x, a half at the joint,
+    # no step between rings above a quarter, and the fall from 0.95 to 0.05 spread over more than two radii.
+    rings = first[:-2].reshape(-1, 16)
+    assert np.ptp(rings, axis=1).max() < 1e-9
+    profile, x = rings[:, 0], v[:-2:16, 0]
+    assert (np.diff(profile) <= 1e-12).all() and abs(profile[len(x) // 2] - 0.5) < 1e-9
+    assert np.abs(np.diff(profile)).max() < 0.25
+    assert x[profile < 0.05].min() - x[profile > 0.95].max() > 0.4
+
+
+def test_bone_heat_is_the_same_at_any_scale_and_a_vertex_on_a_bone_takes_it():
+    from reeb_addon.core.rig.heat import bone_heat
+
+    v, t, heads, tails = _bar(21, 12)
+    # A third bone from a surface vertex inward: that vertex lies on its segment.
+    on = int(np.argmin(np.abs(v[:, 0] + 0.5) + np.abs(v[:, 1]) + np.abs(v[:, 2] - 0.2)))
+    heads = np.vstack([heads, v[on]])
+    tails = np.vstack([tails, v[on] * [1, 1, 0.5]])
+    w = bone_heat(v, t, heads, tails).toarray()
+    assert w[on, 2] > 0.99
+    for scale, shift in ((0.02, (3.0, -1.0, 2.0)), (200.0, (-50.0, 0.0, 7.0))):
+        moved = bone_heat(v * scale + shift, t, heads * scale + shift, tails * scale + shift).toarray()
+        assert np.abs(moved - w).max() < 1e-9, scale
+
+
+def test_a_segment_is_blocked_where_it_leaves_the_mesh():
+    from reeb_addon.core.rig.heat import segments_blocked
+
+    v, t = shapes.implicit_mesh(lambda p: shapes.smooth_union([shapes.sd_sphere(p, (-0.6, 0, 0), 0.4),
+                                                               shapes.sd_sphere(p, (0.6, 0, 0), 0.4)], 0.01),
+                                (-1.1, -0.5, -0.5), (1.1, 0.5, 0.5), 0.05)
+    right = int(np.argmax(np.where(v[:, 0] < 0, v[:, 0], -np.inf)))   # the left ball's point nearest the right one
+    starts = np.array([v[right], v[right], [-0.6, 0.0, 0.0]])
+    ends = np.array([[0.6, 0.0, 0.0], [-0.6, 0.0, 0.0], [-0.5, 0.1, 0.0]])
+    assert segments_blocked(v, t, starts, ends).tolist() == [True, False, False]

@@ -57,9 +57,11 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
 
     ``weights``: True / "AUTO" (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
     any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
+    "HEAT" (our own bone heat, :mod:`.core.rig.heat`: the same equation and constants, scale-invariant by
+    construction, on a proxy above PROXY_ABOVE vertices, a progress step per bone; where it fails, the Reeb bands),
     "REEB" (ours), False / "NONE"; with
     weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
-    ``["reeb_rig_weights"]`` says which were used ("heat", "reeb" or "none") and ``["reeb_rig_note"]`` why
+    ``["reeb_rig_weights"]`` says which were used ("heat", "bone heat", "reeb" or "none") and ``["reeb_rig_note"]`` why
     heat fell back (empty when it did not). Positions, faces and
     attributes of the mesh are never changed; the rest pose leaves it where it was.
 

@@ -22,7 +22,7 @@ one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1
 :func:`add_modifier` adds the Armature modifier, first in the stack.
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
-``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none"), ``["reeb_rig_proxy"]`` (the vertex count of
+``["reeb_rig_weights"]`` (which weights: "heat" (Blender's), "bone heat" (ours), "reeb" or "none"), ``["reeb_rig_proxy"]`` (the vertex count of
 the proxy the heat ran on, 0: the mesh itself) and ``["reeb_rig_note"]`` (why heat
 fell back); :func:`remove_for` removes the modifier pointing at it, those groups (unless another object
 sharing the mesh still has a rig: :func:`link_duplicate`) and the armature.
@@ -43,7 +43,7 @@ from .mesh_io import new_mesh
 from .skeleton_objects import COLLECTION, collection
 
 RIG_PROP = "reeb_rig"
-WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "reeb" or "none"
+WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "bone heat", "reeb" or "none"
 NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" when they did not)
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
 FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (our bone heat: as fine as Blender's own float groups)

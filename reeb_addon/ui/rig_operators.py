@@ -6,7 +6,8 @@ from .. import api
 from . import properties
 from .operators import ConfirmFromUI, PreferenceDefaults, clear_selected, selected_meshables
 
-WEIGHTS_USED = {"heat": "Blender's automatic weights", "reeb": "weights from the Reeb bands", "none": "no weights"}
+WEIGHTS_USED = {"heat": "Blender's automatic weights", "bone heat": "our own bone heat weights",
+                "reeb": "weights from the Reeb bands", "none": "no weights"}
 
 
 def _sources(context):
@@ -68,7 +69,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
                 self.report({"WARNING"}, f"'{rig['reeb_source'].name}': {rig['reeb_rig_note']}")
         rig = done[-1]
         chains = sum(name.endswith((".1", ".1.L", ".1.R")) for name in rig.data.bones.keys())
-        proxy = rig.get("reeb_rig_proxy", 0) if rig.get("reeb_rig_weights") == "heat" else 0
+        proxy = rig.get("reeb_rig_proxy", 0) if rig.get("reeb_rig_weights") in ("heat", "bone heat") else 0
         self.report({"INFO"}, f"Reeb rig of {len(done)} object(s); last: {len(rig.data.bones)} bones in {chains} "
                               f"chains, {WEIGHTS_USED.get(rig.get('reeb_rig_weights'), 'no weights')}"
                               + (f" (on a proxy of {proxy:,} vertices)" if proxy else ""))

@@ -14,7 +14,8 @@ with A_i the mixed Voronoi area (Meyer et al. 2002), a bone's distance is the Eu
 ``(1 + cos θ + 0.001) / 2``, θ the angle between the vertex normal and the direction from the bone to the vertex
 (a bone behind the surface is farther), and weights under WEIGHT_FLOOR are dropped, ramping up to WEIGHT_RAMP.
 Multiplied by 8 A_i, each system is the symmetric ``(C + diag(8 A H)) w_j = 8 A H p_j`` (C the cotangent
-matrix): one sparse LU factorisation (``scipy.sparse.linalg.splu``) serves every bone, a solve per bone.
+matrix): one sparse LU factorisation (``scipy.sparse.linalg.splu``, symmetric mode: the system is symmetric positive
+definite wherever a part of the mesh has a heat source) serves every bone, a solve per bone.
 
 **Changed from Blender's:** everything is computed on the mesh normalised to a unit largest extent, and the one
 absolute constant (the floor on d_i) is a fraction of that extent, so the weights are the same at any object
@@ -47,6 +48,7 @@ __all__ = ["bone_heat", "segments_blocked", "HEAT_WEIGHT", "DISTANCE_TOLERANCE"]
 HEAT_WEIGHT = 1.0            # c of H_i = c / d_i²
 DISTANCE_TOLERANCE = 1e-4    # bones within d_i (1 + this) are all nearest
 WEIGHT_FLOOR, WEIGHT_RAMP = 0.025, 0.05   # weights under FLOOR dropped, ramped from 0 to RAMP below RAMP
+LIMIT = True                 # bone_heat's default for ``limit`` (Blender's weight limit; off: Baran & Popović's)
 # Blender floors d_i at 1e-4 units; ours is that at Blender's size for our heat proxy, 8 units (HEAT_SIZE).
 MIN_DISTANCE = 1e-4 / 8.0    # in units of the largest extent
 BLOCK = 1 << 14              # vertices per block of the vertex-to-bone distances (bounds memory)
@@ -55,9 +57,11 @@ REACH_CLASS = 1.5            # triangles grouped by reach in steps of this facto
 RAY_MARGIN = 1e-5            # the segment's ends moved in by this fraction (it starts on its own triangles)
 
 
-def bone_heat(vertices, triangles, heads, tails, progress=None) -> sp.csr_matrix:
+def bone_heat(vertices, triangles, heads, tails, progress=None, limit: bool | None = None) -> sp.csr_matrix:
     """(m, n) CSR bone heat weights of the mesh on the bones ``heads`` -> ``tails`` (n, 3), rows summing to 1;
-    ``progress(done, total)`` is called after each bone's solve. See the module docstring."""
+    ``progress(done, total)`` is called after each bone's solve. ``limit`` (default LIMIT): Blender's weight limit
+    (weights under WEIGHT_FLOOR dropped, ramped up to WEIGHT_RAMP); off, every weight the solve gives (rows
+    dense where the solve reaches). See the module docstring."""
     v, t, heads, tails = _normalised(vertices, triangles, heads, tails)
     m, n = len(v), len(heads)
     if n == 0:
@@ -75,7 +79,9 @@ def bone_heat(vertices, triangles, heads, tails, progress=None) -> sp.csr_matrix
     # Vertices no triangle uses: their own row, their nearest bone's weight.
     diag = np.where(used, diag, 1.0)
     system = (stiffness + sp.diags(diag)).tocsc()
-    lu = splu(system, permc_spec="MMD_AT_PLUS_A")
+    # Symmetric positive definite: diagonal pivots on a symmetric ordering (SuperLU's partial pivoting would
+    # search off the diagonal: 13 s instead of 0.3 s on CGAL's bear).
+    lu = splu(system, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
     share = np.where(count[:, None] > 0, seen / np.maximum(count, 1)[:, None], 0.0)
     lone = ~used
     share[lone] = nearest[lone]
@@ -84,7 +90,7 @@ def bone_heat(vertices, triangles, heads, tails, progress=None) -> sp.csr_matrix
         out[:, j] = lu.solve(diag * share[:, j])
         if progress is not None:
             progress(j + 1, n)
-    return _limited_rows(out, dist, nearest)
+    return _limited_rows(out, nearest, LIMIT if limit is None else limit)
 
 
 def _normalised(vertices, triangles, heads, tails):
@@ -257,11 +263,15 @@ def _visibility_where_solvable(seen, near, t, m) -> np.ndarray:
     return seen
 
 
-def _limited_rows(w, dist, near) -> sp.csr_matrix:
-    """(m, n) CSR: Blender's weight limit (under WEIGHT_FLOOR dropped, a ramp up to WEIGHT_RAMP), rows scaled to
-    sum 1; a row left empty takes its nearest bones."""
-    w = np.where(w < WEIGHT_FLOOR, 0.0,
-                 np.where(w < WEIGHT_RAMP, (w - WEIGHT_FLOOR) / (WEIGHT_RAMP - WEIGHT_FLOOR) * WEIGHT_RAMP, w))
+def _limited_rows(w, near, limit: bool) -> sp.csr_matrix:
+    """(m, n) CSR: with ``limit`` Blender's weight limit (under WEIGHT_FLOOR dropped, a ramp up to WEIGHT_RAMP),
+    without it only what the solver's rounding leaves below 0 dropped; rows scaled to sum 1; a row left empty
+    takes its nearest bones."""
+    if limit:
+        w = np.where(w < WEIGHT_FLOOR, 0.0,
+                     np.where(w < WEIGHT_RAMP, (w - WEIGHT_FLOOR) / (WEIGHT_RAMP - WEIGHT_FLOOR) * WEIGHT_RAMP, w))
+    else:
+        w = np.where(w > 1e-12, w, 0.0)
     total = w.sum(axis=1)
     empty = total <= 0
     w[empty] = near[empty]
