@@ -24,8 +24,8 @@ from .objects import analysed, parameters
 WEIGHT_MODES = {
     "AUTO": ("Automatic", "Blender's automatic (bone heat) weights, computed on the mesh at a fixed size (the "
              "same at any scale); where they fail, weights from the Reeb bands"),
-    "HEAT": ("Bone Heat (ours)", "Our own bone heat (Baran & Popovic 2007, as Blender's, with its visibility "
-             "test on a grid), the same at any scale by construction; where it fails, weights from the Reeb bands"),
+    "HEAT": ("Bone Heat (ours)", "Our own bone heat (Baran & Popovic 2007 with Blender's constants and visibility "
+             "rule), the same at any scale by construction; where it fails, weights from the Reeb bands"),
     "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),
     "NONE": ("None", "Bones only: no vertex groups, no modifier"),
 }
@@ -57,13 +57,11 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
 
     ``weights``: True / "AUTO" (Blender's automatic bone-heat weights, run on a copy of the mesh normalised to one size, so the same at
     any scale, and not masked: a vertex follows the bones it sees; where heat fails, ours from the Reeb bands),
-    "HEAT" (our own bone heat, :mod:`.core.rig.heat`: the same equation and constants, scale-invariant by
-    construction, on a proxy above PROXY_ABOVE vertices, a progress step per bone; where it fails, the Reeb bands),
-    "REEB" (ours), False / "NONE"; with
-    weights the mesh gets a vertex group per bone and an Armature modifier, and the armature's
-    ``["reeb_rig_weights"]`` says which were used ("heat", "bone heat", "reeb" or "none") and ``["reeb_rig_note"]`` why
-    heat fell back (empty when it did not). Positions, faces and
-    attributes of the mesh are never changed; the rest pose leaves it where it was.
+    "HEAT" (our own bone heat, :mod:`.core.rig.heat`, scale-free by construction; else the Reeb bands),
+    "REEB" (ours), False / "NONE"; with weights the mesh gets a vertex group per bone and an Armature modifier,
+    and the armature's ``["reeb_rig_weights"]`` says which were used ("heat", "bone heat", "reeb" or "none") and
+    ``["reeb_rig_note"]`` why heat fell back (empty when it did not). Positions, faces and attributes of the mesh
+    are never changed; the rest pose leaves it where it was.
 
     ``use_modifiers`` (default on): the bones come from the mesh as the viewport shows it, so a half
     with a Mirror modifier gets the whole model's rig, bones on both sides. Vertex groups belong to the
@@ -118,23 +116,23 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if mode == "NONE" and obj.library is None:
         armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        if mode == "HEAT":
-            _weigh_own_heat(obj, data, a, layout, rig, progress)
-        else:
-            _weigh(obj, data, a, layout, rig, mode == "AUTO", scene, view_layer, progress)
+        _weigh(obj, data, a, layout, rig, mode, scene, view_layer, progress)
     if obj.data is not None and obj.data.users > 1:
         armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
 
 
-def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, heat_first: bool, scene, view_layer,
-           progress) -> None:
-    """A vertex group per deforming bone on ``obj`` (Blender's heat weights with ``heat_first``, the band
-    weights where heat fails or without it), the rig's notes of which and why, and the Armature modifier.
+def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene, view_layer, progress) -> None:
+    """A vertex group per deforming bone on ``obj`` (``mode`` "AUTO": Blender's heat weights, "REEB" the band
+    weights, also where heat fails; "HEAT": :func:`_weigh_own_heat`), the rig's notes of which and why, and the
+    Armature modifier.
 
     A mesh of more than PROXY_ABOVE vertices gets its heat on a decimated proxy of HEAT_VERTICES
     (:mod:`.core.rig.proxy`), the weights carried back to every vertex; the rig's ``["reeb_rig_proxy"]``
     says how many vertices the heat ran on (0: the mesh itself)."""
+    if mode == "HEAT":
+        return _weigh_own_heat(obj, data, a, layout, rig, progress)
+    heat_first = mode == "AUTO"
     deform = layout.deform_names()
     ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
     rig[armature_objects.PROXY_PROP] = 0

@@ -20,7 +20,9 @@ definite wherever a part of the mesh has a heat source) serves every bone, a sol
 **Changed from Blender's:** everything is computed on the mesh normalised to a unit largest extent, and the one
 absolute constant (the floor on d_i) is a fraction of that extent, so the weights are the same at any object
 size (Blender's solver fails on small objects: CGAL's man at one unit). C has no scale, A ~ L² and H ~ 1/L², so
-``8 A H`` has none either: the normalisation only makes the floating point identical.
+``8 A H`` has none either: the normalisation only makes the floating point identical. Also ours: a connected
+part where no vertex sees a bone is heated without visibility, vertices no triangle uses take their nearest bone,
+and the symmetric system is solved directly (Blender solves its unsymmetric rows by least squares).
 
 Visibility
 ----------
@@ -63,34 +65,35 @@ def bone_heat(vertices, triangles, heads, tails, progress=None, limit: bool | No
     (weights under WEIGHT_FLOOR dropped, ramped up to WEIGHT_RAMP); off, every weight the solve gives (rows
     dense where the solve reaches). See the module docstring."""
     v, t, heads, tails = _normalised(vertices, triangles, heads, tails)
-    m, n = len(v), len(heads)
-    if n == 0:
+    if len(heads) == 0:
         raise ValueError("no bones to weight")
-    stiffness, area = cotangent_matrix(v, t), vertex_areas(v, t)
-    normals = vertex_normals(v, t)
-    dist, nearest, closest = nearest_bones(v, normals, heads, tails)
-    seen = visible(v, t, closest, nearest)
-    seen = _visibility_where_solvable(seen, nearest, t, m)
-    count = seen.sum(axis=1)
-    h = np.where(count > 0, count * HEAT_WEIGHT / np.maximum(dist, MIN_DISTANCE) ** 2, 0.0)
-    diag = 8.0 * area * h
-    used = np.zeros(m, bool)
-    used[t.ravel()] = True
-    # Vertices no triangle uses: their own row, their nearest bone's weight.
-    diag = np.where(used, diag, 1.0)
-    system = (stiffness + sp.diags(diag)).tocsc()
+    diag, share, nearest = heat_sources(v, t, heads, tails)
+    system = (cotangent_matrix(v, t) + sp.diags(diag)).tocsc()
     # Symmetric positive definite: diagonal pivots on a symmetric ordering (SuperLU's partial pivoting would
     # search off the diagonal: 13 s instead of 0.3 s on CGAL's bear).
     lu = splu(system, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
-    share = np.where(count[:, None] > 0, seen / np.maximum(count, 1)[:, None], 0.0)
-    lone = ~used
-    share[lone] = nearest[lone]
-    out = np.empty((m, n))
-    for j in range(n):
+    out = np.empty((len(v), len(heads)))
+    for j in range(len(heads)):
         out[:, j] = lu.solve(diag * share[:, j])
         if progress is not None:
-            progress(j + 1, n)
+            progress(j + 1, len(heads))
     return _limited_rows(out, nearest, LIMIT if limit is None else limit)
+
+
+def heat_sources(v, t, heads, tails):
+    """The heat's sources: (m,) diagonal ``8 A_i H_i``, (m, n) shares ``p_j,i`` and (m, n) bool nearest bones
+    (visibility aside). A vertex no triangle uses gets its own row: diagonal 1, its nearest bones' shares."""
+    m = len(v)
+    dist, nearest, closest = nearest_bones(v, vertex_normals(v, t), heads, tails)
+    seen = _visibility_where_solvable(visible(v, t, closest, nearest), nearest, t, m)
+    count = seen.sum(axis=1)
+    h = np.where(count > 0, count * HEAT_WEIGHT / np.maximum(dist, MIN_DISTANCE) ** 2, 0.0)
+    used = np.zeros(m, bool)
+    used[t.ravel()] = True
+    diag = np.where(used, 8.0 * vertex_areas(v, t) * h, 1.0)
+    share = np.where(count[:, None] > 0, seen / np.maximum(count, 1)[:, None], 0.0)
+    share[~used] = nearest[~used]
+    return diag, share, nearest
 
 
 def _normalised(vertices, triangles, heads, tails):
