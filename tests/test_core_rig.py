@@ -378,6 +378,9 @@ def test_bone_heat_rows_sum_to_one_and_a_two_bone_bar_bends_smoothly():
     assert (np.diff(profile) <= 1e-12).all() and abs(profile[len(x) // 2] - 0.5) < 1e-9
     assert np.abs(np.diff(profile)).max() < 0.25
     assert x[profile < 0.05].min() - x[profile > 0.95].max() > 0.4
+    # The same tube as a soup (every triangle its own corners) heats as its welded surface.
+    soup = bone_heat(v[t].reshape(-1, 3), np.arange(3 * len(t)).reshape(-1, 3), heads, tails).toarray()
+    assert np.abs(soup - w[t.ravel()]).max() < 1e-12
 
 
 def test_bone_heat_is_the_same_at_any_scale_and_a_vertex_on_a_bone_takes_it():

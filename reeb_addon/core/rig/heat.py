@@ -20,8 +20,9 @@ definite wherever a part of the mesh has a heat source) serves every bone, a sol
 **Changed from Blender's:** everything is computed on the mesh normalised to a unit largest extent, and the one
 absolute constant (the floor on d_i) is a fraction of that extent, so the weights are the same at any object
 size (Blender's solver fails on small objects: CGAL's man at one unit). C has no scale, A ~ L² and H ~ 1/L², so
-``8 A H`` has none either: the normalisation only makes the floating point identical. Also ours: a connected
-part where no vertex sees a bone is heated without visibility, vertices no triangle uses take their nearest bone,
+``8 A H`` has none either: the normalisation only makes the floating point identical. Also ours: vertices at one
+position are welded first (a soup heats as its surface), a connected part where no vertex sees a bone is heated
+without visibility, vertices no triangle uses take their nearest bone,
 and the symmetric system is solved directly (Blender solves its unsymmetric rows by least squares).
 
 Visibility
@@ -43,6 +44,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from ..mesh.kernels import flat_ranges
+from ..mesh.weld import weld_coincident
 
 __all__ = ["bone_heat", "segments_blocked", "HEAT_WEIGHT", "DISTANCE_TOLERANCE"]
 
@@ -64,7 +66,10 @@ def bone_heat(vertices, triangles, heads, tails, progress=None, limit: bool | No
     ``progress(done, total)`` is called after each bone's solve. ``limit`` (default LIMIT): Blender's weight limit
     (weights under WEIGHT_FLOOR dropped, ramped up to WEIGHT_RAMP); off, every weight the solve gives (rows
     dense where the solve reaches). See the module docstring."""
-    v, t, heads, tails = _normalised(vertices, triangles, heads, tails)
+    # Vertices at one position are one vertex: a soup heats as its welded surface (else each triangle alone).
+    welded, tris, back = weld_coincident(np.asarray(vertices, np.float64),
+                                         np.asarray(triangles, np.int64).reshape(-1, 3), return_inverse=True)
+    v, t, heads, tails = _normalised(welded, tris, heads, tails)
     if len(heads) == 0:
         raise ValueError("no bones to weight")
     diag, share, nearest = heat_sources(v, t, heads, tails)
@@ -77,7 +82,7 @@ def bone_heat(vertices, triangles, heads, tails, progress=None, limit: bool | No
         out[:, j] = lu.solve(diag * share[:, j])
         if progress is not None:
             progress(j + 1, len(heads))
-    return _limited_rows(out, nearest, LIMIT if limit is None else limit)
+    return _limited_rows(out, nearest, LIMIT if limit is None else limit)[back]
 
 
 def heat_sources(v, t, heads, tails):
