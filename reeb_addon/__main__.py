@@ -147,12 +147,21 @@ class _Progress:
             self.stream.flush()
 
 
+def _jobs_of(args) -> int:
+    """The worker processes the command asks for (1 with --dask, or for a command that indexes nothing)."""
+    from .library.worker_processes import default_jobs
+
+    if getattr(args, "dask", None) or not hasattr(args, "jobs"):
+        return 1
+    return args.jobs if args.jobs is not None else default_jobs()
+
+
 def _describer(args):
     from .library import describers
 
     if getattr(args, "dask", None):
         return describers.DaskDescriber(args.dask)
-    jobs = args.jobs if args.jobs is not None else describers.default_jobs()
+    jobs = _jobs_of(args)
     return describers.SerialDescriber() if jobs == 1 else describers.ProcessDescriber(jobs)
 
 
@@ -389,6 +398,10 @@ def _run(args):
         blend, png = demo.run(args.output)
         return [f"wrote {blend}", f"wrote {png}"]
 
+    if _jobs_of(args) > 1:
+        from .library.worker_processes import start_fork_server
+
+        start_fork_server()             # the workers' server imports the core beside this process
     from .core.parameters import DescriptorParameters
 
     parameters = DescriptorParameters(args.resolution, args.prune, args.lam, args.paper)

@@ -1,6 +1,7 @@
 """Indexing on worker processes and on a Dask cluster: the same bytes as serially, one writer,
 a dead worker loses no completed file, a corrupt file is reported with its name."""
 
+import json
 import os
 import signal
 import sqlite3
@@ -157,3 +158,98 @@ def test_workers_of_a_process_that_imported_bpy_read_blend_files(tmp_path):
     bpy.ops.wm.read_homefile(use_empty=True)
     report = indexer.index_library(str(tmp_path), describer=describers.ProcessDescriber(2))
     assert not report.failed and report.shapes == 4
+
+
+def _blas_threads():
+    from threadpoolctl import threadpool_info
+
+    return sorted(pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas")
+
+
+def describe_and_count_threads(path, fields):
+    """A pool worker's work: the real describe, then the BLAS pools and own threads this worker runs."""
+    from reeb_addon.core.mesh import threads
+
+    result = describers.describe_file(path, fields)
+    result.detail = json.dumps({"blas": _blas_threads(), "own": threads.own_threads(), "pid": os.getpid()})
+    return result
+
+
+class CountingPool(describers.ProcessDescriber):
+    work = staticmethod(describe_and_count_threads)
+
+
+def test_pool_workers_run_no_more_blas_threads_than_their_share(library):
+    from reeb_addon.core.mesh import threads
+    from reeb_addon.core.parameters import DescriptorParameters
+
+    before = _blas_threads()
+    paths = sorted(str(p) for p in library.iterdir() if p.name.startswith("shape"))[:6]
+    results = list(CountingPool(2).run(paths, DescriptorParameters()))
+    seen = [json.loads(r.detail) for r in results]
+    assert all(r.error is None for r in results) and len({s["pid"] for s in seen}) == 2
+    share = threads.share_of_cores(2)
+    assert all(s["blas"] and max(s["blas"]) <= share for s in seen), seen
+    assert all(s["own"] == (2 if share >= 2 else 1) for s in seen), seen
+    assert _blas_threads() == before and threads.own_threads() == 2     # this process keeps its own
+
+
+def describe_on_dask_and_count_threads(path, fields):
+    """A Dask task: BLAS raised to two threads first (as a worker without Dask's own limit runs), then
+    the real task, noting the BLAS pools while it describes and after it."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(2, user_api="blas")
+    inside, real = [], describers.describe_file
+
+    def noting(p, f):
+        inside.extend(_blas_threads())
+        return real(p, f)
+
+    describers.describe_file = noting
+    try:
+        result = describers.describe_on_one_core(path, fields)
+    finally:
+        describers.describe_file = real
+    return result.error, inside, _blas_threads()
+
+
+def test_dask_tasks_describe_with_one_blas_thread_and_restore_the_worker(library, cluster):
+    from reeb_addon.core.parameters import DescriptorParameters
+    from reeb_addon.library.describers import _fields
+
+    _, client = cluster
+    path = str(library / "shape01.off")
+    error, inside, after = client.submit(describe_on_dask_and_count_threads, path, _fields(DescriptorParameters()),
+                                         pure=False).result()
+    assert error is None and inside and max(inside) == 1 and min(after) == 2, (inside, after)
+
+
+def test_blas_limit_blocks_nest_across_threads_and_restore():
+    import threading
+
+    from reeb_addon.core.mesh.threads import blas_threads_at_most
+
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(2, user_api="blas"):
+        entered, leave = threading.Event(), threading.Event()
+
+        def other_thread():
+            with blas_threads_at_most(1):
+                entered.set()
+                leave.wait(10)
+
+        worker = threading.Thread(target=other_thread)
+        with blas_threads_at_most(2):
+            assert max(_blas_threads()) == 2
+            worker.start()
+            entered.wait(10)
+            assert max(_blas_threads()) == 1          # the smallest open limit holds
+        assert max(_blas_threads()) == 1              # the other thread's block is still open
+        leave.set()
+        worker.join()
+        assert min(_blas_threads()) == 2              # the last block closed: as before
+    with pytest.raises(ValueError, match="at least 1"):
+        with blas_threads_at_most(0):
+            pass

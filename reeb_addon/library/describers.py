@@ -12,20 +12,33 @@ a ``ValueError`` of the readers) or not: a missing module, no permission, the fi
 gone (:class:`~.file_problems.EnvironmentProblem`), an exception in this package's
 own code, a dead worker, a lost cluster - reported, logged with its traceback
 (``detail``), never recorded, so the next run reads the file again. Descriptors do not depend on where they were made (fixed sampling
-seeds and solver start vectors, one thread per worker): the same file gives
-the same bytes serially, on a pool and on a cluster (tested).
+seeds and solver start vectors): the same file gives the same bytes serially, on a pool
+and on a cluster (tested).
+
+**Threads.** A worker uses its share of the cores and no more: its own second thread
+(:mod:`..core.mesh.threads`) only with two cores to itself, and at most as many BLAS threads
+as it has cores (numpy's and scipy's BLAS would otherwise start one per core in every worker:
+two workers on two cores then ran four threads, and ``--jobs 2`` was slower than one process).
+Serially, this process describes with both of its threads, the spectrum with one BLAS thread.
 
 * :class:`SerialDescriber` - this process, one file at a time.
 * :class:`ProcessDescriber` ``(jobs)`` - a pool of at most ``jobs`` processes,
-  never more than the work needs (started with "spawn": each imports only what
-  it needs, bpy only when a .blend file comes its way). Closing the run, or an
+  never more than the work needs, each with ``cores // workers`` cores
+  (:func:`~..core.mesh.threads.share_of_cores`). Workers are forked from a
+  server process that has imported the package once (:mod:`.worker_processes`;
+  spawned where the platform has no fork server): a worker starts in
+  milliseconds instead of a second of imports. bpy is imported only when a .blend file
+  comes a worker's way. The largest files go first, so the run does not end
+  waiting on one big file while the other workers are idle. Closing the run, or an
   exception (Ctrl-C, a SIGTERM the command line turns into one), terminates
   the workers and waits for them, so none outlives the run. A worker that dies (killed, out of memory, a
   crash in a reader) breaks the pool; a new one is started and the files that
   were in flight are tried again, once; a second death reports them failed (not recorded).
 * :class:`DaskDescriber` ``(address)`` - the tasks of a running
   ``dask.distributed`` scheduler (``pip install "dask[distributed]"``; not part
-  of the extension). Workers read the files from the paths they are given
+  of the extension). Each task describes on one core (one BLAS thread for the
+  task, our own second thread off in that worker): Dask runs one task per worker
+  thread, and a cluster has a worker thread per core. Workers read the files from the paths they are given
   (shared storage) and need ``reeb_addon`` importable. When a worker dies
   mid-file, the scheduler runs the file again elsewhere; a file whose task
   kills workers more often than the scheduler's ``allowed-failures`` allows
@@ -46,11 +59,14 @@ import threading
 import time
 import traceback
 
+from ..core.mesh import threads
 from ..core.parameters import DescriptorParameters
 from .file_problems import EnvironmentProblem, shown_name
 from .reading import file_shapes
+from .worker_processes import default_jobs, worker_context
 
-__all__ = ["FileResult", "describe_file", "outside_the_file", "SerialDescriber", "ProcessDescriber", "DaskDescriber", "default_jobs"]
+__all__ = ["FileResult", "describe_file", "describe_on_one_core", "outside_the_file", "SerialDescriber",
+           "ProcessDescriber", "DaskDescriber", "default_jobs"]
 
 # Files handed to each worker ahead of time: enough to keep it busy, few enough to stop quickly.
 _AHEAD = 4
@@ -67,9 +83,6 @@ class FileResult:
 
 def describe_file(path: str, parameters: tuple) -> FileResult:
     """Read and describe one library file (the work of a worker); never raises for a bad file."""
-    from ..core.mesh import threads
-
-    threads.set_threads(1)      # one process per core: the second core is another worker's
     _without_blender_script_folders()
     try:
         shapes = file_shapes(path, DescriptorParameters(*parameters))
@@ -82,6 +95,13 @@ def describe_file(path: str, parameters: tuple) -> FileResult:
     return FileResult(path, [(name, d.to_bytes()) for name, d in shapes])
 
 
+def describe_on_one_core(path: str, parameters: tuple) -> FileResult:
+    """:func:`describe_file` with one BLAS thread and none of our own beside it (a Dask task's share)."""
+    threads.set_threads(1)
+    with threads.blas_threads_at_most(1):
+        return describe_file(path, parameters)
+
+
 def outside_the_file(path: str, exc: BaseException | None, reason: str | None = None) -> FileResult:
     """The result of a file that failed for a reason outside it (``exc``, being handled; or ``reason``)."""
     if reason is None:
@@ -92,10 +112,13 @@ def outside_the_file(path: str, exc: BaseException | None, reason: str | None = 
     return FileResult(path, None, f"{shown_name(path)}: {reason}", recorded=False, detail=detail)
 
 
-def _worker_start() -> None:
-    """Worker start-up: Ctrl-C reaches the whole process group, and the parent stops the workers
-    itself; a parent that dies without stopping them (SIGKILL, a crash) is noticed within a second,
-    and the worker leaves rather than living on with its pipes (a caller reading them would wait)."""
+def _worker_start(cores: int) -> None:
+    """Worker start-up: its share of the machine (``cores``: our own second thread with two, at
+    most ``cores`` BLAS threads); Ctrl-C reaches the whole process group, and the parent stops the
+    workers itself; a parent that dies without stopping them (SIGKILL, a crash) is noticed within a
+    second, and the worker leaves rather than living on with its pipes (a caller reading them would wait)."""
+    threads.set_threads(2 if cores >= 2 else 1)
+    threads.limit_blas_threads(cores)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
 
@@ -122,11 +145,6 @@ def _fields(parameters: DescriptorParameters) -> tuple:
     return (p.resolution, p.prune_threshold, p.lam, p.paper)
 
 
-def default_jobs() -> int:
-    """One worker per core, or 1 on a machine with one."""
-    return max(1, os.cpu_count() or 1)
-
-
 class SerialDescriber:
     """Every file in this process, one at a time (and between two of them a run can stop)."""
 
@@ -150,11 +168,11 @@ class ProcessDescriber:
         self.workers = self.workers_used = jobs
 
     def _pool(self, size: int):
-        return ProcessPoolExecutor(size, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_start)
+        return ProcessPoolExecutor(size, mp_context=worker_context(), initializer=_worker_start,
+                                   initargs=(threads.share_of_cores(size),))
 
     def run(self, paths, parameters: DescriptorParameters):
-        paths = list(paths)
+        paths = sorted(paths, key=_size, reverse=True)     # the largest first: no long file at the end
         # Starting a worker costs about a second of imports: each gets two files at least, or none starts.
         self.workers_used = min(self.workers, len(paths) // 2)
         if self.workers_used < 2:
@@ -198,6 +216,13 @@ class ProcessDescriber:
         _stop(pool)
 
 
+def _size(path: str) -> int:
+    try:
+        return os.stat(path).st_size
+    except OSError:
+        return 0                           # the worker says why it cannot be read
+
+
 def _stop(pool) -> None:
     """End the pool now: workers still describing are terminated, then every process is waited for
     (so no worker outlives the run and the pool's semaphores are released, not leaked)."""
@@ -239,7 +264,7 @@ class DaskDescriber:
 
         fields = _fields(parameters)
         paths = list(paths)
-        futures = {self.client.submit(describe_file, path, fields, pure=False): path for path in paths}
+        futures = {self.client.submit(describe_on_one_core, path, fields, pure=False): path for path in paths}
         pending = set(futures)
         try:
             for future in as_completed(list(futures)):

@@ -32,7 +32,7 @@ from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .intrinsic_field import intrinsic_profiles
 from .path_profiles import PROFILE_SIZE
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
-from ..mesh.threads import in_background
+from ..mesh.threads import blas_threads_at_most, in_background
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 
@@ -78,7 +78,10 @@ def shape_channels(vertices, triangles, resolution, prune_threshold, areas=None)
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
     # Neither depends on the order of the faces: the samples need none, the proxy puts its own in order.
     extrinsic = in_background(extrinsic_channels, vertices, triangles, areas)   # numpy work, beside the proxy's
-    pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
+    # One BLAS thread: the spectrum's products are too small to gain from two, and with the other core
+    # busy (the thread above, another process) a split product waits for it (core/mesh/threads.py).
+    with blas_threads_at_most(1):
+        pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
     sh, d2 = extrinsic.result()
     return ShapeChannels(
         profiles=intrinsic_profiles(pairs, resolution, prune_threshold),

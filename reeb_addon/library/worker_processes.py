@@ -1,0 +1,47 @@
+"""Where the index's worker processes come from (:class:`~.describers.ProcessDescriber`).
+
+Workers are forked from a server process (multiprocessing's "forkserver") that
+imports :mod:`.describers`, and with it the core, once: a worker then starts
+in milliseconds, where a spawned one spends about a second importing numpy,
+scipy and the package (measured: ``--jobs 2`` paid two such imports before its
+first file). The server itself is started fresh by this process, never
+forked from it, so no worker inherits this process's threads (BLAS pools, our
+own second thread) or Blender's state. A platform without a fork server
+(Windows) spawns each worker.
+
+This module imports no numpy, so the command line can start the server before
+it imports the core itself (:func:`start_fork_server`): the two imports then
+run side by side on two cores.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+
+__all__ = ["default_jobs", "worker_context", "start_fork_server"]
+
+_WORKER_MODULE = __package__ + ".describers"      # what the server imports before it forks a worker
+
+
+def default_jobs() -> int:
+    """One worker per core, or 1 on a machine with one."""
+    return max(1, os.cpu_count() or 1)
+
+
+def worker_context():
+    """The multiprocessing context of the workers: the fork server where the platform has one, else spawn."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([_WORKER_MODULE])
+    return context
+
+
+def start_fork_server() -> None:
+    """Start the workers' server now (it imports the package beside this process); a no-op without one."""
+    if worker_context().get_start_method() != "forkserver":
+        return
+    from multiprocessing import forkserver
+
+    forkserver.ensure_running()
