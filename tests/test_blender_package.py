@@ -4,8 +4,8 @@ Runs in every Blender of the test matrix (tools/test.sh): each builds the zips
 with its own extension tool, installs the linux zip made for its own Python
 through ``package_install_files`` into an isolated user folder, and exercises
 that installed copy in a fresh process that sees neither this source tree nor
-the test environment's scipy, trimesh and fast_simplification: those must come
-from the wheels the zip bundles.
+the test environment's scipy, trimesh, fast_simplification and threadpoolctl: those
+must come from the wheels the zip bundles.
 """
 
 import os
@@ -26,7 +26,8 @@ RANGES = {"blender4.2-5.0": ("cp311", {"blender_version_min": "4.2.0", "blender_
           "blender5.1+": ("cp313", {"blender_version_min": "5.1.0"})}
 PLATFORM_WHEEL_TAG = {"linux_x64": r"manylinux_\d+_\d+_x86_64(\.manylinux_\d+_\d+_x86_64)?", "windows_x64": "win_amd64",
                       "macos_arm64": r"macosx_\d+_\d+_arm64", "macos_x64": r"macosx_\d+_\d+_x86_64"}
-BUNDLED = ("scipy", "trimesh", "fast_simplification")
+BUNDLED = ("scipy", "trimesh", "fast_simplification", "threadpoolctl")
+PURE_PYTHON = ("threadpoolctl", "trimesh")      # one py3-none-any wheel serves every platform
 LINUX_ZIP_LIMIT = 45 * 2**20
 
 
@@ -66,10 +67,10 @@ def test_each_zip_holds_the_extension_and_one_pythons_wheels_for_its_platform(bu
         z = zipfile.ZipFile(path)
         names = z.namelist()
         wheels = sorted(n[len("wheels/"):] for n in names if n.startswith("wheels/"))
-        assert len(wheels) == 3, (path, wheels)
-        for module, wheel in zip(("fast_simplification", "scipy", "trimesh"), wheels):
-            if module == "trimesh":
-                assert re.fullmatch(r"trimesh-[\d.]+-py3-none-any\.whl", wheel), (path, wheel)
+        assert len(wheels) == 4, (path, wheels)
+        for module, wheel in zip(("fast_simplification", "scipy", "threadpoolctl", "trimesh"), wheels):
+            if module in PURE_PYTHON:
+                assert re.fullmatch(rf"{module}-[\d.]+-py3-none-any\.whl", wheel), (path, wheel)
             else:
                 pattern = rf"{module}-[\d.]+-{pytag}-{pytag}-{PLATFORM_WHEEL_TAG[plat]}\.whl"
                 assert re.fullmatch(pattern, wheel), (path, wheel)
@@ -90,8 +91,9 @@ def test_the_repository_keeps_one_manifest_for_every_blender():
 
 
 def _site_without_bundled_modules(folder):
-    """A folder of links to this environment's site-packages entries, less scipy, trimesh and
-    fast_simplification (packages, their .libs and .dist-info): what bpy and numpy need, nothing the zip brings."""
+    """A folder of links to this environment's site-packages entries, less scipy, trimesh,
+    fast_simplification and threadpoolctl (packages, their .libs and .dist-info): what bpy and numpy
+    need, nothing the zip brings."""
     os.makedirs(folder)
     for site in sorted({sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}):
         for name in os.listdir(site):

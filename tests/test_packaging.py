@@ -97,7 +97,7 @@ def test_the_wheel_declares_the_dependencies_extras_and_licence(wheel):
     meta = z.read(dist_info + "METADATA").decode()
     requires = re.findall(r"^Requires-Dist: ([A-Za-z0-9_.-]+)(.*)$", meta, re.M)
     plain = {name.lower() for name, rest in requires if "extra ==" not in rest}
-    assert plain == {"numpy", "scipy", "trimesh", "fast-simplification"}
+    assert plain == {"numpy", "scipy", "trimesh", "fast-simplification", "threadpoolctl"}
     extras = {re.search(r"extra == '(\w+)'", rest).group(1): name for name, rest in requires if "extra ==" in rest}
     assert extras == {"dask": "dask", "blender": "bpy"}
     assert "dask[distributed]" in meta

@@ -2,7 +2,8 @@
 # Validate the extension with Blender's own tool and build one zip per platform and Python into dist/.
 #   bash tools/build.sh [PYTHON-WITH-BPY] [OUTPUT-DIR]
 # Blender 4.2-5.0 run Python 3.11, Blender 5.1 and later Python 3.13, so each zip carries the wheels of
-# one Python (scipy, fast-simplification; trimesh is pure Python) and its manifest names its Blenders:
+# one Python (scipy, fast-simplification; trimesh and threadpoolctl are pure Python: one wheel for all) and
+# its manifest names its Blenders:
 #   reeb_addon-<version>-blender4.2-5.0-<platform>.zip   cp311 wheels, blender_version_max = "5.1.0"
 #   reeb_addon-<version>-blender5.1+-<platform>.zip      cp313 wheels, blender_version_min = "5.1.0"
 # The repository keeps one manifest (every wheel); each build rewrites a copy of it in a temporary
