@@ -120,10 +120,12 @@ def _worker_start(cores: int) -> None:
     threads.set_threads(2 if cores >= 2 else 1)
     threads.limit_blas_threads(cores)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
+    # The process that asked for the worker, not the fork server that forked it (which lives as long
+    # as any of its workers does, so its pid would never change).
+    parent = multiprocessing.parent_process()
 
     def leave_with_the_parent():
-        while os.getppid() == parent:
+        while parent is None or parent.is_alive():
             time.sleep(0.5)
         os._exit(1)
 
