@@ -175,7 +175,8 @@ class ProcessDescriber:
 
     def run(self, paths, parameters: DescriptorParameters):
         paths = sorted(paths, key=_size, reverse=True)     # the largest first: no long file at the end
-        # Starting a worker costs about a second of imports: each gets two files at least, or none starts.
+        # A pool costs about a second of imports (its fork server's): each worker gets two files at least,
+        # or none starts.
         self.workers_used = min(self.workers, len(paths) // 2)
         if self.workers_used < 2:
             self.workers_used = 1

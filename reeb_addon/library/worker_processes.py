@@ -7,7 +7,10 @@ scipy and the package (measured: ``--jobs 2`` paid two such imports before its
 first file). The server itself is started fresh by this process, never
 forked from it, so no worker inherits this process's threads (BLAS pools, our
 own second thread) or Blender's state. A platform without a fork server
-(Windows) spawns each worker.
+(Windows) spawns each worker. The server lives as long as this process (idle
+between runs, so the next pool starts at once) and leaves with it; a worker
+watches the process that asked for it, not the server, and leaves when that
+one is gone.
 
 This module imports no numpy, so the command line can start the server before
 it imports the core itself (:func:`start_fork_server`): the two imports then
