@@ -43,14 +43,17 @@ from reeb_addon.core.descriptors.intrinsic_field import intrinsic_profiles  # no
 from reeb_addon.core.descriptors import channels  # noqa: E402
 from reeb_addon.core.descriptors.spectrum import laplace_eigenpairs  # noqa: E402
 from reeb_addon.core.mesh import threads  # noqa: E402
+from reeb_addon.core.mesh.kernels import triangle_areas  # noqa: E402
 
 TARGET_RATIO = {50_000: 10.0, 1_000_000: 4.0}
 
 
-def _limited_eigenpairs(v, t):
-    """The spectrum's eigenpairs as ``describe`` computes them: one BLAS thread."""
+def _limited_eigenpairs(v, t, area):
+    """The spectrum's eigenpairs as ``describe`` computes them: one BLAS thread, the mesh's area given
+    (without it the 1M proxy's clustering sums the areas over the canonical-axes copy of the vertices,
+    an (m, 3) array in column order, whose row gathers cost ~5 s at 1M)."""
     with threads.blas_threads_at_most(1):
-        return laplace_eigenpairs(v, t)
+        return laplace_eigenpairs(v, t, area=area)
 
 
 def _alternating(v, t, repeat):
@@ -82,9 +85,10 @@ def main():
             v, t = make(n)
             load = os.getloadavg()[0]
             t_analyse, t_fused, t_two = _alternating(v, t, args.repeat)
-            t_spec = best_of(lambda: heat_kernel_histograms(_limited_eigenpairs(v, t)), args.repeat)
+            area = float(triangle_areas(np.asarray(v, np.float64), np.asarray(t).reshape(-1, 3)).sum())
+            t_spec = best_of(lambda: heat_kernel_histograms(_limited_eigenpairs(v, t, area)), args.repeat)
             t_ext = best_of(lambda: extrinsic_channels(v, t), args.repeat)
-            pairs = laplace_eigenpairs(v, t)
+            pairs = _limited_eigenpairs(v, t, area)
             t_paths = best_of(lambda: intrinsic_profiles(pairs, DEFAULT_RESOLUTION, DEFAULT_PRUNE_THRESHOLD),
                               args.repeat)
             tracemalloc.start()
