@@ -32,7 +32,7 @@ from .heat_kernel import HKS_SIZE, heat_kernel_histograms
 from .intrinsic_field import intrinsic_profiles
 from .path_profiles import PROFILE_SIZE
 from .spectrum import SPECTRUM_SIZE, laplace_eigenpairs, normalized_spectrum
-from ..mesh.threads import blas_threads_at_most, in_background
+from ..mesh.threads import blas_threads_at_most
 
 __all__ = ["ShapeChannels", "shape_channels", "CHANNEL_SIZES", "VECTOR_CHANNELS"]
 
@@ -76,13 +76,15 @@ def shape_channels(vertices, triangles, resolution, prune_threshold, areas=None)
     """
     if areas is None:
         areas = triangle_areas(np.asarray(vertices, dtype=np.float64), np.asarray(triangles).reshape(-1, 3))
-    # Neither depends on the order of the faces: the samples need none, the proxy puts its own in order.
-    extrinsic = in_background(extrinsic_channels, vertices, triangles, areas)   # numpy work, beside the proxy's
+    # Neither depends on the order of the faces: the crossings need none, the proxy puts its own in order.
+    # One after the other: on a worker thread the crossings' many mid-sized numpy steps hold the GIL
+    # between calls and stall the proxy's (ab_core.py at 50k: the torus 1.26x the release before with
+    # the worker, 0.88x without; genus-2 1.03x, 1.00x), and QEM holds the GIL throughout anyway.
+    sh, d2 = extrinsic_channels(vertices, triangles, areas)
     # One BLAS thread: the spectrum's products are too small to gain from two, and with the other core
-    # busy (the thread above, another process) a split product waits for it (core/mesh/threads.py).
+    # busy (another worker, another program) a split product waits for it (core/mesh/threads.py).
     with blas_threads_at_most(1):
         pairs = laplace_eigenpairs(vertices, triangles, area=float(areas.sum()))
-    sh, d2 = extrinsic.result()
     return ShapeChannels(
         profiles=intrinsic_profiles(pairs, resolution, prune_threshold),
         spectrum=normalized_spectrum(pairs),

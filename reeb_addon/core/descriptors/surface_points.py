@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mesh.kernels import flat_ranges, triangle_areas
+from ..mesh.kernels import corners_apart, flat_ranges, triangle_areas
 from ..mesh.weld import axis_symmetric_hashes, mix_bits
 
 __all__ = ["lattice_crossings"]
@@ -56,7 +56,9 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     see the module docstring. ``area``: the (F,) triangle areas when the caller has them.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    t = np.asarray(triangles).reshape(-1, 3)
+    if t.dtype not in (np.int32, np.int64):
+        t = t.astype(np.int64)
     area = triangle_areas(v, t) if area is None else area
     total = float(area.sum())
     if not (total > 0 and np.isfinite(total)):
@@ -64,12 +66,17 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     used = np.zeros(len(v), bool)
     used[t.ravel()] = True
     h = np.sqrt(_CROSSINGS_PER_AREA * total / n)
-    centre = (v if used.all() else v[used]).mean(axis=0)
+    inside = v if used.all() else v[used]
+    centre = np.array([inside[:, i].mean() for i in range(3)])     # by column: axis 0 of (m, 3) is slow
     corners = [np.ascontiguousarray(t[:, i]) for i in range(3)]
     budget = _ROW_BUDGET * (n + len(t))
     while True:
-        g = (v - centre) / h - 0.5              # lattice lines at integer coordinates
-        parts = [_axis_crossings(g, corners, a, budget) for a in range(3)]
+        g = [(v[:, i] - centre[i]) / h - 0.5 for i in range(3)]       # lattice lines at integer coordinates
+        # The first row at or above each vertex, per coordinate: a triangle crosses rows of a
+        # coordinate where its corners' differ (most triangles of a fine mesh cross none).
+        above = [np.ceil(x).astype(np.int32) for x in g]
+        apart = corners_apart(above, corners)
+        parts = [_axis_crossings(g, above, apart, corners, a, budget) for a in range(3)]
         over = max((p for p in parts if not isinstance(p, tuple)), default=None)
         if over is None:
             break
@@ -80,57 +87,115 @@ def lattice_crossings(vertices, triangles, n: int, area=None):
     points, weights, keys, ties = (np.concatenate(x) for x in zip(*parts))
     # Last, the exact place: two crossings of one line within half a spacing share both keys, and
     # their order must not be the triangles'.
-    order = np.lexsort((points[:, 0], points[:, 1], points[:, 2], ties, keys))
+    order = _key_order(keys, ties, points)
     return (points[order] + 0.5) * h + centre, weights[order]
 
 
-def _axis_crossings(g, corners, a: int, budget: int):
-    """Crossings of the lines along axis ``a`` (lattice units): points (q, 3), weights (q,), and their
-    keys (q,) and tie keys (q,) (see the module docstring); or, where the triangles cross more than
-    ``budget`` rows in all, that number (the caller spaces the lattice wider)."""
+def _key_order(keys, ties, points):
+    """``np.lexsort((points[:, 0], points[:, 1], points[:, 2], ties, keys))``, the points looked at only
+    where both keys tie (crossings of one line within half a spacing: a few in a thousand)."""
+    order = np.lexsort((ties, keys))
+    k, t = keys[order], ties[order]
+    tied = np.flatnonzero((k[1:] == k[:-1]) & (t[1:] == t[:-1]))
+    if len(tied):
+        at = np.unique(np.r_[tied, tied + 1])          # positions in runs of equal keys, ascending
+        rows = order[at]
+        p = points[rows]
+        order[at] = rows[np.lexsort((p[:, 0], p[:, 1], p[:, 2], t[at], k[at]))]
+    return order
+
+
+def _axis_crossings(g, above, apart, corners, a: int, budget: int):
+    """Crossings of the lines along axis ``a`` (lattice units; ``g`` the vertices' three coordinates,
+    ``above`` the first row at or above each, ``apart`` the triangles' bit sets of the coordinates in
+    which their corners' rows differ, :func:`~..mesh.kernels.corners_apart`): points (q, 3), weights
+    (q,), and their keys (q,) and tie keys (q,) (see the module docstring); or, where the triangles that
+    cross both a row and a column cross more than ``budget`` rows in all, that number (the caller
+    spaces the lattice wider)."""
     pa, qa = (a + 1) % 3, (a + 2) % 3
-    u, w = np.ascontiguousarray(g[:, pa]), np.ascontiguousarray(g[:, qa])
-    # The first row at or above each vertex: a triangle crosses rows where its corners' differ. Most
-    # triangles of a fine mesh lie between two rows, and 32-bit gathers find them cheapest.
-    above = np.ceil(w).astype(np.int32)
-    r0, r1, r2 = (np.take(above, c) for c in corners)
-    hit = np.flatnonzero((r0 != r1) | (r1 != r2))
-    r0, r1, r2 = r0[hit], r1[hit], r2[hit]
+    u, w = g[pa], g[qa]
+    # A triangle crosses a line of this axis only if it crosses a row (its corners' rows differ) and
+    # a column: where all its corners share a column strip (k - 1, k], so does its span.
+    both = np.uint8((1 << pa) | (1 << qa))
+    hit = np.flatnonzero((apart & both) == both)
+    r0, r1, r2 = (np.take(above[qa], c[hit]) for c in corners)
     first = np.minimum(np.minimum(r0, r1), r2)
     rows = np.maximum(np.maximum(r0, r1), r2) - first
     crossed = int(rows.sum(dtype=np.int64))
     if crossed > budget:
         return crossed
-    owner, row = flat_ranges(first, rows)
     tri = np.stack([c[hit] for c in corners], 1)
-    lo, hi = _row_span(u, w, tri[owner], row.astype(np.float64))
+    tri, row, lo, hi = _row_spans(u, w, tri, first, rows, r0, r1, r2)
     start = np.ceil(lo)
     count = np.ceil(hi) - start
     ok = np.isfinite(count) & (count > 0)      # a triangle seen edge-on spans nothing
     inner, col = flat_ranges(start[ok].astype(np.int64), count[ok].astype(np.int64))
-    tri = tri[owner[ok][inner]]
+    tri = tri[ok][inner]
     row = row[ok][inner]
     # The triangle's plane gives the crossing's coordinate along the axis (normals only where it crosses).
-    nrm = _unit_normals(g, tri)
-    p0 = g[tri[:, 0]]
-    along = p0[:, a] - (nrm[:, pa] * (col - p0[:, pa]) + nrm[:, qa] * (row - p0[:, qa])) / nrm[:, a]
+    nrm, p0 = _unit_normals(g, tri)
+    along = p0[a] - (nrm[pa] * (col - p0[pa]) + nrm[qa] * (row - p0[qa])) / nrm[a]
     points = np.empty((len(tri), 3))
     points[:, a], points[:, pa], points[:, qa] = along, col, row
     cells = np.rint((points + 0.5) * (2 * _KEY_STEPS)).astype(np.int64)    # half-integers land on integers
     ties = mix_bits(mix_bits(col.astype(np.uint64) ^ _AXIS_KEYS[a]) + row.astype(np.uint64) * _ROW_MULTIPLIER
                     + mix_bits(cells[:, a].astype(np.uint64)))
-    return points, np.abs(nrm[:, a]), axis_symmetric_hashes(cells), ties
+    return points, np.abs(nrm[a]), axis_symmetric_hashes(cells), ties
 
 
 def _unit_normals(g, tri):
-    """(s, 3) unit normals of the triangles ``tri`` (s, 3) of the points ``g``."""
-    p0 = g[tri[:, 0]]
-    u, v = g[tri[:, 1]] - p0, g[tri[:, 2]] - p0
-    n = np.empty_like(u)
-    n[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    n[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    n[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    return n / np.maximum(np.sqrt(np.einsum("ij,ij->i", n, n)), 1e-300)[:, None]
+    """The unit normals of the triangles ``tri`` (s, 3) of the points whose coordinates are ``g`` (three
+    (m,) arrays), and their first corners: two lists of three (s,) arrays, one per coordinate."""
+    p0 = [x[tri[:, 0]] for x in g]
+    u = [x[tri[:, 1]] - x0 for x, x0 in zip(g, p0)]
+    v = [x[tri[:, 2]] - x0 for x, x0 in zip(g, p0)]
+    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    length = np.maximum(np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1e-300)
+    return [x / length for x in n], p0
+
+
+def _row_spans(u, w, tri, first, rows, r0, r1, r2):
+    """(tri, row, lo, hi): each row that each triangle of ``tri`` (s, 3) crosses (from ``first``,
+    ``rows`` many; ``r0``, ``r1``, ``r2`` the first row at or above each corner), the triangle
+    repeated per row, and where the row enters and leaves its projection (:func:`_row_span`).
+
+    Most triangles of a fine mesh cross one row, through the two edges at the corner alone on its
+    side: those get the two edges' crossings only (:func:`_edge_crossing`, the same arithmetic as
+    :func:`_row_span`'s, so the same numbers); the rest go through :func:`_row_span`.
+    """
+    single = rows == 1
+    one = np.flatnonzero(single)
+    many = np.flatnonzero(~single)
+    t1 = tri[one]
+    lone = _lone_corner(r0[one], r1[one], r2[one])
+    pick = np.arange(len(one))
+    alone = t1[pick, lone]
+    row1 = first[one].astype(np.float64)
+    at1 = _edge_crossing(u, w, alone, t1[pick, (lone + 1) % 3], row1)
+    at2 = _edge_crossing(u, w, alone, t1[pick, (lone + 2) % 3], row1)
+    if len(many) == 0:
+        return t1, row1, np.minimum(at1, at2), np.maximum(at1, at2)
+    owner, row = flat_ranges(first[many], rows[many])
+    tn = tri[many][owner]
+    row = row.astype(np.float64)
+    lo, hi = _row_span(u, w, tn, row)
+    return (np.concatenate([t1, tn]), np.concatenate([row1, row]),
+            np.concatenate([np.minimum(at1, at2), lo]), np.concatenate([np.maximum(at1, at2), hi]))
+
+
+def _lone_corner(r0, r1, r2):
+    """(s,) which corner of a triangle crossing one row is alone on its side of it (``r0``, ``r1``,
+    ``r2``: the first row at or above each corner, two of them equal)."""
+    return np.where(r0 == r1, 2, np.where(r1 == r2, 0, 1))
+
+
+def _edge_crossing(u, w, a, b, row):
+    """(s,) where row ``row`` (s,) crosses the edges from vertices ``a`` to ``b`` (s,), which it does
+    cross: from the two ends in the order of their indices, as :func:`_row_span` computes it."""
+    i, j = np.minimum(a, b), np.maximum(a, b)
+    wi = w[i]
+    ui = u[i]
+    return ui + (row - wi) * ((u[j] - ui) / (w[j] - wi))
 
 
 def _row_span(u, w, tri, row):

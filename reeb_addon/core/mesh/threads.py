@@ -6,8 +6,7 @@ side by side in threads. The core uses it for two things: the mesh arrays
 beside the field and the first steps of the slicing
 (:func:`.mesh_build.build_beside`), and the two CSR indices of the band graph
 (:func:`.kernels.weak_components`); each has a size below which it stays on
-one thread; the fused descriptor's surface samples run beside the spectrum's
-proxy. Python code on a worker would stall the caller (it must wait for the
+one thread. Python code on a worker would stall the caller (it must wait for the
 GIL on every return from numpy), so only numpy-heavy work goes there.
 ``in_background(fn, *args)`` runs ``fn`` on a shared pool of two worker
 threads and returns a :class:`concurrent.futures.Future`; ``.result()`` gives
@@ -20,7 +19,7 @@ them. The package's dense products are small (ARPACK's Krylov basis of a
 ~4,000-vertex proxy: ``(p, ~40)`` against ``(~40, k)``): split, they gain
 nothing, and when the other core is busy - with our own second thread, another
 worker process or another program - each product waits for a thread that is
-not running. Measured on 2 cores under load: ARPACK's last step (the
+not running. Measured on 2 cores under load (SH and D2 then on our second thread): ARPACK's last step (the
 eigenvectors from the Krylov basis) 160 ms with two BLAS threads against 3 ms
 with one, the whole spectrum about twice as slow (docs/BENCHMARKS.md, "Cost of
 the fused descriptor"). Environment variables (``OPENBLAS_NUM_THREADS``) are
