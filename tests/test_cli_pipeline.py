@@ -252,15 +252,28 @@ def test_the_panels_float32_values_and_the_clis_are_one_parameter_set(tmp_path):
 # -- clean lifecycle -------------------------------------------------------------------------------
 
 
-def _children(pid):
-    """Pids of the live children of ``pid`` (from /proc)."""
+def _direct_children(pid):
     out = set()
-    for task in os.listdir(f"/proc/{pid}/task"):
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for task in tasks:
         try:
             with open(f"/proc/{pid}/task/{task}/children") as fh:
                 out |= {int(x) for x in fh.read().split()}
         except OSError:
             pass
+    return out
+
+
+def _children(pid):
+    """Pids of the live descendants of ``pid`` (from /proc): the workers hang below a fork server."""
+    out, todo = set(), [pid]
+    while todo:
+        new = _direct_children(todo.pop()) - out
+        out |= new
+        todo.extend(new)
     return out
 
 
