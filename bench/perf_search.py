@@ -7,6 +7,10 @@
   endpoint-count index +-2, the fused one exact over all N (branch and bound);
   the ratio is to one vectorised pass over the same feature rows (a norm),
   measured in the same run; the fused query is checked against a full scan.
+  The fused query weighs the channels by each query's neighbourhood agreement
+  (core/search/agreement.py); "fused, before" is the release before's fusion
+  (equal weights) on the same table in the same run, and the fused query's
+  time is printed as a ratio to it.
   The fused query includes the query's own local scales (its k-th neighbour
   per channel, core/search/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
@@ -43,7 +47,8 @@ from reeb_addon.core.search import index as index_module  # noqa: E402
 from reeb_addon.core.descriptors.heat_kernel import HKS_TIMES  # noqa: E402
 from reeb_addon.core.parameters import RERANK_DEPTH  # noqa: E402
 
-TARGETS = {10_000: 0.050, 1_000_000: 2.0}
+# Issue #28: the fused query with each query's own channel weights, 10k <= 20 ms, 1M <= 1.0 s.
+TARGETS = {10_000: 0.020, 1_000_000: 1.0}
 
 
 def synthetic(n, rng):
@@ -103,6 +108,12 @@ def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,)):
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
     plain = t
+    # The release before: equal weights on the local scales (no agreement weights), same table, same run.
+    before = DescriptorTable.from_packed(counts, feats, fused=FusedTable(vectors, loops, counts, profiles,
+                                                                         scales=fused.scales, adaptive=False))
+    t_before = best_of(lambda: rank(query, before, method="fused", top_k=10, index_tolerance=None))
+    print(f"| query fused, before (equal weights) | {n:>3,d} | {1000 * t_before:9.1f} | {1000 * floor:7.2f} | "
+          f"{t_before / floor:7.1f} | the fused query above is {plain / t_before:.2f}x this")
     for depth in depths:
         index_module.RERANK_DEPTH = depth          # how many results are re-ranked (the default unless asked)
         t = best_of(lambda: rank(query, table, method="fused", top_k=10, rerank=True))

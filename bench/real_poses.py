@@ -57,8 +57,9 @@ def limbs(skeleton, endpoint_nodes):
     return out
 
 
-def repose(v, skeleton, limb_list, rng):
-    """A copy of ``v`` (m, 3) with every limb bent about its junction (see the module docstring)."""
+def repose(v, skeleton, limb_list, rng, max_angle: float = MAX_ANGLE):
+    """A copy of ``v`` (m, 3) with every limb bent about its junction, by up to ``max_angle`` degrees
+    (see the module docstring)."""
     out = v.copy()
     for junction, path in limb_list:
         j = skeleton.positions[junction]
@@ -69,7 +70,7 @@ def repose(v, skeleton, limb_list, rng):
             continue
         direction /= length
         axis = np.cross(direction, rng.normal(size=3))
-        angle = np.radians(rng.uniform(-MAX_ANGLE, MAX_ANGLE))
+        angle = np.radians(rng.uniform(-max_angle, max_angle))
         members = np.flatnonzero(np.isin(skeleton.vertex_node, path))
         s = np.clip((v[members] - j) @ direction / (FALLOFF * length), 0, 1)
         fade = s * s * (3 - 2 * s)

@@ -1,4 +1,5 @@
-"""The three retrieval sets the benches share (``gen``, ``pose``, ``real-pose``; see bench/retrieval.py),
+"""The retrieval sets the benches share (``gen``, ``pose``, ``real-pose``, see bench/retrieval.py; and the two
+that are not saturated, ``hard-pose`` and ``mixed``, see bench/hard_sets.py),
 their descriptors cached in ``<out>/descriptors-<set>-<code>.npz``, their channel matrices and fused D
 with the library's local scales, and the measures of a leave-one-out ranking.
 
@@ -20,13 +21,14 @@ sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import dataset  # noqa: E402
+import hard_sets  # noqa: E402
 import real_poses  # noqa: E402
 from reeb_addon.core import ShapeDescriptor, describe  # noqa: E402
 from reeb_addon.core.search.fusion import CHANNELS, WEIGHTS, FusedTable, combine_rows  # noqa: E402
 
 # What makes a descriptor: the core's first two rooms and the parameters (core/search only compares them).
 _CODE = ("skeleton", "descriptors")
-SETS = ("gen", "pose", "real-pose")
+SETS = ("gen", "pose", "real-pose", "hard-pose", "mixed")
 
 
 def rankings(dist: np.ndarray, first=None) -> np.ndarray:
@@ -106,21 +108,34 @@ def channel_matrices(descs):
     return {c: np.array([r[c] for r in rows]) for c in CHANNELS}, table.scales
 
 
+def query_weights(descs) -> np.ndarray:
+    """(N, C) each shape's channel weights as a query of the whole set (core/search/agreement.py, as the
+    search computes them)."""
+    table = FusedTable.from_descriptors(descs)
+    return np.array([[w[c] for c in CHANNELS] for w in map(table.query_weights, descs)])
+
+
 def fused_matrix(mats, scales, weights=WEIGHTS):
-    """(N, N) fused D with the library's local scales (σ_i σ_j)^½; NaN (no channel left) ranks last."""
+    """(N, N) fused D with the library's local scales (σ_i σ_j)^½; NaN (no channel left) ranks last.
+    ``weights``: {channel: weight}, or an (N, C) array of each query's (row's) weights."""
     pair = {c: np.sqrt(np.outer(scales[:, j], scales[:, j])) for j, c in enumerate(CHANNELS)}
+    if isinstance(weights, np.ndarray):
+        weights = {c: weights[:, j:j + 1] for j, c in enumerate(CHANNELS)}
     d = combine_rows(mats, pair, weights)
     return np.where(np.isfinite(d), d, np.inf)
 
 
 def load_sets(args):
     makers = {"gen": lambda: dataset.make(args.per_class), "pose": lambda: dataset.make_poses(args.poses),
-              "real-pose": lambda: real_poses.make(args.real_poses)}
+              "real-pose": lambda: real_poses.make(args.real_poses),
+              "hard-pose": hard_sets.make_pose_only, "mixed": hard_sets.make_mixed}
     out = {}
-    for name in SETS:
-        labels, descs = descriptors(f"{name}-{args.per_class}-{args.poses}-{args.real_poses}", makers[name], args.out)
+    for name in args.sets:
+        sizes = f"{args.per_class}-{args.poses}-{args.real_poses}" if name in SETS[:3] else \
+            f"{hard_sets.POSE_MEMBERS}-{hard_sets.MIXED_MEMBERS}"
+        labels, descs = descriptors(f"{name}-{sizes}", makers[name], args.out)
         mats, scales = channel_matrices(descs)
-        out[name] = dict(labels=labels, descs=descs, mats=mats, scales=scales)
+        out[name] = dict(labels=labels, descs=descs, mats=mats, scales=scales, weights=query_weights(descs))
     return out
 
 
@@ -131,6 +146,8 @@ def set_parser(description: str) -> argparse.ArgumentParser:
     ap.add_argument("--poses", type=int, default=9)
     ap.add_argument("--real-poses", type=int, default=9)
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
+    ap.add_argument("--sets", nargs="+", choices=SETS, default=list(SETS),
+                    help="which sets (default: all; choices chosen leave-one-set-out over those given)")
     return ap
 
 

@@ -9,7 +9,7 @@ import pytest
 from reeb_addon import shapes
 from reeb_addon.core import FusedTable, describe, rank
 from reeb_addon.core.search.fusion import (CHANNELS, LOCAL_SCALE_K, PAIR_SCALES, SCALE_FLOOR, combine_rows,
-                                           kth_positive)
+                                           fused_dissimilarity, kth_positive)
 from reeb_addon.library import indexer
 
 pytestmark = pytest.mark.slow      # the search layer, seconds a test: left out of tools/test.sh --quick
@@ -55,13 +55,24 @@ def test_each_scale_is_the_distance_to_the_kth_neighbour(library):
 
 
 def test_fused_distance_is_symmetric_and_zero_on_itself(library):
-    table = FusedTable.from_descriptors(library)
-    d = np.array([table.dissimilarities(q) for q in library])
+    """With fixed weights the library's D is symmetric; with each query's agreement weights a query's D
+    is its own view, zero on itself, and a comparison of two shapes (fused_dissimilarity) stays symmetric."""
+    fixed = FusedTable.from_descriptors(library, adaptive=False)
+    d = np.array([fixed.dissimilarities(q) for q in library])
     assert np.allclose(d, d.T) and np.allclose(np.diag(d), 0.0)
-    rows = table.channel_rows(library[3])
-    by_hand = np.mean([rows[c] / np.sqrt(table.scales[3, j] * table.scales[:, j]) for j, c in enumerate(CHANNELS)],
+    rows = fixed.channel_rows(library[3])
+    by_hand = np.mean([rows[c] / np.sqrt(fixed.scales[3, j] * fixed.scales[:, j]) for j, c in enumerate(CHANNELS)],
                       axis=0)
     assert np.allclose(d[3], by_hand)                                # equal weights, every channel present
+    table = FusedTable.from_descriptors(library)
+    adaptive = np.array([table.dissimilarities(q) for q in library])
+    assert np.allclose(np.diag(adaptive), 0.0) and not np.allclose(adaptive, d)
+    w = table.query_weights(library[3])
+    weighted = sum(w[c] * rows[c] / np.sqrt(table.scales[3, j] * table.scales[:, j])
+                   for j, c in enumerate(CHANNELS)) / sum(w.values())
+    assert np.allclose(adaptive[3], weighted)
+    ab, ba = fused_dissimilarity(library[1], library[7], table), fused_dissimilarity(library[7], library[1], table)
+    assert ab == pytest.approx(ba) and np.isfinite(ab)
 
 
 def test_a_channel_counts_by_its_neighbourhoods_not_its_units(library):
@@ -120,3 +131,70 @@ def test_the_index_stores_the_scales_and_refreshes_them_on_change(tmp_path):
     indexer.index_library(str(lib))
     indexer.query_library(query, str(lib), method="fused", top_k=3)
     assert not np.allclose(np.sort(stored_scales(), axis=0), np.sort(got, axis=0))
+
+
+# -- each query's channel weights (core/search/agreement.py) ----------------------------------------
+
+def _clustered_rows(rng, noisy: str, n=60, classes=6):
+    """{channel: (n,) distances of a query of class 0 to n shapes}: every channel but ``noisy`` puts the
+    query's own class nearest (with its own jitter), ``noisy`` is noise."""
+    labels = np.arange(n) % classes
+    rows = {}
+    for c in CHANNELS:
+        base = np.where(labels == 0, 0.2, 1.0) + rng.uniform(0, 0.3, n)
+        rows[c] = rng.uniform(0.1, 1.5, n) if c == noisy else base
+    return rows
+
+
+def test_a_channel_whose_neighbourhood_is_noise_gets_less_weight():
+    from reeb_addon.core.search.agreement import agreement_weights, agreements
+
+    rng = np.random.default_rng(4)
+    for noisy in CHANNELS:
+        rows = _clustered_rows(rng, noisy)
+        w, a = agreement_weights(rows), agreements(rows)
+        assert sum(w.values()) == pytest.approx(1.0) and all(v >= 0 for v in w.values())
+        assert w[noisy] < min(w[c] for c in CHANNELS if c != noisy) / 3
+        assert a[noisy] < min(a[c] for c in CHANNELS if c != noisy)
+
+
+def test_weights_are_equal_when_nothing_says_otherwise():
+    from reeb_addon.core.search.agreement import agreement_weights
+
+    same = {c: np.linspace(0.1, 1.0, 30) for c in CHANNELS}          # every channel orders alike
+    assert agreement_weights(same) == pytest.approx({c: 0.2 for c in CHANNELS})
+    lone = {c: (np.linspace(0.1, 1.0, 30) if c == "sh" else np.full(30, np.nan)) for c in CHANNELS}
+    w = agreement_weights(lone)                                       # one channel: no agreement to measure
+    assert w["sh"] == pytest.approx(1.0) and sum(w.values()) == pytest.approx(1.0)
+
+
+def test_the_bound_stays_a_lower_bound_under_each_querys_weights():
+    """On random channels (the bench's synthetic library), the fused top-k by branch and bound with each
+    query's agreement weights is the brute-force top-k, and the bound is below D for every entry."""
+    from reeb_addon.core.descriptors.channels import CHANNEL_SIZES
+
+    rng = np.random.default_rng(8)
+    n, width = 400, CHANNEL_SIZES[0]
+    counts = rng.integers(2, 9, n)
+    vectors = rng.random((n, sum(CHANNEL_SIZES[1:]))).astype(np.float32) + 0.1
+    table = FusedTable(vectors, rng.integers(0, 3, n), counts, rng.random((int(counts.sum()), width)))
+    for i in (0, 57, 311):
+        scales, weights = table.query_profile(_entry_query(table, i))
+        assert sum(weights.values()) == pytest.approx(1.0) and weights != pytest.approx({c: 0.2 for c in CHANNELS})
+        full = table.dissimilarities(_entry_query(table, i))
+        bound = combine_rows({**table._fixed_rows(_entry_query(table, i)),
+                              "paths": table._path_bounds(_entry_query(table, i))},
+                             table._pair_scales(scales), weights)
+        assert np.all(bound <= full + 1e-6)          # float32 rows: rounding only
+        got = table.nearest(_entry_query(table, i), 7)
+        assert np.allclose([d for _, d in got], np.sort(full)[:7])
+
+
+def _entry_query(table, i):
+    """Entry i of ``table`` as a query (its own rows)."""
+    from reeb_addon.core.search.fusion import Query
+    from reeb_addon.core.descriptors.channels import VECTOR_CHANNELS
+
+    pos, stack = table.groups[int(table.counts[i])]
+    profiles = stack[table.row_in_group[i]]
+    return Query({c: table.columns[c][i] for c in VECTOR_CHANNELS}, profiles, int(table.loops[i]))

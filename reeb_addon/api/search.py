@@ -33,6 +33,9 @@ class Match:
     object: object = None             # the object, for collection libraries
     library_path: str = ""            # the .blend (or mesh file) for asset/folder libraries
     tier: int = 0
+    # The top result of a fused search: which channels agree with it, and where each alone ranks it
+    # (core/search/explain.py), e.g. "spectrum, HKS, paths agree (rank 1-2); SH, D2 disagree (rank 14, 30)".
+    why: str = ""
 
 
 def _collection_shapes(collection, exclude):
@@ -159,8 +162,13 @@ def _collection_steps(query, source: str, members: list, p, use_modifiers: bool,
         except ReebError:
             continue  # an unusable member is left out of the ranking
     ranked = rank(query, descs, **ranking)
-    return [Match(kept[r.position][0], r.dissimilarity, source, object=_object_named(*kept[r.position]),
-                  tier=r.tier) for r in ranked]
+    matches = [Match(kept[r.position][0], r.dissimilarity, source, object=_object_named(*kept[r.position]),
+                     tier=r.tier) for r in ranked]
+    if matches and ranking["method"] == "fused":
+        from ..core import FusedTable
+
+        matches[0].why = why_this_match(query, FusedTable.from_descriptors(descs), descs[ranked[0].position])
+    return matches
 
 
 def _folder_steps(query, root: str, p, ranking: dict):
@@ -174,8 +182,32 @@ def _folder_steps(query, root: str, p, ranking: dict):
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     notes = "; ".join(n for n in (report.unread_formats(), report.readonly_note()) if n)
-    return FolderMatches([Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries],
-                         notes)
+    matches = [Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries]
+    if matches and ranking["method"] == "fused":
+        matches[0].why = _folder_why(query, report, p, matches[0])
+    return FolderMatches(matches, notes)
+
+
+def why_this_match(query: ShapeDescriptor, table, result: ShapeDescriptor) -> str:
+    """Which channels of the fused D agree with ``result`` for ``query`` in the library ``table`` (a
+    FusedTable), as a line for the panel (core/search/explain.py)."""
+    from ..core.search.explain import agreement_line, channel_ranks
+
+    return agreement_line(channel_ranks(table, query, result))
+
+
+def _folder_why(query, report, p, top: Match) -> str:
+    """:func:`why_this_match` of a folder's top match, on the library's index; "" where the search ran on
+    descriptors held in memory (an index that could not be written or is behind its files)."""
+    from ..library.store import ShapeIndex
+
+    if report.in_memory or report.stale or not report.from_index or not os.path.exists(report.db_path):
+        return ""
+    with ShapeIndex(report.db_path, p.signature, readonly=True) as idx:
+        table, _ = idx.table()
+        if table.fused is None:
+            return ""
+        return why_this_match(query, table.fused, idx.descriptor(top.library_path, top.name))
 
 
 class FolderMatches(list):

@@ -257,6 +257,7 @@ class REEB_OT_find_similar(SteppedWork, bpy.types.Operator):
         s = context.scene.reeb
         s.results.clear()
         s.query_name = ""
+        s.top_why = ""
         return super().failed(context, exc)
 
 
@@ -296,6 +297,7 @@ def _write_rows(s, matches, query_name):
         row.preview_key = ""
     s.result_index = 0
     s.query_name = query_name
+    s.top_why = matches[0].why if matches else ""
 
 
 def _row_match(row):

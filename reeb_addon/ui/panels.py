@@ -121,6 +121,12 @@ def _draw_results(layout, s):
     layout.template_list("REEB_UL_matches", "", s, "results", s, "result_index", rows=5)
     if any(r.tier for r in s.results):
         layout.label(text="· endpoint count outside the index: listed after the others", icon="INFO")
+    if s.top_why:
+        # Why this match: which channels of the fused search put the top result near the query.
+        box = layout.box()
+        box.label(text=f"Why '{s.results[0].name}':", icon="QUESTION")
+        for part in s.top_why.split("; "):
+            box.label(text=part)
     row = layout.row(align=True)
     row.operator("reeb.select_match", icon="RESTRICT_SELECT_OFF")
     current = s.results[s.result_index] if 0 <= s.result_index < len(s.results) else None

@@ -80,6 +80,8 @@ class ReebSceneSettings(bpy.types.PropertyGroup):
         "result_index": IntProperty(default=0),
         "query_name": StringProperty(name="Query"),
         "result_seconds": FloatProperty(name="Search Time"),
+        "top_why": StringProperty(name="Why This Match",
+                                  description="Which channels of the fused search agree with the top result"),
         "status": StringProperty(name="Status", description="What the running search or indexing is doing"),
     }
 

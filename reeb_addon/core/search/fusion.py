@@ -63,6 +63,7 @@ from ..descriptors.heat_kernel import HKS_TIMES, hks_distances
 from ..mesh.kernels import rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from ..descriptors.spectrum import spectrum_distances
+from .agreement import AGREEMENT_K, agreement_weights
 from .topk import top_k_by_bound
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -73,6 +74,9 @@ WEIGHTS = {c: 1.0 for c in CHANNELS}
 LOCAL_SCALE_K = 5
 SCALE_REFERENCE = 1024
 PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
+# Entries of smallest tight path bound whose exact path distance a query also gets, for the paths'
+# neighbourhood in the channel agreement (core/search/agreement.py): twice its k.
+AGREEMENT_CANDIDATES = 2 * AGREEMENT_K
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
 PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
@@ -181,8 +185,10 @@ def fused_dissimilarity(a, b, library: "FusedTable | None" = None, weights: dict
     rows = FusedTable.from_descriptors([b]).channel_rows(a)
     if library is None or len(library) <= LOCAL_SCALE_K:
         return float(combine_rows(rows, PAIR_SCALES, weights)[0])
-    sa, sb = library.query_scales(a), library.query_scales(b)
-    return float(combine_rows(rows, {c: np.sqrt(sa[c] * sb[c]) for c in CHANNELS}, weights)[0])
+    (sa, wa), (sb, wb) = library.query_profile(a), library.query_profile(b)
+    # Both shapes' say of which channels to trust, averaged: D stays symmetric.
+    both = {c: weights[c] * (wa[c] + wb[c]) / 2 for c in CHANNELS} if library.adaptive else weights
+    return float(combine_rows(rows, {c: np.sqrt(sa[c] * sb[c]) for c in CHANNELS}, both)[0])
 
 
 class FusedTable:
@@ -195,16 +201,19 @@ class FusedTable:
     The arrays are float32 (a million shapes then take about 1 GB, not 2).
     """
 
-    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None):
+    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None,
+                 adaptive: bool = True):
         """From ``vectors`` (N, Σ sizes) (the vector channels side by side, as :meth:`ShapeChannels.vector`),
-        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C)."""
+        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C).
+        ``adaptive``: each query's channel weights are ``weights`` times its agreement weights
+        (:mod:`.agreement`); without it ``weights`` alone (the fusion of the release before)."""
         width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
         vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, sum(sizes))
         profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
         self.counts = np.asarray(counts, dtype=np.int64)
         if (self.counts < 0).any() or self.counts.sum() != len(profiles) or len(self.counts) != len(vectors):
             raise ValueError("packed fused channels do not match their counts")
-        self.weights = weights
+        self.weights, self.adaptive = weights, adaptive
         edges = np.cumsum((0,) + sizes)
         self.columns = {c: vectors[:, lo:hi] for c, lo, hi in zip(VECTOR_CHANNELS, edges[:-1], edges[1:])}
         self.loops = np.asarray(loops, dtype=np.int64)
@@ -221,12 +230,13 @@ class FusedTable:
         self._scales = scales
 
     @classmethod
-    def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":
+    def from_descriptors(cls, descriptors, weights: dict = WEIGHTS, adaptive: bool = True) -> "FusedTable":
         channels = [_channels_of(d) for d in descriptors]
         width = CHANNEL_SIZES[0]
         return cls(np.array([c.vector() for c in channels]).reshape(len(channels), -1),
                    [d.n_loops for d in descriptors], [len(c.profiles) for c in channels],
-                   np.concatenate([c.profiles for c in channels]) if channels else np.zeros((0, width)), weights)
+                   np.concatenate([c.profiles for c in channels]) if channels else np.zeros((0, width)), weights,
+                   adaptive=adaptive)
 
     def __len__(self) -> int:
         return len(self.loops)
@@ -274,27 +284,62 @@ class FusedTable:
 
     # -- local scales -------------------------------------------------------------------------
 
-    def _scales_against(self, q: Query, fixed: dict, pool: np.ndarray) -> dict:
-        """{channel: σ} of ``q`` among the entries ``pool`` (``fixed``: its vector-channel rows there)."""
+    def _profile_against(self, q: Query, fixed: dict, pool: np.ndarray) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: weight}) of ``q`` among the entries ``pool`` (``fixed``: its
+        vector-channel rows there)."""
+        scales, rows = self._scales_and_rows(q, fixed, pool)
+        if not self.adaptive:
+            return scales, dict(self.weights)
+        agree = agreement_weights(rows)
+        return scales, {c: self.weights[c] * agree[c] for c in CHANNELS}
+
+    def _scales_and_rows(self, q: Query, fixed: dict, pool: np.ndarray) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: (len(pool),) distances, inf where not computed}) of ``q`` among ``pool``."""
         out = {c: kth_positive(fixed[c]) for c in VECTOR_CHANNELS}
         # Paths: exact distances to the PATH_CANDIDATES entries of smallest lower bound only (a bounded
         # cost per shape; their k-th can only be at or above the true k-th neighbour's).
         bound = self._path_bounds(q, pool)
         near = np.argsort(bound, kind="stable")[:PATH_CANDIDATES]
-        out["paths"] = kth_positive(self._path_distances(q, pool[near]))
+        paths = np.full(len(pool), np.inf)
+        paths[near] = self._path_distances(q, pool[near])
+        out["paths"] = kth_positive(paths[near])
         # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
-        return {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
+        scales = {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
+        if self.adaptive:
+            # The paths' neighbourhood for the agreement: exact distances also to the entries of smallest
+            # tight bound (each profile's nearest partner), AGREEMENT_CANDIDATES of them.
+            tight = self._path_distances(q, pool, tight_bound=True)
+            more = np.argsort(tight, kind="stable")[:AGREEMENT_CANDIDATES]
+            more = more[~np.isfinite(paths[more])]
+            paths[more] = self._path_distances(q, pool[more])
+        return scales, {**fixed, "paths": paths}
+
+    def reference_rows(self, query) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: (R,) distances to the reference shapes, inf where not computed}) of
+        ``query``: what its weights are computed from (for the benches, which try other rules on them)."""
+        q, pool = self._query(query), self._reference()
+        return self._scales_and_rows(q, self._fixed_rows(q, pool), pool)
 
     def _reference(self) -> np.ndarray:
         n = len(self)
         return np.arange(n) if n <= SCALE_REFERENCE else np.linspace(0, n - 1, SCALE_REFERENCE).astype(np.int64)
 
+    def query_profile(self, query) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: weight}) of ``query`` in this library: its local scales and its
+        channel weights (:mod:`.agreement` when the table is adaptive); :data:`PAIR_SCALES` and the
+        table's fixed weights for a library of <= k shapes."""
+        if len(self) <= LOCAL_SCALE_K:
+            return dict(PAIR_SCALES), dict(self.weights)
+        q, pool = self._query(query), self._reference()
+        return self._profile_against(q, self._fixed_rows(q, pool), pool)
+
     def query_scales(self, query) -> dict:
         """{channel: σ} of ``query`` in this library (:data:`PAIR_SCALES` for a library of <= k shapes)."""
-        if len(self) <= LOCAL_SCALE_K:
-            return dict(PAIR_SCALES)
-        q, pool = self._query(query), self._reference()
-        return self._scales_against(q, self._fixed_rows(q, pool), pool)
+        return self.query_profile(query)[0]
+
+    def query_weights(self, query) -> dict:
+        """{channel: weight} the fused D of ``query`` uses in this library (see :meth:`query_profile`)."""
+        return self.query_profile(query)[1]
 
     @property
     def scales(self) -> np.ndarray:
@@ -373,7 +418,8 @@ class FusedTable:
     def dissimilarities(self, query) -> np.ndarray:
         """(N,) fused D of ``query`` against every entry."""
         q = self._query(query)
-        return combine_rows(self.channel_rows(q), self._pair_scales(self.query_scales(q)), self.weights)
+        scales, weights = self.query_profile(q)
+        return combine_rows(self.channel_rows(q), self._pair_scales(scales), weights)
 
     def nearest(self, query, k: int, candidates=None):
         """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
@@ -384,31 +430,36 @@ class FusedTable:
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
-        scales = self._pair_scales(self.query_scales(q), pool)
-        fixed = self._fixed_rows(q, pool)
-        bound = combine_rows({**fixed, "paths": self._path_bounds(q, pool)}, scales, self.weights)
+        query_scales, weights = self.query_profile(q)
+        at = slice(None) if candidates is None else pool      # the whole table: no copy of its columns
+        scales = self._pair_scales(query_scales, at)
+        fixed = self._fixed_rows(q, at)
+        # The query's weights are the same for every entry, so D still grows with each channel and the
+        # paths' lower bound gives a lower bound of D.
+        bound = combine_rows({**fixed, "paths": self._path_bounds(q, at)}, scales, weights)
 
-        best = []            # every D computed so far: its k-th only falls as the search goes on
+        best = np.full(k, np.inf)      # the k smallest D computed so far: their largest only falls as we go
 
         def exact(chunk):
+            nonlocal best
             pair = {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()}
             rows = {name: d[chunk] for name, d in fixed.items()}
             out = np.full(len(chunk), np.inf)
             # A tighter bound on the chunk first: an entry whose bound exceeds the k-th best so far
             # cannot be among the k best, so its assignment is never solved (inf marks it).
             tight = combine_rows({**rows, "paths": self._path_distances(q, pool[chunk], tight_bound=True)}, pair,
-                                 self.weights)
+                                 weights)
             order = np.argsort(tight, kind="stable")
             for lo in range(0, len(order), max(4 * k, 64)):       # by the tight bound, the k-th updated as we go
-                kth = np.partition(best, k - 1)[k - 1] if len(best) >= k else np.inf
+                kth = best.max()
                 solve = order[lo:lo + max(4 * k, 64)]
                 solve = solve[~(tight[solve] > kth)]
                 if len(solve) == 0:
                     break
                 part = {name: d[solve] for name, d in rows.items()}
                 part["paths"] = self._path_distances(q, pool[chunk][solve])
-                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, self.weights)
-                best.extend(out[solve].tolist())
+                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, weights)
+                best = np.partition(np.concatenate([best, out[solve]]), k - 1)[:k]
             return out
 
         # Chunks of 1,024: the tight bound is vectorised per chunk, and few chunks keep Python out of the way.
