@@ -76,9 +76,12 @@ def library_rerank(pos, d, graph: NeighbourGraph, k: int, weight: float, alpha: 
 
 
 def reranked_orders(dist: np.ndarray, k: int, weight: float, alpha: float, variant: str = "results",
-                    graph: NeighbourGraph | None = None, depth: int = RERANK_DEPTH) -> np.ndarray:
-    """(N, N-1) leave-one-out order of the others for every query, its best ``depth`` re-ranked."""
+                    graph: NeighbourGraph | None = None, depth: int = RERANK_DEPTH, among=None) -> np.ndarray:
+    """(N, N-1) leave-one-out order of the others for every query, its best ``depth`` re-ranked.
+    ``dist``: row i the D of query i (its own channel weights); ``among``: the D between results (the
+    library's fixed weights, as core/search/rerank.py's result_distances), ``dist`` if not given."""
     n = len(dist)
+    among = dist if among is None else among
     if variant == "library" and graph is None:
         graph = whole_set_graph(dist)
     out = np.empty((n, n - 1), np.int64)
@@ -91,7 +94,7 @@ def reranked_orders(dist: np.ndarray, k: int, weight: float, alpha: float, varia
         if variant == "library":
             again = library_rerank(top, row[top], graph_without(graph, i), k, weight, alpha)
         else:
-            again = rerank(top, row[top], dist[np.ix_(top, top)], k, weight, alpha)
+            again = rerank(top, row[top], among[np.ix_(top, top)], k, weight, alpha)
         out[i] = np.r_[[p for p, _ in again], order[depth:]]
     return out
 
@@ -110,11 +113,13 @@ def leave_one_set_out(sets, depth: int = RERANK_DEPTH) -> dict:
     choices = grid()
     scores = {v: {} for v in VARIANTS}
     for name, d in sets.items():
-        dist = fused_matrix(d["mats"], d["scales"])
-        graph, off = whole_set_graph(dist), _score_order(rankings(dist), d["labels"])
+        # Each query's D with its own channel weights; among the results the library's equal weights.
+        dist, among = fused_matrix(d["mats"], d["scales"], d["weights"]), fused_matrix(d["mats"], d["scales"])
+        graph, off = whole_set_graph(among), _score_order(rankings(dist), d["labels"])
         for v in VARIANTS:
             scores[v][name] = np.array([off if c is OFF else _score_order(
-                reranked_orders(dist, *c, variant=v, graph=graph, depth=depth), d["labels"]) for c in choices])
+                reranked_orders(dist, *c, variant=v, graph=graph, depth=depth, among=among), d["labels"])
+                for c in choices])
     chosen = {v: _print_folds(v, scores[v], choices, sets) for v in VARIANTS}
     print("\nScore per set of every choice (results' graph / library graph):\n")
     print("| choice | " + " | ".join(sets) + " |")

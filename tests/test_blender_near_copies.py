@@ -14,7 +14,9 @@ pytestmark = pytest.mark.blender
 
 from blender_helpers import mesh_object, select_only  # noqa: E402
 from reeb_addon import api, shapes  # noqa: E402
-from reeb_addon.core.search.fusion import SCALE_FLOOR  # noqa: E402
+from reeb_addon.core.search.fusion import CHANNELS, PAIR_SCALES, SCALE_FLOOR, channel_distances  # noqa: E402
+from reeb_addon.library import indexer  # noqa: E402
+from reeb_addon.library.store import ShapeIndex  # noqa: E402
 
 
 def _model():
@@ -99,8 +101,16 @@ def test_a_models_own_files_come_first_near_zero_however_crowded_the_library(add
     assert max(shown[n] for n in own) <= 0.02, shown
     # The LODs are the nearest of the rest: the model itself, coarser.
     assert set(names[len(own):len(own) + len(lods)]) == set(lods), names
-    # Crowded with near-copies, a file's D is at most 1 / SCALE_FLOOR times its D in the sparse folder
-    # (pair scales there): the near-copies' local scales stop at the floor (they were 0 before it).
-    for n in own:
-        assert shown[n] <= shown_alone[n] / SCALE_FLOOR + 1e-6, (n, shown[n], shown_alone[n])
+    # Crowded with near-copies, a file's D is at most 1 / SCALE_FLOOR times its D on the pair scales with
+    # the query's own channel weights there: the near-copies' local scales stop at the floor (they were
+    # 0 before it), and the weights (core/search/agreement.py) are the same for every entry.
+    p = api.objects.parameters()
+    query = api.objects.object_descriptor(ob)
+    with ShapeIndex(indexer.default_index_path(str(crowded)), p.signature, readonly=True) as idx:
+        weights = idx.table()[0].fused.query_weights(query)
+        for m in ranked[:len(own)]:
+            d = channel_distances(query, idx.descriptor(m.library_path, m.name))
+            on_pair_scales = sum(weights[c] * d[c] / PAIR_SCALES[c] for c in CHANNELS) / sum(weights.values())
+            assert m.dissimilarity <= on_pair_scales / SCALE_FLOOR + 1e-6, (m.library_path, m.dissimilarity,
+                                                                             on_pair_scales)
     assert np.isfinite(list(shown.values())).all()

@@ -405,3 +405,39 @@ def test_star_scene_finds_the_source_and_its_siblings(scene, addon):
     names = [m.name for m in matches]
     assert names[0] == "star5_2", names
     assert sum(n.startswith("star5_") for n in names[1:5]) >= 3, names
+
+
+def test_the_panel_says_which_channels_agree_with_the_top_match(sidebar, addon, tmp_path):
+    """Find Similar clicked in the sidebar on a folder: under the results, the top match's line of which
+    channels agree (their ranks by each channel alone); the API's top Match carries the same line."""
+    from file_helpers import write_off
+
+    folder = tmp_path / "shapes"
+    folder.mkdir()
+    objs = _family_objects()
+    for name, _, v, t in objs[::2]:
+        write_off(folder / f"{name}.off", v, t)
+    members = {m[0]: m for m in objs}
+    query = _query_object(members, "hexapod_0", seed=3)
+    select_only(query)
+    s = bpy.context.scene.reeb
+    s.library_kind, s.library_folder, s.top_k = "FOLDER", str(folder), 5
+    assert sidebar("reeb.find_similar") == {"FINISHED"}
+    assert s.results[0].name == "hexapod_0"
+    why = s.top_why
+    assert " agree" in why and "(rank 1" in why, why
+    named = [label for label in ("spectrum", "HKS", "paths", "SH", "D2") if label in why]
+    assert len(named) == 5, why                                   # every channel is placed
+    from test_blender_addon import _RecordingLayout
+
+    log = []
+    addon.ui.panels.VIEW3D_PT_reeb_match.draw(type("P", (), {"layout": _RecordingLayout(log)})(), bpy.context)
+    labels = [str(v) for k, v in log if k == "label"]
+    assert "Why 'hexapod_0':" in labels and why.split("; ")[0] in labels, labels
+    matches = addon.api.find_similar(query, str(folder), top_k=5)
+    assert matches[0].name == "hexapod_0" and matches[0].why == why and all(m.why == "" for m in matches[1:])
+    # A search that fails leaves no line of a search before it.
+    s.library_folder = str(tmp_path / "nothing here")
+    with pytest.raises(RuntimeError):
+        sidebar("reeb.find_similar")
+    assert s.top_why == ""

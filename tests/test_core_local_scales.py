@@ -198,3 +198,22 @@ def _entry_query(table, i):
     pos, stack = table.groups[int(table.counts[i])]
     profiles = stack[table.row_in_group[i]]
     return Query({c: table.columns[c][i] for c in VECTOR_CHANNELS}, profiles, int(table.loops[i]))
+
+
+def test_each_channels_rank_of_a_result_is_its_place_by_that_channel_alone(library):
+    """core/search/explain.py against brute force: sorting the library by each channel alone."""
+    from reeb_addon.core.search.explain import agreement_line, channel_ranks
+
+    table = FusedTable.from_descriptors(library)
+    query = library[5]
+    rows = table.channel_rows(query)
+    for result in (library[6], library[12]):
+        ranks = channel_ranks(table, query, result)
+        own = FusedTable.from_descriptors([result]).channel_rows(query)
+        for c in CHANNELS:
+            assert ranks[c] == 1 + int(np.sum(rows[c] < own[c][0] - 1e-9)), c
+        line = agreement_line(ranks)
+        assert line.count("rank") == (1 if min(ranks.values()) > 3 or max(ranks.values()) <= 3 else 2), line
+    assert agreement_line({"spectrum": 1, "hks": 2, "paths": 1, "sh": 14, "d2": 30}) == \
+        "paths, spectrum, HKS agree (rank 1-2); SH, D2 disagree (rank 14, 30)"
+    assert agreement_line({}) == ""

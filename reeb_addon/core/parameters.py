@@ -96,16 +96,17 @@ MIN_CHAIN_FRACTION = Bound("minimum chain length", 0.04, 0.0, 0.5, 0.2,
 DEFAULT_RIG_MIRROR = True
 
 # Re-ranking of the fused method's top results by the neighbourhood graph among them (core/search/rerank.py).
-# k, λ and α were chosen leave-one-set-out (bench/rerank_sets.py, docs/BENCHMARKS.md); off by default:
-# see docs/METHOD.md.
-RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 10, 1, 20, None,
+# k, λ and α were chosen leave-one-set-out on the five sets of bench/sets.py (bench/rerank_sets.py,
+# docs/BENCHMARKS.md: k 5, λ 0.1, α 0.9 is the choice of three folds of five and at or above "off" on
+# every set); on by default, a re-posed or re-exported query's own source staying first (docs/METHOD.md).
+RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 20, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
-RERANK_WEIGHT = Bound("re-ranking weight", 0.05, 0.0, 1.0, None,
+RERANK_WEIGHT = Bound("re-ranking weight", 0.1, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
 RERANK_ALPHA = Bound("re-ranking spread", 0.9, 0.0, 0.999, None,
                      "How far the diffusion spreads along the graph (Zhou et al. 2004's alpha)")
 RERANK_DEPTH = 40                      # how many of the best results are re-ordered; those after them follow by D
-DEFAULT_RERANK = False                 # helps the bench sets, but moves a re-posed source below a sibling (docs/METHOD.md)
+DEFAULT_RERANK = True                  # the surfaces' default (API, panel, CLI); core.rank itself ranks plainly
 
 # Objects are read as the artist sees them, as Blender's exporters write them: with their modifiers
 # (a half model with a Mirror modifier is the whole model). The default of every operator, the
