@@ -8,9 +8,10 @@
   the ratio is to one vectorised pass over the same feature rows (a norm),
   measured in the same run; the fused query is checked against a full scan.
   The fused query weighs the channels by each query's neighbourhood agreement
-  (core/search/agreement.py); "fused, before" is the release before's fusion
-  (equal weights) on the same table in the same run, and the fused query's
-  time is printed as a ratio to it.
+  (core/search/agreement.py); "fused top 10" times ``FusedTable.nearest``
+  of this tree and of ``--vs`` (default main: its core/search/fusion.py loaded
+  beside this one) on the same arrays and scales in the same run, and prints
+  this one's time as a ratio to it.
   The fused query includes the query's own local scales (its k-th neighbour
   per channel, core/search/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
@@ -86,7 +87,27 @@ def _split(vec):
     return np.split(vec, edges)
 
 
-def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,)):
+def fusion_at(revision: str):
+    """core/search/fusion.py as it is at git ``revision``, loaded beside this one (its imports are this
+    tree's: only the fusion differs), with ``LABEL``; None if git cannot show it."""
+    import importlib.util
+    import subprocess
+
+    root = os.path.join(os.path.dirname(__file__), "..")
+    shown = subprocess.run(["git", "show", f"{revision}:reeb_addon/core/search/fusion.py"], cwd=root,
+                           capture_output=True, text=True)
+    if shown.returncode != 0:
+        print(f"(no fusion at {revision}: {shown.stderr.strip()})", file=sys.stderr)
+        return None
+    spec = importlib.util.spec_from_loader("reeb_addon.core.search._fusion_at_revision", loader=None)
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "reeb_addon.core.search"
+    exec(compile(shown.stdout, f"{revision}:reeb_addon/core/search/fusion.py", "exec"), module.__dict__)
+    module.LABEL = f"fusion at {revision}"
+    return module
+
+
+def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
     counts, feats = synthetic(n, rng)
     vectors, loops, profiles = synthetic_channels(counts, rng)
     fused = FusedTable(vectors, loops, counts, profiles)
@@ -108,12 +129,16 @@ def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,)):
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
     plain = t
-    # The release before: equal weights on the local scales (no agreement weights), same table, same run.
-    before = DescriptorTable.from_packed(counts, feats, fused=FusedTable(vectors, loops, counts, profiles,
-                                                                         scales=fused.scales, adaptive=False))
-    t_before = best_of(lambda: rank(query, before, method="fused", top_k=10, index_tolerance=None))
-    print(f"| query fused, before (equal weights) | {n:>3,d} | {1000 * t_before:9.1f} | {1000 * floor:7.2f} | "
-          f"{t_before / floor:7.1f} | the fused query above is {plain / t_before:.2f}x this")
+    if reference is not None:
+        # The fusion of ``--vs`` (core/search/fusion.py at that git revision), on the same arrays and scales
+        # in the same run: its exact top 10 against this one's.
+        before = reference.FusedTable(vectors, loops, counts, profiles, scales=fused.scales)
+        t_new = best_of(lambda: fused.nearest(query, 10))
+        t_before = best_of(lambda: before.nearest(query, 10))
+        print(f"| fused top 10, {reference.LABEL} | {n:>3,d} | {1000 * t_before:9.1f} | {1000 * floor:7.2f} | "
+              f"{t_before / floor:7.1f} | |")
+        print(f"| fused top 10, this one | {n:>3,d} | {1000 * t_new:9.1f} | {1000 * floor:7.2f} | "
+              f"{t_new / floor:7.1f} | {t_new / t_before:.2f}x {reference.LABEL}")
     for depth in depths:
         index_module.RERANK_DEPTH = depth          # how many results are re-ranked (the default unless asked)
         t = best_of(lambda: rank(query, table, method="fused", top_k=10, rerank=True))
@@ -200,13 +225,16 @@ def main():
     ap.add_argument("--files", type=int, default=1000)
     ap.add_argument("--rerank-depths", type=int, nargs="+", default=[RERANK_DEPTH],
                     help="re-rank the best this many (one row each; default: core/parameters.py's RERANK_DEPTH)")
+    ap.add_argument("--vs", default="main", help="git revision whose fused query is timed beside this one's "
+                    "(its core/search/fusion.py; '' for none)")
     args = ap.parse_args()
+    reference = fusion_at(args.vs) if args.vs else None
     rng = np.random.default_rng(0)
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
     scales = None
     for n in args.sizes:
-        arrays, scales = bench_query(n, rng, scales, args.rerank_depths)
+        arrays, scales = bench_query(n, rng, scales, args.rerank_depths, reference)
         if n in args.load_sizes:
             bench_load(n, *arrays)
     if args.files:

@@ -1,12 +1,15 @@
-"""Retrieval quality on three sets: the paper's method, the optimal one, the fused one, each channel of
-the fused descriptor alone, and the fused one with weights chosen on the other sets.
+"""Retrieval quality on five sets: the paper's method, the optimal one, the fused one (each query's
+agreement weights, and the equal weights before), each channel of the fused descriptor alone, and the
+fused one with fixed weights chosen on the other sets.
 
-    .venv/bin/python bench/retrieval.py [--per-class 10] [--poses 9] [--real-poses 9] [--out bench/out]
+    .venv/bin/python bench/retrieval.py [--per-class 10] [--poses 9] [--real-poses 9] [--sets ...] [--out bench/out]
 
 Sets: ``gen`` (bench/dataset.py ``make``: 21 generated classes, articulated,
 topological and rigid man-made), ``pose`` (bench/dataset.py ``make_poses``: 9
 generated characters in 9 poses each) and ``real-pose`` (bench/real_poses.py:
-the real CGAL meshes, each re-posed along its own Reeb skeleton). Every shape
+the real CGAL meshes, each re-posed along its own Reeb skeleton), and the two that are not saturated,
+``hard-pose`` and ``mixed`` (bench/hard_sets.py: several subjects per class, strong poses, LODs and
+noise). Every shape
 queries all others (leave-one-out); the library's local scales (core/search/fusion.py)
 are those of the whole set. Prints nearest neighbour, first tier, second
 tier, E-measure (32 retrieved), normalized DCG and mAP per method and set, in
@@ -56,32 +59,35 @@ def _nan_last(dist):
 
 
 def methods_of(data, cross_weights, rerank_choice=None):
-    descs, mats, scales = data["descs"], data["mats"], data["scales"]
+    descs, mats, scales, weights = data["descs"], data["mats"], data["scales"], data["weights"]
     counts = np.array([d.n_endpoints for d in descs])
     indexed = np.abs(counts[:, None] - counts[None, :]) <= 2
     out = {
         "RGPD, paper (Alg. 2)": rankings(dissimilarity_matrix(descs, "paper"), indexed),
         "RGPD, optimal": rankings(dissimilarity_matrix(descs, "optimal"), indexed),
-        "fused (default: local scales, equal weights)": rankings(fused_matrix(mats, scales)),
+        "fused (default: local scales, each query's agreement weights)": rankings(fused_matrix(mats, scales, weights)),
+        "fused, before (local scales, equal weights)": rankings(fused_matrix(mats, scales)),
         "fused, weights from the other sets": rankings(fused_matrix(mats, scales, cross_weights)),
         "fused, previous (fitted scales and weights)":
             rankings(_nan_last(combine_rows(mats, PREVIOUS_SCALES, PREVIOUS_WEIGHTS))),
     }
-    out.update(rerank_rows(fused_matrix(mats, scales), rerank_choice))
+    out.update(rerank_rows(fused_matrix(mats, scales, weights), rerank_choice, fused_matrix(mats, scales)))
     for c in CHANNELS:
         out[CHANNEL_NAMES[c]] = rankings(_nan_last(mats[c]))
     return out
 
 
-def rerank_rows(dist, choice) -> dict:
+def rerank_rows(dist, choice, among=None) -> dict:
     """The fused default re-ranked by the graph of each query's results (core/search/rerank.py): with the
-    default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py)."""
+    default k, λ, α, and with those chosen on the other sets (bench/rerank_sets.py); ``among``: the D
+    between results (the library's fixed weights)."""
     from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT
 
     default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA.default)
-    out = {"fused + re-ranking (k {}, λ {}, α {})".format(*default): rerank_grid.reranked_orders(dist, *default)}
+    out = {"fused + re-ranking (k {}, λ {}, α {})".format(*default):
+           rerank_grid.reranked_orders(dist, *default, among=among)}
     out["fused + re-ranking, chosen on the other sets"] = rankings(dist) if choice is None else \
-        rerank_grid.reranked_orders(dist, *choice)         # None: the other sets chose it off
+        rerank_grid.reranked_orders(dist, *choice, among=among)         # None: the other sets chose it off
     return out
 
 

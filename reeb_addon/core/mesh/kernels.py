@@ -31,7 +31,7 @@ except ImportError:  # pragma: no cover - a scipy that moved them; the public pa
 from .threads import in_background
 
 __all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges", "rows_by_count",
-           "shifted_inverse"]
+           "shifted_inverse", "l1_to_row", "l2_to_row"]
 
 # Edges per CSR index from which the two counting sorts run side by side (below, a thread's
 # start and its GIL hand-overs cost more than it saves).
@@ -208,3 +208,31 @@ def shifted_inverse(stiffness, mass, shift: float) -> LinearOperator:
         lu = splu(shifted)
     return LinearOperator(shifted.shape, matvec=lu.solve, dtype=np.float64)
 
+
+
+# Rows per block of the row-distance passes: a block's temporaries (block x width float32) stay in the
+# cache, where one pass over a million rows would write and read them back from memory.
+_ROW_BLOCK = 16384
+
+
+def l1_to_row(rows: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """Σ_j |rows[i, j] − row[j]| of every row of ``rows`` (N, W) -> (N,) float64, in ``rows``' dtype.
+
+    The same sums as ``np.abs(rows - row).sum(axis=1)``, a block of rows at a time: at a million rows of
+    24-80 float32 about half the time of the one-pass form (bench/perf_search.py)."""
+    row = np.asarray(row, dtype=rows.dtype)
+    out = np.empty(len(rows))
+    for lo in range(0, len(rows), _ROW_BLOCK):
+        out[lo:lo + _ROW_BLOCK] = np.abs(rows[lo:lo + _ROW_BLOCK] - row).sum(axis=1)
+    return out
+
+
+def l2_to_row(rows: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """‖rows[i] − row‖ of every row of ``rows`` (N, W) -> (N,) float64, in ``rows``' dtype, a block of
+    rows at a time (as :func:`l1_to_row`; the squares summed by einsum, no square array kept)."""
+    row = np.asarray(row, dtype=rows.dtype)
+    out = np.empty(len(rows))
+    for lo in range(0, len(rows), _ROW_BLOCK):
+        d = rows[lo:lo + _ROW_BLOCK] - row
+        out[lo:lo + _ROW_BLOCK] = np.sqrt(np.einsum("ij,ij->i", d, d))
+    return out

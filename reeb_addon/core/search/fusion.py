@@ -60,10 +60,10 @@ from scipy.spatial.distance import cdist
 from ..descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from ..descriptors.extrinsic import d2_distances, sh_distances
 from ..descriptors.heat_kernel import HKS_TIMES, hks_distances
-from ..mesh.kernels import rows_by_count
+from ..mesh.kernels import l1_to_row, l2_to_row, rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from ..descriptors.spectrum import spectrum_distances
-from .agreement import AGREEMENT_K, agreement_weights
+from .agreement import agreement_weights, neighbourhoods
 from .topk import top_k_by_bound
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -74,9 +74,9 @@ WEIGHTS = {c: 1.0 for c in CHANNELS}
 LOCAL_SCALE_K = 5
 SCALE_REFERENCE = 1024
 PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
-# Entries of smallest tight path bound whose exact path distance a query also gets, for the paths'
-# neighbourhood in the channel agreement (core/search/agreement.py): twice its k.
-AGREEMENT_CANDIDATES = 2 * AGREEMENT_K
+# Entries per piece of a search chunk that get their tight path bounds together: small enough that the
+# k-th best of the first piece spares most of the chunk its bounds, large enough to stay vectorised.
+TIGHT_PIECE = 256
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
 PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
@@ -228,6 +228,7 @@ class FusedTable:
         if scales is not None:
             scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
         self._scales = scales
+        self._logs = None
 
     @classmethod
     def from_descriptors(cls, descriptors, weights: dict = WEIGHTS, adaptive: bool = True) -> "FusedTable":
@@ -252,8 +253,34 @@ class FusedTable:
                      c.profiles.astype(np.float32), int(query.n_loops))
 
     def _fixed_rows(self, q: Query, at=slice(None)) -> dict:
-        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
-        return {c: _DISTANCES[c](self.columns[c][at], q.vectors[c]) for c in VECTOR_CHANNELS}
+        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each:
+        the distances of :data:`_DISTANCES`, the L1 and L2 ones a block of rows at a time, the spectrum's
+        mean |log ratio| as the L1 of the table's log eigenvalues (computed once) where every eigenvalue of
+        the query and of the entry is there, by the channel's own function elsewhere."""
+        cols = {c: self.columns[c][at] for c in VECTOR_CHANNELS}
+        out = {"sh": l2_to_row(cols["sh"], q.vectors["sh"]), "d2": l1_to_row(cols["d2"], q.vectors["d2"]),
+               "hks": l1_to_row(cols["hks"], q.vectors["hks"]) / len(HKS_TIMES)}
+        spectrum = q.vectors["spectrum"]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            log_q = np.log(spectrum)
+        if not np.isfinite(log_q).all():
+            out["spectrum"] = spectrum_distances(cols["spectrum"], spectrum)
+            return out
+        logs, whole = self._log_spectrum()
+        out["spectrum"] = l1_to_row(logs[at], log_q) / spectrum.shape[0]
+        partial = np.flatnonzero(~whole[at])
+        if len(partial):
+            out["spectrum"][partial] = spectrum_distances(cols["spectrum"][partial], spectrum)
+        return out
+
+    def _log_spectrum(self) -> tuple[np.ndarray, np.ndarray]:
+        """((N, k) float32 log eigenvalues, (N,) whether all are finite) of the table, made on first use."""
+        if getattr(self, "_logs", None) is None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                logs = np.log(self.columns["spectrum"])
+            whole = np.isfinite(logs).all(axis=1)
+            self._logs = (np.where(whole[:, None], logs, 0).astype(np.float32), whole)
+        return self._logs
 
     def _path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
         lower = np.abs(self.profile_norm[at] - np.sqrt(np.einsum("ij,ij->i", q.profiles, q.profiles)).sum())
@@ -306,12 +333,13 @@ class FusedTable:
         # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
         scales = {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
         if self.adaptive:
-            # The paths' neighbourhood for the agreement: exact distances also to the entries of smallest
-            # tight bound (each profile's nearest partner), AGREEMENT_CANDIDATES of them.
-            tight = self._path_distances(q, pool, tight_bound=True)
-            more = np.argsort(tight, kind="stable")[:AGREEMENT_CANDIDATES]
-            more = more[~np.isfinite(paths[more])]
-            paths[more] = self._path_distances(q, pool[more])
+            # The paths' neighbourhood for the agreement: its k nearest among the candidates above and the
+            # other channels' k nearest, exact (a bounded cost; a path channel that disagrees puts its own
+            # candidates first, one that agrees the others').
+            theirs = np.unique(np.concatenate(list(neighbourhoods(fixed).values()) or [np.zeros(0, np.int64)]))
+            more = theirs[~np.isfinite(paths[theirs])]
+            if len(more):
+                paths[more] = self._path_distances(q, pool[more])
         return scales, {**fixed, "paths": paths}
 
     def reference_rows(self, query) -> tuple[dict, dict]:
@@ -441,23 +469,33 @@ class FusedTable:
         best = np.full(k, np.inf)      # the k smallest D computed so far: their largest only falls as we go
 
         def exact(chunk):
-            nonlocal best
-            pair = {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()}
-            rows = {name: d[chunk] for name, d in fixed.items()}
             out = np.full(len(chunk), np.inf)
-            # A tighter bound on the chunk first: an entry whose bound exceeds the k-th best so far
-            # cannot be among the k best, so its assignment is never solved (inf marks it).
-            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[chunk], tight_bound=True)}, pair,
+            # The chunk (in order of the cheap bound) a piece at a time, so the k-th best found in one piece
+            # spares the next its tighter bounds: an entry whose bound exceeds the k-th best so far cannot
+            # be among the k best, so its assignment is never solved (inf marks it).
+            for lo in range(0, len(chunk), TIGHT_PIECE):
+                piece = np.arange(lo, min(lo + TIGHT_PIECE, len(chunk)))
+                piece = piece[~(bound[chunk[piece]] > best.max())]
+                if len(piece):
+                    out[piece] = solve_in_order(chunk[piece])
+            return out
+
+        def solve_in_order(entries):
+            """The D of ``entries`` (inf where it cannot be among the k best), solved by their tight bound."""
+            nonlocal best
+            pair = {c: np.broadcast_to(s, len(pool))[entries] for c, s in scales.items()}
+            rows = {name: d[entries] for name, d in fixed.items()}
+            out = np.full(len(entries), np.inf)
+            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[entries], tight_bound=True)}, pair,
                                  weights)
             order = np.argsort(tight, kind="stable")
             for lo in range(0, len(order), max(4 * k, 64)):       # by the tight bound, the k-th updated as we go
-                kth = best.max()
                 solve = order[lo:lo + max(4 * k, 64)]
-                solve = solve[~(tight[solve] > kth)]
+                solve = solve[~(tight[solve] > best.max())]
                 if len(solve) == 0:
                     break
                 part = {name: d[solve] for name, d in rows.items()}
-                part["paths"] = self._path_distances(q, pool[chunk][solve])
+                part["paths"] = self._path_distances(q, pool[entries][solve])
                 out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, weights)
                 best = np.partition(np.concatenate([best, out[solve]]), k - 1)[:k]
             return out
