@@ -11,7 +11,8 @@ Rules, each a weight per query and channel on the local-scaled channels (core/se
   on the entries of smallest bound), on the grid :data:`K_GRID` x :data:`POWER_GRID` x :data:`FLOOR_GRID`;
 * ``agreement, per library``: the mean of the library's shapes' agreement weights, the same for every
   query (a per-library rule), and ``per library x per query``, their product;
-* ``drop-off p`` (Zheng et al., CVPR 2015, on distances): w_c(q) = (1 − σ_c(q) / median_r d_c(q, r))^p.
+* ``drop-off p`` (Zheng et al., CVPR 2015, on distances): w_c(q) = (1 − σ_c(q) / median_r d_c(q, r))^p;
+* the default agreement rule with the search's default re-ranking (core/search/rerank.py) on top.
 
 Score: the mean of NN, FT and mAP (as bench/weight_grid.py). For each held-out set the agreement
 constants are those of best mean score on the *other* sets; its figures there are printed beside the
@@ -29,7 +30,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from rerank_grid import reranked_orders  # noqa: E402
 from sets import fused_matrix, load_sets, measures, rankings, set_arguments, set_parser  # noqa: E402
+from reeb_addon.core.parameters import RERANK_ALPHA, RERANK_NEIGHBOURS, RERANK_WEIGHT  # noqa: E402
 from reeb_addon.core.search.agreement import (AGREEMENT_FLOOR, AGREEMENT_K, AGREEMENT_POWER,  # noqa: E402
                                                agreement_weights)
 from reeb_addon.core.search.fusion import CHANNELS, FusedTable  # noqa: E402
@@ -38,6 +41,7 @@ K_GRID = (5, 10, 20)
 POWER_GRID = (1.0, 2.0, 4.0)
 FLOOR_GRID = (0.05, 0.2)
 DEFAULT = (AGREEMENT_K, AGREEMENT_POWER, AGREEMENT_FLOOR)
+RERANKED = "agreement (default) + re-ranking (default, on)"
 
 
 def figures(dist, labels) -> dict:
@@ -84,13 +88,20 @@ def rule_matrices(data) -> dict:
 
 
 def scored(sets) -> dict:
-    """{set: {rule: figures}}, and each single channel as ``"<channel> alone"``."""
+    """{set: {rule: figures}}, each single channel as ``"<channel> alone"``, and the default agreement
+    rule re-ranked as the search does by default (core/search/rerank.py, its default k, λ, α; the D
+    among the results with the library's equal weights) as ``RERANKED``."""
     out = {}
     for name, data in sets.items():
         labels, mats, scales = data["labels"], data["mats"], data["scales"]
         rules = rule_matrices(data)
         out[name] = {rule: figures(fused_matrix(mats, scales, *(() if w is None else (w,))), labels)
                      for rule, w in rules.items()}
+        default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA.default)
+        order = reranked_orders(fused_matrix(mats, scales, rules[("agreement", *DEFAULT)]), *default,
+                                among=fused_matrix(mats, scales))
+        m = measures(order, labels)
+        out[name][RERANKED] = {**m, "score": (m["NN"] + m["FT"] + m["mAP"]) / 3}
         for c in CHANNELS:
             out[name][f"{c} alone"] = figures(np.where(np.isfinite(mats[c]), mats[c], np.inf), labels)
     return out
@@ -122,7 +133,7 @@ def main():
     print("|---|" + "---|" * len(scores))
     named = [f"{c} alone" for c in CHANNELS] + ["equal", ("agreement", *DEFAULT), "agreement, per library",
                                                  "agreement, per library x per query", "drop-off p 1",
-                                                 "drop-off p 2"]
+                                                 "drop-off p 2", RERANKED]
     for rule in named:
         label = "agreement (default)" if isinstance(rule, tuple) else rule
         print(f"| {label} | " + " | ".join(_fmt(scores[n][rule]) for n in scores) + " |")

@@ -22,6 +22,7 @@ run perf_mesh_read bench/perf_mesh_read.py
 run peers bench/peers.py
 run retrieval bench/retrieval.py
 run fusion_weights bench/fusion_weights.py
+run fusion_rules bench/fusion_rules.py
 run rerank_sets bench/rerank_sets.py
 run paths_field bench/paths_field.py
 run spectrum_proxy bench/spectrum_proxy.py

@@ -139,11 +139,8 @@ def _clustered_rows(rng, noisy: str, n=60, classes=6):
     """{channel: (n,) distances of a query of class 0 to n shapes}: every channel but ``noisy`` puts the
     query's own class nearest (with its own jitter), ``noisy`` is noise."""
     labels = np.arange(n) % classes
-    rows = {}
-    for c in CHANNELS:
-        base = np.where(labels == 0, 0.2, 1.0) + rng.uniform(0, 0.3, n)
-        rows[c] = rng.uniform(0.1, 1.5, n) if c == noisy else base
-    return rows
+    shared = np.where(labels == 0, 0.2, 1.0) + rng.uniform(0, 0.3, n)        # the shapes' true nearness
+    return {c: rng.uniform(0.1, 1.5, n) if c == noisy else shared + rng.uniform(0, 0.02, n) for c in CHANNELS}
 
 
 def test_a_channel_whose_neighbourhood_is_noise_gets_less_weight():
@@ -177,6 +174,10 @@ def test_the_bound_stays_a_lower_bound_under_each_querys_weights():
     n, width = 400, CHANNEL_SIZES[0]
     counts = rng.integers(2, 9, n)
     vectors = rng.random((n, sum(CHANNEL_SIZES[1:]))).astype(np.float32) + 0.1
+    # SH and D2 (columns after the spectrum) made to order the entries alike, so they agree and the
+    # query's weights are not equal.
+    spec, sh, d2 = CHANNEL_SIZES[1:4]
+    vectors[:, spec + sh:spec + sh + d2] = vectors[:, spec:spec + d2]
     table = FusedTable(vectors, rng.integers(0, 3, n), counts, rng.random((int(counts.sum()), width)))
     for i in (0, 57, 311):
         scales, weights = table.query_profile(_entry_query(table, i))

@@ -138,7 +138,7 @@ def test_the_command_line_query_reranks_when_asked_and_says_so(tmp_path, capsys)
         assert main(args + ([flag] if flag else [])) == 0
         outs[flag] = json.loads(capsys.readouterr().out)
     assert outs["--rerank"]["rerank"] is True and outs["--no-rerank"]["rerank"] is False
-    assert outs[None] == outs["--no-rerank"]                       # off by default (core/parameters.py)
+    assert outs[None] == outs["--rerank"]                          # on by default (core/parameters.py)
     for out in outs.values():
         assert out["matches"][0]["name"] == "s0"
         d = [m["dissimilarity"] for m in out["matches"]]

@@ -97,11 +97,11 @@ DEFAULT_RIG_MIRROR = True
 
 # Re-ranking of the fused method's top results by the neighbourhood graph among them (core/search/rerank.py).
 # k, λ and α were chosen leave-one-set-out on the five sets of bench/sets.py (bench/rerank_sets.py,
-# docs/BENCHMARKS.md: k 5, λ 0.1, α 0.9 is the choice of three folds of five and at or above "off" on
+# docs/BENCHMARKS.md: k 5, λ 0.3, α 0.9 is the choice of four folds of five and at or above "off" on
 # every set); on by default, a re-posed or re-exported query's own source staying first (docs/METHOD.md).
 RERANK_NEIGHBOURS = Bound("re-ranking neighbours", 5, 1, 20, None,
                           "k of the k-reciprocal neighbour graph the diffusion runs on")
-RERANK_WEIGHT = Bound("re-ranking weight", 0.1, 0.0, 1.0, None,
+RERANK_WEIGHT = Bound("re-ranking weight", 0.3, 0.0, 1.0, None,
                       "Share of the fused distance in the re-ranked one (the rest: the diffusion's)")
 RERANK_ALPHA = Bound("re-ranking spread", 0.9, 0.0, 0.999, None,
                      "How far the diffusion spreads along the graph (Zhou et al. 2004's alpha)")

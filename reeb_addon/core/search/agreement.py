@@ -41,9 +41,9 @@ import numpy as np
 __all__ = ["AGREEMENT_K", "AGREEMENT_POWER", "AGREEMENT_FLOOR", "neighbourhoods", "agreements",
            "agreement_weights", "equal_weights"]
 
-AGREEMENT_K = 5
-AGREEMENT_POWER = 2.0
-AGREEMENT_FLOOR = 0.2
+AGREEMENT_K = 10
+AGREEMENT_POWER = 4.0
+AGREEMENT_FLOOR = 0.05
 
 
 def neighbourhoods(rows: dict, k: int = AGREEMENT_K) -> dict:
