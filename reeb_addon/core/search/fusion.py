@@ -14,11 +14,16 @@ Each channel of :mod:`..descriptors.channels` has its own distance d_c:
 
 **Local scaling** (no fitted scale or weight)::
 
-    D(q, x) = Σ_c w_c d_c(q, x) / sqrt(σ_c(q) σ_c(x))  /  Σ_c w_c
+    D(q, x) = Σ_c w_c(q) d_c(q, x) / sqrt(σ_c(q) σ_c(x))  /  Σ_c w_c(q)
 
 over the channels both shapes have (a NaN channel, e.g. the spectrum of a
 surface without area, is left out and the weights of the others
-renormalized), with equal weights (:data:`WEIGHTS`). σ_c(x), a shape's
+renormalized). w_c(q) is the query's own weight of channel c in this library,
+from the agreement of the channels' neighbourhoods of it (:mod:`.agreement`;
+what changed from the release before, which used equal weights, :data:`WEIGHTS`,
+still the weights of a table made with ``adaptive=False``, of pairs and of
+libraries of <= k shapes). It depends on the query only, so D of one query is a
+positive combination of its channels and every bound below stays a bound. σ_c(x), a shape's
 *local scale* in channel c, is its distance to its k-th nearest neighbour in
 that channel (k = :data:`LOCAL_SCALE_K`) among the other shapes of the
 library at a distance > 0 (so the shape itself and exact copies do not
@@ -30,9 +35,11 @@ bounded cost; it can only be at or above the true k-th neighbour's).
 the index stores it (refreshed whenever the library changes). The query's σ
 comes from its own distances to the library, computed by the search anyway.
 A channel thus counts by how it orders the library around each shape, not by
-its units: a channel in which a class is tight gets its say there. D is
-symmetric between library shapes, zero for equal descriptors, and each
-channel is invariant to rotation, translation and scale.
+its units: a channel in which a class is tight gets its say there. D is zero
+for equal descriptors and each channel is invariant to rotation, translation
+and scale; with fixed weights D is symmetric between library shapes, with each
+query's weights it is that query's view (:func:`fused_dissimilarity` averages
+both shapes' weights, so a comparison of two shapes stays symmetric).
 
 Libraries of at most k shapes, and two descriptors compared alone
 (:func:`fused_dissimilarity` without a library), have no neighbourhoods: σ is
