@@ -22,9 +22,12 @@ one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1
 :func:`add_modifier` adds the Armature modifier, first in the stack.
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
-``["reeb_rig_weights"]`` (which weights: "heat", "reeb" or "none") and ``["reeb_rig_note"]`` (why heat
+``["reeb_rig_weights"]`` (which weights: "heat" (Blender's), "bone heat" (ours), "reeb" or "none"), ``["reeb_rig_proxy"]`` (the vertex count of
+the proxy the heat ran on, 0: the mesh itself) and ``["reeb_rig_note"]`` (why heat
 fell back); :func:`remove_for` removes the modifier pointing at it, those groups (unless another object
 sharing the mesh still has a rig: :func:`link_duplicate`) and the armature.
+Bone collections: one per chain and ``Body`` (the root and body bones), their names on the armature's
+``["reeb_rig_collections"]``; a rebuild reuses them and leaves the user's own collections alone.
 Positions, faces and every other attribute of the source's mesh are never written.
 """
 
@@ -36,14 +39,18 @@ import bpy
 import numpy as np
 
 from ..errors import ReebError
+from .mesh_io import new_mesh
 from .skeleton_objects import COLLECTION, collection
 
 RIG_PROP = "reeb_rig"
-WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "reeb" or "none"
+WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "bone heat", "reeb" or "none"
 NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" when they did not)
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
+FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (our bone heat: as fine as Blender's own float groups)
 
 
+PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
+COLLECTIONS_PROP = "reeb_rig_collections"   # on the armature: the bone collections the rig made
 PARENT_PROP = "reeb_rig_parent"     # the source's parent before the rig: {"object", "type", "bone", "inverse"}
 
 
@@ -216,6 +223,7 @@ def build(scene, view_layer, source, layout):
             remove_for(source)
         raise ReebError(f"'{source.name}' is too small for Blender's bones (some would have no length): "
                         "scale it up to build a rig")
+    _bone_collections(rig.data, layout)
     if fresh and source.library is None:
         _parent_to_rig(source, rig)
     return rig
@@ -250,6 +258,30 @@ def _edit_bones(arm, layout, to_rig, scale: float) -> None:
         bones.append(eb)
 
 
+def _bone_collections(arm, layout) -> None:
+    """A bone collection per chain and one for the root and body (``layout.collection_names()``), each bone
+    in its own. The collections the rig made before (``arm[COLLECTIONS_PROP]``) are reused by name (their
+    order, colour and visibility kept) and emptied of the rig's bones first, or removed when no chain needs
+    them; the user's own collections, and the rig's bones in them, are left alone."""
+    wanted = layout.collection_names()
+    ours = set(arm.get(COLLECTIONS_PROP, []))
+    for coll in [c for c in arm.collections_all if c.name in ours]:
+        if coll.name not in wanted:
+            arm.collections.remove(coll)
+            continue
+        for bone in list(coll.bones):
+            coll.unassign(bone)
+    made = {}
+    for name, coll_name in zip(layout.names, wanted):
+        coll = made.get(coll_name)
+        if coll is None:
+            # A user's collection of the same name stays theirs: Blender names ours "<name>.001" then.
+            coll = (arm.collections_all.get(coll_name) if coll_name in ours else None) or arm.collections.new(coll_name)
+            made[coll_name] = coll
+        coll.assign(arm.bones[name])
+    arm[COLLECTIONS_PROP] = [coll.name for coll in made.values()]
+
+
 def link_duplicate(view_layer, source, sharer):
     """``source``'s rig as a linked duplicate of ``sharer``'s (the two share one mesh, so one set of vertex
     groups): its own armature object sharing that rig's armature, placed to ``source`` as that rig is to
@@ -276,6 +308,7 @@ def _copy_props(rig, to) -> None:
     to[RIG_PROP] = list(rig.get(RIG_PROP, []))
     to[WEIGHTS_PROP] = rig.get(WEIGHTS_PROP, "none")
     to[NOTE_PROP] = rig.get(NOTE_PROP, "")
+    to[PROXY_PROP] = rig.get(PROXY_PROP, 0)
 
 
 def share_with_duplicates(view_layer, source, rig, link: bool) -> None:
@@ -337,7 +370,7 @@ def _normalising(source) -> "Matrix":
     return Matrix.Translation(_vector(-s * 0.5 * (lo + hi))) @ Matrix.Scale(s, 4)
 
 
-def heat_weights(scene, view_layer, source, rig, names):
+def heat_weights(scene, view_layer, source, rig, names, proxy=None):
     """Blender's automatic (bone heat) weights of ``source``'s own mesh on ``rig``'s bones, computed on a
     normalised copy (the mesh at HEAT_SIZE, the same weights at any object or mesh scale) and not masked:
     ``(weights, reason)``, weights (m, len(names)) float32 with a column per bone of ``names`` and ``reason``
@@ -346,10 +379,15 @@ def heat_weights(scene, view_layer, source, rig, names):
 
     The probe object shares the source's mesh and a temporary armature object shares the rig's armature,
     both placed by the normalising matrix, so the source's parent, transform and modifiers are never
-    touched and the rig's pose is not used."""
+    touched and the rig's pose is not used.
+
+    ``proxy`` (vertices (p, 3), triangles (q, 3) in the source's own coordinates, e.g. a decimated copy of
+    its mesh): the heat runs on a temporary mesh of it instead, the weights (p, len(names)) are the proxy's
+    and no group is left on the source."""
     before = set(source.vertex_groups.keys())
     norm = _normalising(source)
-    probe = bpy.data.objects.new(f"{source.name} Reeb Probe", source.data)
+    proxy_mesh = new_mesh(f"{source.name} Reeb Proxy", *proxy) if proxy is not None else None
+    probe = bpy.data.objects.new(f"{source.name} Reeb Probe", proxy_mesh or source.data)
     helper = bpy.data.objects.new(f"{rig.name} Reeb Probe", rig.data)
     for ob in (probe, helper):
         scene.collection.objects.link(ob)
@@ -372,6 +410,8 @@ def heat_weights(scene, view_layer, source, rig, names):
     finally:
         bpy.data.objects.remove(probe)
         bpy.data.objects.remove(helper)
+        if proxy_mesh is not None:
+            bpy.data.meshes.remove(proxy_mesh)
     if weights is not None:
         # Blender stops at the first bone its solver fails on (all of them, as its matrix is one for all);
         # a bone no vertex sees as nearest gets no weight on a mesh where the others do.
@@ -448,14 +488,15 @@ def keep_heat_groups(source, rig, names) -> None:
     rig[WEIGHTS_PROP] = "heat"
 
 
-def write_weights(source, rig, names, weights, used: str) -> None:
+def write_weights(source, rig, names, weights, used: str, levels: int = LEVELS) -> None:
     """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone.
 
     ``group.add`` takes a list of vertices and one weight, so the weights are rounded to steps of
-    1 / LEVELS, sorted once by (bone, step), and each run of one bone and one step is one call.
+    1 / ``levels``, sorted once by (bone, step), and each run of one bone and one step is one call (more levels,
+    more calls: up to one per weight).
     """
     coo = weights.tocoo()
-    step = np.rint(coo.data * LEVELS).astype(np.int64)
+    step = np.rint(coo.data * levels).astype(np.int64)
     keep = step > 0
     bone, step, vertex = coo.col[keep], step[keep], coo.row[keep]
     order = np.lexsort((step, bone))
@@ -466,7 +507,7 @@ def write_weights(source, rig, names, weights, used: str) -> None:
     stops = np.concatenate([cuts, [len(vertices)]]).astype(np.int64)
     groups = [source.vertex_groups.new(name=name) for name in names]
     for start, stop, b, value in zip(starts.tolist(), stops.tolist(), bone[starts].tolist(),
-                                     (step[starts] / LEVELS).tolist() if len(vertices) else []):
+                                     (step[starts] / levels).tolist() if len(vertices) else []):
         groups[b].add(vertices[start:stop], value, "REPLACE")
     _own_groups(rig, names)
     rig[WEIGHTS_PROP] = used
