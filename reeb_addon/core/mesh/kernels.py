@@ -14,6 +14,7 @@ each with a fallback to the public API should a scipy move them.
 * :func:`corners_apart` - per integer vertex field, which triangles' corners differ in it (a bit set);
 * :func:`rows_by_count` - per-entry row blocks grouped by their count, as views where the layout allows;
 * :func:`shifted_inverse` - x -> (L - σM)⁻¹ x for shift-invert Lanczos, from one symmetric sparse LU.
+* :func:`l1_to_row`, :func:`l2_to_row` - L1 / L2 distance of every row to one row, a cache-sized block at a time.
 """
 
 from __future__ import annotations
