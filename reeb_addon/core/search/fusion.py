@@ -14,11 +14,16 @@ Each channel of :mod:`..descriptors.channels` has its own distance d_c:
 
 **Local scaling** (no fitted scale or weight)::
 
-    D(q, x) = Σ_c w_c d_c(q, x) / sqrt(σ_c(q) σ_c(x))  /  Σ_c w_c
+    D(q, x) = Σ_c w_c(q) d_c(q, x) / sqrt(σ_c(q) σ_c(x))  /  Σ_c w_c(q)
 
 over the channels both shapes have (a NaN channel, e.g. the spectrum of a
 surface without area, is left out and the weights of the others
-renormalized), with equal weights (:data:`WEIGHTS`). σ_c(x), a shape's
+renormalized). w_c(q) is the query's own weight of channel c in this library,
+from the agreement of the channels' neighbourhoods of it (:mod:`.agreement`;
+what changed from the release before, which used equal weights, :data:`WEIGHTS`,
+still the weights of a table made with ``adaptive=False``, of pairs and of
+libraries of <= k shapes). It depends on the query only, so D of one query is a
+positive combination of its channels and every bound below stays a bound. σ_c(x), a shape's
 *local scale* in channel c, is its distance to its k-th nearest neighbour in
 that channel (k = :data:`LOCAL_SCALE_K`) among the other shapes of the
 library at a distance > 0 (so the shape itself and exact copies do not
@@ -30,9 +35,11 @@ bounded cost; it can only be at or above the true k-th neighbour's).
 the index stores it (refreshed whenever the library changes). The query's σ
 comes from its own distances to the library, computed by the search anyway.
 A channel thus counts by how it orders the library around each shape, not by
-its units: a channel in which a class is tight gets its say there. D is
-symmetric between library shapes, zero for equal descriptors, and each
-channel is invariant to rotation, translation and scale.
+its units: a channel in which a class is tight gets its say there. D is zero
+for equal descriptors and each channel is invariant to rotation, translation
+and scale; with fixed weights D is symmetric between library shapes, with each
+query's weights it is that query's view (:func:`fused_dissimilarity` averages
+both shapes' weights, so a comparison of two shapes stays symmetric).
 
 Libraries of at most k shapes, and two descriptors compared alone
 (:func:`fused_dissimilarity` without a library), have no neighbourhoods: σ is
@@ -60,9 +67,10 @@ from scipy.spatial.distance import cdist
 from ..descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from ..descriptors.extrinsic import d2_distances, sh_distances
 from ..descriptors.heat_kernel import HKS_TIMES, hks_distances
-from ..mesh.kernels import rows_by_count
+from ..mesh.kernels import l1_to_row, l2_to_row, rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
 from ..descriptors.spectrum import spectrum_distances
+from .agreement import agreement_weights, neighbourhoods
 from .topk import top_k_by_bound
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -73,6 +81,9 @@ WEIGHTS = {c: 1.0 for c in CHANNELS}
 LOCAL_SCALE_K = 5
 SCALE_REFERENCE = 1024
 PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
+# Entries per piece of a search chunk that get their tight path bounds together: small enough that the
+# k-th best of the first piece spares most of the chunk its bounds, large enough to stay vectorised.
+TIGHT_PIECE = 256
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
 PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
@@ -181,8 +192,10 @@ def fused_dissimilarity(a, b, library: "FusedTable | None" = None, weights: dict
     rows = FusedTable.from_descriptors([b]).channel_rows(a)
     if library is None or len(library) <= LOCAL_SCALE_K:
         return float(combine_rows(rows, PAIR_SCALES, weights)[0])
-    sa, sb = library.query_scales(a), library.query_scales(b)
-    return float(combine_rows(rows, {c: np.sqrt(sa[c] * sb[c]) for c in CHANNELS}, weights)[0])
+    (sa, wa), (sb, wb) = library.query_profile(a), library.query_profile(b)
+    # Both shapes' say of which channels to trust, averaged: D stays symmetric.
+    both = {c: weights[c] * (wa[c] + wb[c]) / 2 for c in CHANNELS} if library.adaptive else weights
+    return float(combine_rows(rows, {c: np.sqrt(sa[c] * sb[c]) for c in CHANNELS}, both)[0])
 
 
 class FusedTable:
@@ -195,16 +208,19 @@ class FusedTable:
     The arrays are float32 (a million shapes then take about 1 GB, not 2).
     """
 
-    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None):
+    def __init__(self, vectors, loops, counts, profiles, weights: dict = WEIGHTS, scales=None,
+                 adaptive: bool = True):
         """From ``vectors`` (N, Σ sizes) (the vector channels side by side, as :meth:`ShapeChannels.vector`),
-        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C)."""
+        ``loops`` (N,), ``counts`` (N,) endpoints per entry, ``profiles`` (Σ counts, P), ``scales`` (N, C).
+        ``adaptive``: each query's channel weights are ``weights`` times its agreement weights
+        (:mod:`.agreement`); without it ``weights`` alone (the fusion of the release before)."""
         width, sizes = CHANNEL_SIZES[0], CHANNEL_SIZES[1:]
         vectors = np.asarray(vectors, dtype=np.float32).reshape(-1, sum(sizes))
         profiles = np.asarray(profiles, dtype=np.float32).reshape(-1, width)
         self.counts = np.asarray(counts, dtype=np.int64)
         if (self.counts < 0).any() or self.counts.sum() != len(profiles) or len(self.counts) != len(vectors):
             raise ValueError("packed fused channels do not match their counts")
-        self.weights = weights
+        self.weights, self.adaptive = weights, adaptive
         edges = np.cumsum((0,) + sizes)
         self.columns = {c: vectors[:, lo:hi] for c, lo, hi in zip(VECTOR_CHANNELS, edges[:-1], edges[1:])}
         self.loops = np.asarray(loops, dtype=np.int64)
@@ -219,14 +235,16 @@ class FusedTable:
         if scales is not None:
             scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
         self._scales = scales
+        self._logs = None
 
     @classmethod
-    def from_descriptors(cls, descriptors, weights: dict = WEIGHTS) -> "FusedTable":
+    def from_descriptors(cls, descriptors, weights: dict = WEIGHTS, adaptive: bool = True) -> "FusedTable":
         channels = [_channels_of(d) for d in descriptors]
         width = CHANNEL_SIZES[0]
         return cls(np.array([c.vector() for c in channels]).reshape(len(channels), -1),
                    [d.n_loops for d in descriptors], [len(c.profiles) for c in channels],
-                   np.concatenate([c.profiles for c in channels]) if channels else np.zeros((0, width)), weights)
+                   np.concatenate([c.profiles for c in channels]) if channels else np.zeros((0, width)), weights,
+                   adaptive=adaptive)
 
     def __len__(self) -> int:
         return len(self.loops)
@@ -242,8 +260,34 @@ class FusedTable:
                      c.profiles.astype(np.float32), int(query.n_loops))
 
     def _fixed_rows(self, q: Query, at=slice(None)) -> dict:
-        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each."""
-        return {c: _DISTANCES[c](self.columns[c][at], q.vectors[c]) for c in VECTOR_CHANNELS}
+        """{channel: distance} of the entries ``at`` for every channel but ``paths``, one vectorised pass each:
+        the distances of :data:`_DISTANCES`, the L1 and L2 ones a block of rows at a time, the spectrum's
+        mean |log ratio| as the L1 of the table's log eigenvalues (computed once) where every eigenvalue of
+        the query and of the entry is there, by the channel's own function elsewhere."""
+        cols = {c: self.columns[c][at] for c in VECTOR_CHANNELS}
+        out = {"sh": l2_to_row(cols["sh"], q.vectors["sh"]), "d2": l1_to_row(cols["d2"], q.vectors["d2"]),
+               "hks": l1_to_row(cols["hks"], q.vectors["hks"]) / len(HKS_TIMES)}
+        spectrum = q.vectors["spectrum"]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            log_q = np.log(spectrum)
+        if not np.isfinite(log_q).all():
+            out["spectrum"] = spectrum_distances(cols["spectrum"], spectrum)
+            return out
+        logs, whole = self._log_spectrum()
+        out["spectrum"] = l1_to_row(logs[at], log_q) / spectrum.shape[0]
+        partial = np.flatnonzero(~whole[at])
+        if len(partial):
+            out["spectrum"][partial] = spectrum_distances(cols["spectrum"][partial], spectrum)
+        return out
+
+    def _log_spectrum(self) -> tuple[np.ndarray, np.ndarray]:
+        """((N, k) float32 log eigenvalues, (N,) whether all are finite) of the table, made on first use."""
+        if getattr(self, "_logs", None) is None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                logs = np.log(self.columns["spectrum"])
+            whole = np.isfinite(logs).all(axis=1)
+            self._logs = (np.where(whole[:, None], logs, 0).astype(np.float32), whole)
+        return self._logs
 
     def _path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
         lower = np.abs(self.profile_norm[at] - np.sqrt(np.einsum("ij,ij->i", q.profiles, q.profiles)).sum())
@@ -274,27 +318,63 @@ class FusedTable:
 
     # -- local scales -------------------------------------------------------------------------
 
-    def _scales_against(self, q: Query, fixed: dict, pool: np.ndarray) -> dict:
-        """{channel: σ} of ``q`` among the entries ``pool`` (``fixed``: its vector-channel rows there)."""
+    def _profile_against(self, q: Query, fixed: dict, pool: np.ndarray) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: weight}) of ``q`` among the entries ``pool`` (``fixed``: its
+        vector-channel rows there)."""
+        scales, rows = self._scales_and_rows(q, fixed, pool)
+        if not self.adaptive:
+            return scales, dict(self.weights)
+        agree = agreement_weights(rows)
+        return scales, {c: self.weights[c] * agree[c] for c in CHANNELS}
+
+    def _scales_and_rows(self, q: Query, fixed: dict, pool: np.ndarray) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: (len(pool),) distances, inf where not computed}) of ``q`` among ``pool``."""
         out = {c: kth_positive(fixed[c]) for c in VECTOR_CHANNELS}
         # Paths: exact distances to the PATH_CANDIDATES entries of smallest lower bound only (a bounded
         # cost per shape; their k-th can only be at or above the true k-th neighbour's).
         bound = self._path_bounds(q, pool)
         near = np.argsort(bound, kind="stable")[:PATH_CANDIDATES]
-        out["paths"] = kth_positive(self._path_distances(q, pool[near]))
+        paths = np.full(len(pool), np.inf)
+        paths[near] = self._path_distances(q, pool[near])
+        out["paths"] = kth_positive(paths[near])
         # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
-        return {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
+        scales = {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
+        if self.adaptive:
+            # The paths' neighbourhood for the agreement: its k nearest among the candidates above and the
+            # other channels' k nearest, exact (a bounded cost; a path channel that disagrees puts its own
+            # candidates first, one that agrees the others').
+            theirs = np.unique(np.concatenate(list(neighbourhoods(fixed).values()) or [np.zeros(0, np.int64)]))
+            more = theirs[~np.isfinite(paths[theirs])]
+            if len(more):
+                paths[more] = self._path_distances(q, pool[more])
+        return scales, {**fixed, "paths": paths}
+
+    def reference_rows(self, query) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: (R,) distances to the reference shapes, inf where not computed}) of
+        ``query``: what its weights are computed from (for the benches, which try other rules on them)."""
+        q, pool = self._query(query), self._reference()
+        return self._scales_and_rows(q, self._fixed_rows(q, pool), pool)
 
     def _reference(self) -> np.ndarray:
         n = len(self)
         return np.arange(n) if n <= SCALE_REFERENCE else np.linspace(0, n - 1, SCALE_REFERENCE).astype(np.int64)
 
+    def query_profile(self, query) -> tuple[dict, dict]:
+        """({channel: σ}, {channel: weight}) of ``query`` in this library: its local scales and its
+        channel weights (:mod:`.agreement` when the table is adaptive); :data:`PAIR_SCALES` and the
+        table's fixed weights for a library of <= k shapes."""
+        if len(self) <= LOCAL_SCALE_K:
+            return dict(PAIR_SCALES), dict(self.weights)
+        q, pool = self._query(query), self._reference()
+        return self._profile_against(q, self._fixed_rows(q, pool), pool)
+
     def query_scales(self, query) -> dict:
         """{channel: σ} of ``query`` in this library (:data:`PAIR_SCALES` for a library of <= k shapes)."""
-        if len(self) <= LOCAL_SCALE_K:
-            return dict(PAIR_SCALES)
-        q, pool = self._query(query), self._reference()
-        return self._scales_against(q, self._fixed_rows(q, pool), pool)
+        return self.query_profile(query)[0]
+
+    def query_weights(self, query) -> dict:
+        """{channel: weight} the fused D of ``query`` uses in this library (see :meth:`query_profile`)."""
+        return self.query_profile(query)[1]
 
     @property
     def scales(self) -> np.ndarray:
@@ -373,7 +453,8 @@ class FusedTable:
     def dissimilarities(self, query) -> np.ndarray:
         """(N,) fused D of ``query`` against every entry."""
         q = self._query(query)
-        return combine_rows(self.channel_rows(q), self._pair_scales(self.query_scales(q)), self.weights)
+        scales, weights = self.query_profile(q)
+        return combine_rows(self.channel_rows(q), self._pair_scales(scales), weights)
 
     def nearest(self, query, k: int, candidates=None):
         """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
@@ -384,31 +465,46 @@ class FusedTable:
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
-        scales = self._pair_scales(self.query_scales(q), pool)
-        fixed = self._fixed_rows(q, pool)
-        bound = combine_rows({**fixed, "paths": self._path_bounds(q, pool)}, scales, self.weights)
+        query_scales, weights = self.query_profile(q)
+        at = slice(None) if candidates is None else pool      # the whole table: no copy of its columns
+        scales = self._pair_scales(query_scales, at)
+        fixed = self._fixed_rows(q, at)
+        # The query's weights are the same for every entry, so D still grows with each channel and the
+        # paths' lower bound gives a lower bound of D.
+        bound = combine_rows({**fixed, "paths": self._path_bounds(q, at)}, scales, weights)
 
-        best = []            # every D computed so far: its k-th only falls as the search goes on
+        best = np.full(k, np.inf)      # the k smallest D computed so far: their largest only falls as we go
 
         def exact(chunk):
-            pair = {c: np.broadcast_to(s, len(pool))[chunk] for c, s in scales.items()}
-            rows = {name: d[chunk] for name, d in fixed.items()}
             out = np.full(len(chunk), np.inf)
-            # A tighter bound on the chunk first: an entry whose bound exceeds the k-th best so far
-            # cannot be among the k best, so its assignment is never solved (inf marks it).
-            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[chunk], tight_bound=True)}, pair,
-                                 self.weights)
+            # The chunk (in order of the cheap bound) a piece at a time, so the k-th best found in one piece
+            # spares the next its tighter bounds: an entry whose bound exceeds the k-th best so far cannot
+            # be among the k best, so its assignment is never solved (inf marks it).
+            for lo in range(0, len(chunk), TIGHT_PIECE):
+                piece = np.arange(lo, min(lo + TIGHT_PIECE, len(chunk)))
+                piece = piece[~(bound[chunk[piece]] > best.max())]
+                if len(piece):
+                    out[piece] = solve_in_order(chunk[piece])
+            return out
+
+        def solve_in_order(entries):
+            """The D of ``entries`` (inf where it cannot be among the k best), solved by their tight bound."""
+            nonlocal best
+            pair = {c: np.broadcast_to(s, len(pool))[entries] for c, s in scales.items()}
+            rows = {name: d[entries] for name, d in fixed.items()}
+            out = np.full(len(entries), np.inf)
+            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[entries], tight_bound=True)}, pair,
+                                 weights)
             order = np.argsort(tight, kind="stable")
             for lo in range(0, len(order), max(4 * k, 64)):       # by the tight bound, the k-th updated as we go
-                kth = np.partition(best, k - 1)[k - 1] if len(best) >= k else np.inf
                 solve = order[lo:lo + max(4 * k, 64)]
-                solve = solve[~(tight[solve] > kth)]
+                solve = solve[~(tight[solve] > best.max())]
                 if len(solve) == 0:
                     break
                 part = {name: d[solve] for name, d in rows.items()}
-                part["paths"] = self._path_distances(q, pool[chunk][solve])
-                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, self.weights)
-                best.extend(out[solve].tolist())
+                part["paths"] = self._path_distances(q, pool[entries][solve])
+                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, weights)
+                best = np.partition(np.concatenate([best, out[solve]]), k - 1)[:k]
             return out
 
         # Chunks of 1,024: the tight bound is vectorised per chunk, and few chunks keep Python out of the way.
