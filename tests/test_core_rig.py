@@ -408,3 +408,17 @@ def test_a_segment_is_blocked_where_it_leaves_the_mesh():
     starts = np.array([v[right], v[right], [-0.6, 0.0, 0.0]])
     ends = np.array([[0.6, 0.0, 0.0], [-0.6, 0.0, 0.0], [-0.5, 0.1, 0.0]])
     assert segments_blocked(v, t, starts, ends).tolist() == [True, False, False]
+
+
+def test_a_sliver_triangle_leaves_the_heat_finite():
+    # A T-junction closed by a flat triangle (vertex 3 on the edge 0-1): its cotangents count 0, not 1e296.
+    from reeb_addon.core.rig.heat import bone_heat, cotangent_matrix
+
+    v = np.array([[0, 0, 0], [2, 0, 0], [1, 1, 0.3], [1, 0, 0], [1, -1, 0.3]], float)
+    good = np.array([[0, 1, 2], [0, 3, 4], [3, 1, 4]])
+    sliver = np.array([[0, 3, 1]])
+    with_sliver = cotangent_matrix(v, np.concatenate([good, sliver])).toarray()
+    assert np.isfinite(with_sliver).all() and np.abs(with_sliver).max() < 10
+    assert np.abs(with_sliver.sum(axis=1)).max() < 1e-12
+    w = bone_heat(v, np.concatenate([good, sliver]), np.array([[0.2, 0, 0.1]]), np.array([[1.8, 0, 0.1]]))
+    assert np.isfinite(w.toarray()).all() and np.allclose(w.toarray().sum(axis=1), 1.0)

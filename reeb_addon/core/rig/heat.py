@@ -114,6 +114,9 @@ def _normalised(vertices, triangles, heads, tails):
     return scale(v), t, scale(heads), scale(tails)
 
 
+_SLIVER = 1e-12     # |sin| of a corner's angle below which its triangle counts as flat
+
+
 def cotangent_matrix(v, t) -> sp.csr_matrix:
     """(m, m) symmetric C with ``C_ij = -Σ cot`` of the angles opposite edge ij (each triangle's cotangent
     times 2 / the number of triangles on the edge, as Blender does for non-manifold edges), rows summing to 0."""
@@ -123,7 +126,10 @@ def cotangent_matrix(v, t) -> sp.csr_matrix:
         a, b, c = v[t[:, k]], v[t[:, (k + 1) % 3]], v[t[:, (k + 2) % 3]]
         e1, e2 = b - a, c - a
         cross = np.linalg.norm(np.cross(e1, e2), axis=1)
-        cots.append((e1 * e2).sum(axis=1) / np.maximum(cross, 1e-300))
+        # A sliver (collinear corners) has no angle to speak of: its cotangent counts 0, as in Blender,
+        # not the 1e296 a division by its rounding error would give (a singular or meaningless solve).
+        flat = cross <= _SLIVER * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+        cots.append(np.where(flat, 0.0, (e1 * e2).sum(axis=1) / np.where(flat, 1.0, cross)))
     i = np.concatenate([t[:, 1], t[:, 2], t[:, 0]])
     j = np.concatenate([t[:, 2], t[:, 0], t[:, 1]])
     cot = np.concatenate(cots)
