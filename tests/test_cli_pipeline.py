@@ -510,3 +510,19 @@ def test_wal_only_where_the_cache_is_on_a_local_disk():
     assert _on_network_file_system("/home/anna/.cache/reeb_addon", mounts)
     assert not _on_network_file_system("/home/local/.cache", mounts)
     assert not _on_network_file_system("/var/tmp", mounts)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="the fork server is a Unix socket")
+def test_index_jobs_spawns_its_workers_where_no_fork_server_can_start(tmp_path):
+    # A temporary folder deeper than a Unix socket's path may be (108 bytes): the server cannot bind there.
+    deep = tmp_path / ("t" * 60) / ("u" * 60)
+    deep.mkdir(parents=True)
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for i in range(3):
+        write_off(lib / f"s{i}.off", *shapes.figure(2 + i, 0.1, spacing=0.08, seed=i))
+    r = subprocess.run([sys.executable, "-m", "reeb_addon", "index", str(lib), "--jobs", "2",
+                        "--index", str(tmp_path / "lib.sqlite")], cwd=ROOT, env={**ENV, "TMPDIR": str(deep)},
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "3 file(s) indexed" in r.stderr + r.stdout

@@ -253,3 +253,20 @@ def test_blas_limit_blocks_nest_across_threads_and_restore():
     with pytest.raises(ValueError, match="at least 1"):
         with blas_threads_at_most(0):
             pass
+
+
+def test_a_blas_limit_that_cannot_be_set_leaves_describing_as_it_was(monkeypatch):
+    # Another threadpoolctl on the path, or a BLAS it does not know: the limit is skipped, with the reason.
+    from reeb_addon.core import describe
+    from reeb_addon.core.mesh import threads
+
+    def cannot():
+        raise ImportError("no threadpoolctl here")
+
+    monkeypatch.setattr(threads, "_controller", cannot)
+    monkeypatch.setattr(threads, "_blas_unavailable", "")
+    with threads.blas_threads_at_most(1):
+        pass
+    assert "no threadpoolctl here" in threads.blas_limit_unavailable()
+    d = describe(*shapes.figure(3, 0.0, spacing=0.1, seed=1))
+    assert d.channels is not None and np.isfinite(d.channels.spectrum).any()

@@ -148,6 +148,7 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene,
             heat = carried_weights(own_v, pv, pt, heat_p)
             rig[armature_objects.PROXY_PROP] = len(pv)
             proxied = True
+            why = ""        # counted again below on the mesh's own vertices, not the proxy's
     elif heat_first:
         progress(0.5, "Blender's heat weights")
         heat, why = armature_objects.heat_weights(scene, view_layer, obj, rig, deform)
@@ -191,7 +192,8 @@ def _weigh_own_heat(obj, data: MeshData, a: ShapeAnalysis, layout, rig, progress
     try:
         heat = bone_heat(pv, pt, layout.heads[keep], layout.tails[keep], progress=step)
     except (RuntimeError, ValueError, MemoryError) as exc:
-        why = f"our bone heat failed ({str(exc).strip()[:120]})"
+        why = ("our bone heat found no solution on this mesh (a part without area, or one no bone reaches; "
+               f"the solver said: {str(exc).strip()[:80]})")
     if heat is not None and heavy:
         progress(0.85, "carrying the weights to every vertex")
         heat = carried_weights(own_v, pv, pt, heat)

@@ -41,10 +41,12 @@ from __future__ import annotations
 
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
+import logging
 import os
 import threading
 
-__all__ = ["in_background", "set_threads", "own_threads", "blas_threads_at_most", "limit_blas_threads", "share_of_cores"]
+__all__ = ["in_background", "set_threads", "own_threads", "blas_threads_at_most", "limit_blas_threads", "share_of_cores",
+           "blas_limit_unavailable"]
 
 _lock = threading.Lock()
 _pool: ThreadPoolExecutor | None = None
@@ -105,8 +107,31 @@ def _controller():
     return _blas_controller
 
 
+_blas_unavailable = ""           # why BLAS threads cannot be limited here ("" while they can)
+
+
+def blas_limit_unavailable() -> str:
+    """Why this process cannot limit its BLAS threads ("" when it can): the limits are then no-ops."""
+    return _blas_unavailable
+
+
 def _apply_blas_limit() -> None:
-    """Resize every BLAS pool to the smallest open limit, or back to its size before (with the lock held)."""
+    """Resize every BLAS pool to the smallest open limit, or back to its size before (with the lock held).
+
+    The limit only saves time: where threadpoolctl cannot load or drive this process's BLAS (another
+    version on the path, a BLAS it does not know), everything runs on as it is, and
+    :func:`blas_limit_unavailable` says why."""
+    global _blas_unavailable
+    if _blas_unavailable:
+        return
+    try:
+        _resize_blas()
+    except Exception as exc:  # noqa: BLE001 - any failure of the optional limit leaves BLAS as it was
+        _blas_unavailable = f"{type(exc).__name__}: {exc}"
+        logging.getLogger(__name__).warning("BLAS threads are left as they are: %s", _blas_unavailable)
+
+
+def _resize_blas() -> None:
     global _blas_restore
     controller = _controller()
     from threadpoolctl import OpenBLASController
