@@ -639,6 +639,27 @@ def test_a_bone_collection_per_limb_and_the_users_own_kept(addon):
     assert sum(len(b) for b in second.values()) == len(arm.bones) == 2 + 2 * 6
 
 
+def test_a_users_collection_of_our_name_stays_theirs_and_ours_keeps_its_settings(addon):
+    """A user's collection holding a name the rig wants: ours is "<name>.001", and a rebuild finds it again
+    (its visibility kept) instead of making another."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Star", *_shape("star"))
+    arm = addon.api.build_armature(ob, weights="NONE").data
+    name = next(c.name for c in arm.collections_all if c.name.endswith(".L"))
+    addon.api.build_armature(ob, weights="NONE", mirror=False)
+    assert name not in arm.collections_all
+    arm.collections.new(name)                                   # the user's, of a name a mirrored rig wants
+    addon.api.build_armature(ob, weights="NONE")
+    ours = arm.collections_all[arm["reeb_rig_collections"][name]]
+    assert ours.name != name and len(ours.bones) > 0 and len(arm.collections_all[name].bones) == 0
+    ours.is_visible = False
+    count = len(arm.collections_all)
+    addon.api.build_armature(ob, weights="NONE")
+    again = arm.collections_all[arm["reeb_rig_collections"][name]]
+    assert again.name == ours.name and again.is_visible is False and len(again.bones) > 0
+    assert len(arm.collections_all) == count and len(arm.collections_all[name].bones) == 0
+
+
 def _select_pose_bone(rig, name):
     """Only bone ``name`` selected in Pose Mode (the selection is the pose bone's from Blender 5.0, the
     bone's before)."""

@@ -216,5 +216,7 @@ def test_each_channels_rank_of_a_result_is_its_place_by_that_channel_alone(libra
         line = agreement_line(ranks)
         assert line.count("rank") == (1 if min(ranks.values()) > 3 or max(ranks.values()) <= 3 else 2), line
     assert agreement_line({"spectrum": 1, "hks": 2, "paths": 1, "sh": 14, "d2": 30}) == \
-        "paths, spectrum, HKS agree (rank 1-2); SH, D2 disagree (rank 14, 30)"
+        "limbs, overall shape, surface detail agree (rank 1-2); outline, proportions disagree (rank 14, 30)"
+    assert agreement_line({"spectrum": 1, "hks": 1, "paths": 1, "sh": 2, "d2": 3000}).endswith(
+        "proportions disagrees (rank >2,048)")
     assert agreement_line({}) == ""

@@ -34,7 +34,7 @@ class Match:
     library_path: str = ""            # the .blend (or mesh file) for asset/folder libraries
     tier: int = 0
     # The top result of a fused search: which channels agree with it, and where each alone ranks it
-    # (core/search/explain.py), e.g. "spectrum, HKS, paths agree (rank 1-2); SH, D2 disagree (rank 14, 30)".
+    # (core/search/explain.py), e.g. "limbs, overall shape agree (rank 1-2); outline disagrees (rank 14)".
     why: str = ""
 
 
@@ -191,8 +191,10 @@ def _folder_steps(query, root: str, p, ranking: dict):
 def why_this_match(query: ShapeDescriptor, table, result: ShapeDescriptor) -> str:
     """Which channels of the fused D agree with ``result`` for ``query`` in the library ``table`` (a
     FusedTable), as a line for the panel (core/search/explain.py)."""
-    from ..core.search.explain import agreement_line, channel_ranks
+    from ..core.search.explain import AGREE_RANK, agreement_line, channel_ranks
 
+    if len(table) <= AGREE_RANK:      # every channel ranks every shape among the first few: nothing to tell
+        return ""
     return agreement_line(channel_ranks(table, query, result))
 
 

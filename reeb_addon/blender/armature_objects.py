@@ -50,7 +50,7 @@ FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (our bone heat: 
 
 
 PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
-COLLECTIONS_PROP = "reeb_rig_collections"   # on the armature: the bone collections the rig made
+COLLECTIONS_PROP = "reeb_rig_collections"   # on the armature: {wanted name: name} of the collections the rig made
 PARENT_PROP = "reeb_rig_parent"     # the source's parent before the rig: {"object", "type", "bone", "inverse"}
 
 
@@ -260,26 +260,33 @@ def _edit_bones(arm, layout, to_rig, scale: float) -> None:
 
 def _bone_collections(arm, layout) -> None:
     """A bone collection per chain and one for the root and body (``layout.collection_names()``), each bone
-    in its own. The collections the rig made before (``arm[COLLECTIONS_PROP]``) are reused by name (their
-    order, colour and visibility kept) and emptied of the rig's bones first, or removed when no chain needs
-    them; the user's own collections, and the rig's bones in them, are left alone."""
+    in its own. The collections the rig made before (``arm[COLLECTIONS_PROP]``: the name each was wanted
+    under -> the name it has) are reused (their order and visibility kept) and emptied of the rig's bones
+    first, or removed when no chain needs them; the user's own collections, and the rig's bones in them,
+    are left alone: a user's collection of a wanted name stays theirs, and Blender names ours "<name>.001"."""
     wanted = layout.collection_names()
-    ours = set(arm.get(COLLECTIONS_PROP, []))
-    for coll in [c for c in arm.collections_all if c.name in ours]:
-        if coll.name not in wanted:
+    made_before = arm.get(COLLECTIONS_PROP, {})
+    made_before = (made_before.to_dict() if hasattr(made_before, "to_dict")
+                   else {name: name for name in made_before})          # a list in rigs of the release before
+    kept = {}
+    for want, actual in made_before.items():
+        coll = arm.collections_all.get(actual)
+        if coll is None:
+            continue
+        if want not in wanted:
             arm.collections.remove(coll)
             continue
         for bone in list(coll.bones):
             coll.unassign(bone)
+        kept[want] = coll
     made = {}
-    for name, coll_name in zip(layout.names, wanted):
-        coll = made.get(coll_name)
+    for name, want in zip(layout.names, wanted):
+        coll = made.get(want)
         if coll is None:
-            # A user's collection of the same name stays theirs: Blender names ours "<name>.001" then.
-            coll = (arm.collections_all.get(coll_name) if coll_name in ours else None) or arm.collections.new(coll_name)
-            made[coll_name] = coll
+            coll = kept.get(want) or arm.collections.new(want)
+            made[want] = coll
         coll.assign(arm.bones[name])
-    arm[COLLECTIONS_PROP] = [coll.name for coll in made.values()]
+    arm[COLLECTIONS_PROP] = {want: coll.name for want, coll in made.items()}
 
 
 def link_duplicate(view_layer, source, sharer):

@@ -15,10 +15,10 @@ c that q has, with its distances d_c(q, r) to R (shape (R,), inf where not compu
 channel is missing)::
 
     N_c(q)  = the k shapes of R nearest to q by d_c, among those at d_c > 0      (k = AGREEMENT_K)
-    a_c(q)  = 1 / (C − 1) Σ_{c' ≠ c} |N_c(q) ∩ N_c'(q)| / k                       (C: channels q has)
+    a_c(q)  = 1 / (C − 1) Σ_{c' ≠ c} |N_c(q) ∩ N_c'(q)| / |N_c(q)|                (C: channels q has)
     w_c(q)  = (a_c(q) + ε)^p / Σ_c' (a_c'(q) + ε)^p                               (p = AGREEMENT_POWER)
 
-with ε = AGREEMENT_FLOOR, so a channel that agrees with none keeps a small say rather than none (it
+(|N_c(q)| is k, or fewer where channel c has fewer shapes at a positive distance), with ε = AGREEMENT_FLOOR, so a channel that agrees with none keeps a small say rather than none (it
 can still break a tie) and the weights are defined when no neighbourhoods overlap (then equal). The
 weights sum to 1 over q's channels, are >= 0, and do not depend on the library entry being compared,
 so the fused D of one query stays a positive combination of the channels and every lower bound of a

@@ -1,5 +1,7 @@
 """Why this match: where each channel alone would rank a result of the fused search, and a line an
-artist can read ("spectrum, HKS, paths agree (rank 1-2); SH, D2 disagree (rank 14, 30)").
+artist can read ("limbs, overall shape, surface detail agree (rank 1-2); outline, proportions disagree
+(rank 14, 30)": the Reeb paths, the spectrum and the heat-kernel signatures put the result first or
+second, the spherical harmonics and D2 14th and 30th).
 
 For a query q, a library table T (:class:`.fusion.FusedTable`) and one result x, channel c's rank of x is
 
@@ -20,7 +22,9 @@ from .fusion import CHANNELS, FusedTable
 
 __all__ = ["CHANNEL_LABELS", "AGREE_RANK", "PATH_RANK_CAP", "channel_ranks", "agreement_line"]
 
-CHANNEL_LABELS = {"spectrum": "spectrum", "hks": "HKS", "paths": "paths", "sh": "SH", "d2": "D2"}
+# What each channel sees, in an artist's words (the README's channel list gives the methods behind them).
+CHANNEL_LABELS = {"paths": "limbs", "spectrum": "overall shape", "hks": "surface detail", "sh": "outline",
+                  "d2": "proportions"}
 AGREE_RANK = 3
 PATH_RANK_CAP = 2048
 
@@ -51,7 +55,7 @@ def channel_ranks(table: FusedTable, query, result) -> dict:
 
 
 def _rank(r: int) -> str:
-    return f"{r}" if r <= PATH_RANK_CAP else f">{PATH_RANK_CAP}"
+    return f"{r:,}" if r <= PATH_RANK_CAP else f">{PATH_RANK_CAP:,}"
 
 
 def agreement_line(ranks: dict, agree_rank: int = AGREE_RANK) -> str:
