@@ -422,3 +422,27 @@ def test_a_sliver_triangle_leaves_the_heat_finite():
     assert np.abs(with_sliver.sum(axis=1)).max() < 1e-12
     w = bone_heat(v, np.concatenate([good, sliver]), np.array([[0.2, 0, 0.1]]), np.array([[1.8, 0, 0.1]]))
     assert np.isfinite(w.toarray()).all() and np.allclose(w.toarray().sum(axis=1), 1.0)
+
+
+def test_a_pair_whose_bends_fall_either_side_of_the_joint_rule_stays_a_pair():
+    # Two limbs mirrored across x = 0, bent at half their length by 23.5 and 21.5 degrees: the joint rule
+    # (BEND_DEVIATION) puts a joint at the left one's bend only, so their joints differ; their shapes do not.
+    from reeb_addon.core.rig import bones
+
+    s = np.linspace(0.0, 1.0, 81)
+
+    def limb(degrees, sign):
+        turn = np.where(s[:-1] < 0.5, 0.0, -np.radians(degrees))
+        step = np.stack([np.cos(turn), np.zeros_like(turn), np.sin(turn)], 1) * np.diff(s)[:, None]
+        p = np.concatenate([[[0.0, 0.0, 0.0]], np.cumsum(step, axis=0)]) + [0.1, 0.0, 0.0]
+        return p * [sign, 1.0, 1.0]
+
+    chains = [bones._Chain(CHAIN_LIMB, 0, 1, limb(a, sign), np.arange(81), 0.0) for a, sign in ((23.5, 1), (21.5, -1))]
+    lines = bones._Polylines.of(chains, 3, 1.0)
+    assert lines.n.tolist() == [3, 3]
+    owner = np.repeat([0, 1], 4)
+    may = np.array([True, True])
+    by_joints, _ = bones._mirror_pairs(lines.bone_ends()[0], owner, lines.n, 0.0, 0.05, may)
+    by_shape, side = bones._mirror_pairs(lines.even_ends(), owner, lines.n, 0.0, 0.05, may)
+    assert by_joints.tolist() == [-1, -1]               # what pairing by the joints lost
+    assert by_shape.tolist() == [1, 0] and side.tolist() == [".L", ".R"]

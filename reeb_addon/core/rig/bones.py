@@ -331,6 +331,13 @@ class _Polylines:
         owner = np.repeat(np.arange(len(self.n)), self.n + 1)
         return self._along(owner, self.joint_arcs()), owner
 
+    def even_ends(self) -> np.ndarray:
+        """(sum(n + 1), 3) ends of each chain cut into n bones of equal arc length (what a pair's two sides
+        are compared by: a bend just past the joint rule on one side only moves its joints, not its shape)."""
+        owner = np.repeat(np.arange(len(self.n)), self.n + 1)
+        within = np.arange(len(owner)) - np.repeat(np.cumsum(self.n + 1) - (self.n + 1), self.n + 1)
+        return self._along(owner, self.length[owner] * within / self.n[owner])
+
 
 def _joints(lines: "_Polylines", c: int, length: float, n: int) -> np.ndarray:
     """(n + 1,) arc lengths of chain ``c``'s bone ends: its bends first, then even splits between them."""
@@ -380,7 +387,8 @@ def _bones(chains: list[_Chain], n_per: int, dist: np.ndarray, root_pos: np.ndar
     # A chain is joined to its parent chain (connected) when that chain ends where it starts.
     joined = np.array([c.parent >= 0 and chains[c.parent].end == c.start for c in chains])
     kinds = np.array([c.kind for c in chains])
-    partner, side = (_mirror_pairs(ends, owner, lines.n, mirror_x, MIRROR_TOLERANCE * extent, kinds != CHAIN_LOOP)
+    partner, side = (_mirror_pairs(lines.even_ends(), owner, lines.n, mirror_x, MIRROR_TOLERANCE * extent,
+                                   kinds != CHAIN_LOOP)
                      if mirror_x is not None else (np.full(len(chains), -1), np.full(len(chains), "")))
     if (partner >= 0).any():
         rows = np.flatnonzero(partner[owner] >= 0)
