@@ -426,7 +426,7 @@ def test_the_panel_says_which_channels_agree_with_the_top_match(sidebar, addon, 
     assert s.results[0].name == "hexapod_0"
     why = s.top_why
     assert " agree" in why and "(rank 1" in why, why
-    named = [label for label in ("spectrum", "HKS", "paths", "SH", "D2") if label in why]
+    named = [label for label in addon.core.search.explain.CHANNEL_LABELS.values() if label in why]
     assert len(named) == 5, why                                   # every channel is placed
     from test_blender_addon import _RecordingLayout
 

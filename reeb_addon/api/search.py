@@ -183,33 +183,17 @@ def _folder_steps(query, root: str, p, ranking: dict):
         raise ReebError(str(exc)) from None
     notes = "; ".join(n for n in (report.unread_formats(), report.readonly_note()) if n)
     matches = [Match(e.name, e.dissimilarity, e.path, library_path=e.path, tier=e.tier) for e in entries]
-    if matches and ranking["method"] == "fused":
-        matches[0].why = _folder_why(query, report, p, matches[0])
+    if matches:
+        matches[0].why = entries[0].why
     return FolderMatches(matches, notes)
 
 
 def why_this_match(query: ShapeDescriptor, table, result: ShapeDescriptor) -> str:
     """Which channels of the fused D agree with ``result`` for ``query`` in the library ``table`` (a
-    FusedTable), as a line for the panel (core/search/explain.py)."""
-    from ..core.search.explain import AGREE_RANK, agreement_line, channel_ranks
+    FusedTable), as a line for the panel (core/search/explain.py); "" for 3 shapes or fewer."""
+    from ..core.search.explain import why_line
 
-    if len(table) <= AGREE_RANK:      # every channel ranks every shape among the first few: nothing to tell
-        return ""
-    return agreement_line(channel_ranks(table, query, result))
-
-
-def _folder_why(query, report, p, top: Match) -> str:
-    """:func:`why_this_match` of a folder's top match, on the library's index; "" where the search ran on
-    descriptors held in memory (an index that could not be written or is behind its files)."""
-    from ..library.store import ShapeIndex
-
-    if report.in_memory or report.stale or not report.from_index or not os.path.exists(report.db_path):
-        return ""
-    with ShapeIndex(report.db_path, p.signature, readonly=True) as idx:
-        table, _ = idx.table()
-        if table.fused is None:
-            return ""
-        return why_this_match(query, table.fused, idx.descriptor(top.library_path, top.name))
+    return why_line(table, query, result)
 
 
 class FolderMatches(list):

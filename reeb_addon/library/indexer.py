@@ -483,7 +483,21 @@ def query_library(query: ShapeDescriptor, root: str, method: str = DEFAULT_METHO
         table, ids = idx.table()
         ranked = rank(query, table, **ranking)
         entries = idx.entries_for(ids[[r.position for r in ranked]])
-    return [Entry(e.path, e.name, r.dissimilarity, r.tier) for e, r in zip(entries, ranked)]
+        why = (_why(query, table.fused, idx.descriptor(entries[0].path, entries[0].name))
+               if ranked and method == "fused" and table.fused is not None else "")
+    return _ranked_entries(entries, ranked, why)
+
+
+def _why(query, table, top) -> str:
+    from ..core.search.explain import why_line
+
+    return why_line(table, query, top)
+
+
+def _ranked_entries(entries, ranked, why: str) -> list[Entry]:
+    """The ranked entries, the first with the why-this-match line of a fused search."""
+    return [Entry(e.path, e.name, r.dissimilarity, r.tier, why if i == 0 else "")
+            for i, (e, r) in enumerate(zip(entries, ranked))]
 
 
 def _query_with_memory(query, db_path, parameters, report: IndexReport, ranking: dict) -> list[Entry]:
@@ -499,7 +513,12 @@ def _query_with_memory(query, db_path, parameters, report: IndexReport, ranking:
         entries.append(e)
         descriptors.append(d)
     ranked = rank(query, descriptors, **ranking)
-    return [Entry(entries[r.position].path, entries[r.position].name, r.dissimilarity, r.tier) for r in ranked]
+    why = ""
+    if ranked and ranking["method"] == "fused":
+        from ..core import FusedTable
+
+        why = _why(query, FusedTable.from_descriptors(descriptors), descriptors[ranked[0].position])
+    return _ranked_entries([entries[r.position] for r in ranked], ranked, why)
 
 
 class _NoIndex:

@@ -230,6 +230,7 @@ class Entry:
     name: str
     dissimilarity: float = float("nan")
     tier: int = 0          # of a ranked entry: 0 passed the endpoint-count index, 1 listed after those
+    why: str = ""          # of a fused search's top entry: which channels agree (core/search/explain.py)
 
 
 def _columns(d: ShapeDescriptor) -> tuple:

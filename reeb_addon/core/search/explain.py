@@ -20,7 +20,7 @@ import numpy as np
 
 from .fusion import CHANNELS, FusedTable
 
-__all__ = ["CHANNEL_LABELS", "AGREE_RANK", "PATH_RANK_CAP", "channel_ranks", "agreement_line"]
+__all__ = ["CHANNEL_LABELS", "AGREE_RANK", "PATH_RANK_CAP", "channel_ranks", "agreement_line", "why_line"]
 
 # What each channel sees, in an artist's words (the README's channel list gives the methods behind them).
 CHANNEL_LABELS = {"paths": "limbs", "spectrum": "overall shape", "hks": "surface detail", "sh": "outline",
@@ -76,3 +76,11 @@ def agreement_line(ranks: dict, agree_rank: int = AGREE_RANK) -> str:
                      f"{'disagree' if len(disagree) > 1 else 'disagrees'} "
                      f"(rank {', '.join(_rank(ranks[c]) for c in disagree)})")
     return "; ".join(parts)
+
+
+def why_line(table: FusedTable, query, result) -> str:
+    """:func:`agreement_line` of ``result`` (a descriptor of ``table``'s library) for ``query``; "" for a
+    library of AGREE_RANK shapes or fewer, where every channel ranks every shape among the first."""
+    if len(table) <= AGREE_RANK:
+        return ""
+    return agreement_line(channel_ranks(table, query, result))
