@@ -359,14 +359,17 @@ class FusedTable:
         n = len(self)
         return np.arange(n) if n <= SCALE_REFERENCE else np.linspace(0, n - 1, SCALE_REFERENCE).astype(np.int64)
 
-    def query_profile(self, query) -> tuple[dict, dict]:
+    def query_profile(self, query, every_row: dict | None = None) -> tuple[dict, dict]:
         """({channel: σ}, {channel: weight}) of ``query`` in this library: its local scales and its
         channel weights (:mod:`.agreement` when the table is adaptive); :data:`PAIR_SCALES` and the
-        table's fixed weights for a library of <= k shapes."""
+        table's fixed weights for a library of <= k shapes. ``every_row``: the query's vector-channel
+        rows to every entry when the caller has them (a library of at most SCALE_REFERENCE shapes is its
+        own reference, so they are not computed twice)."""
         if len(self) <= LOCAL_SCALE_K:
             return dict(PAIR_SCALES), dict(self.weights)
         q, pool = self._query(query), self._reference()
-        return self._profile_against(q, self._fixed_rows(q, pool), pool)
+        whole = every_row is not None and len(pool) == len(self)
+        return self._profile_against(q, every_row if whole else self._fixed_rows(q, pool), pool)
 
     def query_scales(self, query) -> dict:
         """{channel: σ} of ``query`` in this library (:data:`PAIR_SCALES` for a library of <= k shapes)."""
@@ -453,8 +456,9 @@ class FusedTable:
     def dissimilarities(self, query) -> np.ndarray:
         """(N,) fused D of ``query`` against every entry."""
         q = self._query(query)
-        scales, weights = self.query_profile(q)
-        return combine_rows(self.channel_rows(q), self._pair_scales(scales), weights)
+        rows = self.channel_rows(q)
+        scales, weights = self.query_profile(q, {c: rows[c] for c in VECTOR_CHANNELS})
+        return combine_rows(rows, self._pair_scales(scales), weights)
 
     def nearest(self, query, k: int, candidates=None):
         """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
@@ -465,10 +469,10 @@ class FusedTable:
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)
         if len(pool) == 0 or k < 1:
             return []
-        query_scales, weights = self.query_profile(q)
         at = slice(None) if candidates is None else pool      # the whole table: no copy of its columns
-        scales = self._pair_scales(query_scales, at)
         fixed = self._fixed_rows(q, at)
+        query_scales, weights = self.query_profile(q, fixed if candidates is None else None)
+        scales = self._pair_scales(query_scales, at)
         # The query's weights are the same for every entry, so D still grows with each channel and the
         # paths' lower bound gives a lower bound of D.
         bound = combine_rows({**fixed, "paths": self._path_bounds(q, at)}, scales, weights)

@@ -10,7 +10,8 @@ number asked for), k = RERANK_NEIGHBOURS:
 
 * the results' own graph (:func:`result_distances`): the (M, M) fused D among them (each channel's
   distances of the M rows, the paths' assignments of the M(M − 1)/2 pairs, divided by the pairs' local
-  scales as in the search); N_k(x) the k nearest other results of x, r_k(x) the distance of its k-th.
+  scales as in the search, with the table's fixed weights: each pair's own agreement weights would cost
+  a pass over the library per result); N_k(x) the k nearest other results of x, r_k(x) the distance of its k-th.
   Nothing is stored in the index, and the cost does not grow with the library;
 * affinities A ((M + 1) x (M + 1), q first) on k-reciprocal edges only::
 
