@@ -458,7 +458,8 @@ def _index_or_query(args, parameters, describer):
                             "order": "by tier, then dissimilarity; tier 0: endpoint count within the "
                                      "tolerance of the query's, tier 1: the others",
                             "matches": [{"rank": i + 1, "name": m.name, "file": m.path, "tier": m.tier,
-                                         "dissimilarity": m.dissimilarity} for i, m in enumerate(matches)]},
+                                         "dissimilarity": m.dissimilarity, **({"why": m.why} if m.why else {})}
+                                        for i, m in enumerate(matches)]},
                            indent=2)]
     return _table(name, query, args.method, tol, matches, rerank)
 
@@ -473,6 +474,8 @@ def _table(name, query, method, tol, matches, rerank=False):
             lines.append(f"-- endpoint count within {tol} of the query's --" if tier == 0 else
                          "-- other endpoint counts (listed after the index's candidates) --")
         lines.append(f"{i + 1:3d}  {m.dissimilarity:10.5f}  {m.name}  ({m.path})")
+        if m.why:       # the top match of a fused search: which channels agree (core/search/explain.py)
+            lines.append(f"     why: {m.why}")
     return lines
 
 

@@ -191,6 +191,7 @@ def test_cli_query_on_mesh_files_needs_no_blender(tmp_path, figure):
     lib = _quad_and_torus(tmp_path, figure)
     v, t = figure
     _write_stl(lib / "biped.stl", *shapes.figure(2, 0.1, spacing=0.08, seed=1))
+    _write_stl(lib / "pentapod.stl", *shapes.figure(5, 0.1, spacing=0.08, seed=2))
     rng = np.random.default_rng(3)
     query = tmp_path / "query.obj"
     _write_obj(query, shapes.random_similarity(v, rng, (0.5, 2.0)), t)
@@ -199,6 +200,11 @@ def test_cli_query_on_mesh_files_needs_no_blender(tmp_path, figure):
     out = json.loads(run.stdout)
     assert out["matches"][0]["name"] == "quad" and len(out["matches"]) == 3
     assert out["method"] == "fused" and out["index_tolerance"] is None       # "auto": no index for fused
+    # The top match says which channels agree with it (core/search/explain.py); the others carry no line.
+    assert " agree" in out["matches"][0]["why"] and not any("why" in m for m in out["matches"][1:])
+    text = _cli("query", str(query), "--library", str(lib), "--top", "3")
+    assert text.returncode == 0 and [ln.strip() for ln in text.stdout.splitlines()][2] == \
+        f"why: {out['matches'][0]['why']}", text.stdout
     assert [(m["tier"], m["dissimilarity"]) for m in out["matches"]] == \
         sorted((m["tier"], m["dissimilarity"]) for m in out["matches"])
     assert "BPY False" in run.stderr
