@@ -474,8 +474,10 @@ def _table(name, query, method, tol, matches, rerank=False):
             lines.append(f"-- endpoint count within {tol} of the query's --" if tier == 0 else
                          "-- other endpoint counts (listed after the index's candidates) --")
         lines.append(f"{i + 1:3d}  {m.dissimilarity:10.5f}  {m.name}  ({m.path})")
-        if m.why:       # the top match of a fused search: which channels agree (core/search/explain.py)
-            lines.append(f"     why: {m.why}")
+    if matches and matches[0].why:
+        # Which channels agree with the top match (core/search/explain.py): a note for the reader, on
+        # stderr with the run's other notes, so stdout stays one row per result for a pipeline.
+        print(f"why {matches[0].name}: {matches[0].why}", file=sys.stderr)
     return lines
 
 

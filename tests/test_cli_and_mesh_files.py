@@ -203,8 +203,8 @@ def test_cli_query_on_mesh_files_needs_no_blender(tmp_path, figure):
     # The top match says which channels agree with it (core/search/explain.py); the others carry no line.
     assert " agree" in out["matches"][0]["why"] and not any("why" in m for m in out["matches"][1:])
     text = _cli("query", str(query), "--library", str(lib), "--top", "3")
-    assert text.returncode == 0 and [ln.strip() for ln in text.stdout.splitlines()][2] == \
-        f"why: {out['matches'][0]['why']}", text.stdout
+    assert text.returncode == 0 and len(text.stdout.splitlines()) == 1 + 3, text.stdout     # a row a result
+    assert f"why quad: {out['matches'][0]['why']}" in text.stderr.splitlines(), text.stderr
     assert [(m["tier"], m["dissimilarity"]) for m in out["matches"]] == \
         sorted((m["tier"], m["dissimilarity"]) for m in out["matches"])
     assert "BPY False" in run.stderr
