@@ -22,7 +22,7 @@ from reeb_addon.library import indexer
 from reeb_addon.core.mesh.polygons import triangulate_polygons
 from reeb_addon.core.mesh.weld import weld_coincident
 from reeb_addon.library.mesh_files import MeshFileError, read_mesh_file
-from reeb_addon.library.store import MAX_PARAMETER_SETS, ShapeIndex
+from reeb_addon.library.store import MAX_PARAMETER_SETS, SCHEMA_VERSION, ShapeIndex
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -333,7 +333,7 @@ def test_index_of_another_version_is_left_untouched_and_a_separate_one_used(tmp_
     assert report.indexed == [str(lib / "quad.off")] and report.shapes == 1
     assert any("another version" in m and "left as it is" in m for m in said)
     assert db.read_bytes() == before                       # the other version's index is not touched
-    assert report.db_path == str(lib / ".v6.reeb_index.sqlite") and os.path.exists(report.db_path)
+    assert report.db_path == str(lib / f".v{SCHEMA_VERSION}.reeb_index.sqlite") and os.path.exists(report.db_path)
     assert not [p for p in os.listdir(lib) if ".corrupt-" in p]
     again = indexer.index_library(str(lib), db_path=str(db), log=said.append)
     assert again.indexed == [] and again.unchanged == 1 and db.read_bytes() == before
