@@ -111,32 +111,64 @@ def bend(rigs, chain, degrees):
         pb.rotation_euler = (np.radians(degrees), 0.0, 0.0)
 
 
-def compare(ob, rig, triangles, own=None):
-    """(limbs, 4) (with ``own``: 6) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or below
-    0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own Automatic
-    Weights on the same bones (-1 and nan when Blender weights nothing), then on ``own`` (object, rig: the same
-    bones, our own bone heat); and Blender's seconds."""
+def compare(ob, rig, triangles, others=()):
+    """(limbs, 4 + 2 k) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or
+    below 0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own
+    Automatic Weights on the same bones (-1 and nan when Blender weights nothing), then on each of the k
+    ``others`` (object, rig: the same bones, other weights); and Blender's seconds."""
     from reeb_addon.blender.armature_objects import evaluated_positions
 
     heat_ob, heat_rig, heat_s = blender_heat(ob, rig)
-    rigs = [rig] + ([heat_rig] if heat_rig else []) + ([own[1]] if own else [])
+    rigs = [rig] + ([heat_rig] if heat_rig else []) + list({id(r): r for _, r in others if r is not rig}.values())
     edges = edges_of(np.asarray(triangles))
     rest = evaluated_positions(ob).astype(np.float64)
     rows = []
     for chain in limb_chains(rig).values():
         bend(rigs, chain, TURN)
-        ours = stretch(rest, evaluated_positions(ob).astype(np.float64), edges)
-        heat = stretch(rest, evaluated_positions(heat_ob).astype(np.float64), edges) if heat_rig else None
-        mine = stretch(rest, evaluated_positions(own[0]).astype(np.float64), edges) if own else None
+        row = []
+        for o, used in [(ob, True), (heat_ob, heat_rig is not None)] + [(o, True) for o, _ in others]:
+            s = stretch(rest, evaluated_positions(o).astype(np.float64), edges) if used else None
+            row += [(s > 2).sum(), s.max()] if s is not None else [-1, np.nan]
         bend(rigs, chain, 0.0)
-        rows.append(((ours > 2).sum(), ours.max(), (heat > 2).sum() if heat is not None else -1,
-                     heat.max() if heat is not None else np.nan,
-                     (mine > 2).sum() if mine is not None else -1, mine.max() if mine is not None else np.nan))
-    rows = np.array(rows, dtype=np.float64).reshape(-1, 6)
-    return (rows if own else rows[:, :4]), heat_s
+        rows.append(row)
+    return np.array(rows, dtype=np.float64).reshape(-1, 4 + 2 * len(others)), heat_s
 
 
-def measure(name, v, t):
+def smoothed_copies(ob, rig, taus):
+    """For each tau a copy of ``ob`` whose groups are ``ob``'s rig weights (read back from Blender) smoothed by
+    ``core.rig.smoothing.smoothed_weights(tau)``, bent by ``rig`` itself (an Armature modifier on it)."""
+    import bpy
+
+    from reeb_addon.blender import armature_objects
+    from reeb_addon.blender.mesh_io import mesh_arrays
+    from reeb_addon.core.rig.smoothing import smoothed_weights
+
+    names = list(rig[armature_objects.RIG_PROP])
+    mod = next(m for m in ob.modifiers if m.type == "ARMATURE")
+    w = armature_objects._read_weights(ob, rig, names, bpy.context.view_layer).astype(np.float64)
+    mod.vertex_group = ""            # the read sets the modifier's own group: every group deforms again
+    v, t = mesh_arrays(ob.data)
+    out = []
+    for tau in taus:
+        copy = bpy.data.objects.new(f"{ob.name} smooth {tau:g}", ob.data.copy())
+        bpy.context.scene.collection.objects.link(copy)
+        copy.matrix_world = ob.matrix_world
+        for g in list(copy.vertex_groups):
+            copy.vertex_groups.remove(g)
+        armature_objects.write_weights(copy, {}, names, smoothed_weights(v, t, w, tau), "smoothed",
+                                       armature_objects.FINE_LEVELS)
+        armature_objects.add_modifier(copy, rig)
+        out.append((copy, rig))
+    bpy.context.view_layer.update()
+    return out
+
+
+def at_most(rows, col):
+    """(limbs,) bool: the weights of columns ``col``, ``col + 1`` at most Blender's heat on both counts."""
+    return (rows[:, col] <= rows[:, 2]) & (rows[:, col + 1] <= rows[:, 3] * (1 + 1e-6))
+
+
+def measure(name, v, t, own=True, smoothing=None, taus=()):
     import bpy
 
     from reeb_addon import api
@@ -144,27 +176,36 @@ def measure(name, v, t):
 
     bpy.ops.wm.read_homefile(use_empty=True)
     ob = new_mesh_object(name, scaled(v), t)
+    extra = {} if smoothing is None else {"weight_smoothing": smoothing}
     start = time.perf_counter()
-    rig = api.build_armature(ob, weights="AUTO")
+    rig = api.build_armature(ob, weights="AUTO", **extra)
     ours_s = time.perf_counter() - start
-    own_ob = new_mesh_object(name + " own", scaled(v), t)
-    start = time.perf_counter()
-    own_rig = api.build_armature(own_ob, weights="HEAT")
-    own_s = time.perf_counter() - start
-    if sorted(own_rig.data.bones.keys()) != sorted(rig.data.bones.keys()):
-        raise RuntimeError(f"{name}: the two builds made different bones")
-    rows, heat_s = compare(ob, rig, t, own=(own_ob, own_rig))
+    others, own_s, own_rig = [], 0.0, None
+    if own:
+        own_ob = new_mesh_object(name + " own", scaled(v), t)
+        start = time.perf_counter()
+        own_rig = api.build_armature(own_ob, weights="HEAT", **extra)
+        own_s = time.perf_counter() - start
+        if sorted(own_rig.data.bones.keys()) != sorted(rig.data.bones.keys()):
+            raise RuntimeError(f"{name}: the two builds made different bones")
+        others.append((own_ob, own_rig))
+    others += smoothed_copies(ob, rig, taus)
+    rows, heat_s = compare(ob, rig, t, others)
     limbs = list(limb_chains(rig))
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
-    fine = int(((rows[:, 0] <= rows[:, 2]) & (rows[:, 1] <= rows[:, 3] * (1 + 1e-6))).sum())
-    own_fine = int(((rows[:, 4] <= rows[:, 2]) & (rows[:, 5] <= rows[:, 3] * (1 + 1e-6))).sum())
     used = rig["reeb_rig_weights"] + (f" (proxy {rig['reeb_rig_proxy']:,})" if rig.get("reeb_rig_proxy") else "")
+    first = 6 if own else 4
     return dict(vertices=len(v), bones=len(rig.data.bones), limbs=len(rows), used=used,
                 note=rig.get("reeb_rig_note", ""), ours=(int(rows[:, 0].sum()), rows[:, 1].max()),
-                heat=(int(rows[:, 2].sum()), rows[:, 3].max()) if heat_ran else None, fine=fine,
-                ours_s=ours_s, heat_s=heat_s, own=(int(rows[:, 4].sum()), rows[:, 5].max()), own_fine=own_fine,
-                own_s=own_s, own_used=own_rig["reeb_rig_weights"], own_note=own_rig.get("reeb_rig_note", ""),
-                rows=rows, limb_names=limbs)
+                heat=(int(rows[:, 2].sum()), rows[:, 3].max()) if heat_ran else None,
+                fine=int(at_most(rows, 0).sum()), ours_s=ours_s, heat_s=heat_s,
+                own=(int(rows[:, 4].sum()), rows[:, 5].max()) if own else None,
+                own_fine=int(at_most(rows, 4).sum()) if own else 0, own_s=own_s,
+                own_used=own_rig["reeb_rig_weights"] if own else "bone heat",
+                own_note=own_rig.get("reeb_rig_note", "") if own else "",
+                smooth=[(tau, int(rows[:, c].sum()), rows[:, c + 1].max(), int(at_most(rows, c).sum()))
+                        for tau, c in zip(taus, range(first, rows.shape[1], 2))],
+                rows=rows, limb_names=limbs, first=first)
 
 
 def sized_figure(n):
@@ -175,18 +216,41 @@ def sized_figure(n):
     return shapes.figure(4, 0.5, spacing=probe * np.sqrt(len(shapes.figure(4, 0.5, spacing=probe)[0]) / n))
 
 
+CHOICE_MESHES = ("homer", "mannequin-devil", "bull")     # the choice set: none of the report's meshes
+CHOICE_FIGURES = ("2", "5", "3:1", "4:1", "6:1")          # ... nor its figures (3, 4, 6 at pose 0.5)
+
+
+def figure_items(specs):
+    """``k`` (pose 0.5) or ``k:pose`` -> [(name, (vertices, triangles))] of ``shapes.figure(k, pose)``."""
+    from reeb_addon import shapes
+
+    out = []
+    for spec in specs:
+        k, _, pose = str(spec).partition(":")
+        pose = float(pose) if pose else 0.5
+        out.append((f"figure {k}" + ("" if pose == 0.5 else f" pose {pose:g}"), shapes.figure(int(k), pose)))
+    return out
+
+
 def main():
     global SIZE
     import real_meshes
-    from reeb_addon import shapes
 
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--meshes", nargs="*", default=list(REAL))
-    ap.add_argument("--figures", nargs="*", type=int, default=[3, 4, 6])
-    ap.add_argument("--sized", nargs="*", type=int, default=[50_000, 200_000],
+    ap.add_argument("--meshes", nargs="*", default=None, help="CGAL meshes by name (default: the ten real ones)")
+    ap.add_argument("--figures", nargs="*", default=None, help="generated figures: k (pose 0.5) or k:pose")
+    ap.add_argument("--sized", nargs="*", type=int, default=None,
                     help="figure 4 at about these many vertices (heavy meshes: our heat runs on a proxy)")
+    ap.add_argument("--choice", action="store_true",
+                    help="the choice set (CGAL's homer, mannequin-devil, bull; figures 2 and 5, and 3, 4, 6 at "
+                         "pose 1), for choosing constants on meshes the report does not use")
     ap.add_argument("--size", type=float, default=SIZE, help="every mesh scaled to this largest extent (units)")
     ap.add_argument("--limbs", action="store_true", help="a row per limb too")
+    ap.add_argument("--no-own", action="store_true", help="no column of our own bone heat (weights='HEAT')")
+    ap.add_argument("--smoothing", type=float, default=None,
+                    help="weight_smoothing of our builds (default: the parameter's default)")
+    ap.add_argument("--smooth", nargs="*", type=float, default=[],
+                    help="columns of our AUTO weights smoothed by core.rig.smoothing with these tau")
     ap.add_argument("--own-no-limit", action="store_true",
                     help="our own heat without Blender's weight limit (core.rig.heat.LIMIT off)")
     args = ap.parse_args()
@@ -195,33 +259,57 @@ def main():
         from reeb_addon.core.rig import heat
 
         heat.LIMIT = False
-    print(f"meshes scaled to {SIZE:g} units" + (", own heat without the weight limit" if args.own_no_limit else ""))
-    items = list(real_meshes.load(tuple(args.meshes)).items())
-    items += [(f"figure {k}", shapes.figure(k, 0.5)) for k in args.figures]
-    items += [(f"figure 4, {n // 1000}k", sized_figure(n)) for n in args.sized]
+    meshes = args.meshes if args.meshes is not None else (list(CHOICE_MESHES) if args.choice else list(REAL))
+    figures = args.figures if args.figures is not None else (list(CHOICE_FIGURES) if args.choice else ["3", "4", "6"])
+    sized = args.sized if args.sized is not None else ([] if args.choice else [50_000, 200_000])
+    print(f"meshes scaled to {SIZE:g} units" + (", own heat without the weight limit" if args.own_no_limit else "")
+          + (f", weight_smoothing {args.smoothing:g}" if args.smoothing is not None else ""))
+    items = list(real_meshes.load(tuple(meshes)).items())
+    items += figure_items(figures)
+    items += [(f"figure 4, {n // 1000}k", sized_figure(n)) for n in sized]
+    own = not args.no_own
+    smooth_head = "".join(f" smoothed {tau:g}: edges | worst | limbs ≤ heat |" for tau in args.smooth)
     print(f"| mesh | vertices | bones | limbs | our weights | edges past 2× or below 0.5× (ours / Blender heat) "
           f"| worst stretch (ours / heat) | limbs ours ≤ heat on both | ours s (whole build) | heat s | ours / heat "
-          f"| own heat: edges | own worst | limbs own ≤ heat on both | own s (whole build) |")
-    print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
+          + ("| own heat: edges | own worst | limbs own ≤ heat on both | own s (whole build) |" if own else "|")
+          + smooth_head)
+    print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|" + ("--:|" * 4 if own else "") + "--:|" * 3 * len(args.smooth))
+    totals = {}
     for name, (v, t) in items:
-        r = measure(name, v, t)
+        r = measure(name, v, t, own=own, smoothing=args.smoothing, taus=args.smooth)
         heat = f"{r['heat'][0]:,}" if r["heat"] else "failed"
         worst = f"{r['heat'][1]:.1f}×" if r["heat"] else "–"
-        print(f"| {name} | {r['vertices']:,} | {r['bones']} | {r['limbs']} | {r['used']} | {r['ours'][0]:,} / {heat} "
-              f"| {r['ours'][1]:.1f}× / {worst} | {r['fine']} of {r['limbs']} | {r['ours_s']:.2f} | {r['heat_s']:.2f} "
-              f"| {r['ours_s'] / r['heat_s']:.2f} | {r['own'][0]:,} | {r['own'][1]:.1f}× "
-              f"| {r['own_fine'] if r['heat'] else '–'} of {r['limbs']} | {r['own_s']:.2f} |")
+        line = (f"| {name} | {r['vertices']:,} | {r['bones']} | {r['limbs']} | {r['used']} | {r['ours'][0]:,} / {heat} "
+                f"| {r['ours'][1]:.1f}× / {worst} | {r['fine']} of {r['limbs']} | {r['ours_s']:.2f} | {r['heat_s']:.2f} "
+                f"| {r['ours_s'] / r['heat_s']:.2f} |")
+        if own:
+            line += (f" {r['own'][0]:,} | {r['own'][1]:.1f}× | {r['own_fine'] if r['heat'] else '–'} of {r['limbs']} "
+                     f"| {r['own_s']:.2f} |")
+        for tau, edges, worst_s, fine in r["smooth"]:
+            line += f" {edges:,} | {worst_s:.1f}× | {fine if r['heat'] else '–'} of {r['limbs']} |"
+        print(line)
+        if r["heat"]:
+            for key, fine in [("ours", r["fine"])] + [(tau, f) for tau, _, _, f in r["smooth"]]:
+                got = totals.setdefault(key, [0, 0])
+                got[0] += fine
+                got[1] += r["limbs"]
         if r["note"]:
             print(f"|   | {r['note']} |")
-        if r["own_note"] or r["own_used"] != "bone heat":
+        if own and (r["own_note"] or r["own_used"] != "bone heat"):
             print(f"|   | own heat: {r['own_used']}, {r['own_note']} |")
         if args.limbs:
             for limb, row in zip(r["limb_names"], r["rows"]):
                 heat = f"{int(row[2]):,} / {row[3]:.3f}×" if row[2] >= 0 else "failed"
-                flag = "" if row[2] < 0 or (row[4] <= row[2] and row[5] <= row[3] * (1 + 1e-6)) else " **worse**"
-                print(f"|   | limb {limb}: ours {int(row[0]):,} / {row[1]:.3f}×, Blender heat {heat}, "
-                      f"own heat {int(row[4]):,} / {row[5]:.3f}×{flag} |")
+                worse = lambda c: "" if row[2] < 0 or (row[c] <= row[2] and row[c + 1] <= row[3] * (1 + 1e-6)) else " **worse**"  # noqa: E731
+                text = f"|   | limb {limb}: ours {int(row[0]):,} / {row[1]:.3f}×{worse(0)}, Blender heat {heat}"
+                if own:
+                    text += f", own heat {int(row[4]):,} / {row[5]:.3f}×{worse(4)}"
+                for tau, c in zip(args.smooth, range(r["first"], len(row), 2)):
+                    text += f", smoothed {tau:g} {int(row[c]):,} / {row[c + 1]:.3f}×{worse(c)}"
+                print(text + " |")
         sys.stdout.flush()
+    print("limbs at most Blender's heat on both, over the meshes where it ran: "
+          + ", ".join(f"{'ours' if k == 'ours' else f'smoothed {k:g}'} {a} of {b}" for k, (a, b) in totals.items()))
 
 
 if __name__ == "__main__":

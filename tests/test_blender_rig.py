@@ -124,13 +124,12 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
 
 
 def _assert_bends_as_cleanly_as_blenders_own(ob, rig, t):
-    """Each limb chain turned 60 degrees at its first bone: edges stretched past 2x (or below 0.5x) and the
-    worst stretch, over all limbs, at most those of Blender's own Automatic Weights on the same bones (to the solver's noise, 0.1 %; ours
-    run at another size), and on every limb within 1 % of them (the solver's noise across sizes)."""
+    """Each limb chain turned 60 degrees at its first bone: on every limb, edges stretched past 2x (or below
+    0.5x) and the worst stretch at most those of Blender's own Automatic Weights on the same bones (the heat
+    weights smoothed by default, core/rig/smoothing.py)."""
     rows, _ = rig_bend.compare(ob, rig, t)
     assert len(rows) and (rows[:, 2] >= 0).all()                    # Blender's own found a solution
-    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-3), rows
-    assert (rows[:, 0] <= 1.01 * rows[:, 2]).all() and (rows[:, 1] <= rows[:, 3] * 1.01).all(), rows
+    assert (rows[:, 0] <= rows[:, 2]).all() and (rows[:, 1] <= rows[:, 3] * (1 + 1e-6)).all(), rows
 
 
 def _assert_band_weights_bend_one_limb(ob, rig, s, layout, t, along_surface):
@@ -713,10 +712,13 @@ def test_paste_flipped_and_x_axis_mirror_reach_the_partner(addon):
 
 def test_the_operators_bone_heat_is_our_own_and_the_same_at_any_size(addon):
     """weights='HEAT' (our own bone heat, core/rig/heat.py) from the operator: the rig says so, every vertex is
-    weighted, the groups are the core's weights on the rig's deforming bones, and the star at 1/50 of its size
+    weighted, the groups are the core's weights on the rig's deforming bones (smoothed by the default
+    weight_smoothing), and the star at 1/50 of its size
     gets the same weights."""
     from reeb_addon.blender.mesh_io import mesh_arrays
+    from reeb_addon.core.parameters import WEIGHT_SMOOTHING
     from reeb_addon.core.rig.heat import bone_heat
+    from reeb_addon.core.rig.smoothing import smoothed_weights
 
     v, t = _shape("star")
     weights = {}
@@ -730,7 +732,37 @@ def test_the_operators_bone_heat_is_our_own_and_the_same_at_any_size(addon):
         to_mesh = np.array(ob.matrix_world.inverted() @ rig.matrix_world)
         heads = np.array([rig.data.bones[n].head_local for n in names]) @ to_mesh[:3, :3].T + to_mesh[:3, 3]
         tails = np.array([rig.data.bones[n].tail_local for n in names]) @ to_mesh[:3, :3].T + to_mesh[:3, 3]
-        core = bone_heat(*mesh_arrays(ob.data), heads, tails).toarray()
+        mesh = mesh_arrays(ob.data)
+        core = smoothed_weights(*mesh, bone_heat(*mesh, heads, tails), WEIGHT_SMOOTHING.default).toarray()
         assert max(np.abs(weights[scale].get(n, 0) - core[:, j]).max() for j, n in enumerate(names)) < 1e-4
     assert weights[1.0].keys() == weights[0.02].keys()
     assert max(np.abs(weights[1.0][k] - weights[0.02][k]).max() for k in weights[1.0]) < 1e-4
+
+
+def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
+    """weight_smoothing from the operator: 0 keeps Blender's own heat groups as it wrote them; the default writes
+    those weights smoothed by the core (core/rig/smoothing.py), which bend the figure's limbs with fewer stretched
+    edges than the unsmoothed ones, measured side by side (bench/rig_bend.py's compare)."""
+    from reeb_addon.blender.armature_objects import _read_weights
+    from reeb_addon.blender.mesh_io import mesh_arrays
+    from reeb_addon.core.parameters import WEIGHT_SMOOTHING
+    from reeb_addon.core.rig.smoothing import smoothed_weights
+
+    v, t = _shape("figure")
+    plain = _rig_by_operator(("Plain", v, t), weights="AUTO", weight_smoothing=0.0)
+    plain_rig = addon.api.rig_of(plain)
+    names = list(plain_rig["reeb_rig"])
+    blender = _read_weights(plain, plain_rig, names, bpy.context.view_layer).astype(np.float64)
+    next(m for m in plain.modifiers if m.type == "ARMATURE").vertex_group = ""
+    smooth = mesh_object("Smooth", v, t)
+    select_only(smooth)
+    with bpy.context.temp_override(**_window_override()):
+        assert bpy.ops.reeb.build_armature(weights="AUTO") == {"FINISHED"}
+    rig = addon.api.rig_of(smooth)
+    assert rig["reeb_rig_weights"] == "heat" and list(rig["reeb_rig"]) == names
+    got = _group_weights(smooth)
+    want = smoothed_weights(*mesh_arrays(smooth.data), blender, WEIGHT_SMOOTHING.default).toarray()
+    assert max(np.abs(got.get(n, 0) - want[:, j]).max() for j, n in enumerate(names)) < 1e-4
+    assert max(np.abs(got.get(n, 0) - blender[:, j]).max() for j, n in enumerate(names)) > 0.05
+    rows, _ = rig_bend.compare(smooth, rig, t, [(plain, plain_rig)])
+    assert rows[:, 0].sum() < rows[:, 4].sum() and rows[:, 1].max() < rows[:, 5].max(), rows

@@ -446,3 +446,71 @@ def test_a_pair_whose_bends_fall_either_side_of_the_joint_rule_stays_a_pair():
     by_shape, side = bones._mirror_pairs(lines.even_ends(), owner, lines.n, 0.0, 0.05, may)
     assert by_joints.tolist() == [-1, -1]               # what pairing by the joints lost
     assert by_shape.tolist() == [1, 0] and side.tolist() == [".L", ".R"]
+
+
+# The weights smoothed along the surface (core/rig/smoothing.py).
+
+def _turned_limb_stretch(v, t, rig, w):
+    """(edges stretched past 2x or below 0.5x summed over the limbs, the worst stretch): each limb chain turned
+    60 degrees at its first bone about the bone's z axis, linear blend skinning of the (m, n deforming) weights."""
+    from scipy.spatial.transform import Rotation
+
+    deforming = np.flatnonzero(rig.deform)
+    e = np.unique(np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0)
+    rest = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
+    edges, worst = 0, 1.0
+    for chain in range(len(rig.chain_kind)):
+        if rig.chain_kind[chain] != CHAIN_LIMB:
+            continue
+        first = int(rig.chain_bones(chain)[0])
+        below = np.zeros(rig.n_bones, bool)             # the first bone and every bone hanging from it
+        for b in range(rig.n_bones):
+            p = b
+            while p >= 0 and p != first:
+                p = int(rig.parents[p])
+            below[b] = p == first
+        share = w[:, below[deforming]].sum(axis=1)
+        turn = Rotation.from_rotvec(np.radians(60.0) * rig.z_axes[first]).as_matrix()
+        head = rig.heads[first]
+        bent = v + share[:, None] * ((v - head) @ turn.T + head - v)
+        r = np.linalg.norm(bent[e[:, 0]] - bent[e[:, 1]], axis=1) / rest
+        s = np.maximum(r, 1.0 / np.maximum(r, 1e-12))
+        edges += int((s > 2).sum())
+        worst = max(worst, float(s.max()))
+    return edges, worst
+
+
+def test_smoothed_heat_weights_bend_a_figure_with_fewer_stretched_edges():
+    from reeb_addon.core.parameters import WEIGHT_SMOOTHING
+    from reeb_addon.core.rig.heat import bone_heat
+    from reeb_addon.core.rig.smoothing import smoothed_weights
+
+    v, t = shapes.figure(3, 0.5, spacing=0.08)
+    rig = rig_layout(analyse(v, t).skeleton, 2)
+    keep = np.flatnonzero(rig.deform)
+    heat = bone_heat(v, t, rig.heads[keep], rig.tails[keep]).toarray()
+    smooth = smoothed_weights(v, t, heat, WEIGHT_SMOOTHING.default).toarray()
+    assert smooth.shape == heat.shape and (smooth >= 0).all() and np.abs(smooth.sum(axis=1) - 1).max() < 1e-9
+    before, after = _turned_limb_stretch(v, t, rig, heat), _turned_limb_stretch(v, t, rig, smooth)
+    assert before[0] > 0 and after[0] < 0.5 * before[0], (before, after)
+    assert after[1] < before[1], (before, after)
+    # Off (tau 0): the weights as they were.
+    assert np.abs(smoothed_weights(v, t, heat, 0.0).toarray() - heat).max() < 1e-12
+
+
+def test_smoothed_weights_are_the_same_at_any_scale_and_of_a_soup_as_of_its_surface():
+    from reeb_addon.core.rig.heat import bone_heat
+    from reeb_addon.core.rig.smoothing import smoothed_weights
+
+    v, t, heads, tails = _bar(21, 12)
+    heat = bone_heat(v, t, heads, tails)
+    w = smoothed_weights(v, t, heat, 0.03).toarray()
+    assert np.abs(w.sum(axis=1) - 1).max() < 1e-12
+    # Smoother across the joint: the largest step between neighbouring rings is lower.
+    ring_step = lambda x: np.abs(np.diff(x[:-2, 0].reshape(-1, 12)[:, 0])).max()   # noqa: E731
+    assert ring_step(w) < 0.8 * ring_step(heat.toarray())
+    for scale, shift in ((0.02, (3.0, -1.0, 2.0)), (200.0, (-50.0, 0.0, 7.0))):
+        moved = smoothed_weights(v * scale + shift, t, heat, 0.03).toarray()
+        assert np.abs(moved - w).max() < 1e-9, scale
+    soup = smoothed_weights(v[t].reshape(-1, 3), np.arange(3 * len(t)).reshape(-1, 3), heat.toarray()[t.ravel()], 0.03)
+    assert np.abs(soup.toarray() - w[t.ravel()]).max() < 1e-9

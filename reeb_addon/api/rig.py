@@ -11,10 +11,11 @@ from ..blender.mesh_io import MeshData, is_meshable, mesh_arrays, read_object, w
 from ..core import ShapeAnalysis
 from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_BONES_PER_BRANCH, DEFAULT_MIN_CHAIN_FRACTION,
                                DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, DEFAULT_RIG_MIRROR, DEFAULT_USE_MODIFIERS,
-                               MIN_CHAIN_FRACTION)
+                               DEFAULT_WEIGHT_SMOOTHING, MIN_CHAIN_FRACTION, WEIGHT_SMOOTHING)
 from ..core.rig.bones import rig_layout
 from ..core.rig.heat import bone_heat
 from ..core.rig.proxy import HEAT_VERTICES, PROXY_ABOVE, carried_weights, heat_proxy
+from ..core.rig.smoothing import smoothed_weights
 from ..core.rig.weights import band_weights
 from ..errors import ReebError
 from .objects import analysed, parameters
@@ -45,7 +46,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
                    lam: float | None = None, paper: bool = False, scene=None, view_layer=None,
                    use_modifiers: bool = DEFAULT_USE_MODIFIERS,
                    min_chain_fraction: float = DEFAULT_MIN_CHAIN_FRACTION, mirror: bool = DEFAULT_RIG_MIRROR,
-                   rig_shared: str = "REFUSE", progress=None):
+                   rig_shared: str = "REFUSE", weight_smoothing: float = DEFAULT_WEIGHT_SMOOTHING, progress=None):
     """Build ``obj``'s rig, ``"<name> Reeb Rig"``, from its pruned skeleton, or rebuild it in place (the same
     armature object, with its name, animation data, constraints and custom properties; its bones replaced,
     the mesh re-weighted); returns the armature.
@@ -61,7 +62,10 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     "REEB" (ours), False / "NONE"; with weights the mesh gets a vertex group per bone and an Armature modifier,
     and the armature's ``["reeb_rig_weights"]`` says which were used ("heat", "bone heat", "reeb" or "none") and
     ``["reeb_rig_note"]`` why heat fell back (empty when it did not). Positions, faces and attributes of the mesh
-    are never changed; the rest pose leaves it where it was.
+    are never changed; the rest pose leaves it where it was. ``weight_smoothing`` (tau, 0: off): the heat
+    weights ("AUTO" and "HEAT", not the band fallback) are smoothed along the surface by one implicit diffusion
+    step of tau times the surface's area (:mod:`.core.rig.smoothing`, as Weight Paint ▸ Smooth does by hand), the
+    same at any scale and resolution.
 
     ``use_modifiers`` (default on): the bones come from the mesh as the viewport shows it, so a half
     with a Mirror modifier gets the whole model's rig, bones on both sides. Vertex groups belong to the
@@ -89,6 +93,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     try:
         per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
         min_fraction = MIN_CHAIN_FRACTION.check(min_chain_fraction)
+        tau = WEIGHT_SMOOTHING.check(weight_smoothing)
     except ValueError as exc:
         raise ReebError(str(exc)) from None
     p = parameters(resolution, prune_threshold, lam, paper)
@@ -116,22 +121,24 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if mode == "NONE" and obj.library is None:
         armature_objects.remove_modifier(obj, rig)
     if mode != "NONE":
-        _weigh(obj, data, a, layout, rig, mode, scene, view_layer, progress)
+        _weigh(obj, data, a, layout, rig, mode, scene, view_layer, progress, tau)
     if obj.data is not None and obj.data.users > 1:
         armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
 
 
-def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene, view_layer, progress) -> None:
+def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene, view_layer, progress,
+           tau: float = 0.0) -> None:
     """A vertex group per deforming bone on ``obj`` (``mode`` "AUTO": Blender's heat weights, "REEB" the band
     weights, also where heat fails; "HEAT": :func:`_weigh_own_heat`), the rig's notes of which and why, and the
     Armature modifier.
 
     A mesh of more than PROXY_ABOVE vertices gets its heat on a decimated proxy of HEAT_VERTICES
     (:mod:`.core.rig.proxy`), the weights carried back to every vertex; the rig's ``["reeb_rig_proxy"]``
-    says how many vertices the heat ran on (0: the mesh itself)."""
+    says how many vertices the heat ran on (0: the mesh itself). ``tau`` > 0: the heat weights smoothed
+    (:func:`_smoothed`; on the proxy when there is one), written in steps of 2^-20."""
     if mode == "HEAT":
-        return _weigh_own_heat(obj, data, a, layout, rig, progress)
+        return _weigh_own_heat(obj, data, a, layout, rig, progress, tau)
     heat_first = mode == "AUTO"
     deform = layout.deform_names()
     ours = _object_weights(obj, data, a, layout)[:, np.flatnonzero(layout.deform)]
@@ -144,6 +151,7 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene,
         progress(0.5, f"Blender's heat weights on a proxy of {len(pv):,} vertices")
         heat_p, why = armature_objects.heat_weights(scene, view_layer, obj, rig, deform, proxy=(pv, pt))
         if heat_p is not None:
+            heat_p = _smoothed(pv, pt, heat_p, tau, progress)
             progress(0.85, "carrying the weights to every vertex")
             heat = carried_weights(own_v, pv, pt, heat_p)
             rig[armature_objects.PROXY_PROP] = len(pv)
@@ -152,16 +160,21 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene,
     elif heat_first:
         progress(0.5, "Blender's heat weights")
         heat, why = armature_objects.heat_weights(scene, view_layer, obj, rig, deform)
+    smooth_here = heat is not None and tau > 0 and not proxied
     progress(0.9, "writing vertex groups")
     if heat is None:
         armature_objects.write_weights(obj, rig, deform, ours, "reeb")
-    elif why or proxied:                        # vertices heat left bare take the band weights
+    elif why or proxied or smooth_here:         # vertices heat left bare take the band weights
         heat = sp.csr_matrix(heat)
         bare = np.asarray(heat.sum(axis=1)).ravel() <= 1e-4
         why = why or (f"the heat weights left {int(bare.sum())} of {len(bare)} vertices without weight"
                       if bare.any() else "")
-        rows = sp.diags((~bare).astype(np.float64)) @ heat + sp.diags(bare.astype(np.float64)) @ ours
-        armature_objects.write_weights(obj, rig, deform, rows.tocsr(), "heat")
+        rows = (sp.diags((~bare).astype(np.float64)) @ heat + sp.diags(bare.astype(np.float64)) @ ours).tocsr()
+        if smooth_here:
+            armature_objects.remove_groups(obj, deform)     # Blender's, left on the mesh by heat_weights
+            rows = _smoothed(*mesh_arrays(obj.data), rows, tau, progress)
+        armature_objects.write_weights(obj, rig, deform, rows, "heat",
+                                       armature_objects.FINE_LEVELS if tau > 0 else armature_objects.LEVELS)
     else:
         armature_objects.keep_heat_groups(obj, rig, deform)
     rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
@@ -169,10 +182,19 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene,
     armature_objects.add_modifier(obj, rig)
 
 
-def _weigh_own_heat(obj, data: MeshData, a: ShapeAnalysis, layout, rig, progress) -> None:
+def _smoothed(v, t, weights, tau: float, progress):
+    """``weights`` (m, n) of the mesh (v, t) smoothed by ``tau`` (:mod:`.core.rig.smoothing`), or as they are
+    for tau 0."""
+    if tau <= 0:
+        return weights
+    progress(0.8, "smoothing the weights")
+    return smoothed_weights(v, t, weights, tau)
+
+
+def _weigh_own_heat(obj, data: MeshData, a: ShapeAnalysis, layout, rig, progress, tau: float = 0.0) -> None:
     """A vertex group per deforming bone on ``obj`` from our own bone heat (:mod:`.core.rig.heat`), on a
-    decimated proxy above PROXY_ABOVE vertices (the weights carried back); the band weights where it fails,
-    with the reason in the rig's note; and the Armature modifier."""
+    decimated proxy above PROXY_ABOVE vertices (the weights carried back), smoothed by ``tau``; the band
+    weights where it fails, with the reason in the rig's note; and the Armature modifier."""
     deform = layout.deform_names()
     keep = np.flatnonzero(layout.deform)
     own_v, own_t = mesh_arrays(obj.data)
@@ -194,6 +216,8 @@ def _weigh_own_heat(obj, data: MeshData, a: ShapeAnalysis, layout, rig, progress
     except (RuntimeError, ValueError, MemoryError) as exc:
         why = ("our bone heat found no solution on this mesh (a part without area, or one no bone reaches; "
                f"the solver said: {str(exc).strip()[:80]})")
+    if heat is not None:
+        heat = _smoothed(pv, pt, heat, tau, progress)
     if heat is not None and heavy:
         progress(0.85, "carrying the weights to every vertex")
         heat = carried_weights(own_v, pv, pt, heat)

@@ -489,6 +489,14 @@ def _vector(x):
     return Vector(tuple(float(c) for c in x))
 
 
+def remove_groups(source, names) -> None:
+    """Remove ``source``'s vertex groups named in ``names`` (Blender's heat groups, before weights made from them
+    are written)."""
+    names = set(names)
+    for group in [g for g in source.vertex_groups if g.name in names]:
+        source.vertex_groups.remove(group)
+
+
 def keep_heat_groups(source, rig, names) -> None:
     """Blender's heat groups (left on the mesh by :func:`heat_weights`) as the rig's weights, unquantised."""
     _own_groups(rig, [name for name in names if name in source.vertex_groups])

@@ -41,6 +41,7 @@ __all__ = ["Bound", "canonical", "RESOLUTION", "PRUNE_THRESHOLD", "LAM", "TOP_K"
            "AUTO_TOLERANCE", "NO_INDEX", "check_index_tolerance", "index_tolerance_for",
            "DEFAULT_METHOD", "PAPER_METHOD", "BONES_PER_BRANCH", "DEFAULT_BONES_PER_BRANCH",
            "MIN_CHAIN_FRACTION", "DEFAULT_MIN_CHAIN_FRACTION", "DEFAULT_RIG_MIRROR", "RERANK_NEIGHBOURS",
+           "WEIGHT_SMOOTHING", "DEFAULT_WEIGHT_SMOOTHING",
            "RERANK_WEIGHT", "RERANK_ALPHA", "RERANK_DEPTH", "DEFAULT_RERANK", "DEFAULT_USE_MODIFIERS"]
 
 
@@ -92,6 +93,14 @@ BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain o
 # children hang from the chain they would have hung from, their band from the bones around it.
 MIN_CHAIN_FRACTION = Bound("minimum chain length", 0.04, 0.0, 0.5, 0.2,
                            "Branches shorter than this share of the skeleton's size get no bones")
+# The rig's heat weights smoothed along the surface (core/rig/smoothing.py): tau, the implicit diffusion step as a
+# share of the surface's area (0: off). Chosen on meshes the bending report does not use (bench/rig_bend.py
+# --choice: CGAL's homer, mannequin-devil, bull; figures 2 and 5, and 3, 4, 6 at pose 1): the smallest of
+# 0.001, 0.003, 0.01, 0.03 at which every limb of that set bends with at most Blender's own heat's stretched
+# edges and worst stretch (docs/BENCHMARKS.md, "Bending").
+WEIGHT_SMOOTHING = Bound("weight smoothing", 0.03, 0.0, 1.0, 0.1,
+                         "Smooth the heat weights along the surface (as Weight Paint ▸ Smooth; a share of the "
+                         "surface's area, 0: off): gentler joints, fewer stretched edges when a limb turns")
 # Paired chains of a mirror-symmetric shape are named .L/.R (Blender's X-Axis Mirror, Paste Flipped).
 DEFAULT_RIG_MIRROR = True
 
@@ -119,6 +128,7 @@ DEFAULT_TOP_K = int(TOP_K.default)
 DEFAULT_INDEX_TOLERANCE = int(INDEX_TOLERANCE.default)
 DEFAULT_BONES_PER_BRANCH = int(BONES_PER_BRANCH.default)
 DEFAULT_MIN_CHAIN_FRACTION = float(MIN_CHAIN_FRACTION.default)
+DEFAULT_WEIGHT_SMOOTHING = float(WEIGHT_SMOOTHING.default)
 # The ranking method of every rank and search unless told otherwise: core.rank, the API, the panel and
 # the CLI (see core.search.index.METHODS). It needs descriptors with channels, which analyse and describe
 # make by default. The paper's Algorithm 2 is PAPER_METHOD: the default of the endpoint-feature functions

@@ -8,7 +8,8 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
 from ..api.rig import SHARED_MODES, WEIGHT_MODES
 from ..core.parameters import (BONES_PER_BRANCH, DEFAULT_METHOD, DEFAULT_RERANK, DEFAULT_RIG_MIRROR,
-                               DEFAULT_USE_MODIFIERS, LAM, MIN_CHAIN_FRACTION, PRUNE_THRESHOLD, RESOLUTION, TOP_K)
+                               DEFAULT_USE_MODIFIERS, LAM, MIN_CHAIN_FRACTION, PRUNE_THRESHOLD, RESOLUTION, TOP_K,
+                               WEIGHT_SMOOTHING)
 
 
 def resolution():
@@ -91,6 +92,12 @@ def min_chain_fraction():
                          subtype="FACTOR")
 
 
+def weight_smoothing():
+    return FloatProperty(name="Smooth Weights", description=WEIGHT_SMOOTHING.description,
+                         default=WEIGHT_SMOOTHING.default, min=WEIGHT_SMOOTHING.minimum,
+                         max=WEIGHT_SMOOTHING.maximum, soft_max=WEIGHT_SMOOTHING.soft_max, precision=3, step=0.1)
+
+
 def rig_mirror():
     return BoolProperty(name="Mirror (.L/.R)", description="Name the chains paired across the object's local X "
                         "mirror plane .L and .R, with mirrored rolls (X-Axis Mirror, Paste Flipped)",
@@ -105,9 +112,10 @@ def rig_shared():
 
 # The rig's settings: the operator's, the preferences' and the sidebar's (one name each, so the
 # preferences fill what a script did not set).
-RIG_SETTINGS = ("bones_per_branch", "weights", "min_chain_fraction", "mirror")
+RIG_SETTINGS = ("bones_per_branch", "weights", "weight_smoothing", "min_chain_fraction", "mirror")
 
 
 def rig_parameters() -> dict:
     """The rig's parameters shared by preferences, scene settings and the rig operator."""
-    return dict(zip(RIG_SETTINGS, (bones_per_branch(), rig_weights(), min_chain_fraction(), rig_mirror())))
+    return dict(zip(RIG_SETTINGS, (bones_per_branch(), rig_weights(), weight_smoothing(), min_chain_fraction(),
+                                     rig_mirror())))

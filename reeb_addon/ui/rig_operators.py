@@ -28,6 +28,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
 
     bones_per_branch: properties.bones_per_branch()
     weights: properties.rig_weights()
+    weight_smoothing: properties.weight_smoothing()
     min_chain_fraction: properties.min_chain_fraction()
     mirror: properties.rig_mirror()
     rig_shared: properties.rig_shared()
@@ -57,6 +58,7 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
                 ob, self.bones_per_branch, self.weights, self.resolution, self.prune_threshold, self.lam_value(),
                 scene=context.scene, view_layer=context.view_layer, use_modifiers=self.use_modifiers,
                 min_chain_fraction=self.min_chain_fraction, mirror=self.mirror, rig_shared=self.rig_shared,
+                weight_smoothing=self.weight_smoothing,
                 progress=_progress(context, sources.index(ob))))
         finally:
             wm.progress_end()

@@ -46,7 +46,7 @@ from scipy.sparse.linalg import splu
 from ..mesh.kernels import flat_ranges
 from ..mesh.weld import weld_coincident
 
-__all__ = ["bone_heat", "segments_blocked", "HEAT_WEIGHT", "DISTANCE_TOLERANCE"]
+__all__ = ["bone_heat", "segments_blocked", "weight_limit", "HEAT_WEIGHT", "DISTANCE_TOLERANCE"]
 
 # Blender's constants (meshlaplacian.cc), kept so the two heats agree; none was fitted to any mesh.
 HEAT_WEIGHT = 1.0            # c of H_i = c / d_i²
@@ -277,13 +277,19 @@ def _visibility_where_solvable(seen, near, t, m) -> np.ndarray:
     return seen
 
 
+def weight_limit(w) -> np.ndarray:
+    """``w`` (any shape) under Blender's weight limit: under WEIGHT_FLOOR 0, from WEIGHT_FLOOR to WEIGHT_RAMP a ramp
+    from 0 to WEIGHT_RAMP (continuous), above it unchanged."""
+    return np.where(w < WEIGHT_FLOOR, 0.0,
+                    np.where(w < WEIGHT_RAMP, (w - WEIGHT_FLOOR) / (WEIGHT_RAMP - WEIGHT_FLOOR) * WEIGHT_RAMP, w))
+
+
 def _limited_rows(w, near, limit: bool) -> sp.csr_matrix:
     """(m, n) CSR: with ``limit`` Blender's weight limit (under WEIGHT_FLOOR dropped, a ramp up to WEIGHT_RAMP),
     without it only what the solver's rounding leaves below 0 dropped; rows scaled to sum 1; a row left empty
     takes its nearest bones."""
     if limit:
-        w = np.where(w < WEIGHT_FLOOR, 0.0,
-                     np.where(w < WEIGHT_RAMP, (w - WEIGHT_FLOOR) / (WEIGHT_RAMP - WEIGHT_FLOOR) * WEIGHT_RAMP, w))
+        w = weight_limit(w)
     else:
         w = np.where(w > 1e-12, w, 0.0)
     total = w.sum(axis=1)
