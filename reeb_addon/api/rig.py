@@ -62,10 +62,8 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     "REEB" (ours), False / "NONE"; with weights the mesh gets a vertex group per bone and an Armature modifier,
     and the armature's ``["reeb_rig_weights"]`` says which were used ("heat", "bone heat", "reeb" or "none") and
     ``["reeb_rig_note"]`` why heat fell back (empty when it did not). Positions, faces and attributes of the mesh
-    are never changed; the rest pose leaves it where it was. ``weight_smoothing`` (tau, 0: off): the heat
-    weights ("AUTO" and "HEAT", not the band fallback) are smoothed along the surface by one implicit diffusion
-    step of tau times the surface's area (:mod:`.core.rig.smoothing`, as Weight Paint ▸ Smooth does by hand), the
-    same at any scale and resolution.
+    are never changed; the rest pose leaves it where it was. ``weight_smoothing`` (0: off): the heat weights
+    smoothed along the surface (:mod:`.core.rig.smoothing`, as Weight Paint ▸ Smooth; not the band fallback).
 
     ``use_modifiers`` (default on): the bones come from the mesh as the viewport shows it, so a half
     with a Mirror modifier gets the whole model's rig, bones on both sides. Vertex groups belong to the
@@ -90,12 +88,7 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
         raise ReebError(f"rig_shared must be one of {', '.join(SHARED_MODES)}, got {rig_shared!r}")
     sharer = _rigged_sharer(obj, rig_shared)
     mode = _weight_mode(weights)
-    try:
-        per_branch = BONES_PER_BRANCH.check(bones_per_branch, integer=True)
-        min_fraction = MIN_CHAIN_FRACTION.check(min_chain_fraction)
-        tau = WEIGHT_SMOOTHING.check(weight_smoothing)
-    except ValueError as exc:
-        raise ReebError(str(exc)) from None
+    per_branch, min_fraction, tau = _checked(bones_per_branch, min_chain_fraction, weight_smoothing)
     p = parameters(resolution, prune_threshold, lam, paper)
     if bpy.context.mode != "OBJECT":
         raise ReebError("a rig is built in Object Mode: leave the current mode first")
@@ -125,6 +118,15 @@ def build_armature(obj, bones_per_branch: int = DEFAULT_BONES_PER_BRANCH, weight
     if obj.data is not None and obj.data.users > 1:
         armature_objects.share_with_duplicates(view_layer, obj, rig, link=rig_shared == "ALL")
     return rig
+
+
+def _checked(bones_per_branch, min_chain_fraction, weight_smoothing):
+    """The rig's numeric settings checked against their bounds (core/parameters.py), or ReebError naming one."""
+    try:
+        return (BONES_PER_BRANCH.check(bones_per_branch, integer=True), MIN_CHAIN_FRACTION.check(min_chain_fraction),
+                WEIGHT_SMOOTHING.check(weight_smoothing))
+    except ValueError as exc:
+        raise ReebError(str(exc)) from None
 
 
 def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene, view_layer, progress,
