@@ -1,11 +1,12 @@
 """How cleanly a rig's limbs bend: our rig's weights against Blender's own Automatic Weights, one run.
 
-``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6] [--sized 50000 200000]
-[--size 2] [--limbs]``
+``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6 2:1 ...] [--sized 50000 200000]
+[--size 2] [--limbs] [--moved] [--no-own] [--choice] [--smoothing tau] [--smooth tau ...]``
 
 Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
 ``reeb_addon.shapes.figure``, and figure 4 at ``--sized`` vertex counts, where our heat runs on a proxy) is scaled to 2 units (its largest extent) and rigged by
-``api.build_armature(weights="AUTO")``. A second copy of the mesh gets Blender's own *Ctrl+P ▸ With
+``api.build_armature(weights="AUTO")`` (Blender's heat on a normalised copy, smoothed by the default
+``weight_smoothing``). A second copy of the mesh gets Blender's own *Ctrl+P ▸ With
 Automatic Weights* (``parent_set(type="ARMATURE_AUTO")``) on a copy of the same bones. Then each limb
 chain in turn is turned 60° at its first bone (about the bone's own x axis, the same in both), and on
 both meshes every edge's length (and on a third copy rigged with ``weights="HEAT"``, our own bone heat,
@@ -15,7 +16,11 @@ worst over them, and on how many limbs ours is at most Blender's on both counts,
 time (ours: the whole build, bones and weights; Blender's: its operator alone) and their ratio; the
 own heat's counts, on how many limbs it is at most Blender's on both, and its whole build's time.
 ``--size`` scales every mesh to that many units instead of 2; ``--limbs`` prints a row per limb too;
-``--own-no-limit`` runs our heat without Blender's weight limit.
+``--own-no-limit`` runs our heat without Blender's weight limit; ``--moved`` prints how many vertices the turned limbs
+move (past 1 % of the size), ours against Blender's heat. ``--choice`` runs the choice set instead (CGAL's homer,
+mannequin-devil and bull, figures 2 and 5, and 3, 4, 6 at pose 1: none of the report's), ``--smoothing`` sets our
+builds' ``weight_smoothing`` and ``--smooth tau ...`` adds a column per tau of our weights smoothed by
+``core.rig.smoothing`` (with ``--smoothing 0``: Blender's heat at 8 units smoothed), to choose tau.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ sys.path.insert(0, os.path.join(HERE, ".."))
 REAL = ("man", "armadillo", "camel", "cow", "elephant", "dino", "hand", "bear", "pig", "elk")
 TURN = 60.0
 SIZE = 2.0
+MOVED = 0.01        # a vertex a turned limb moves by more than this share of the size counts as moved
 
 
 def scaled(v):
@@ -111,11 +117,12 @@ def bend(rigs, chain, degrees):
         pb.rotation_euler = (np.radians(degrees), 0.0, 0.0)
 
 
-def compare(ob, rig, triangles, others=()):
+def compare(ob, rig, triangles, others=(), moved=None):
     """(limbs, 4 + 2 k) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or
     below 0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own
     Automatic Weights on the same bones (-1 and nan when Blender weights nothing), then on each of the k
-    ``others`` (object, rig: the same bones, other weights); and Blender's seconds."""
+    ``others`` (object, rig: the same bones, other weights); and Blender's seconds. ``moved`` (a list): a row
+    per limb appended, the vertices each weighting moves by more than MOVED of the size (-1: no weights)."""
     from reeb_addon.blender.armature_objects import evaluated_positions
 
     heat_ob, heat_rig, heat_s = blender_heat(ob, rig)
@@ -125,12 +132,16 @@ def compare(ob, rig, triangles, others=()):
     rows = []
     for chain in limb_chains(rig).values():
         bend(rigs, chain, TURN)
-        row = []
+        row, far = [], []
         for o, used in [(ob, True), (heat_ob, heat_rig is not None)] + [(o, True) for o, _ in others]:
-            s = stretch(rest, evaluated_positions(o).astype(np.float64), edges) if used else None
+            bent = evaluated_positions(o).astype(np.float64) if used else None
+            s = stretch(rest, bent, edges) if used else None
             row += [(s > 2).sum(), s.max()] if s is not None else [-1, np.nan]
+            far.append(int((np.linalg.norm(bent - rest, axis=1) > MOVED * SIZE).sum()) if used else -1)
         bend(rigs, chain, 0.0)
         rows.append(row)
+        if moved is not None:
+            moved.append(far)
     return np.array(rows, dtype=np.float64).reshape(-1, 4 + 2 * len(others)), heat_s
 
 
@@ -190,7 +201,8 @@ def measure(name, v, t, own=True, smoothing=None, taus=()):
             raise RuntimeError(f"{name}: the two builds made different bones")
         others.append((own_ob, own_rig))
     others += smoothed_copies(ob, rig, taus)
-    rows, heat_s = compare(ob, rig, t, others)
+    moved = []
+    rows, heat_s = compare(ob, rig, t, others, moved)
     limbs = list(limb_chains(rig))
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
     used = rig["reeb_rig_weights"] + (f" (proxy {rig['reeb_rig_proxy']:,})" if rig.get("reeb_rig_proxy") else "")
@@ -205,7 +217,7 @@ def measure(name, v, t, own=True, smoothing=None, taus=()):
                 own_note=own_rig.get("reeb_rig_note", "") if own else "",
                 smooth=[(tau, int(rows[:, c].sum()), rows[:, c + 1].max(), int(at_most(rows, c).sum()))
                         for tau, c in zip(taus, range(first, rows.shape[1], 2))],
-                rows=rows, limb_names=limbs, first=first)
+                rows=rows, limb_names=limbs, first=first, moved=np.array(moved).reshape(len(rows), -1).sum(axis=0))
 
 
 def sized_figure(n):
@@ -246,6 +258,8 @@ def main():
                          "pose 1), for choosing constants on meshes the report does not use")
     ap.add_argument("--size", type=float, default=SIZE, help="every mesh scaled to this largest extent (units)")
     ap.add_argument("--limbs", action="store_true", help="a row per limb too")
+    ap.add_argument("--moved", action="store_true",
+                    help="a row per mesh: the vertices a turned limb moves (past MOVED of the size), summed")
     ap.add_argument("--no-own", action="store_true", help="no column of our own bone heat (weights='HEAT')")
     ap.add_argument("--smoothing", type=float, default=None,
                     help="weight_smoothing of our builds (default: the parameter's default)")
@@ -293,6 +307,11 @@ def main():
                 got = totals.setdefault(key, [0, 0])
                 got[0] += fine
                 got[1] += r["limbs"]
+        if args.moved:
+            m = r["moved"]
+            print(f"|   | vertices moved past {MOVED:.0%} of the size, summed over the limbs: ours {m[0]:,}, Blender heat "
+                  f"{m[1]:,}" + "".join(f", {label} {x:,}" for label, x in zip(
+                      (["own heat"] if own else []) + [f"smoothed {tau:g}" for tau in args.smooth], m[2:])) + " |")
         if r["note"]:
             print(f"|   | {r['note']} |")
         if own and (r["own_note"] or r["own_used"] != "bone heat"):
