@@ -309,8 +309,9 @@ def main():
                 got[1] += r["limbs"]
         if args.moved:
             m = r["moved"]
+            heat_moved = f"{m[1]:,}" if r["heat"] else "–"
             print(f"|   | vertices moved past {MOVED:.0%} of the size, summed over the limbs: ours {m[0]:,}, Blender heat "
-                  f"{m[1]:,}" + "".join(f", {label} {x:,}" for label, x in zip(
+                  f"{heat_moved}" + "".join(f", {label} {x:,}" for label, x in zip(
                       (["own heat"] if own else []) + [f"smoothed {tau:g}" for tau in args.smooth], m[2:])) + " |")
         if r["note"]:
             print(f"|   | {r['note']} |")

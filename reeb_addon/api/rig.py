@@ -24,7 +24,7 @@ from .objects import analysed, parameters
 # weights= of build_armature (True is "AUTO", False "NONE"): the operator's choices.
 WEIGHT_MODES = {
     "AUTO": ("Automatic", "Blender's automatic (bone heat) weights, computed on the mesh at a fixed size (the "
-             "same at any scale); where they fail, weights from the Reeb bands"),
+             "same at any scale) and smoothed by Smooth Weights; where they fail, weights from the Reeb bands"),
     "HEAT": ("Bone Heat (ours)", "Our own bone heat (Baran & Popovic 2007 with Blender's constants and visibility "
              "rule), the same at any scale by construction; where it fails, weights from the Reeb bands"),
     "REEB": ("Reeb Bands", "Weights from the Reeb bands the skeleton was built from"),

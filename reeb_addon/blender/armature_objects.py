@@ -17,8 +17,9 @@ on the object's size (it finds no solution on CGAL's man one unit tall, and is t
 so the weights are the same at any scale. The source's parent and modifiers are never touched. They are
 read back as an array (:func:`_read_weights`, one evaluation per bone, no loop over vertices) to tell
 whether heat failed (no vertex weighted) or left vertices bare; Blender's groups stay as it wrote them
-when it weighted every vertex (:func:`keep_heat_groups`). :func:`write_weights` writes other weights,
-one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1/255).
+when it weighted every vertex and the weights are not smoothed (:func:`keep_heat_groups`), else they are
+removed (:func:`remove_groups`) for the weights made from them. :func:`write_weights` writes other weights,
+one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1/255, or finer).
 :func:`add_modifier` adds the Armature modifier, first in the stack.
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
