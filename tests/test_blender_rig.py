@@ -769,3 +769,34 @@ def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
     assert max(np.abs(got.get(n, 0) - blender[:, j]).max() for j, n in enumerate(names)) > 0.05
     rows, _ = rig_bend.compare(smooth, rig, t, [(plain, plain_rig)])
     assert rows[:, 0].sum() < rows[:, 4].sum() and rows[:, 1].max() < rows[:, 5].max(), rows
+
+
+def test_exact_weights_are_written_in_bulk_and_the_meshs_attributes_kept(addon):
+    """write_weights(levels=None): every weight as it is (float32) through a float attribute per bone converted
+    to its group; zero weights are in no group, the user's active attribute stays active and no attribute is
+    left; where the mesh has an attribute named like a bone, the groups are written by group.add (steps of
+    2^-20) and that attribute stays."""
+    import scipy.sparse as sp
+    from reeb_addon.blender.armature_objects import FINE_LEVELS, write_weights
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    v, t = _shape("star")
+    rng = np.random.default_rng(1)
+    w = rng.random((len(v), 3)) * (rng.random((len(v), 3)) < 0.5)
+    for clash in (False, True):
+        ob = mesh_object(f"Star {clash}", v, t)
+        ob.data.attributes.new("paint", "FLOAT", "POINT")
+        ob.data.attributes.active = ob.data.attributes["paint"]
+        if clash:
+            ob.data.attributes.new("b.2", "FLOAT", "POINT")
+        record = {}
+        write_weights(ob, record, ["b.1", "b.2", "b.3"], sp.csr_matrix(w), "test", None)
+        assert record["reeb_rig"] == ["b.1", "b.2", "b.3"] and [g.name for g in ob.vertex_groups] == record["reeb_rig"]
+        got = _group_weights(ob)
+        step = 1.0 / FINE_LEVELS if clash else 1e-7
+        for j, name in enumerate(record["reeb_rig"]):
+            assert np.abs(got[name] - w[:, j]).max() <= step, (clash, name)
+        in_groups = np.array([[g.group for g in vert.groups] for vert in ob.data.vertices], dtype=object)
+        assert all(len(g) == (w[i] > 0).sum() for i, g in enumerate(in_groups))
+        assert ob.data.attributes.active.name == "paint"
+        assert sorted(a.name for a in ob.data.attributes if a.name.startswith("b.")) == (["b.2"] if clash else [])
