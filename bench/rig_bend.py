@@ -166,7 +166,8 @@ def smoothed_copies(ob, rig, taus):
         copy.matrix_world = ob.matrix_world
         for g in list(copy.vertex_groups):
             copy.vertex_groups.remove(g)
-        armature_objects.write_weights(copy, {}, names, smoothed_weights(v, t, w, tau), "smoothed", None)
+        armature_objects.write_weights(copy, {}, names, smoothed_weights(v, t, w, tau), "smoothed",
+                                       armature_objects.FINE_LEVELS)
         armature_objects.add_modifier(copy, rig)
         out.append((copy, rig))
     bpy.context.view_layer.update()

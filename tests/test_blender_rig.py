@@ -771,11 +771,11 @@ def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
     assert rows[:, 0].sum() < rows[:, 4].sum() and rows[:, 1].max() < rows[:, 5].max(), rows
 
 
-def test_exact_weights_are_written_in_bulk_and_the_meshs_attributes_kept(addon):
-    """write_weights(levels=None): every weight as it is (float32) through a float attribute per bone converted
+def test_fine_weights_are_written_in_bulk_and_the_meshs_attributes_kept(addon):
+    """write_weights at FINE_LEVELS: the weights in steps of 2^-20 through a float attribute per bone converted
     to its group; zero weights are in no group, the user's active attribute stays active and no attribute is
-    left; where the mesh has an attribute named like a bone, the groups are written by group.add (steps of
-    2^-20) and that attribute stays."""
+    left; where the mesh has an attribute named like a bone, the same steps by group.add, and that attribute
+    stays."""
     import scipy.sparse as sp
     from reeb_addon.blender.armature_objects import FINE_LEVELS, write_weights
 
@@ -790,12 +790,11 @@ def test_exact_weights_are_written_in_bulk_and_the_meshs_attributes_kept(addon):
         if clash:
             ob.data.attributes.new("b.2", "FLOAT", "POINT")
         record = {}
-        write_weights(ob, record, ["b.1", "b.2", "b.3"], sp.csr_matrix(w), "test", None)
+        write_weights(ob, record, ["b.1", "b.2", "b.3"], sp.csr_matrix(w), "test", FINE_LEVELS)
         assert record["reeb_rig"] == ["b.1", "b.2", "b.3"] and [g.name for g in ob.vertex_groups] == record["reeb_rig"]
         got = _group_weights(ob)
-        step = 1.0 / FINE_LEVELS if clash else 1e-7
         for j, name in enumerate(record["reeb_rig"]):
-            assert np.abs(got[name] - w[:, j]).max() <= step, (clash, name)
+            assert np.abs(got[name] - np.rint(w[:, j] * FINE_LEVELS) / FINE_LEVELS).max() < 1e-9, (clash, name)
         in_groups = np.array([[g.group for g in vert.groups] for vert in ob.data.vertices], dtype=object)
         assert all(len(g) == (w[i] > 0).sum() for i, g in enumerate(in_groups))
         assert ob.data.attributes.active.name == "paint"

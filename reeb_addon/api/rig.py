@@ -175,7 +175,8 @@ def _weigh(obj, data: MeshData, a: ShapeAnalysis, layout, rig, mode: str, scene,
         if smooth_here:
             armature_objects.remove_groups(obj, deform)     # Blender's, left on the mesh by heat_weights
             rows = _smoothed(*mesh_arrays(obj.data), rows, tau, progress)
-        armature_objects.write_weights(obj, rig, deform, rows, "heat", None if tau > 0 else armature_objects.LEVELS)
+        armature_objects.write_weights(obj, rig, deform, rows, "heat",
+                                       armature_objects.FINE_LEVELS if tau > 0 else armature_objects.LEVELS)
     else:
         armature_objects.keep_heat_groups(obj, rig, deform)
     rig[armature_objects.NOTE_PROP] = (f"{why}: weights from the Reeb bands" if heat is None and why else
@@ -229,7 +230,7 @@ def _weigh_own_heat(obj, data: MeshData, a: ShapeAnalysis, layout, rig, progress
         armature_objects.write_weights(obj, rig, deform, ours, "reeb")
         rig[armature_objects.NOTE_PROP] = f"{why}: weights from the Reeb bands"
     else:
-        armature_objects.write_weights(obj, rig, deform, heat, "bone heat", None)
+        armature_objects.write_weights(obj, rig, deform, heat, "bone heat", armature_objects.FINE_LEVELS)
         rig[armature_objects.NOTE_PROP] = ""
     armature_objects.add_modifier(obj, rig)
 

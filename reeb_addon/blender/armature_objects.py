@@ -47,7 +47,7 @@ RIG_PROP = "reeb_rig"
 WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "bone heat", "reeb" or "none"
 NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" when they did not)
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
-FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (exact weights where a bulk write is not possible)
+FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (as fine as Blender's own float groups; written in bulk)
 
 
 PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
@@ -504,21 +504,20 @@ def keep_heat_groups(source, rig, names) -> None:
     rig[WEIGHTS_PROP] = "heat"
 
 
-def write_weights(source, rig, names, weights, used: str, levels: int | None = LEVELS) -> None:
-    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone.
+def write_weights(source, rig, names, weights, used: str, levels: int = LEVELS) -> None:
+    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone, rounded
+    to steps of 1 / ``levels``.
 
-    ``levels`` None: every weight as it is (float32), a float attribute per bone converted to its group
-    (:func:`_write_exact`); else (or where the mesh has an attribute named like a bone) ``group.add``, which
-    takes a list of vertices and one weight, so the weights are rounded to steps of 1 / ``levels`` (None:
-    FINE_LEVELS), sorted once by (bone, step), and each run of one bone and one step is one call (more
-    levels, more calls: up to one per weight).
+    ``levels`` FINE_LEVELS (or more): a float attribute per bone converted to its group (:func:`_write_steps`,
+    one call per bone; the steps are exact in float32). Else, or where the mesh has an attribute named like a
+    bone, ``group.add``, which takes a list of vertices and one weight: the weights sorted once by (bone, step),
+    and each run of one bone and one step is one call (more levels, more calls: up to one per weight).
     """
-    if levels is None and not set(names) & set(source.data.attributes.keys()):
-        _write_exact(source, names, weights)
+    if levels >= FINE_LEVELS and not set(names) & set(source.data.attributes.keys()):
+        _write_steps(source, names, weights, levels)
         _own_groups(rig, names)
         rig[WEIGHTS_PROP] = used
         return
-    levels = levels or FINE_LEVELS
     coo = weights.tocoo()
     step = np.rint(coo.data * levels).astype(np.int64)
     keep = step > 0
@@ -537,13 +536,16 @@ def write_weights(source, rig, names, weights, used: str, levels: int | None = L
     rig[WEIGHTS_PROP] = used
 
 
-def _write_exact(source, names, weights) -> None:
-    """One vertex group per bone of ``names`` holding its column of ``weights`` (m, n) exactly (float32): each
-    column is set in bulk as a float point attribute and converted (Blender's *Attribute ▸ Convert to Vertex
-    Group*, which keeps the nonzero weights only): one call per bone where ``group.add`` takes one per weight
-    value. The mesh's active attribute is given back."""
+def _write_steps(source, names, weights, levels: int) -> None:
+    """One vertex group per bone of ``names`` holding its column of ``weights`` (m, n) in steps of 1 / ``levels``:
+    each column is set in bulk as a float point attribute and converted (Blender's *Attribute ▸ Convert to
+    Vertex Group*, which keeps the nonzero weights only): one call per bone where ``group.add`` takes one per
+    weight value. The steps make the weights of vertices at one place equal, as group.add's do (float32's own
+    last digits differ: a 200k marching-cubes figure's near-coincident vertices then tear a 7,450× edge in
+    bench/rig_bend.py). The mesh's active attribute is given back."""
     me = source.data
     w = weights.tocsc()
+    w.data = np.rint(w.data * levels) / levels
     before = me.attributes.active.name if me.attributes.active is not None else None
     column = np.zeros(len(me.vertices), np.float32)
     try:
