@@ -769,6 +769,11 @@ def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
     assert max(np.abs(got.get(n, 0) - blender[:, j]).max() for j, n in enumerate(names)) > 0.05
     rows, _ = rig_bend.compare(smooth, rig, t, [(plain, plain_rig)])
     assert rows[:, 0].sum() < rows[:, 4].sum() and rows[:, 1].max() < rows[:, 5].max(), rows
+    # One home: the preferences' default is the parameter's, and the API refuses a value out of its bounds.
+    assert np.isclose(addon.ui.preferences.preferences().weight_smoothing, WEIGHT_SMOOTHING.default)
+    for bad in (-0.1, WEIGHT_SMOOTHING.maximum * 2):
+        with pytest.raises(addon.api.ReebError, match="weight smoothing must be between"):
+            addon.api.build_armature(smooth, weights="AUTO", weight_smoothing=bad)
 
 
 def test_fine_weights_are_written_in_bulk_and_the_meshs_attributes_kept(addon):
