@@ -17,8 +17,9 @@ on the object's size (it finds no solution on CGAL's man one unit tall, and is t
 so the weights are the same at any scale. The source's parent and modifiers are never touched. They are
 read back as an array (:func:`_read_weights`, one evaluation per bone, no loop over vertices) to tell
 whether heat failed (no vertex weighted) or left vertices bare; Blender's groups stay as it wrote them
-when it weighted every vertex (:func:`keep_heat_groups`). :func:`write_weights` writes other weights,
-one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1/255).
+when it weighted every vertex and the weights are not smoothed (:func:`keep_heat_groups`), else they are
+removed (:func:`remove_groups`) for the weights made from them. :func:`write_weights` writes other weights,
+one ``vertex_groups[...].add`` per bone and weight value (weights quantised to 1/255, or finer).
 :func:`add_modifier` adds the Armature modifier, first in the stack.
 
 The rig carries ``["reeb_source"]``, ``["reeb_rig"]`` (the names of the vertex groups it owns),
@@ -46,7 +47,7 @@ RIG_PROP = "reeb_rig"
 WEIGHTS_PROP = "reeb_rig_weights"   # "heat", "bone heat", "reeb" or "none"
 NOTE_PROP = "reeb_rig_note"         # why Blender's heat weights fell back ("" when they did not)
 LEVELS = 255                        # weights are written in steps of 1 / LEVELS
-FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (our bone heat: as fine as Blender's own float groups)
+FINE_LEVELS = 1 << 20               # ... or of 1 / FINE_LEVELS (as fine as Blender's own float groups; written in bulk)
 
 
 PROXY_PROP = "reeb_rig_proxy"       # the vertex count of the proxy the heat ran on (0: the mesh itself)
@@ -489,6 +490,14 @@ def _vector(x):
     return Vector(tuple(float(c) for c in x))
 
 
+def remove_groups(source, names) -> None:
+    """Remove ``source``'s vertex groups named in ``names`` (Blender's heat groups, before weights made from them
+    are written)."""
+    names = set(names)
+    for group in [g for g in source.vertex_groups if g.name in names]:
+        source.vertex_groups.remove(group)
+
+
 def keep_heat_groups(source, rig, names) -> None:
     """Blender's heat groups (left on the mesh by :func:`heat_weights`) as the rig's weights, unquantised."""
     _own_groups(rig, [name for name in names if name in source.vertex_groups])
@@ -496,12 +505,19 @@ def keep_heat_groups(source, rig, names) -> None:
 
 
 def write_weights(source, rig, names, weights, used: str, levels: int = LEVELS) -> None:
-    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone.
+    """Weights (scipy.sparse (m, n_bones), a column per bone of ``names``) as one vertex group per bone, rounded
+    to steps of 1 / ``levels``.
 
-    ``group.add`` takes a list of vertices and one weight, so the weights are rounded to steps of
-    1 / ``levels``, sorted once by (bone, step), and each run of one bone and one step is one call (more levels,
-    more calls: up to one per weight).
+    ``levels`` FINE_LEVELS (or more): a float attribute per bone converted to its group (:func:`_write_steps`,
+    one call per bone; the steps are exact in float32). Else, or where the mesh has an attribute named like a
+    bone, ``group.add``, which takes a list of vertices and one weight: the weights sorted once by (bone, step),
+    and each run of one bone and one step is one call (more levels, more calls: up to one per weight).
     """
+    if levels >= FINE_LEVELS and not set(names) & set(source.data.attributes.keys()):
+        _write_steps(source, names, weights, levels)
+        _own_groups(rig, names)
+        rig[WEIGHTS_PROP] = used
+        return
     coo = weights.tocoo()
     step = np.rint(coo.data * levels).astype(np.int64)
     keep = step > 0
@@ -518,3 +534,33 @@ def write_weights(source, rig, names, weights, used: str, levels: int = LEVELS) 
         groups[b].add(vertices[start:stop], value, "REPLACE")
     _own_groups(rig, names)
     rig[WEIGHTS_PROP] = used
+
+
+def _write_steps(source, names, weights, levels: int) -> None:
+    """One vertex group per bone of ``names`` holding its column of ``weights`` (m, n) in steps of 1 / ``levels``:
+    each column is set in bulk as a float point attribute and converted (Blender's *Attribute ▸ Convert to
+    Vertex Group*, which keeps the nonzero weights only): one call per bone where ``group.add`` takes one per
+    weight value. The steps make the weights of vertices at one place equal, as group.add's do (float32's own
+    last digits differ: a 200k marching-cubes figure's near-coincident vertices then tear a 7,450× edge in
+    bench/rig_bend.py). The mesh's active attribute is given back."""
+    me = source.data
+    w = weights.tocsc()
+    w.data = np.rint(w.data * levels) / levels
+    before = me.attributes.active.name if me.attributes.active is not None else None
+    column = np.zeros(len(me.vertices), np.float32)
+    try:
+        for j, name in enumerate(names):
+            column[:] = 0.0
+            rows = slice(w.indptr[j], w.indptr[j + 1])
+            column[w.indices[rows]] = w.data[rows]
+            attribute = me.attributes.new(name, "FLOAT", "POINT")
+            attribute.data.foreach_set("value", column)
+            me.attributes.active = attribute
+            with bpy.context.temp_override(object=source, active_object=source):
+                bpy.ops.geometry.attribute_convert(mode="VERTEX_GROUP")
+    finally:
+        for name in names:                 # an attribute left by a conversion that failed
+            if name in me.attributes and name not in source.vertex_groups:
+                me.attributes.remove(me.attributes[name])
+        if before is not None and before in me.attributes:
+            me.attributes.active = me.attributes[before]
