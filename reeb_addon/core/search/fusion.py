@@ -68,10 +68,11 @@ from ..descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from ..descriptors.extrinsic import d2_distances, sh_distances
 from ..descriptors.heat_kernel import HKS_TIMES, hks_distances
 from ..mesh.kernels import l1_to_row, l2_to_row, rows_by_count
-from ..descriptors.path_profiles import LOOP_COST, assignment_lower_bounds, profile_distances
+from ..descriptors.path_profiles import LOOP_COST, profile_distances
 from ..descriptors.spectrum import spectrum_distances
 from .agreement import agreement_weights, neighbourhoods
-from .topk import top_k_by_bound
+from .kernels import assignment_bounds_of_entries
+from .topk import top_k_by_two_bounds
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
            "channel_distances", "block_distances", "fused_dissimilarity", "FusedTable"]
@@ -81,9 +82,6 @@ WEIGHTS = {c: 1.0 for c in CHANNELS}
 LOCAL_SCALE_K = 5
 SCALE_REFERENCE = 1024
 PATH_CANDIDATES = 2 * (LOCAL_SCALE_K + 1)
-# Entries per piece of a search chunk that get their tight path bounds together: small enough that the
-# k-th best of the first piece spares most of the chunk its bounds, large enough to stay vectorised.
-TIGHT_PIECE = 256
 # Median pair distance per channel on the bench's 21-class set (bench/retrieval.py, 10 per class), measured
 # once: only for pairs and libraries of <= k shapes, never for a library search.
 PAIR_SCALES = {"paths": 8.810, "spectrum": 0.256, "sh": 0.690, "d2": 0.262, "hks": 0.6465}
@@ -118,15 +116,47 @@ def combine_rows(distances: dict, scales: dict, weights: dict = WEIGHTS) -> np.n
     NaN channels are left out and the other weights renormalized; NaN where no channel is left.
     The one place the channels are combined (the search, its bound, the benches).
     """
+    part, wsum = _weighted_sums(distances, scales, weights, CHANNELS)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(wsum > 0, part / wsum, np.nan)
+
+
+def _weighted_sums(distances: dict, scales: dict, weights: dict, channels) -> tuple:
+    """(Σ_c w_c d_c / σ_c, Σ_c w_c) over ``channels``, each term only where its channel is finite."""
     part = wsum = 0.0
-    for c in CHANNELS:
+    for c in channels:
         with np.errstate(invalid="ignore", divide="ignore"):
             d = np.asarray(distances[c], dtype=np.float64) / scales[c]
         ok = np.isfinite(d) & (weights[c] > 0)
         part = part + np.where(ok, weights[c] * np.where(ok, d, 0.0), 0.0)
         wsum = wsum + np.where(ok, weights[c], 0.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(wsum > 0, part / wsum, np.nan)
+    return part, wsum
+
+
+class PathsLine:
+    """One query's fused D as a function of the paths channel, the other channels' rows fixed:
+    D = (rest + slope · d_paths) / total per entry, the same sum as :func:`combine_rows` (rest: the
+    weighted scaled fixed channels, slope: w_paths / σ_paths, total: the weights of the channels
+    present), so a lower bound of d_paths gives one of D without a pass over every channel.
+    :meth:`lower` takes off 1e-12 of it, more than the rounding between the two forms of the sum: the
+    bounds prune, and the D of a result is always :func:`combine_rows`'."""
+
+    _ROUNDING = 1.0 - 1e-12
+
+    def __init__(self, fixed: dict, scales: dict, weights: dict):
+        n = len(next(iter(fixed.values())))
+        self.rest, present = _weighted_sums(fixed, scales, weights, [c for c in CHANNELS if c != "paths"])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope = weights["paths"] / np.broadcast_to(np.asarray(scales["paths"], dtype=np.float64), (n,))
+        paths_ok = np.isfinite(slope) & (weights["paths"] > 0)
+        self.slope = np.where(paths_ok, slope, 0.0)
+        self.total = present + np.where(paths_ok, weights["paths"], 0.0)
+
+    def lower(self, paths: np.ndarray, at=slice(None)) -> np.ndarray:
+        """Lower bounds of D of the entries ``at`` from lower bounds ``paths`` of their paths distances."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = (self.rest[at] + self.slope[at] * paths) / self.total[at]
+        return np.where(self.total[at] > 0, d * self._ROUNDING, np.nan)
 
 
 def kth_positive(values, k: int = LOCAL_SCALE_K) -> float:
@@ -228,6 +258,7 @@ class FusedTable:
         row_norm = np.sqrt(np.einsum("ij,ij->i", profiles, profiles))   # a third of linalg.norm's time here
         self.profile_norm = np.bincount(owner, weights=row_norm, minlength=len(self.counts))
         self.vectors, self.profiles = vectors, profiles
+        self.starts = np.cumsum(self.counts) - self.counts           # each entry's first row in ``profiles``
         self.groups = rows_by_count(self.counts, profiles)
         self.row_in_group = np.zeros(len(self.counts), np.int64)
         for pos, _ in self.groups.values():
@@ -297,16 +328,16 @@ class FusedTable:
         """Exact path-channel distances of the entries at ``positions`` (in that order); with
         ``tight_bound`` a lower bound of them instead (each row's nearest partner or its miss cost)."""
         positions = np.asarray(positions, dtype=np.int64)
+        if tight_bound:       # every endpoint count in one pass (the tuned form of assignment_lower_bounds)
+            return assignment_bounds_of_entries(q.profiles, self.profiles, self.starts, self.counts, positions) + \
+                LOOP_COST * np.abs(self.loops[positions] - q.loops)
         out = np.empty(len(positions))
         counts = self.counts[positions]
         for n in np.unique(counts):
             idx = np.flatnonzero(counts == n)
             at = positions[idx]
             stack = self.groups[int(n)][1][self.row_in_group[at]]
-            if tight_bound:
-                out[idx] = assignment_lower_bounds(q.profiles, stack) + LOOP_COST * np.abs(self.loops[at] - q.loops)
-            else:
-                out[idx] = profile_distances(q.profiles, stack, q.loops, self.loops[at])
+            out[idx] = profile_distances(q.profiles, stack, q.loops, self.loops[at])
         return out
 
     def channel_rows(self, query) -> dict:
@@ -473,46 +504,20 @@ class FusedTable:
         fixed = self._fixed_rows(q, at)
         query_scales, weights = self.query_profile(q, fixed if candidates is None else None)
         scales = self._pair_scales(query_scales, at)
-        # The query's weights are the same for every entry, so D still grows with each channel and the
-        # paths' lower bound gives a lower bound of D.
-        bound = combine_rows({**fixed, "paths": self._path_bounds(q, at)}, scales, weights)
+        # The query's weights are the same for every entry, so D grows with the paths channel (the others
+        # fixed): its cheap lower bound, then its tighter one, give lower bounds of D.
+        of_paths = PathsLine(fixed, scales, weights)
+        bound = of_paths.lower(self._path_bounds(q, at))
 
-        best = np.full(k, np.inf)      # the k smallest D computed so far: their largest only falls as we go
+        def tighter(entries):
+            return of_paths.lower(self._path_distances(q, pool[entries], tight_bound=True), entries)
 
-        def exact(chunk):
-            out = np.full(len(chunk), np.inf)
-            # The chunk (in order of the cheap bound) a piece at a time, so the k-th best found in one piece
-            # spares the next its tighter bounds: an entry whose bound exceeds the k-th best so far cannot
-            # be among the k best, so its assignment is never solved (inf marks it).
-            for lo in range(0, len(chunk), TIGHT_PIECE):
-                piece = np.arange(lo, min(lo + TIGHT_PIECE, len(chunk)))
-                piece = piece[~(bound[chunk[piece]] > best.max())]
-                if len(piece):
-                    out[piece] = solve_in_order(chunk[piece])
-            return out
-
-        def solve_in_order(entries):
-            """The D of ``entries`` (inf where it cannot be among the k best), solved by their tight bound."""
-            nonlocal best
-            pair = {c: np.broadcast_to(s, len(pool))[entries] for c, s in scales.items()}
+        def exact(entries):
             rows = {name: d[entries] for name, d in fixed.items()}
-            out = np.full(len(entries), np.inf)
-            tight = combine_rows({**rows, "paths": self._path_distances(q, pool[entries], tight_bound=True)}, pair,
-                                 weights)
-            order = np.argsort(tight, kind="stable")
-            for lo in range(0, len(order), max(4 * k, 64)):       # by the tight bound, the k-th updated as we go
-                solve = order[lo:lo + max(4 * k, 64)]
-                solve = solve[~(tight[solve] > best.max())]
-                if len(solve) == 0:
-                    break
-                part = {name: d[solve] for name, d in rows.items()}
-                part["paths"] = self._path_distances(q, pool[entries][solve])
-                out[solve] = combine_rows(part, {c: s[solve] for c, s in pair.items()}, weights)
-                best = np.partition(np.concatenate([best, out[solve]]), k - 1)[:k]
-            return out
+            rows["paths"] = self._path_distances(q, pool[entries])
+            return combine_rows(rows, {c: np.broadcast_to(s, len(pool))[entries] for c, s in scales.items()}, weights)
 
-        # Chunks of 1,024: the tight bound is vectorised per chunk, and few chunks keep Python out of the way.
-        found, dist = top_k_by_bound(bound, exact, k, step=1024)
+        found, dist = top_k_by_two_bounds(bound, tighter, exact, k)
         keep = np.isfinite(dist)
         found, dist = found[keep], dist[keep]
         best_pos = pool[found]

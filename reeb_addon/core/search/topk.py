@@ -6,14 +6,29 @@ evaluated in order of their bound, a chunk at a time, until no remaining bound
 can beat the k-th best found; returns (indices (e,), distances (e,)) of every
 entry evaluated, from which the caller takes its k best. The result is the
 same as evaluating every entry. ``exact`` may return inf for an entry it can
-prove is not among the k best (the fused search does, from a tighter bound).
+prove is not among the k best.
+
+``top_k_by_two_bounds(bound (N,), tighter, exact, k)``: the same with a second, dearer and tighter
+bound ``tighter(indices (c,)) -> (c,)`` (bound <= tighter <= exact), as the fused search has (the
+paths channel's norm difference, its rows' nearest partners, its assignment):
+
+1. the entries whose cheap bound is at most the k-th best D so far get their tighter bound, all at
+   once (at most ``block`` of them at a time, the smallest first; before k are solved, the ``first``
+   smallest);
+2. of those not yet solved, the ``batch`` of smallest tighter bound (before k are solved, as many as
+   are missing, if more) are solved exactly and the k-th best updated; an entry whose tighter bound exceeds it is dropped, for good (the k-th only falls);
+3. back to 1 while an entry without its tighter bound may still be at or below the k-th best.
+
+So the assignments are solved in order of the tighter bound over every entry that could need one,
+not chunk by chunk in order of the cheap one. An entry whose bound is NaN (no channel to compare)
+is never evaluated (its distance is NaN too).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["top_k_by_bound"]
+__all__ = ["top_k_by_bound", "top_k_by_two_bounds"]
 
 
 def top_k_by_bound(bound: np.ndarray, exact, k: int, step: int = 64) -> tuple[np.ndarray, np.ndarray]:
@@ -28,3 +43,54 @@ def top_k_by_bound(bound: np.ndarray, exact, k: int, step: int = 64) -> tuple[np
         dist.extend(np.asarray(exact(chunk), dtype=np.float64).tolist())
         found.extend(chunk.tolist())
     return np.array(found, dtype=np.int64), np.array(dist)
+
+
+def _smallest(values: np.ndarray, m: int) -> np.ndarray:
+    """Indices of the ``m`` smallest of ``values``, in increasing order (ties by index)."""
+    if m < len(values):
+        part = np.argpartition(values, m - 1)[:m]
+        return part[np.lexsort((part, values[part]))]
+    return np.lexsort((np.arange(len(values)), values))
+
+
+def top_k_by_two_bounds(bound: np.ndarray, tighter, exact, k: int, first: int = 1024, block: int = 8192,
+                        batch: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """See the module docstring -> (indices (e,), distances (e,)) of every entry solved."""
+    bound = np.asarray(bound, dtype=np.float64)
+    touched = np.zeros(len(bound), bool)
+    covered = -np.inf                     # every entry with bound <= covered has its tighter bound
+    waiting, waiting_tight = np.zeros(0, np.int64), np.zeros(0)
+    best = np.full(k, np.inf)            # the k smallest finite D solved so far
+    found, dist = [], []
+    while True:
+        kth = best[-1]
+        if kth > covered:
+            new = np.flatnonzero(~touched & (bound <= kth))
+            most = first if kth == np.inf else block
+            if len(new) > most:
+                new = new[_smallest(bound[new], most)]
+            else:
+                covered = kth
+            touched[new] = True
+            waiting = np.concatenate([waiting, new])
+            waiting_tight = np.concatenate([waiting_tight, np.asarray(tighter(new), dtype=np.float64)])
+        keep = waiting_tight <= kth
+        waiting, waiting_tight = waiting[keep], waiting_tight[keep]
+        if len(waiting) == 0:
+            if covered >= kth:
+                break
+            continue
+        # Until k are solved, just enough for a k-th best; then a batch at a time.
+        size = batch if kth < np.inf else max(batch, k - int(np.isfinite(best).sum()))
+        picked = _smallest(waiting_tight, min(size, len(waiting)))
+        solve = waiting[picked]
+        d = np.asarray(exact(solve), dtype=np.float64)
+        found.append(solve)
+        dist.append(d)
+        rest = np.ones(len(waiting), bool)
+        rest[picked] = False
+        waiting, waiting_tight = waiting[rest], waiting_tight[rest]
+        best = np.sort(np.concatenate([best, d[np.isfinite(d)]]))[:k]
+    if not found:
+        return np.zeros(0, np.int64), np.zeros(0)
+    return np.concatenate(found), np.concatenate(dist)
