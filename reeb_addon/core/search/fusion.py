@@ -71,7 +71,7 @@ from ..mesh.kernels import l1_to_row, l2_to_row, rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, profile_distances
 from ..descriptors.spectrum import spectrum_distances
 from .agreement import agreement_weights, neighbourhoods
-from .kernels import assignment_bounds_of_entries
+from .kernels import SUBSET_ENTRIES, SUBSET_ROWS, assignment_bounds_of_entries, assignment_costs_of_entries
 from .topk import top_k_by_two_bounds
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -331,6 +331,9 @@ class FusedTable:
         if tight_bound:       # every endpoint count in one pass (the tuned form of assignment_lower_bounds)
             return assignment_bounds_of_entries(q.profiles, self.profiles, self.starts, self.counts, positions) + \
                 LOOP_COST * np.abs(self.loops[positions] - q.loops)
+        if len(q.profiles) <= SUBSET_ROWS and len(positions) <= SUBSET_ENTRIES:   # a few: every count at once
+            return assignment_costs_of_entries(q.profiles, self.profiles, self.starts, self.counts, positions) + \
+                LOOP_COST * np.abs(self.loops[positions] - q.loops)
         out = np.empty(len(positions))
         counts = self.counts[positions]
         for n in np.unique(counts):
@@ -365,19 +368,18 @@ class FusedTable:
         # cost per shape; their k-th can only be at or above the true k-th neighbour's).
         bound = self._path_bounds(q, pool)
         near = np.argsort(bound, kind="stable")[:PATH_CANDIDATES]
-        paths = np.full(len(pool), np.inf)
-        paths[near] = self._path_distances(q, pool[near])
-        out["paths"] = kth_positive(paths[near])
-        # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
-        scales = {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
+        solve = near
         if self.adaptive:
             # The paths' neighbourhood for the agreement: its k nearest among the candidates above and the
             # other channels' k nearest, exact (a bounded cost; a path channel that disagrees puts its own
-            # candidates first, one that agrees the others').
-            theirs = np.unique(np.concatenate(list(neighbourhoods(fixed).values()) or [np.zeros(0, np.int64)]))
-            more = theirs[~np.isfinite(paths[theirs])]
-            if len(more):
-                paths[more] = self._path_distances(q, pool[more])
+            # candidates first, one that agrees the others'). Both solved together.
+            theirs = np.concatenate(list(neighbourhoods(fixed).values()) or [np.zeros(0, np.int64)])
+            solve = np.union1d(near, theirs)
+        paths = np.full(len(pool), np.inf)
+        paths[solve] = self._path_distances(q, pool[solve])
+        out["paths"] = kth_positive(paths[near])
+        # No positive distance (a library of copies, or a channel the query lacks): the pair scale.
+        scales = {c: PAIR_SCALES[c] if np.isnan(s) else max(s, _FLOORS[c]) for c, s in out.items()}
         return scales, {**fixed, "paths": paths}
 
     def reference_rows(self, query) -> tuple[dict, dict]:
@@ -394,13 +396,17 @@ class FusedTable:
         """({channel: σ}, {channel: weight}) of ``query`` in this library: its local scales and its
         channel weights (:mod:`.agreement` when the table is adaptive); :data:`PAIR_SCALES` and the
         table's fixed weights for a library of <= k shapes. ``every_row``: the query's vector-channel
-        rows to every entry when the caller has them (a library of at most SCALE_REFERENCE shapes is its
-        own reference, so they are not computed twice)."""
+        rows to every entry when the caller has them (the reference shapes' rows are taken from them, not
+        computed twice)."""
         if len(self) <= LOCAL_SCALE_K:
             return dict(PAIR_SCALES), dict(self.weights)
         q, pool = self._query(query), self._reference()
-        whole = every_row is not None and len(pool) == len(self)
-        return self._profile_against(q, every_row if whole else self._fixed_rows(q, pool), pool)
+        if every_row is None:
+            return self._profile_against(q, self._fixed_rows(q, pool), pool)
+        # The reference shapes' rows are among the caller's (each row's distance is computed alone, so
+        # they are the same numbers).
+        whole = len(pool) == len(self)
+        return self._profile_against(q, every_row if whole else {c: d[pool] for c, d in every_row.items()}, pool)
 
     def query_scales(self, query) -> dict:
         """{channel: σ} of ``query`` in this library (:data:`PAIR_SCALES` for a library of <= k shapes)."""

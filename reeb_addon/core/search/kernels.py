@@ -1,6 +1,11 @@
 """The tuned part of the search: the few passes whose speed decides a fused query's, behind names that
 say what they compute (the search's counterpart of :mod:`..mesh.kernels`).
 
+* :func:`assignment_costs_of_entries` - the paths channel's exact distance (without its loop term) of a
+  few entries of any endpoint counts in one pass, by a dynamic programme over subsets of the query's
+  rows, where :func:`~..descriptors.path_profiles.profile_distances` takes a pass per endpoint count
+  (each enumerating up to 720 injections or solving one assignment per entry): about a third of the
+  time for the 5-50 entries a fused query solves at once (bench/perf_search.py);
 * :func:`assignment_bounds_of_entries` - the paths channel's tight lower bound (each endpoint row pays
   at least the cheaper of its nearest partner and its own norm, the bound of
   :func:`~..descriptors.path_profiles.assignment_lower_bounds`) of many table entries in one pass over
@@ -22,11 +27,17 @@ import numpy as np
 
 from ..mesh.kernels import flat_ranges
 
-__all__ = ["assignment_bounds_of_entries"]
+__all__ = ["assignment_bounds_of_entries", "assignment_costs_of_entries", "SUBSET_ROWS", "SUBSET_ENTRIES"]
 
 _EPS = np.finfo(np.float64).eps
 # The rounding of ‖r‖² + ‖q‖² − 2 r·q over P = 17 terms is below (2P + 4) eps (‖r‖² + ‖q‖²): 64 covers it.
 _SQUARE_SLACK = 64 * _EPS
+# Where the exact assignment goes by the subset programme: up to this many query rows (2^n subsets per
+# entry) and this many entries at once. Past them the per-count passes of profile_distances are faster
+# (timed on the bench's synthetic rows: 16-256 entries, 3-9 query rows; up to 6 rows those passes
+# enumerate up to 720 injections per entry, from 7 they are mostly linear_sum_assignment).
+SUBSET_ROWS = 6
+SUBSET_ENTRIES = 256
 # The bound is lowered by this share of Σ‖q‖ + Σ‖r‖, the sum the exact assignment's rounding scales with.
 _SUM_SLACK = 1e-12
 
@@ -60,3 +71,44 @@ def assignment_bounds_of_entries(query: np.ndarray, rows: np.ndarray, starts: np
     query_side = np.minimum(nearest, q_norm[:, None]).sum(axis=0)
     slack = _SUM_SLACK * (q_norm.sum() + np.bincount(owner, weights=r_norm, minlength=len(entries)))
     return np.maximum(np.maximum(query_side, rows_side) - slack, 0.0)
+
+
+def assignment_costs_of_entries(query: np.ndarray, rows: np.ndarray, starts: np.ndarray, counts: np.ndarray,
+                                entries: np.ndarray) -> np.ndarray:
+    """The minimum-cost assignment with a miss cost (the paths channel without its loop term, as
+    :func:`~..descriptors.matching.optimal_dissimilarities` gives it one endpoint count at a time) of
+    the query's rows ``query`` (n1, P) against each entry of ``entries`` (E,) (rows as in
+    :func:`assignment_bounds_of_entries`), every endpoint count in one pass: a dynamic programme over
+    the subsets S of the query's rows, the entries' rows taken one at a time (an entry with fewer rows
+    than the longest is padded with rows that save nothing)::
+
+        cost_j(S) = min(cost_{j-1}(S), min_{i in S} cost_{j-1}(S - {i}) + g(i, j)),   cost_0 = [0, inf, ...]
+
+    with g(i, j) = ‖q_i − r_j‖ − ‖q_i‖ − ‖r_j‖ <= 0 what pairing q_i with r_j saves over leaving both
+    unmatched; the distance is Σ‖q‖ + Σ‖r‖ + min_S cost(S). 2^n1 subsets: for ``n1`` <= :data:`SUBSET_ROWS`."""
+    entries = np.asarray(entries, dtype=np.int64)
+    q = np.asarray(query, dtype=np.float64).reshape(-1, rows.shape[1])
+    if len(q) > SUBSET_ROWS:
+        raise ValueError(f"the subset programme takes at most {SUBSET_ROWS} query rows, not {len(q)}")
+    n = counts[entries]
+    owner, flat = flat_ranges(starts[entries], n)
+    r = np.take(rows, flat, axis=0).astype(np.float64)
+    q_norm, r_norm = np.linalg.norm(q, axis=1), np.linalg.norm(r, axis=1)
+    unmatched = q_norm.sum() + np.bincount(owner, weights=r_norm, minlength=len(entries))
+    longest = int(n.max()) if len(n) else 0
+    if len(q) == 0 or longest == 0:
+        return unmatched
+    saves = np.linalg.norm(q[:, None, :] - r[None, :, :], axis=2) - q_norm[:, None] - r_norm[None, :]   # (n1, R)
+    # (longest, n1, E): row j of every entry, zero past its count.
+    padded = np.zeros((longest, len(q), len(entries)))
+    padded[np.arange(len(r)) - (np.cumsum(n) - n)[owner], :, owner] = saves.T
+    cost = np.full((2 ** len(q), len(entries)), np.inf)
+    cost[0] = 0.0
+    for j in range(longest):
+        before = cost.copy()
+        for i in range(len(q)):
+            # The subsets with row i (bit i set) against the same subsets without it.
+            low, high = 2 ** i, 2 ** (len(q) - 1 - i)
+            now, was = cost.reshape(high, 2, low, -1), before.reshape(high, 2, low, -1)
+            np.minimum(now[:, 1], was[:, 0] + padded[j, i], out=now[:, 1])
+    return unmatched + cost.min(axis=0)
