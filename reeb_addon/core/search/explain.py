@@ -42,7 +42,7 @@ def channel_ranks(table: FusedTable, query, result) -> dict:
         if c != "paths":
             out[c] = 1 + int(np.count_nonzero(fixed[c] < own[c] - 1e-9 * max(own[c], 1e-12)))
             continue
-        below = np.flatnonzero(table._path_bounds(q) < own[c])
+        below = np.flatnonzero(table._pruning_path_bounds(q) < own[c])
         if len(below) > PATH_RANK_CAP:
             tight = table._path_distances(q, below, tight_bound=True)
             below = below[tight < own[c]]

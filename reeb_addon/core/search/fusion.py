@@ -71,7 +71,8 @@ from ..mesh.kernels import l1_to_row, l2_to_row, rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, profile_distances
 from ..descriptors.spectrum import spectrum_distances
 from .agreement import agreement_weights, neighbourhoods
-from .kernels import SUBSET_ENTRIES, SUBSET_ROWS, assignment_bounds_of_entries, assignment_costs_of_entries
+from .kernels import (SUBSET_ENTRIES, SUBSET_ROWS, assignment_bounds_of_entries, assignment_costs_of_entries,
+                      assignment_sum_bounds)
 from .topk import top_k_by_two_bounds
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -266,7 +267,7 @@ class FusedTable:
         if scales is not None:
             scales = np.asarray(scales, dtype=np.float64).reshape(len(self.counts), len(CHANNELS))
         self._scales = scales
-        self._logs = None
+        self._logs = self._sums = None
 
     @classmethod
     def from_descriptors(cls, descriptors, weights: dict = WEIGHTS, adaptive: bool = True) -> "FusedTable":
@@ -319,6 +320,23 @@ class FusedTable:
             whole = np.isfinite(logs).all(axis=1)
             self._logs = (np.where(whole[:, None], logs, 0).astype(np.float32), whole)
         return self._logs
+
+    def _profile_sums(self) -> np.ndarray:
+        """(N, P) float32 Σ of each entry's profile rows (zeros without rows), made on first use."""
+        if getattr(self, "_sums", None) is None:
+            sums = np.zeros((len(self), self.profiles.shape[1]))
+            have = np.flatnonzero(self.counts > 0)
+            if len(have):
+                sums[have] = np.add.reduceat(self.profiles, self.starts[have], axis=0, dtype=np.float64)
+            self._sums = sums.astype(np.float32)
+        return self._sums
+
+    def _pruning_path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
+        """A lower bound of the path channel's distance of the entries ``at``, for pruning: the larger of
+        :meth:`_path_bounds`' and the norm of the rows' sums' difference (kernels.assignment_sum_bounds),
+        plus the loop term. (The scales' candidates stay those of :meth:`_path_bounds`.)"""
+        lower = assignment_sum_bounds(q.profiles, self.profile_norm[at], self._profile_sums()[at])
+        return lower + LOOP_COST * np.abs(self.loops[at] - q.loops)
 
     def _path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
         lower = np.abs(self.profile_norm[at] - np.sqrt(np.einsum("ij,ij->i", q.profiles, q.profiles)).sum())
@@ -513,7 +531,7 @@ class FusedTable:
         # The query's weights are the same for every entry, so D grows with the paths channel (the others
         # fixed): its cheap lower bound, then its tighter one, give lower bounds of D.
         of_paths = PathsLine(fixed, scales, weights)
-        bound = of_paths.lower(self._path_bounds(q, at))
+        bound = of_paths.lower(self._pruning_path_bounds(q, at))
 
         def tighter(entries):
             return of_paths.lower(self._path_distances(q, pool[entries], tight_bound=True), entries)

@@ -1,6 +1,8 @@
 """The tuned part of the search: the few passes whose speed decides a fused query's, behind names that
 say what they compute (the search's counterpart of :mod:`..mesh.kernels`).
 
+* :func:`assignment_sum_bounds` - the paths channel's cheap lower bound of every entry from two
+  numbers per entry kept with the table (its rows' norms summed, its rows summed): one row pass;
 * :func:`assignment_costs_of_entries` - the paths channel's exact distance (without its loop term) of a
   few entries of any endpoint counts in one pass, by a dynamic programme over subsets of the query's
   rows, where :func:`~..descriptors.path_profiles.profile_distances` takes a pass per endpoint count
@@ -25,9 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mesh.kernels import flat_ranges
+from ..mesh.kernels import flat_ranges, l2_to_row
 
-__all__ = ["assignment_bounds_of_entries", "assignment_costs_of_entries", "SUBSET_ROWS", "SUBSET_ENTRIES"]
+__all__ = ["assignment_sum_bounds", "assignment_bounds_of_entries", "assignment_costs_of_entries", "SUBSET_ROWS", "SUBSET_ENTRIES"]
 
 _EPS = np.finfo(np.float64).eps
 # The rounding of ‖r‖² + ‖q‖² − 2 r·q over P = 17 terms is below (2P + 4) eps (‖r‖² + ‖q‖²): 64 covers it.
@@ -38,8 +40,24 @@ _SQUARE_SLACK = 64 * _EPS
 # enumerate up to 720 injections per entry, from 7 they are mostly linear_sum_assignment).
 SUBSET_ROWS = 6
 SUBSET_ENTRIES = 256
+# The cheap bound is lowered by this share of Σ‖q‖ + Σ‖r‖: above the float32 rounding of the stored sums
+# and of their difference's norm (about 6e-7 of it).
+_FLOAT32_SLACK = 2e-6
 # The bound is lowered by this share of Σ‖q‖ + Σ‖r‖, the sum the exact assignment's rounding scales with.
 _SUM_SLACK = 1e-12
+
+
+def assignment_sum_bounds(query: np.ndarray, norm_sums: np.ndarray, row_sums: np.ndarray) -> np.ndarray:
+    """Lower bounds (N,) of the minimum-cost assignment with a miss cost of the query's rows ``query``
+    (n1, P) against N entries, from each entry's Σ_j ‖r_j‖ ``norm_sums`` (N,) and Σ_j r_j ``row_sums``
+    (N, P) (float32): the larger of |Σ‖q‖ − Σ‖r‖| and ‖Σq − Σr‖. Both by the triangle inequality: a
+    pair costs ‖q_i − r_j‖ >= |‖q_i‖ − ‖r_j‖| and a miss ‖q_i − 0‖, so any assignment costs at least
+    |Σ f(q_i) − Σ f(r_j)| for f = ‖·‖ and, summing the vectors, ‖Σ (q_i − r_j) + Σ q_miss − Σ r_miss‖."""
+    q = np.asarray(query, dtype=np.float64).reshape(-1, row_sums.shape[1])
+    q_norm = np.sqrt(np.einsum("ij,ij->i", q, q)).sum()
+    by_norms = np.abs(norm_sums - q_norm)
+    by_sums = l2_to_row(row_sums, q.sum(axis=0).astype(row_sums.dtype))
+    return np.maximum(np.maximum(by_norms, by_sums) - _FLOAT32_SLACK * (q_norm + norm_sums), 0.0)
 
 
 def assignment_bounds_of_entries(query: np.ndarray, rows: np.ndarray, starts: np.ndarray, counts: np.ndarray,

@@ -57,27 +57,32 @@ def top_k_by_two_bounds(bound: np.ndarray, tighter, exact, k: int, first: int = 
                         batch: int = 16) -> tuple[np.ndarray, np.ndarray]:
     """See the module docstring -> (indices (e,), distances (e,)) of every entry solved."""
     bound = np.asarray(bound, dtype=np.float64)
-    touched = np.zeros(len(bound), bool)
-    covered = -np.inf                     # every entry with bound <= covered has its tighter bound
+    finite = np.flatnonzero(bound <= np.inf)
+    # The entries in order of the cheap bound, in two steps: the ``first`` smallest; once they are
+    # through, every other entry at or below the k-th best then (it only falls), sorted once.
+    queue = finite[_smallest(bound[finite], min(first, len(finite)))] if len(finite) else finite
+    whole = len(queue) == len(finite)
+    at = 0                                  # queue[:at] have their tighter bound
     waiting, waiting_tight = np.zeros(0, np.int64), np.zeros(0)
-    best = np.full(k, np.inf)            # the k smallest finite D solved so far
+    best = np.full(k, np.inf)              # the k smallest finite D solved so far
     found, dist = [], []
     while True:
         kth = best[-1]
-        if kth > covered:
-            new = np.flatnonzero(~touched & (bound <= kth))
-            most = first if kth == np.inf else block
-            if len(new) > most:
-                new = new[_smallest(bound[new], most)]
-            else:
-                covered = kth
-            touched[new] = True
+        if at == len(queue) and not whole:
+            rest = np.flatnonzero(bound <= kth)
+            rest = rest[~np.isin(rest, queue, assume_unique=True)]
+            queue = np.concatenate([queue, rest[np.lexsort((rest, bound[rest]))]])
+            whole = True
+        new = queue[at:at + block]
+        new = new[:np.searchsorted(bound[new], kth, side="right")]          # sorted: those <= kth
+        at = at + len(new) if len(new) == min(block, len(queue) - at) else len(queue)
+        if len(new):
             waiting = np.concatenate([waiting, new])
             waiting_tight = np.concatenate([waiting_tight, np.asarray(tighter(new), dtype=np.float64)])
         keep = waiting_tight <= kth
         waiting, waiting_tight = waiting[keep], waiting_tight[keep]
         if len(waiting) == 0:
-            if covered >= kth:
+            if at == len(queue) and whole:
                 break
             continue
         # Until k are solved, just enough for a k-th best; then a batch at a time.
@@ -87,9 +92,9 @@ def top_k_by_two_bounds(bound: np.ndarray, tighter, exact, k: int, first: int = 
         d = np.asarray(exact(solve), dtype=np.float64)
         found.append(solve)
         dist.append(d)
-        rest = np.ones(len(waiting), bool)
-        rest[picked] = False
-        waiting, waiting_tight = waiting[rest], waiting_tight[rest]
+        rest_mask = np.ones(len(waiting), bool)
+        rest_mask[picked] = False
+        waiting, waiting_tight = waiting[rest_mask], waiting_tight[rest_mask]
         best = np.sort(np.concatenate([best, d[np.isfinite(d)]]))[:k]
     if not found:
         return np.zeros(0, np.int64), np.zeros(0)
