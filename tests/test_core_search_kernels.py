@@ -1,6 +1,6 @@
-"""The search's tuned passes (core/search/kernels.py) against the plain forms they replace, and the
-branch and bound with two bounds (core/search/topk.py) against brute force: on random rows of every
-endpoint count (none included), queries of 0-9 rows, NaN bounds, ties and k past N."""
+"""The search's tuned passes (core/search/kernels.py) against the plain forms they replace (one entry or
+pair at a time), and the branch and bound with two bounds (core/search/topk.py) against brute force:
+on random rows of every endpoint count (none included), queries of 0-9 rows, NaN bounds, ties, k past N."""
 
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from reeb_addon.core.descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from reeb_addon.core.descriptors.path_profiles import assignment_lower_bounds, profile_distances
 from reeb_addon.core.search.fusion import SCALE_REFERENCE, Query
 from reeb_addon.core.search.kernels import (SUBSET_ROWS, assignment_bounds_of_entries, assignment_costs_of_entries,
-                                            assignment_sum_bounds)
+                                            assignment_sum_bounds, paired_assignment_costs)
 from reeb_addon.core.search.topk import top_k_by_two_bounds
 
 WIDTH = CHANNEL_SIZES[0]
@@ -113,3 +113,19 @@ def test_the_fused_search_past_the_reference_shapes_is_exact_with_and_without_ca
         got = table.nearest(query, 10, candidates=candidates)
         want = candidates[np.lexsort((candidates, full[candidates]))[:10]]
         assert [p for p, _ in got] == want.tolist()
+
+
+def test_the_paths_cost_of_pairs_is_each_pairs_assignment():
+    rng = np.random.default_rng(4)
+    counts = rng.integers(0, 13, 120)
+    rows, starts = _rows(rng, counts)
+    first, second = np.triu_indices(len(counts), 1)
+    few = np.minimum(counts[first], counts[second]) <= SUBSET_ROWS
+    first, second = first[few][::5], second[few][::5]
+    got = paired_assignment_costs(rows, starts, counts, first, second)
+    want = [profile_distances(rows[starts[a]:starts[a] + counts[a]], rows[starts[b]:starts[b] + counts[b]][None], 0,
+                              np.zeros(1))[0] for a, b in zip(first, second)]
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-12) and (got == 0).any() == (np.asarray(want) == 0).any()
+    both_large = np.flatnonzero(counts > SUBSET_ROWS)[:2]
+    with pytest.raises(ValueError, match="at most"):
+        paired_assignment_costs(rows, starts, counts, both_large[:1], both_large[1:])

@@ -71,8 +71,8 @@ from ..mesh.kernels import l1_to_row, l2_to_row, rows_by_count
 from ..descriptors.path_profiles import LOOP_COST, profile_distances
 from ..descriptors.spectrum import spectrum_distances
 from .agreement import agreement_weights, neighbourhoods
-from .kernels import (SUBSET_ENTRIES, SUBSET_ROWS, assignment_bounds_of_entries, assignment_costs_of_entries,
-                      assignment_sum_bounds)
+from .kernels import (SUBSET_ENTRIES, SUBSET_PAIRS, SUBSET_ROWS, assignment_bounds_of_entries,
+                      assignment_costs_of_entries, assignment_sum_bounds, paired_assignment_costs)
 from .topk import top_k_by_two_bounds
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -488,6 +488,20 @@ class FusedTable:
 
     def paired_path_distances(self, first: np.ndarray, second: np.ndarray, chunk: int = 4096) -> np.ndarray:
         """Exact path-channel distances of the entry pairs (first[i], second[i]) -> (len(first),)."""
+        first, second = np.asarray(first, dtype=np.int64), np.asarray(second, dtype=np.int64)
+        out = np.empty(len(first))
+        n1, n2 = self.counts[first], self.counts[second]
+        if len(first) <= SUBSET_PAIRS:       # a few (a re-ranked query's results): one side of <= 6 rows at once
+            few = np.flatnonzero(np.minimum(n1, n2) <= SUBSET_ROWS)
+            out[few] = paired_assignment_costs(self.profiles, self.starts, self.counts, first[few], second[few]) + \
+                LOOP_COST * np.abs(self.loops[first[few]] - self.loops[second[few]])
+            rest = np.flatnonzero(np.minimum(n1, n2) > SUBSET_ROWS)
+            out[rest] = self._paired_by_counts(first[rest], second[rest], chunk)
+            return out
+        return self._paired_by_counts(first, second, chunk)
+
+    def _paired_by_counts(self, first: np.ndarray, second: np.ndarray, chunk: int) -> np.ndarray:
+        """:meth:`paired_path_distances` one pair of endpoint counts at a time (profile_distances)."""
         out = np.empty(len(first))
         n1, n2 = self.counts[first], self.counts[second]
         order = np.lexsort((n2, n1))

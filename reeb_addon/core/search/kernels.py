@@ -8,6 +8,8 @@ say what they compute (the search's counterpart of :mod:`..mesh.kernels`).
   rows, where :func:`~..descriptors.path_profiles.profile_distances` takes a pass per endpoint count
   (each enumerating up to 720 injections or solving one assignment per entry): about a third of the
   time for the 5-50 entries a fused query solves at once (bench/perf_search.py);
+* :func:`paired_assignment_costs` - the same for pairs of entries (a re-ranked query's results among
+  themselves), one pass per smaller side's count instead of one per pair of counts;
 * :func:`assignment_bounds_of_entries` - the paths channel's tight lower bound (each endpoint row pays
   at least the cheaper of its nearest partner and its own norm, the bound of
   :func:`~..descriptors.path_profiles.assignment_lower_bounds`) of many table entries in one pass over
@@ -29,7 +31,8 @@ import numpy as np
 
 from ..mesh.kernels import flat_ranges, l2_to_row
 
-__all__ = ["assignment_sum_bounds", "assignment_bounds_of_entries", "assignment_costs_of_entries", "SUBSET_ROWS", "SUBSET_ENTRIES"]
+__all__ = ["assignment_sum_bounds", "assignment_bounds_of_entries", "assignment_costs_of_entries",
+           "paired_assignment_costs", "SUBSET_ROWS", "SUBSET_ENTRIES", "SUBSET_PAIRS"]
 
 _EPS = np.finfo(np.float64).eps
 # The rounding of ‖r‖² + ‖q‖² − 2 r·q over P = 17 terms is below (2P + 4) eps (‖r‖² + ‖q‖²): 64 covers it.
@@ -40,6 +43,7 @@ _SQUARE_SLACK = 64 * _EPS
 # enumerate up to 720 injections per entry, from 7 they are mostly linear_sum_assignment).
 SUBSET_ROWS = 6
 SUBSET_ENTRIES = 256
+SUBSET_PAIRS = 4096
 # The cheap bound is lowered by this share of Σ‖q‖ + Σ‖r‖: above the float32 rounding of the stored sums
 # and of their difference's norm (about 6e-7 of it).
 _FLOAT32_SLACK = 2e-6
@@ -120,13 +124,51 @@ def assignment_costs_of_entries(query: np.ndarray, rows: np.ndarray, starts: np.
     # (longest, n1, E): row j of every entry, zero past its count.
     padded = np.zeros((longest, len(q), len(entries)))
     padded[np.arange(len(r)) - (np.cumsum(n) - n)[owner], :, owner] = saves.T
-    cost = np.full((2 ** len(q), len(entries)), np.inf)
+    return unmatched + _subset_programme(padded)
+
+
+def paired_assignment_costs(rows: np.ndarray, starts: np.ndarray, counts: np.ndarray, first: np.ndarray,
+                            second: np.ndarray) -> np.ndarray:
+    """The minimum-cost assignment with a miss cost of each pair of entries (first[i], second[i]) -> (M,)
+    (rows as in :func:`assignment_bounds_of_entries`): the programme of :func:`assignment_costs_of_entries`
+    over the subsets of each pair's side with fewer rows, one pass per that side's count (at most
+    :data:`SUBSET_ROWS`; raises past it), where the per-count passes take one per pair of counts."""
+    first, second = np.asarray(first, dtype=np.int64), np.asarray(second, dtype=np.int64)
+    swap = counts[first] > counts[second]
+    small, large = np.where(swap, second, first), np.where(swap, first, second)
+    if len(small) and counts[small].max() > SUBSET_ROWS:
+        raise ValueError(f"the subset programme takes pairs with at most {SUBSET_ROWS} rows on one side")
+    out = np.empty(len(first))
+    for s in np.unique(counts[small]):
+        at = np.flatnonzero(counts[small] == s)
+        a = np.take(rows, starts[small[at]][:, None] + np.arange(s), axis=0).astype(np.float64)    # (G, s, P)
+        n = counts[large[at]]
+        owner, flat = flat_ranges(starts[large[at]], n)
+        b = np.take(rows, flat, axis=0).astype(np.float64)                                         # (R, P)
+        a_norm, b_norm = np.linalg.norm(a, axis=2), np.linalg.norm(b, axis=1)
+        unmatched = a_norm.sum(axis=1) + np.bincount(owner, weights=b_norm, minlength=len(at))
+        if s == 0 or len(b) == 0:
+            out[at] = unmatched
+            continue
+        saves = np.linalg.norm(a[owner] - b[:, None, :], axis=2) - a_norm[owner] - b_norm[:, None]   # (R, s)
+        padded = np.zeros((int(n.max()), s, len(at)))
+        padded[np.arange(len(b)) - (np.cumsum(n) - n)[owner], :, owner] = saves
+        out[at] = unmatched + _subset_programme(padded)
+    return out
+
+
+def _subset_programme(padded: np.ndarray) -> np.ndarray:
+    """min_S cost(S) (E,) of the programme of :func:`assignment_costs_of_entries`, from what pairing
+    saves, ``padded`` (L, n, E): [j, i, e] for row i of the subset side and row j of the other side of
+    entry e (0 past that side's rows)."""
+    steps, n, width = padded.shape
+    cost = np.full((2 ** n, width), np.inf)
     cost[0] = 0.0
-    for j in range(longest):
+    for j in range(steps):
         before = cost.copy()
-        for i in range(len(q)):
+        for i in range(n):
             # The subsets with row i (bit i set) against the same subsets without it.
-            low, high = 2 ** i, 2 ** (len(q) - 1 - i)
+            low, high = 2 ** i, 2 ** (n - 1 - i)
             now, was = cost.reshape(high, 2, low, -1), before.reshape(high, 2, low, -1)
             np.minimum(now[:, 1], was[:, 0] + padded[j, i], out=now[:, 1])
-    return unmatched + cost.min(axis=0)
+    return cost.min(axis=0)
