@@ -16,7 +16,7 @@
   per channel, core/search/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
   at larger sizes the first size's scales are repeated, as the channels are
-  synthetic anyway); "fused+rerank M" is the fused query whose best M (50) are re-ranked
+  synthetic anyway); "fused+rerank M" is the fused query whose best M (RERANK_DEPTH, 40) are re-ranked
   by diffusion on the graph of those results (core/search/rerank.py: their M × M
   fused D, then one (M + 1)-square solve; nothing precomputed), its ratio to the fused
   query without re-ranking in the same run;
@@ -230,6 +230,8 @@ def main():
     args = ap.parse_args()
     reference = fusion_at(args.vs) if args.vs else None
     rng = np.random.default_rng(0)
+    # The machine may be shared: the ratios are of one run; the load says how far to trust the times.
+    print("load average (1, 5, 15 min) at the start: %.2f %.2f %.2f" % os.getloadavg())
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
     scales = None
@@ -239,6 +241,7 @@ def main():
             bench_load(n, *arrays)
     if args.files:
         bench_reindex(args.files)
+    print("load average (1, 5, 15 min) at the end: %.2f %.2f %.2f" % os.getloadavg())
 
 
 if __name__ == "__main__":

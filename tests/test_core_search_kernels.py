@@ -10,7 +10,8 @@ from reeb_addon.core.descriptors.channels import CHANNEL_SIZES, VECTOR_CHANNELS
 from reeb_addon.core.descriptors.path_profiles import assignment_lower_bounds, profile_distances
 from reeb_addon.core.search.fusion import SCALE_REFERENCE, Query
 from reeb_addon.core.search.kernels import (SUBSET_ROWS, assignment_bounds_of_entries, assignment_costs_of_entries,
-                                            assignment_sum_bounds, paired_assignment_costs)
+                                            assignment_sum_bounds, paired_assignment_costs,
+                                            rows_summed_by_entry)
 from reeb_addon.core.search.topk import top_k_by_two_bounds
 
 WIDTH = CHANNEL_SIZES[0]
@@ -48,7 +49,9 @@ def test_the_paths_bounds_and_costs_of_many_entries_are_those_of_each_entry_alon
                             weights=np.linalg.norm(rows.astype(np.float64), axis=1), minlength=len(counts))
     sums = np.zeros((len(counts), WIDTH))
     np.add.at(sums, np.repeat(np.arange(len(counts)), counts), rows.astype(np.float64))
-    cheap = assignment_sum_bounds(query, norm_sums[entries], sums[entries].astype(np.float32))
+    kept = rows_summed_by_entry(rows, counts)
+    assert kept.dtype == np.float32 and np.allclose(kept, sums, rtol=1e-6, atol=1e-6)
+    cheap = assignment_sum_bounds(query, norm_sums[entries], kept[entries], counts[entries])
     assert np.all(cheap <= exact) and np.all(cheap >= 0)
     assert np.mean(cheap) > 0.5 * np.mean(np.abs(norm_sums[entries] - np.linalg.norm(query, axis=1).sum()))
     if n_query <= SUBSET_ROWS:

@@ -22,7 +22,7 @@ channel is missing)::
 can still break a tie) and the weights are defined when no neighbourhoods overlap (then equal). The
 weights sum to 1 over q's channels, are >= 0, and do not depend on the library entry being compared,
 so the fused D of one query stays a positive combination of the channels and every lower bound of a
-channel stays a lower bound of D (:meth:`.fusion.FusedTable.nearest`'s branch and bound is unchanged).
+channel stays a lower bound of D (:meth:`.fusion.FusedTable.nearest`'s branch and bound holds).
 
 Measured alternative (bench/fusion_rules.py, docs/BENCHMARKS.md): Zheng, Wang, Tian, He, Liu & Tian,
 "Query-adaptive late fusion for image search and person re-identification", CVPR 2015, weighs a

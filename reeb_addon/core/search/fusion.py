@@ -50,11 +50,16 @@ that many evenly spaced reference shapes (the cost is N x reference).
 
 :class:`FusedTable` holds N descriptors as arrays; :meth:`FusedTable.nearest`
 is the exact top-k by branch and bound: every channel but ``paths`` is one
-vectorised pass, ``paths`` has a cheap lower bound (|Σ‖p‖ − Σ‖q‖| by the
-triangle inequality, plus the loop term; divided by the entry's scale it
-stays a lower bound, since D grows with each channel) and exact assignments
-are computed in order of the bound until no bound can beat the k-th best.
-The query's own scales are found the same way as the library's.
+vectorised pass; ``paths`` has a cheap lower bound from two numbers per entry
+(the larger of |Σ‖p‖ − Σ‖q‖| and ‖Σp − Σq‖, both by the triangle inequality,
+plus the loop term), a tighter one (each endpoint row's nearest partner or its
+miss cost) and its exact assignment. With the query's weights D grows with the
+paths distance, so a bound of it is a bound of D (:class:`PathsLine`);
+:func:`~.topk.top_k_by_two_bounds` gives the tighter bound to every entry whose
+cheap one is at most the k-th best so far and solves assignments in order of
+the tighter bound until none can beat it. The passes that decide its speed are
+in :mod:`.kernels`. The query's own scales are found the same way as the
+library's (with the cheap norm-sum bound choosing the path candidates).
 """
 
 from __future__ import annotations
@@ -72,7 +77,8 @@ from ..descriptors.path_profiles import LOOP_COST, profile_distances
 from ..descriptors.spectrum import spectrum_distances
 from .agreement import agreement_weights, neighbourhoods
 from .kernels import (SUBSET_ENTRIES, SUBSET_PAIRS, SUBSET_ROWS, assignment_bounds_of_entries,
-                      assignment_costs_of_entries, assignment_sum_bounds, paired_assignment_costs)
+                      assignment_costs_of_entries, assignment_sum_bounds, paired_assignment_costs,
+                      rows_summed_by_entry)
 from .topk import top_k_by_two_bounds
 
 __all__ = ["CHANNELS", "WEIGHTS", "PAIR_SCALES", "SCALE_FLOOR", "LOCAL_SCALE_K", "SCALE_REFERENCE", "combine_rows",
@@ -324,18 +330,14 @@ class FusedTable:
     def _profile_sums(self) -> np.ndarray:
         """(N, P) float32 Σ of each entry's profile rows (zeros without rows), made on first use."""
         if getattr(self, "_sums", None) is None:
-            sums = np.zeros((len(self), self.profiles.shape[1]))
-            have = np.flatnonzero(self.counts > 0)
-            if len(have):
-                sums[have] = np.add.reduceat(self.profiles, self.starts[have], axis=0, dtype=np.float64)
-            self._sums = sums.astype(np.float32)
+            self._sums = rows_summed_by_entry(self.profiles, self.counts)
         return self._sums
 
     def _pruning_path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
         """A lower bound of the path channel's distance of the entries ``at``, for pruning: the larger of
         :meth:`_path_bounds`' and the norm of the rows' sums' difference (kernels.assignment_sum_bounds),
         plus the loop term. (The scales' candidates stay those of :meth:`_path_bounds`.)"""
-        lower = assignment_sum_bounds(q.profiles, self.profile_norm[at], self._profile_sums()[at])
+        lower = assignment_sum_bounds(q.profiles, self.profile_norm[at], self._profile_sums()[at], self.counts[at])
         return lower + LOOP_COST * np.abs(self.loops[at] - q.loops)
 
     def _path_bounds(self, q: Query, at=slice(None)) -> np.ndarray:
@@ -532,7 +534,8 @@ class FusedTable:
     def nearest(self, query, k: int, candidates=None):
         """The ``k`` (position, D) with the smallest fused D (among ``candidates``), exact; best first.
 
-        The bound is the fused D with the paths channel at its lower bound (D grows with each channel).
+        The bounds are the fused D with the paths channel at its cheap and at its tight lower bound (D
+        grows with each channel); :func:`~.topk.top_k_by_two_bounds` (module docstring).
         """
         q = self._query(query)
         pool = np.arange(len(self)) if candidates is None else np.asarray(candidates, dtype=np.int64)

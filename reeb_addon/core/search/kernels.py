@@ -1,8 +1,9 @@
 """The tuned part of the search: the few passes whose speed decides a fused query's, behind names that
 say what they compute (the search's counterpart of :mod:`..mesh.kernels`).
 
-* :func:`assignment_sum_bounds` - the paths channel's cheap lower bound of every entry from two
-  numbers per entry kept with the table (its rows' norms summed, its rows summed): one row pass;
+* :func:`rows_summed_by_entry`, :func:`assignment_sum_bounds` - the paths channel's cheap lower bound
+  of every entry from what the table keeps of it (its rows' norms summed, its rows summed): one pass
+  over N rows;
 * :func:`assignment_costs_of_entries` - the paths channel's exact distance (without its loop term) of a
   few entries of any endpoint counts in one pass, by a dynamic programme over subsets of the query's
   rows, where :func:`~..descriptors.path_profiles.profile_distances` takes a pass per endpoint count
@@ -28,10 +29,11 @@ assignment's own sums, so what is returned never exceeds the exact distance as t
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..mesh.kernels import flat_ranges, l2_to_row
 
-__all__ = ["assignment_sum_bounds", "assignment_bounds_of_entries", "assignment_costs_of_entries",
+__all__ = ["rows_summed_by_entry", "assignment_sum_bounds", "assignment_bounds_of_entries", "assignment_costs_of_entries",
            "paired_assignment_costs", "SUBSET_ROWS", "SUBSET_ENTRIES", "SUBSET_PAIRS"]
 
 _EPS = np.finfo(np.float64).eps
@@ -44,24 +46,35 @@ _SQUARE_SLACK = 64 * _EPS
 SUBSET_ROWS = 6
 SUBSET_ENTRIES = 256
 SUBSET_PAIRS = 4096
-# The cheap bound is lowered by this share of Σ‖q‖ + Σ‖r‖: above the float32 rounding of the stored sums
-# and of their difference's norm (about 6e-7 of it).
-_FLOAT32_SLACK = 2e-6
+_FLOAT32_EPS = float(np.finfo(np.float32).eps)
 # The bound is lowered by this share of Σ‖q‖ + Σ‖r‖, the sum the exact assignment's rounding scales with.
 _SUM_SLACK = 1e-12
 
 
-def assignment_sum_bounds(query: np.ndarray, norm_sums: np.ndarray, row_sums: np.ndarray) -> np.ndarray:
+def rows_summed_by_entry(rows: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """(N, P) Σ of each entry's rows (``rows`` (Σ counts, P), entry i's ``counts[i]`` in a run; zeros
+    for an entry without rows), in ``rows``' float dtype: one sparse (N, Σ counts) x (Σ counts, P)
+    product, which at a million entries takes about a third of ``np.add.reduceat``'s time."""
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    owner = sp.csr_matrix((np.ones(len(rows), rows.dtype), np.arange(len(rows)), indptr), shape=(len(counts), len(rows)))
+    return np.asarray(owner @ rows)
+
+
+def assignment_sum_bounds(query: np.ndarray, norm_sums: np.ndarray, row_sums: np.ndarray,
+                          counts: np.ndarray) -> np.ndarray:
     """Lower bounds (N,) of the minimum-cost assignment with a miss cost of the query's rows ``query``
-    (n1, P) against N entries, from each entry's Σ_j ‖r_j‖ ``norm_sums`` (N,) and Σ_j r_j ``row_sums``
-    (N, P) (float32): the larger of |Σ‖q‖ − Σ‖r‖| and ‖Σq − Σr‖. Both by the triangle inequality: a
-    pair costs ‖q_i − r_j‖ >= |‖q_i‖ − ‖r_j‖| and a miss ‖q_i − 0‖, so any assignment costs at least
-    |Σ f(q_i) − Σ f(r_j)| for f = ‖·‖ and, summing the vectors, ‖Σ (q_i − r_j) + Σ q_miss − Σ r_miss‖."""
+    (n1, P) against N entries of ``counts`` (N,) rows, from each entry's Σ_j ‖r_j‖ ``norm_sums`` (N,)
+    and Σ_j r_j ``row_sums`` (N, P) (float32, :func:`rows_summed_by_entry`): the larger of
+    |Σ‖q‖ − Σ‖r‖| and ‖Σq − Σr‖. Both by the triangle inequality: a pair costs ‖q_i − r_j‖ >=
+    |‖q_i‖ − ‖r_j‖| and a miss ‖q_i − 0‖, so any assignment costs at least |Σ f(q_i) − Σ f(r_j)| for
+    f = ‖·‖ and, summing the vectors, ‖Σ (q_i − r_j) + Σ q_miss − Σ r_miss‖. Less the float32 rounding of
+    the sums and norms: (n1 + counts + 2P) float32 epsilons of Σ‖q‖ + Σ‖r‖."""
     q = np.asarray(query, dtype=np.float64).reshape(-1, row_sums.shape[1])
     q_norm = np.sqrt(np.einsum("ij,ij->i", q, q)).sum()
     by_norms = np.abs(norm_sums - q_norm)
     by_sums = l2_to_row(row_sums, q.sum(axis=0).astype(row_sums.dtype))
-    return np.maximum(np.maximum(by_norms, by_sums) - _FLOAT32_SLACK * (q_norm + norm_sums), 0.0)
+    rounding = (len(q) + counts + 2 * q.shape[1]) * _FLOAT32_EPS * (q_norm + norm_sums)
+    return np.maximum(np.maximum(by_norms, by_sums) - rounding, 0.0)
 
 
 def assignment_bounds_of_entries(query: np.ndarray, rows: np.ndarray, starts: np.ndarray, counts: np.ndarray,
