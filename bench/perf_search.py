@@ -10,8 +10,8 @@
   The fused query weighs the channels by each query's neighbourhood agreement
   (core/search/agreement.py); "fused top 10" times ``FusedTable.nearest``
   of this tree and of ``--vs`` (default main: its core/search/fusion.py loaded
-  beside this one) on the same arrays and scales in the same run, and prints
-  this one's time as a ratio to it.
+  beside this one) on the same arrays and scales in the same run, the two calls
+  in turn (best of 9 each), and prints this one's time as a ratio to it.
   The fused query includes the query's own local scales (its k-th neighbour
   per channel, core/search/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
@@ -87,6 +87,18 @@ def _split(vec):
     return np.split(vec, edges)
 
 
+def best_alternating(calls, repeat=9):
+    """The best seconds of each of ``calls``, timed in turn ``repeat`` times: on a shared machine whose load
+    moves, each gets the same quiet moments (two best-of-5 one after the other can differ by the load)."""
+    best = [np.inf] * len(calls)
+    for _ in range(repeat):
+        for i, call in enumerate(calls):
+            t0 = time.perf_counter()
+            call()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
 def fusion_at(revision: str):
     """core/search/fusion.py as it is at git ``revision``, loaded beside this one (its imports are this
     tree's: only the fusion differs), with ``LABEL``; None if git cannot show it."""
@@ -128,20 +140,20 @@ def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
         target = TARGETS.get(n)
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
-    plain = t
     if reference is not None:
         # The fusion of ``--vs`` (core/search/fusion.py at that git revision), on the same arrays and scales
         # in the same run: its exact top 10 against this one's.
         before = reference.FusedTable(vectors, loops, counts, profiles, scales=fused.scales)
-        t_new = best_of(lambda: fused.nearest(query, 10))
-        t_before = best_of(lambda: before.nearest(query, 10))
+        t_new, t_before = best_alternating([lambda: fused.nearest(query, 10), lambda: before.nearest(query, 10)])
         print(f"| fused top 10, {reference.LABEL} | {n:>3,d} | {1000 * t_before:9.1f} | {1000 * floor:7.2f} | "
               f"{t_before / floor:7.1f} | |")
         print(f"| fused top 10, this one | {n:>3,d} | {1000 * t_new:9.1f} | {1000 * floor:7.2f} | "
               f"{t_new / floor:7.1f} | {t_new / t_before:.2f}x {reference.LABEL}")
     for depth in depths:
         index_module.RERANK_DEPTH = depth          # how many results are re-ranked (the default unless asked)
-        t = best_of(lambda: rank(query, table, method="fused", top_k=10, rerank=True))
+        # In turn with the plain query, so the ratio is of the same moments.
+        plain, t = best_alternating([lambda: rank(query, table, method="fused", top_k=10),
+                                     lambda: rank(query, table, method="fused", top_k=10, rerank=True)])
         index_module.RERANK_DEPTH = RERANK_DEPTH
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query fused+rerank {depth} | {n:>3,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | "
