@@ -20,6 +20,9 @@
   by diffusion on the graph of those results (core/search/rerank.py: their M × M
   fused D, then one (M + 1)-square solve; nothing precomputed), its ratio to the fused
   query without re-ranking in the same run;
+* same as (``--same-as REV``): this tree's fused top 10 and top 40 against REV's
+  search (its core/search/fusion.py loaded beside this one) for 20 queries (4 past 100k):
+  the same positions in the same order and D within 1e-12, or it says so;
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
   (the packed columns), against the floor of reading and joining the same bytes;
@@ -119,7 +122,7 @@ def fusion_at(revision: str):
     return module
 
 
-def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
+def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None, same_as=None):
     counts, feats = synthetic(n, rng)
     vectors, loops, profiles = synthetic_channels(counts, rng)
     fused = FusedTable(vectors, loops, counts, profiles)
@@ -149,6 +152,8 @@ def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
               f"{t_before / floor:7.1f} | |")
         print(f"| fused top 10, this one | {n:>3,d} | {1000 * t_new:9.1f} | {1000 * floor:7.2f} | "
               f"{t_new / floor:7.1f} | {t_new / t_before:.2f}x {reference.LABEL}")
+    if same_as is not None:
+        check_same_results(n, fused, same_as, 20 if n <= 100_000 else 4)
     for depth in depths:
         index_module.RERANK_DEPTH = depth          # how many results are re-ranked (the default unless asked)
         # In turn with the plain query, so the ratio is of the same moments.
@@ -159,6 +164,30 @@ def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
         print(f"| query fused+rerank {depth} | {n:>3,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | "
               f"{verdict} ({t / plain:.2f}x the fused query)")
     return (counts, feats, vectors, loops, profiles), scales
+
+
+def check_same_results(n, fused, other, queries=20):
+    """Whether this tree's fused search gives the top 10 and top 40 of ``other`` (the module of
+    ``--same-as``: its core/search/fusion.py loaded beside this one), positions in order and D, for
+    ``queries`` queries: half perturbed entries (as the timed query), half entries' own rows; a row
+    saying how many differ and the largest D difference."""
+    from reeb_addon.core.search import fusion
+
+    rng = np.random.default_rng(1)               # its own stream: the timed rows keep theirs
+    theirs_table = other.FusedTable(fused.vectors, fused.loops, fused.counts, fused.profiles, scales=fused.scales)
+    asked = [(q, q) for q in (_query_descriptor(rng, fused) for _ in range(queries // 2))]
+    for i in rng.integers(0, n, queries - queries // 2):
+        _, stack = fused.groups[int(fused.counts[i])]
+        rows = ({c: col[i] for c, col in fused.columns.items()}, stack[fused.row_in_group[i]], int(fused.loops[i]))
+        asked.append((fusion.Query(*rows), other.Query(*rows)))       # each module's own query type
+    differ, largest = 0, 0.0
+    for mine_q, theirs_q in asked:
+        for k in (10, 40):
+            mine, theirs = fused.nearest(mine_q, k), theirs_table.nearest(theirs_q, k)
+            differ += [p for p, _ in mine] != [p for p, _ in theirs]
+            largest = max([largest] + [abs(a - b) for (_, a), (_, b) in zip(mine, theirs)])
+    print(f"| same as {other.LABEL[len('fusion at '):]} | {n:>3,d} | {len(asked)} queries, top 10 and 40: {differ} "
+          f"differ, largest D difference {largest:.1e} | | | {'ok' if differ == 0 and largest < 1e-12 else 'DIFFERENT'}")
 
 
 def bench_load(n, counts, feats, vectors, loops, profiles):
@@ -239,8 +268,11 @@ def main():
                     help="re-rank the best this many (one row each; default: core/parameters.py's RERANK_DEPTH)")
     ap.add_argument("--vs", default="main", help="git revision whose fused query is timed beside this one's "
                     "(its core/search/fusion.py; '' for none)")
+    ap.add_argument("--same-as", default="", help="git revision whose fused search this one's results must "
+                    "equal (top 10 and 40 of 20 queries, 4 past 100k; its core/search/fusion.py; '' for none)")
     args = ap.parse_args()
     reference = fusion_at(args.vs) if args.vs else None
+    same_as = fusion_at(args.same_as) if args.same_as else None
     rng = np.random.default_rng(0)
     # The machine may be shared: the ratios are of one run; the load says how far to trust the times.
     print("load average (1, 5, 15 min) at the start: %.2f %.2f %.2f" % os.getloadavg())
@@ -248,7 +280,7 @@ def main():
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
     scales = None
     for n in args.sizes:
-        arrays, scales = bench_query(n, rng, scales, args.rerank_depths, reference)
+        arrays, scales = bench_query(n, rng, scales, args.rerank_depths, reference, same_as)
         if n in args.load_sizes:
             bench_load(n, *arrays)
     if args.files:
