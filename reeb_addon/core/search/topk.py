@@ -10,13 +10,14 @@ prove is not among the k best.
 
 ``top_k_by_two_bounds(bound (N,), tighter, exact, k)``: the same with a second, dearer and tighter
 bound ``tighter(indices (c,)) -> (c,)`` (bound <= tighter <= exact), as the fused search has (the
-paths channel's norm difference, its rows' nearest partners, its assignment):
+paths channel's sums' differences, its rows' nearest partners, its assignment):
 
 1. the entries whose cheap bound is at most the k-th best D so far get their tighter bound, all at
    once (at most ``block`` of them at a time, the smallest first; before k are solved, the ``first``
-   smallest);
+   smallest; the cheap bound's order is sorted once, past those first);
 2. of those not yet solved, the ``batch`` of smallest tighter bound (before k are solved, as many as
-   are missing, if more) are solved exactly and the k-th best updated; an entry whose tighter bound exceeds it is dropped, for good (the k-th only falls);
+   are missing, if more) are solved exactly and the k-th best updated; an entry whose tighter bound
+   exceeds it is dropped, for good (the k-th only falls);
 3. back to 1 while an entry without its tighter bound may still be at or below the k-th best.
 
 So the assignments are solved in order of the tighter bound over every entry that could need one,
