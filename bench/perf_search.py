@@ -10,16 +10,19 @@
   The fused query weighs the channels by each query's neighbourhood agreement
   (core/search/agreement.py); "fused top 10" times ``FusedTable.nearest``
   of this tree and of ``--vs`` (default main: its core/search/fusion.py loaded
-  beside this one) on the same arrays and scales in the same run, and prints
-  this one's time as a ratio to it.
+  beside this one) on the same arrays and scales in the same run, the two calls
+  in turn (best of 9 each), and prints this one's time as a ratio to it.
   The fused query includes the query's own local scales (its k-th neighbour
   per channel, core/search/fusion.py); the library's scales are what the index
   stores: computed once per change ("local scales", timed at the first size;
   at larger sizes the first size's scales are repeated, as the channels are
-  synthetic anyway); "fused+rerank M" is the fused query whose best M (50) are re-ranked
+  synthetic anyway); "fused+rerank M" is the fused query whose best M (RERANK_DEPTH, 40) are re-ranked
   by diffusion on the graph of those results (core/search/rerank.py: their M × M
   fused D, then one (M + 1)-square solve; nothing precomputed), its ratio to the fused
   query without re-ranking in the same run;
+* same as (``--same-as REV``): this tree's fused top 10 and top 40 against REV's
+  search (its core/search/fusion.py loaded beside this one) for 20 queries (4 past 100k):
+  the same positions in the same order and D within 1e-12, or it says so;
 * load: reading the N descriptors back from a SQLite index: the first query
   after indexing (gathering a row per shape, then packing) and every later one
   (the packed columns), against the floor of reading and joining the same bytes;
@@ -87,6 +90,18 @@ def _split(vec):
     return np.split(vec, edges)
 
 
+def best_alternating(calls, repeat=9):
+    """The best seconds of each of ``calls``, timed in turn ``repeat`` times: on a shared machine whose load
+    moves, each gets the same quiet moments (two best-of-5 one after the other can differ by the load)."""
+    best = [np.inf] * len(calls)
+    for _ in range(repeat):
+        for i, call in enumerate(calls):
+            t0 = time.perf_counter()
+            call()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
 def fusion_at(revision: str):
     """core/search/fusion.py as it is at git ``revision``, loaded beside this one (its imports are this
     tree's: only the fusion differs), with ``LABEL``; None if git cannot show it."""
@@ -107,7 +122,7 @@ def fusion_at(revision: str):
     return module
 
 
-def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
+def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None, same_as=None):
     counts, feats = synthetic(n, rng)
     vectors, loops, profiles = synthetic_channels(counts, rng)
     fused = FusedTable(vectors, loops, counts, profiles)
@@ -128,25 +143,51 @@ def bench_query(n, rng, scales=None, depths=(RERANK_DEPTH,), reference=None):
         target = TARGETS.get(n)
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query {method:7s} | {n:>9,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | {verdict}")
-    plain = t
     if reference is not None:
         # The fusion of ``--vs`` (core/search/fusion.py at that git revision), on the same arrays and scales
         # in the same run: its exact top 10 against this one's.
         before = reference.FusedTable(vectors, loops, counts, profiles, scales=fused.scales)
-        t_new = best_of(lambda: fused.nearest(query, 10))
-        t_before = best_of(lambda: before.nearest(query, 10))
+        t_new, t_before = best_alternating([lambda: fused.nearest(query, 10), lambda: before.nearest(query, 10)])
         print(f"| fused top 10, {reference.LABEL} | {n:>3,d} | {1000 * t_before:9.1f} | {1000 * floor:7.2f} | "
               f"{t_before / floor:7.1f} | |")
         print(f"| fused top 10, this one | {n:>3,d} | {1000 * t_new:9.1f} | {1000 * floor:7.2f} | "
               f"{t_new / floor:7.1f} | {t_new / t_before:.2f}x {reference.LABEL}")
+    if same_as is not None:
+        check_same_results(n, fused, same_as, 20 if n <= 100_000 else 4)
     for depth in depths:
         index_module.RERANK_DEPTH = depth          # how many results are re-ranked (the default unless asked)
-        t = best_of(lambda: rank(query, table, method="fused", top_k=10, rerank=True))
+        # In turn with the plain query, so the ratio is of the same moments.
+        plain, t = best_alternating([lambda: rank(query, table, method="fused", top_k=10),
+                                     lambda: rank(query, table, method="fused", top_k=10, rerank=True)])
         index_module.RERANK_DEPTH = RERANK_DEPTH
         verdict = "" if target is None else ("ok" if t <= target else f"over {1000 * target:.0f} ms")
         print(f"| query fused+rerank {depth} | {n:>3,d} | {1000 * t:9.1f} | {1000 * floor:7.2f} | {t / floor:7.1f} | "
               f"{verdict} ({t / plain:.2f}x the fused query)")
     return (counts, feats, vectors, loops, profiles), scales
+
+
+def check_same_results(n, fused, other, queries=20):
+    """Whether this tree's fused search gives the top 10 and top 40 of ``other`` (the module of
+    ``--same-as``: its core/search/fusion.py loaded beside this one), positions in order and D, for
+    ``queries`` queries: half perturbed entries (as the timed query), half entries' own rows; a row
+    saying how many differ and the largest D difference."""
+    from reeb_addon.core.search import fusion
+
+    rng = np.random.default_rng(1)               # its own stream: the timed rows keep theirs
+    theirs_table = other.FusedTable(fused.vectors, fused.loops, fused.counts, fused.profiles, scales=fused.scales)
+    asked = [(q, q) for q in (_query_descriptor(rng, fused) for _ in range(queries // 2))]
+    for i in rng.integers(0, n, queries - queries // 2):
+        _, stack = fused.groups[int(fused.counts[i])]
+        rows = ({c: col[i] for c, col in fused.columns.items()}, stack[fused.row_in_group[i]], int(fused.loops[i]))
+        asked.append((fusion.Query(*rows), other.Query(*rows)))       # each module's own query type
+    differ, largest = 0, 0.0
+    for mine_q, theirs_q in asked:
+        for k in (10, 40):
+            mine, theirs = fused.nearest(mine_q, k), theirs_table.nearest(theirs_q, k)
+            differ += [p for p, _ in mine] != [p for p, _ in theirs]
+            largest = max([largest] + [abs(a - b) for (_, a), (_, b) in zip(mine, theirs)])
+    print(f"| same as {other.LABEL[len('fusion at '):]} | {n:>3,d} | {len(asked)} queries, top 10 and 40: {differ} "
+          f"differ, largest D difference {largest:.1e} | | | {'ok' if differ == 0 and largest < 1e-12 else 'DIFFERENT'}")
 
 
 def bench_load(n, counts, feats, vectors, loops, profiles):
@@ -227,18 +268,24 @@ def main():
                     help="re-rank the best this many (one row each; default: core/parameters.py's RERANK_DEPTH)")
     ap.add_argument("--vs", default="main", help="git revision whose fused query is timed beside this one's "
                     "(its core/search/fusion.py; '' for none)")
+    ap.add_argument("--same-as", default="", help="git revision whose fused search this one's results must "
+                    "equal (top 10 and 40 of 20 queries, 4 past 100k; its core/search/fusion.py; '' for none)")
     args = ap.parse_args()
     reference = fusion_at(args.vs) if args.vs else None
+    same_as = fusion_at(args.same_as) if args.same_as else None
     rng = np.random.default_rng(0)
+    # The machine may be shared: the ratios are of one run; the load says how far to trust the times.
+    print("load average (1, 5, 15 min) at the start: %.2f %.2f %.2f" % os.getloadavg())
     print("| step          |         N | time (ms) | floor ms | ratio | target |")
     print("|---------------|----------:|----------:|--------:|--------:|--------|")
     scales = None
     for n in args.sizes:
-        arrays, scales = bench_query(n, rng, scales, args.rerank_depths, reference)
+        arrays, scales = bench_query(n, rng, scales, args.rerank_depths, reference, same_as)
         if n in args.load_sizes:
             bench_load(n, *arrays)
     if args.files:
         bench_reindex(args.files)
+    print("load average (1, 5, 15 min) at the end: %.2f %.2f %.2f" % os.getloadavg())
 
 
 if __name__ == "__main__":
