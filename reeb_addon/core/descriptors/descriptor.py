@@ -10,7 +10,9 @@ with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
 version 3 the heat-kernel one and version 4 path profiles of the intrinsic
 field's skeleton (:mod:`.intrinsic_field`), as many as that skeleton has
 endpoints (the binary form stores their count), and surface samples and a
-spectrum proxy that need no face order. Versions 1-3 are still read,
+spectrum proxy that need no face order; version 5 (the same layout) a spectrum proxy cut first by a
+topology-keeping clustering above 12,000 vertices (:mod:`.spectrum`), whose channels differ from
+version 4's by a little (version 4 is read with its channels). Versions 1-3 are still read,
 without channels: the profiles of 2 and 3 were built on the paper's field and
 do not compare with version 4's, so the fused method describes such shapes
 again (an index of the previous schema is left as it is). ``from_*`` treat
@@ -43,8 +45,8 @@ from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked, validate_triangle
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
-_VERSION = 4
-_READS = (1, 2, 3, 4)
+_VERSION = 5
+_READS = (1, 2, 3, 4, 5)
 _HEADER = struct.Struct("<4sBBHddIIII")
 _CHANNEL_HEADER = struct.Struct("<" + "H" * len(CHANNEL_SIZES) + "I")   # channel sizes, then the profile count
 _OLD_CHANNEL_HEADERS = {2: struct.Struct("<HHHH"), 3: struct.Struct("<HHHHH")}   # profiles as many as features

@@ -67,7 +67,7 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
-from ..mesh.kernels import shifted_inverse, triangle_areas, weak_components
+from ..mesh.kernels import scaled_shifted_inverse, triangle_areas, weak_components
 from ..mesh.weld import geometric_order, in_canonical_axes, weld_coincident
 
 __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
@@ -77,10 +77,13 @@ SPECTRUM_SIZE = 24
 PROXY_VERTICES = 4000
 QEM_LIMIT = 120_000
 QEM_INPUT = 40_000
+PREPASS_LIMIT = 3 * PROXY_VERTICES       # above: a topology-keeping clustering first (see the module docstring)
+PREPASS_VERTICES = 2 * PROXY_VERTICES    # what that clustering aims at
 MIN_PART_AREA = 0.005
 _AGGRESSION = (7.0, 5.0, 3.0)    # fast_simplification's default first, then gentler collapses
 _ORDER_SALTS = (0, 1)            # the triangle orders QEM is tried in (see _decimated)
 _MAX_PARTS = 64
+_PREPASS_REPAIRS = 2
 _DENSE_VERTICES = 700
 _JOIN_LENGTH = 2.0 ** -20   # edges shorter than this fraction of the bounding box are joined first
 # Lanczos asked for exactly k eigenpairs can skip one of a repeated eigenvalue (a cube's, a cylinder's:
@@ -204,6 +207,12 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
         else:
             t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
         n_used = int(_used(len(v), t).sum())
+    if n_used > PREPASS_LIMIT and target < PREPASS_VERTICES:
+        # QEM costs ~1.8 us a collapse and ~0.3 us a triangle even where it collapses nothing: most of a
+        # 50k mesh's describe. A cheap first cut, kept only where it keeps the surface's topology.
+        cut = _clustered_keeping_topology(v, t, n_used, 0.5 * (lo + hi), size, PREPASS_VERTICES, area)
+        if cut is not None:
+            v, t, n_used = cut
     if n_used <= target:
         return _refined(v, t, n_used, min(target, PROXY_VERTICES))
     # QEM's error thresholds are absolute: decimate in units of the bounding box, so scale and place
@@ -274,14 +283,60 @@ def _closed_euler(t) -> int | None:
     if len(t) == 0:
         return None
     t = np.asarray(t, dtype=np.int64)
+    n = int(t.max()) + 1
+    _, counts = _edge_multiplicity(t, n)
+    if not (counts == 2).all():
+        return None
+    return int(_used(n, t).sum()) - len(counts) + len(t)
+
+
+def _edge_multiplicity(t, n: int):
+    """(edges (E,) int64 keys ``a * n + b``, a < b, ascending; counts (E,): how many of the triangles ``t``
+    (labels in [0, n)) hold each)."""
     a = t.ravel()
     b = t[:, [1, 2, 0]].ravel()
-    n = int(t.max()) + 1
     keys = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
     starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    if not (np.diff(np.r_[starts, len(keys)]) == 2).all():
-        return None
-    return len(np.unique(a)) - len(starts) + len(t)
+    return keys[starts], np.diff(np.r_[starts, len(keys)])
+
+
+def _clustered_keeping_topology(v, t, n_used: int, centre, size: float, target: int, area=None):
+    """(vertices, triangles, used count) of a connectivity-keeping clustering (:func:`_clusters`) of a
+    closed manifold (v, t) to about ``target`` vertices that is itself a closed manifold with the same
+    Euler characteristic; None where none is found (an open or non-manifold input, a cut that joins
+    sheets or closes a handle), and the caller decimates the input itself.
+
+    Cells a few edges wide make non-manifold edges where a cell holds a sliver fan or two close sheets
+    meet in it: the clusters at the ends of every edge not held by exactly two triangles are split back
+    into their vertices (at most :data:`_PREPASS_REPAIRS` times; once is usual). The centroids are sums
+    of positions on a grid of 2^-30 of ``size`` about ``centre``, exact in float64, so the order the
+    vertices are listed in does not change them by a bit.
+    """
+    if area is None:
+        area = triangle_areas(v, t).sum()
+    cell = np.sqrt(2.0 * area / target)         # as _clustered: a surface meets ~A / cell² cells
+    count, cluster = _clusters(len(v), t, _cell_keys(v, centre, cell))
+    step = size * 2.0 ** -30
+    on_grid = np.rint((v - centre) / step)                 # integers below 2^30: sums of them are exact
+    for _ in range(_PREPASS_REPAIRS + 1):
+        pos, ct = _collapse(on_grid, t, cluster, count)
+        edges, counts = _edge_multiplicity(ct, count)
+        bad = counts != 2
+        if not bad.any():
+            used = int(_used(count, ct).sum())
+            if 2 * (used - len(edges) + len(ct)) != 2 * n_used - len(t):     # 2χ of the closed input
+                return None
+            return pos * step + centre, ct, used
+        hit = np.zeros(count, bool)
+        hit[edges[bad] // count] = True
+        hit[edges[bad] % count] = True
+        split = hit[cluster]
+        cluster = cluster.copy()
+        cluster[split] = count + np.arange(int(split.sum()))
+        alive = np.bincount(cluster) > 0
+        renumber = np.cumsum(alive) - 1
+        cluster, count = renumber[cluster], int(alive.sum())
+    return None
 
 
 def _clustered(v, t, n_used, centre, target, area):
@@ -435,12 +490,17 @@ def _smallest_eigenpairs(stiffness, mass, count):
     try:
         # A fixed start vector: ARPACK's default is random, and the same mesh must give the same bytes.
         start = np.random.default_rng(0).random(n)
-        values, vectors = eigsh(stiffness, k=asked, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
-                                v0=start, OPinv=shifted_inverse(stiffness, mass, _SHIFT))
+        # The standard problem M^-½ L M^-½ y = λ y (M is diagonal): the same eigenpairs, without a product
+        # with M at every Lanczos step. In shift-invert mode eigsh uses its first argument only for its
+        # shape and type, so the operator itself stands for it.
+        inverse = scaled_shifted_inverse(stiffness, mass, _SHIFT)
+        values, vectors = eigsh(inverse, k=asked, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
+                                v0=start, OPinv=inverse)
     except (ArpackNoConvergence, ArpackError, RuntimeError):
         return None
     first = np.argsort(values)[:count]
-    return np.asarray(values[first], dtype=np.float64), np.asarray(vectors[:, first], dtype=np.float64)
+    vectors = vectors[:, first] / np.sqrt(mass.diagonal())[:, None]          # x = M^-½ y: M-orthonormal
+    return np.asarray(values[first], dtype=np.float64), np.asarray(vectors, dtype=np.float64)
 
 
 def _dense_eigenpairs(stiffness, mass, count):

@@ -13,7 +13,8 @@ each with a fallback to the public API should a scipy move them.
 * :func:`flat_ranges` - the integer ranges [s, s + c) flattened;
 * :func:`corners_apart` - per integer vertex field, which triangles' corners differ in it (a bit set);
 * :func:`rows_by_count` - per-entry row blocks grouped by their count, as views where the layout allows;
-* :func:`shifted_inverse` - x -> (L - σM)⁻¹ x for shift-invert Lanczos, from one symmetric sparse LU.
+* :func:`shifted_inverse` - x -> (L - σM)⁻¹ x for shift-invert Lanczos, from one symmetric sparse LU;
+  :func:`scaled_shifted_inverse` - the same for the standard problem M^-½ L M^-½ of a diagonal M.
 * :func:`l1_to_row`, :func:`l2_to_row` - L1 / L2 distance of every row to one row, a cache-sized block at a time.
 """
 
@@ -33,7 +34,7 @@ except ImportError:  # pragma: no cover - a scipy that moved them; the public pa
 from .threads import in_background
 
 __all__ = ["grouped", "weak_components", "triangle_areas", "in_local_order", "flat_ranges", "corners_apart",
-           "rows_by_count", "shifted_inverse", "l1_to_row", "l2_to_row"]
+           "rows_by_count", "shifted_inverse", "scaled_shifted_inverse", "l1_to_row", "l2_to_row"]
 
 # Edges per CSR index from which the two counting sorts run side by side (below, a thread's
 # start and its GIL hand-overs cost more than it saves).
@@ -240,6 +241,21 @@ def shifted_inverse(stiffness, mass, shift: float) -> LinearOperator:
     except RuntimeError:
         lu = splu(shifted)
     return LinearOperator(shifted.shape, matvec=lu.solve, dtype=np.float64)
+
+
+def scaled_shifted_inverse(stiffness, mass, shift: float) -> LinearOperator:
+    """y -> (C - σI)⁻¹ y with C = M^-½ L M^-½, (p, p), for a diagonal ``mass`` M: the same shift-invert
+    operator as :func:`shifted_inverse`, for the *standard* eigenproblem C y = λ y, whose eigenvalues are
+    those of L x = λ M x (x = M^-½ y, M-orthonormal where the y are orthonormal).
+
+    It is ``M^½ (L - σM)⁻¹ M^½ y``: one LU solve between two scalings. Why: given ``M``, ARPACK's generalized
+    mode asks for a product with M at every step besides the solve (about three times as many calls, each
+    through scipy's operator wrappers, and B-inner products in its reorthogonalisation); on a 4,000-vertex
+    proxy the standard form takes about four fifths of the time for the same eigenpairs (to ~1e-15).
+    """
+    solve = shifted_inverse(stiffness, mass, shift).matvec
+    root = np.sqrt(np.asarray(mass.diagonal(), dtype=np.float64))
+    return LinearOperator(stiffness.shape, matvec=lambda y: root * solve(root * np.ravel(y)), dtype=np.float64)
 
 
 
