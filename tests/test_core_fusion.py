@@ -200,6 +200,36 @@ def test_a_mesh_past_the_qem_limit_is_clustered_first(monkeypatch):
     assert spectrum_distance(direct, laplace_spectrum(v, t)) < 0.02
 
 
+def test_a_closed_mesh_past_the_prepass_limit_is_cut_first_keeping_its_topology(monkeypatch):
+    """Above PREPASS_LIMIT a clustering cuts QEM's input first: closed with the input's Euler
+    characteristic (its non-manifold edges split back), the spectrum as close to the mesh's as QEM's
+    alone, and the same proxy whichever order the vertices and faces come in."""
+    v, t = shapes.genus_surface(2, spacing=0.05, hole=0.4)                 # 13k vertices, genus 2
+    assert len(v) > spectrum_module.PREPASS_LIMIT
+    v, t = np.asarray(v, np.float64), np.asarray(t, np.int64)
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    size = float((v.max(axis=0) - v.min(axis=0)).max())
+    cv, ct, n_used = spectrum_module._clustered_keeping_topology(v, t, len(v), centre, size,
+                                                                 spectrum_module.PREPASS_VERTICES)
+    assert n_used < 0.8 * len(v) and _closed_euler(ct) == _closed_euler(t) == -2
+    full = laplace_spectrum(v, t, proxy_vertices=10**9)
+    cut_first = laplace_spectrum(v, t)
+    rng = np.random.default_rng(1)
+    p = rng.permutation(len(v))
+    listed_otherwise = v[p], np.argsort(p)[t][rng.permutation(len(t))]
+    # The same proxy vertices to the bit (numbered otherwise, so the operator sums in another order).
+    assert np.array_equal(np.sort(surface_proxy(*listed_otherwise)[0], axis=0), np.sort(surface_proxy(v, t)[0], axis=0))
+    assert np.allclose(laplace_spectrum(*listed_otherwise), cut_first, rtol=1e-12, atol=0)
+    monkeypatch.setattr(spectrum_module, "PREPASS_LIMIT", 10**9)
+    qem_alone = laplace_spectrum(v, t)
+    assert spectrum_distance(full, cut_first) < max(2 * spectrum_distance(full, qem_alone), 0.005)
+    # An open mesh (the surface with one end cut off) is left to QEM alone.
+    open_t = t[v[t].mean(axis=1)[:, 0] < centre[0] + 0.3 * size]
+    assert 0.3 * len(t) < len(open_t) < len(t)
+    assert spectrum_module._clustered_keeping_topology(v, open_t, len(np.unique(open_t)), centre, size,
+                                                       spectrum_module.PREPASS_VERTICES) is None
+
+
 def test_heat_kernel_histograms_see_pose_less_than_kind(classes):
     """Two poses of a hand are closer in HKS than a hand is to a biped or a cup."""
     a, b = (describe(*m).channels.hks for m in classes["hand"])

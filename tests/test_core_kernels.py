@@ -159,6 +159,25 @@ def test_shifted_inverse_solves_the_shifted_system_and_gives_eigsh_its_eigenvalu
     assert np.allclose(np.sort(tuned), np.sort(plain), rtol=1e-8, atol=1e-10)
 
 
+def test_scaled_shifted_inverse_gives_the_standard_problem_the_pencils_eigenpairs():
+    """(C - σI)⁻¹ with C = M^-½ L M^-½: eigsh on it alone finds the eigenvalues of L x = λ M x, and
+    x = M^-½ y are M-orthonormal eigenvectors of the pencil."""
+    from scipy.sparse.linalg import eigsh
+
+    from reeb_addon.core.descriptors.spectrum import cotangent_operator
+
+    v, t = shapes.torus(1.0, 0.35, 40, 20)
+    stiffness, mass = cotangent_operator(v, np.asarray(t, np.int64))
+    op = kernels.scaled_shifted_inverse(stiffness, mass, -0.01)
+    start = np.random.default_rng(1).random(len(v))
+    plain = eigsh(stiffness, k=8, M=mass, sigma=-0.01, which="LM", v0=start)[0]
+    values, y = eigsh(op, k=8, sigma=-0.01, which="LM", v0=start, OPinv=op)
+    assert np.allclose(np.sort(values), np.sort(plain), rtol=1e-8, atol=1e-10)
+    x = y / np.sqrt(mass.diagonal())[:, None]
+    assert np.allclose(x.T @ (mass @ x), np.eye(8), atol=1e-8)
+    assert np.allclose(stiffness @ x, (mass @ x) * values[None], atol=1e-6 * np.abs(values).max())
+
+
 def test_the_geometric_order_sort_is_lexsort_with_the_tie_key_only_where_keys_tie():
     """The triangle order's sort (weld._sorted_with_ties) is np.lexsort((rows, tie key, key)), on keys that
     tie often (as the coarse hashes of neighbouring triangles do) and on ties of the tie key too."""

@@ -57,13 +57,16 @@ def _sh_of_points(p, w) -> np.ndarray:
     if not scale > 0:
         return np.full(SHELLS * (LMAX + 1), np.nan)
     shell = np.minimum((r / (scale * _MAX_RADIUS) * SHELLS).astype(np.int64), SHELLS - 1)
-    degrees, harmonics = _real_harmonics(p, r)
-    # Each shell's coefficients: one product of the shells' indicator (SHELLS, P) with the weighted harmonics.
-    in_shell = np.zeros((SHELLS, len(p)))
-    in_shell[shell, np.arange(len(p))] = w / total
-    # einsum's own loops, not BLAS: a BLAS product's summation order follows its thread count, so a
-    # one-thread worker (Dask, a pool) would write other bytes than this process.
-    coefficients = np.einsum("sp,pk->sk", in_shell, harmonics)           # (SHELLS, (LMAX + 1)^2)
+    # The points shell by shell (a stable order), so each shell's coefficients are one reduction over a
+    # contiguous run of each harmonic's row: sums in the points' order, the same on any thread count
+    # (no BLAS), and no (SHELLS, P) indicator multiplied through mostly zeros.
+    order = np.argsort(shell, kind="stable")
+    starts = np.searchsorted(shell[order], np.arange(SHELLS))
+    present = np.flatnonzero(np.diff(np.r_[starts, len(p)]) > 0)
+    degrees, harmonics = _real_harmonics(p[order], r[order])               # (K,), (K, P)
+    harmonics *= (w[order] / total)[None, :]
+    coefficients = np.zeros((SHELLS, len(degrees)))
+    coefficients[present] = np.add.reduceat(harmonics, starts[present], axis=1).T     # (SHELLS, K)
     energy = np.zeros((SHELLS, LMAX + 1))
     np.add.at(energy.T, degrees, (coefficients ** 2).T)
     feats = np.sqrt(energy)
@@ -71,9 +74,10 @@ def _sh_of_points(p, w) -> np.ndarray:
 
 
 def _real_harmonics(p, r):
-    """(degree of each column ((LMAX + 1)^2,), (P, (LMAX + 1)^2) real orthonormal spherical harmonics at
+    """(degree of each row ((LMAX + 1)^2,), ((LMAX + 1)^2, P) real orthonormal spherical harmonics at
     the directions of ``p`` (P, 3) of lengths ``r``): P̄_l^m(cos θ) and √2 P̄_l^m(cos θ) (cos mφ, sin mφ);
-    a degree's energy, the sum of their squared coefficients, is that of the complex ones."""
+    a degree's energy, the sum of their squared coefficients, is that of the complex ones. One row per
+    harmonic, written in place (a column per harmonic of a (P, K) array is a strided write)."""
     cos_t = np.clip(np.where(r > 0, p[:, 2] / np.maximum(r, 1e-300), 1.0), -1.0, 1.0)
     rho = np.hypot(p[:, 0], p[:, 1])
     cos_p = np.where(rho > 0, p[:, 0] / np.maximum(rho, 1e-300), 1.0)
@@ -82,15 +86,21 @@ def _real_harmonics(p, r):
     for _ in range(2, LMAX + 1):           # cos and sin of m φ by the angle-sum recurrence
         c, s = waves[-1]
         waves.append((c * cos_p - s * sin_p, s * cos_p + c * sin_p))
-    columns, degrees = [], []
+    out = np.empty(((LMAX + 1) ** 2, len(p)))
+    degrees = np.empty(len(out), np.int64)
+    row = 0
     for m, l, legendre in _normalized_legendre(cos_t):
         if m == 0:
-            columns.append(legendre)
-            degrees.append(l)
+            out[row] = legendre
+            degrees[row] = l
+            row += 1
         else:
-            columns += [np.sqrt(2.0) * legendre * waves[m][0], np.sqrt(2.0) * legendre * waves[m][1]]
-            degrees += [l, l]
-    return np.array(degrees), np.stack(columns, 1)
+            scaled = np.sqrt(2.0) * legendre
+            np.multiply(scaled, waves[m][0], out=out[row])
+            np.multiply(scaled, waves[m][1], out=out[row + 1])
+            degrees[row:row + 2] = l
+            row += 2
+    return degrees, out
 
 
 def _normalized_legendre(x):

@@ -15,7 +15,9 @@ The operator is the linear finite-element one: cotangent stiffness ``L`` and
 lumped (barycentric) mass ``M``, and ``L x = λ M x`` is solved by
 ``scipy.sparse.linalg.eigsh`` in shift-invert mode around a small negative
 shift (``L + εM`` is positive definite, so its factorisation never fails; it is
-factorised as such, :func:`~..mesh.kernels.shifted_inverse`).
+factorised as such, :func:`~..mesh.kernels.shifted_inverse`), as the standard
+problem ``M^-½ L M^-½ y = λ y`` (M is diagonal: the same eigenpairs, x = M^-½ y,
+without a product with M at every Lanczos step; :func:`~..mesh.kernels.scaled_shifted_inverse`).
 
 The proxy (:func:`surface_proxy`)
 ---------------------------------
@@ -37,6 +39,19 @@ Where the input is a closed manifold, a proxy that is not (non-manifold or
 open edges, or another Euler characteristic) is made again with gentler
 collapses (:data:`_AGGRESSION`), then in a second such order, so the proxy stays
 watertight where the input is.
+
+**A first cut, above** :data:`PREPASS_LIMIT` **vertices** (3x the proxy): QEM costs
+about 0.3 µs a triangle even where it collapses nothing and 1.8 µs a collapse, so
+QEM of a 50k mesh (~120 ms) was most of ``describe`` there (6-8x ``analyse``). Such a
+closed mesh is first clustered (the clustering below) to about
+:data:`PREPASS_VERTICES`, and the clustering is kept only where it is itself a closed
+manifold with the input's Euler characteristic: the clusters at the ends of an edge
+not held by exactly two triangles (a sliver fan, two close sheets in one cell) are
+split back into their vertices first, up to twice (once is usual). Where that fails
+(an open or non-manifold input, a handle closed) QEM takes the input itself, as
+before. QEM then takes the ~5-8k clustered vertices to the proxy; the limit and the
+aim were set by the cost on the benches' torus and genus-2 surface (bench/perf_fused.py),
+whose proxy spectra stay as close to the full mesh's (bench/spectrum_proxy.py).
 
 Meshes of more than :data:`QEM_LIMIT` vertices would take seconds in QEM
 alone, so they are first reduced to about :data:`QEM_INPUT` vertices by
@@ -196,7 +211,8 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
     v, t = weld_coincident(v, t)          # the package's one weld rule (a soup, UV seams): exact positions
     if len(v) != n_input:
         n_used = int(_used(len(v), t).sum())
-    if n_used > QEM_LIMIT:
+    clustered = n_used > QEM_LIMIT
+    if clustered:
         # Clustering contracts short edges and drops folded triangles itself.
         v, t = _clustered(v, t, n_used, 0.5 * (lo + hi), QEM_INPUT, area)
         n_used = len(np.unique(t))
@@ -207,7 +223,9 @@ def surface_proxy(v: np.ndarray, t: np.ndarray, target: int = PROXY_VERTICES,
         else:
             t = t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 2] != t[:, 0])]
         n_used = int(_used(len(v), t).sum())
-    if n_used > PREPASS_LIMIT and target < PREPASS_VERTICES:
+    # Not after the clustering above: its cells can leave edges of more than two triangles, which no
+    # split of the first cut's clusters mends (bench/perf_fused.py's 1M meshes: three tries, none kept).
+    if n_used > PREPASS_LIMIT and target < PREPASS_VERTICES and not clustered:
         # QEM costs ~1.8 us a collapse and ~0.3 us a triangle even where it collapses nothing: most of a
         # 50k mesh's describe. A cheap first cut, kept only where it keeps the surface's topology.
         cut = _clustered_keeping_topology(v, t, n_used, 0.5 * (lo + hi), size, PREPASS_VERTICES, area)
@@ -308,7 +326,8 @@ def _clustered_keeping_topology(v, t, n_used: int, centre, size: float, target: 
 
     Cells a few edges wide make non-manifold edges where a cell holds a sliver fan or two close sheets
     meet in it: the clusters at the ends of every edge not held by exactly two triangles are split back
-    into their vertices (at most :data:`_PREPASS_REPAIRS` times; once is usual). The centroids are sums
+    into their vertices (at most :data:`_PREPASS_REPAIRS` times, while that leaves fewer such edges; once
+    is usual, and an open input's border, which stays, is given up after one try). The centroids are sums
     of positions on a grid of 2^-30 of ``size`` about ``centre``, exact in float64, so the order the
     vertices are listed in does not change them by a bit.
     """
@@ -318,11 +337,15 @@ def _clustered_keeping_topology(v, t, n_used: int, centre, size: float, target: 
     count, cluster = _clusters(len(v), t, _cell_keys(v, centre, cell))
     step = size * 2.0 ** -30
     on_grid = np.rint((v - centre) / step)                 # integers below 2^30: sums of them are exact
+    n_bad = None
     for _ in range(_PREPASS_REPAIRS + 1):
         pos, ct = _collapse(on_grid, t, cluster, count)
         edges, counts = _edge_multiplicity(ct, count)
         bad = counts != 2
-        if not bad.any():
+        if n_bad is not None and bad.sum() >= n_bad:
+            return None             # the split mended nothing: the input's own edges (open, non-manifold)
+        n_bad = int(bad.sum())
+        if not n_bad:
             used = int(_used(count, ct).sum())
             if 2 * (used - len(edges) + len(ct)) != 2 * n_used - len(t):     # 2χ of the closed input
                 return None
