@@ -333,6 +333,8 @@ def _clustered_keeping_topology(v, t, n_used: int, centre, size: float, target: 
     """
     if area is None:
         area = triangle_areas(v, t).sum()
+    if not area > 0:
+        return None
     cell = np.sqrt(2.0 * area / target)         # as _clustered: a surface meets ~A / cell² cells
     count, cluster = _clusters(len(v), t, _cell_keys(v, centre, cell))
     step = size * 2.0 ** -30
