@@ -15,7 +15,9 @@ The operator is the linear finite-element one: cotangent stiffness ``L`` and
 lumped (barycentric) mass ``M``, and ``L x = λ M x`` is solved by
 ``scipy.sparse.linalg.eigsh`` in shift-invert mode around a small negative
 shift (``L + εM`` is positive definite, so its factorisation never fails; it is
-factorised as such, :func:`~..mesh.kernels.shifted_inverse`).
+factorised as such, :func:`~..mesh.kernels.shifted_inverse`), as the standard
+problem ``M^-½ L M^-½ y = λ y`` (M is diagonal: the same eigenpairs, x = M^-½ y,
+without a product with M at every Lanczos step; :func:`~..mesh.kernels.scaled_shifted_inverse`).
 
 The proxy (:func:`surface_proxy`)
 ---------------------------------
@@ -67,7 +69,7 @@ import scipy.linalg
 import scipy.sparse as sp
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
 
-from ..mesh.kernels import shifted_inverse, triangle_areas, weak_components
+from ..mesh.kernels import scaled_shifted_inverse, triangle_areas, weak_components
 from ..mesh.weld import geometric_order, in_canonical_axes, weld_coincident
 
 __all__ = ["laplace_spectrum", "laplace_eigenpairs", "Eigenpairs", "normalized_spectrum", "spectrum_distance",
@@ -274,14 +276,21 @@ def _closed_euler(t) -> int | None:
     if len(t) == 0:
         return None
     t = np.asarray(t, dtype=np.int64)
+    n = int(t.max()) + 1
+    _, counts = _edge_multiplicity(t, n)
+    if not (counts == 2).all():
+        return None
+    return int(_used(n, t).sum()) - len(counts) + len(t)
+
+
+def _edge_multiplicity(t, n: int):
+    """(edges (E,) int64 keys ``a * n + b``, a < b, ascending; counts (E,): how many of the triangles ``t``
+    (labels in [0, n)) hold each)."""
     a = t.ravel()
     b = t[:, [1, 2, 0]].ravel()
-    n = int(t.max()) + 1
     keys = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
     starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    if not (np.diff(np.r_[starts, len(keys)]) == 2).all():
-        return None
-    return len(np.unique(a)) - len(starts) + len(t)
+    return keys[starts], np.diff(np.r_[starts, len(keys)])
 
 
 def _clustered(v, t, n_used, centre, target, area):
@@ -435,12 +444,17 @@ def _smallest_eigenpairs(stiffness, mass, count):
     try:
         # A fixed start vector: ARPACK's default is random, and the same mesh must give the same bytes.
         start = np.random.default_rng(0).random(n)
-        values, vectors = eigsh(stiffness, k=asked, M=mass, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
-                                v0=start, OPinv=shifted_inverse(stiffness, mass, _SHIFT))
+        # The standard problem M^-½ L M^-½ y = λ y (M is diagonal): the same eigenpairs, without a product
+        # with M at every Lanczos step. In shift-invert mode eigsh uses its first argument only for its
+        # shape and type, so the operator itself stands for it.
+        inverse = scaled_shifted_inverse(stiffness, mass, _SHIFT)
+        values, vectors = eigsh(inverse, k=asked, sigma=_SHIFT, which="LM", tol=1e-6, maxiter=300,
+                                v0=start, OPinv=inverse)
     except (ArpackNoConvergence, ArpackError, RuntimeError):
         return None
     first = np.argsort(values)[:count]
-    return np.asarray(values[first], dtype=np.float64), np.asarray(vectors[:, first], dtype=np.float64)
+    vectors = vectors[:, first] / np.sqrt(mass.diagonal())[:, None]          # x = M^-½ y: M-orthonormal
+    return np.asarray(values[first], dtype=np.float64), np.asarray(vectors, dtype=np.float64)
 
 
 def _dense_eigenpairs(stiffness, mass, count):
