@@ -16,17 +16,39 @@ bent limb keeps it, and it is smooth and global (no cut locus, unlike a
 geodesic distance; not dominated by small features, unlike a diffusion
 distance at small t).
 
-**Centre.** Each loose part's centre c is its vertex of least mean squared
-biharmonic distance to the part, ``Σ_y M_y d_B(x, y)² = Σ_i (φ_i(x)² + 1)/λ_i²``
-(φ_i is M-orthogonal to the constants and of unit M-norm), i.e. the vertex
-minimising ``Σ_i φ_i(x)² / λ_i²``: intrinsic, found in one pass.
+**Centre.** Each loose part's centre is the M-weighted mean ē of its points in
+the biharmonic embedding ``e(x) = (φ_i(x) / λ_i)_i`` (where d_B is the
+Euclidean distance); φ_i is M-orthogonal to the constants of each part, so ē is
+the embedding's origin up to round-off. It is the point of least mean squared
+biharmonic distance to the part, and for every x
+``Σ_y M_y d_B(x, y)² = |e(x) − ē|² + Σ_y M_y |e(y) − ē|²`` (part of unit mass).
 
-**Field.** ``f(x) = d_B(x, c) / max_y d_B(y, c)`` in [0, 1] (c the centre of
-x's part), the intrinsic counterpart of the paper's normalised mixture
-distance; the descriptor's R bands and pruning threshold then give the
-skeleton, as for the paper's field, but on the proxy's 4,000 vertices (cheap;
-the bands are taken of an intrinsic function, so the proxy's vertex positions
-matter for the node positions only).
+**Field.** ``f(x) = |e(x) − ē| / max_y |e(y) − ē|`` in [0, 1] (ē of x's part),
+the intrinsic counterpart of the paper's normalised mixture distance: by the
+identity above, f² is the mean squared biharmonic distance of x to its part
+less its least possible value, the part's spread. The descriptor's R bands and
+pruning threshold then give the skeleton, as for the paper's field, but on the
+proxy's 4,000 vertices (cheap; the bands are taken of an intrinsic function, so
+the proxy's vertex positions matter for the node positions only). The root sits
+at the first part's centroid in space (mass-weighted, on the proxy), which only
+the last edge of each path's length sees.
+
+*Changed in descriptor version 5* (issue 30, "one geometry, one descriptor"):
+version 4 measured d_B from the part's vertex of least mean squared distance
+(its least f here) and put the root there. A minimum is not continuous in the
+geometry: where a body is a flat valley of that mean with near-equal minima far
+apart (the real CGAL dino and bear), cutting its non-planar quads along the
+other diagonal moved that vertex 0.22 √area across the dino, the field's top by
+3 % and every profile with it (fused D 0.022, the bear 0.020). The mean ē and the
+mass-weighted root move as little as the surface does. What it costs: ē lies off
+the surface, so a flat face ringed by the field's least values is a local maximum
+and can add an endpoint (the generated hand's palm), and a symmetric shape's caps
+are nearly level (docs/METHOD.md, known limits). The paper's mode and field
+(:mod:`..skeleton.field`) are unchanged. The soft minima in
+between (ē weighted by ``exp(−(E − E_min)/τ)``) were measured no better on meshes
+outside the bench's table (``bench/storage_invariance.py --centre soft:τ``,
+docs/BENCHMARKS.md) and add a constant: they mix a symmetric shape's ring of equal
+minima partly, and so pick a point on it by the triangulation's noise.
 
 **Length.** The profiles' first number is the endpoint's d_B from the centre
 as a length (:data:`BIHARMONIC_UNIT` times d_B on the unit-area surface):
@@ -36,8 +58,8 @@ distance π r, with r = 1/√(4π), and d_B² = r⁴ Σ_{odd l ≤ 4} 4 (2l + 1)
 so it reads in the units of √(surface area) of the other lengths. Fixed by that
 formula, not fitted to any set.
 
-``intrinsic_field(pairs)`` -> (values (p,) in [0, 1], centre vertices (parts,),
-scale: the largest d_B on the unit-area proxy); ``intrinsic_skeleton(pairs,
+``intrinsic_field(pairs)`` -> (values (p,) in [0, 1], each part's vertex of least value (parts,),
+scale: the largest d_B to a centre on the unit-area proxy); ``intrinsic_skeleton(pairs,
 resolution, prune_threshold)`` -> :class:`IntrinsicSkeleton` (the pruned
 skeleton on the proxy, its endpoint nodes in canonical order, the field and
 the length its range stands for), or
@@ -60,7 +82,7 @@ from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
-__all__ = ["intrinsic_field", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
+__all__ = ["intrinsic_field", "root_position", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
 
 
 def _sphere_biharmonic_unit(k: int = SPECTRUM_SIZE) -> float:
@@ -94,21 +116,33 @@ class IntrinsicSkeleton:
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
-    """(values (p,) in [0, 1], centre (parts,) vertex ids, largest d_B) of the proxy; see the module docstring."""
+    """(values (p,) in [0, 1], each part's vertex of least value (parts,), largest d_B to a centre) of the
+    proxy; see the module docstring."""
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
-    energy = np.einsum("ij,ij->i", embedded, embedded)
-    # Per part, its vertex of least energy (lexsort: by part, then energy; the first of each part).
-    order = np.lexsort((energy, part))
-    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
-    centres = order[first]
-    centre_of = np.empty(int(part.max()) + 1, np.int64)
-    centre_of[part[centres]] = centres
-    diff = embedded - embedded[centre_of[part]]
+    centre = _part_means(embedded, pairs.mass, part)                  # (parts, k)
+    diff = embedded - centre[part]
     distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     top = float(distance.max())
-    return (distance / top if top > 0 else np.zeros_like(distance)), centres, top
+    # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
+    order = np.lexsort((distance, part))
+    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
+    return (distance / top if top > 0 else np.zeros_like(distance)), order[first], top
+
+
+def _part_means(x: np.ndarray, mass: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """(parts, d) the mass-weighted mean of the rows of ``x`` (p, d) over each part."""
+    n = int(part.max()) + 1
+    weight = np.bincount(part, mass, n)
+    sums = np.stack([np.bincount(part, mass * column, n) for column in x.T], axis=1)
+    return sums / np.maximum(weight, 1e-300)[:, None]
+
+
+def root_position(pairs: Eigenpairs) -> np.ndarray:
+    """(3,) the skeleton's root: the first part's mass-weighted centroid on the proxy, continuous in the
+    geometry as the centre is (the vertex of least value jumps where the minima are near-equal)."""
+    return _part_means(pairs.vertices, pairs.mass, _parts(pairs))[0]
 
 
 def _parts(pairs: Eigenpairs) -> np.ndarray:
@@ -123,11 +157,10 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     """The pruned skeleton of :func:`intrinsic_field` on the proxy (None without eigenpairs or proxy)."""
     if pairs is None or pairs.vertices is None or len(pairs.values) <= pairs.n_parts:
         return None
-    values, centres, top = intrinsic_field(pairs)
+    values, _, top = intrinsic_field(pairs)
     v = np.ascontiguousarray(pairs.vertices, dtype=np.float64)
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
-    # The root at the (first part's) centre vertex: an intrinsic point, not the centroid in space.
-    raw = skeleton_of_checked(v, tri, values, v[centres[0]], resolution, refine_loops=True)
+    raw = skeleton_of_checked(v, tri, values, root_position(pairs), resolution, refine_loops=True)
     pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
