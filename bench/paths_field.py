@@ -12,11 +12,10 @@ time per shape of field + skeleton + profiles (best of one, same run), and the
 share of re-posed copies whose endpoint count equals their original's; the
 paper's skeleton (the drawn one) is shown beside for that share.
 
-:func:`centre_variant` swaps in, for a measurement, the field's centre of the release before
-(``vertex``: d_B from each part's vertex of least mean squared distance, the root there) or a soft
-minimum between the two (``soft:τ``: the centre the mean of the embedded points weighted by
-``M exp(-(E - E_min) / (τ (mean E - E_min)))``, E the squared distance to the part's mean, the root the
-same weights' centroid in space); ``mean`` is the core's (``bench/storage_invariance.py --centre``).
+:func:`centre_variant` sets, for a measurement, the temperature of the field's soft-minimum centre
+(core/descriptors/intrinsic_field.py, ``CENTRE_TEMPERATURE``): ``vertex`` (0: d_B from each part's vertex
+of least mean squared distance, the root there, as the release before), ``mean`` (inf: the plain mean in
+the embedding), ``soft:τ``, or ``default`` (``bench/storage_invariance.py --centre``).
 """
 
 from __future__ import annotations
@@ -47,48 +46,18 @@ from reeb_addon.core.descriptors.spectrum import _main_parts, laplace_eigenpairs
 from reeb_addon.core.mesh.weld import geometric_order  # noqa: E402
 
 
-def _centre_weights(pairs, tau):
-    """(p,) the soft minimum's weights of the proxy's vertices, their embedding (p, k), their parts (p,)."""
-    values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
-    embedded = vectors / np.maximum(values, 1e-12)[None, :]
-    part = field_module._parts(pairs)
-    mean = field_module._part_means(embedded, pairs.mass, part)
-    energy = ((embedded - mean[part]) ** 2).sum(axis=1)
-    low = np.full(part.max() + 1, np.inf)
-    np.minimum.at(low, part, energy)
-    spread = field_module._part_means(energy[:, None], pairs.mass, part)[:, 0] - low
-    if tau is None:                                              # the vertex of least energy alone
-        return (energy == low[part]).astype(np.float64), embedded, part
-    return pairs.mass * np.exp(-(energy - low[part]) / np.maximum(tau * spread[part], 1e-300)), embedded, part
-
-
-def _field_from(pairs, tau):
-    weights, embedded, part = _centre_weights(pairs, tau)
-    centre = field_module._part_means(embedded, weights, part)
-    distance = np.sqrt(((embedded - centre[part]) ** 2).sum(axis=1))
-    order = np.lexsort((distance, part))
-    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
-    return distance / distance.max(), order[first], float(distance.max())
-
-
 @contextlib.contextmanager
 def centre_variant(name: str):
-    """The paths field's centre ``mean`` (the core's), ``vertex`` (the release before) or ``soft:τ``, while inside."""
-    if name == "mean":
-        yield
-        return
-    tau = None if name == "vertex" else float(name.split(":")[1])
-    saved = field_module.intrinsic_field, field_module.root_position
-
-    def root(pairs):
-        weights, _, part = _centre_weights(pairs, tau)
-        return field_module._part_means(pairs.vertices, weights, part)[0]
-
-    field_module.intrinsic_field, field_module.root_position = (lambda pairs: _field_from(pairs, tau)), root
+    """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (the release before),
+    ``mean`` (the plain mean in the embedding) or ``soft:τ`` (the core's soft minimum at another τ)."""
+    saved = field_module.CENTRE_TEMPERATURE
+    if name != "default":
+        named = {"vertex": 0.0, "mean": np.inf}
+        field_module.CENTRE_TEMPERATURE = named[name] if name in named else float(name.split(":")[1])
     try:
         yield
     finally:
-        field_module.intrinsic_field, field_module.root_position = saved
+        field_module.CENTRE_TEMPERATURE = saved
 
 
 def in_proxy_units(v, t):

@@ -41,7 +41,7 @@ def test_the_field_is_the_root_mean_squared_biharmonic_distance_less_its_least_v
     mean_sq = d2 @ pairs.mass
     spread = 0.5 * pairs.mass @ mean_sq                            # Σ_y M_y |e(y) - ē|², the least mean_sq
     direct = np.sqrt(np.maximum(mean_sq - spread, 0))
-    assert len(centres) == 1 and centres[0] == np.argmin(mean_sq)
+    assert len(centres) == 1 and centres[0] == np.argmin(mean_sq) == np.argmin(values)
     assert top == pytest.approx(direct.max(), rel=1e-6)
     assert np.allclose(values, direct / direct.max(), atol=1e-6)
     assert values.max() == pytest.approx(1.0) and 0 < values.min() == values[centres[0]]
@@ -64,9 +64,8 @@ def test_the_field_moves_as_little_as_the_surface_where_its_least_value_jumps():
     assert x[ca[0]] * x[cb[0]] < 0 and min(abs(x[ca[0]]), abs(x[cb[0]])) > 0.5   # the least value jumps across
     assert np.abs(a - b).max() < 1e-3 and abs(ta - tb) < 1e-3 * ta
     e = _two_wells(1e-4).vectors
-    from_vertex = np.linalg.norm(e - e[ca[0]], axis=1)
-    from_other = np.linalg.norm(e - e[cb[0]], axis=1)
-    assert np.abs(from_vertex / from_vertex.max() - from_other / from_other.max()).max() > 0.3
+    from_one, from_other = (np.linalg.norm(e - e[c[0]], axis=1) for c in (ca, cb))
+    assert np.abs(from_one / from_one.max() - from_other / from_other.max()).max() > 0.3
 
 
 def test_each_loose_part_gets_its_own_centre():
@@ -123,3 +122,19 @@ def test_the_paths_channel_is_invariant_to_rotation_translation_and_scale():
 def test_no_eigenpairs_no_paths():
     assert intrinsic_skeleton(None, 22, 0.01) is None
     assert intrinsic_profiles(None, 22, 0.01).shape == (0, PROFILE_SIZE)
+
+
+def test_the_drop_to_the_root_is_half_the_lowest_band():
+    """The centre lies off the surface, so the field's least value is above 0; the root's level is the lower
+    level of the lowest band it joins, so the profiles' samples are spread over the path, not over its last
+    edge to a root at 0."""
+    from reeb_addon.core.descriptors.path_profiles import node_levels
+
+    v, t = shapes.figure(3, 0.3, spacing=0.09)
+    found = intrinsic_skeleton(laplace_eigenpairs(v, t), 22, 0.01)
+    sk, level = found.skeleton, node_levels(found.skeleton)
+    joined = sk.edges[(sk.edges == sk.root).any(axis=1)].ravel()
+    joined = joined[joined != sk.root]
+    band = int(sk.band[joined].min())
+    assert found.values.min() > 0 and level[sk.root] == sk.levels[band] > 0
+    assert level[joined].min() - level[sk.root] == pytest.approx(0.5 * (sk.levels[band + 1] - sk.levels[band]))

@@ -16,39 +16,48 @@ bent limb keeps it, and it is smooth and global (no cut locus, unlike a
 geodesic distance; not dominated by small features, unlike a diffusion
 distance at small t).
 
-**Centre.** Each loose part's centre is the M-weighted mean ē of its points in
-the biharmonic embedding ``e(x) = (φ_i(x) / λ_i)_i`` (where d_B is the
-Euclidean distance); φ_i is M-orthogonal to the constants of each part, so ē is
-the embedding's origin up to round-off. It is the point of least mean squared
-biharmonic distance to the part, and for every x
-``Σ_y M_y d_B(x, y)² = |e(x) − ē|² + Σ_y M_y |e(y) − ē|²`` (part of unit mass).
+**Centre.** In the biharmonic embedding ``e(x) = (φ_i(x) / λ_i)_i``, where d_B is
+the Euclidean distance, let E(x) = |e(x) − ē|², ē the part's M-weighted mean
+(the origin up to round-off: φ_i is M-orthogonal to the constants of each
+part). E is x's mean squared biharmonic distance to the part less the part's
+spread, ``Σ_y M_y d_B(x, y)² = E(x) + Σ_y M_y E(y)`` (a part of unit mass).
+Each part's centre c is ē itself, the point of least mean squared biharmonic
+distance to the part: a weighted mean, it moves as little as the surface does.
+(:func:`centre_weights` gives the centres between that and version 4's, a soft
+minimum of E, for the bench to measure: the mean of the embedded points weighted
+by ``M exp(−(E − E_min) / (τ (Ē − E_min)))``, Ē the part's mean of E; τ =
+:data:`CENTRE_TEMPERATURE` = ∞ is ē, τ = 0 the vertex of least E.)
 
-**Field.** ``f(x) = |e(x) − ē| / max_y |e(y) − ē|`` in [0, 1] (ē of x's part),
-the intrinsic counterpart of the paper's normalised mixture distance: by the
-identity above, f² is the mean squared biharmonic distance of x to its part
-less its least possible value, the part's spread. The descriptor's R bands and
-pruning threshold then give the skeleton, as for the paper's field, but on the
-proxy's 4,000 vertices (cheap; the bands are taken of an intrinsic function, so
-the proxy's vertex positions matter for the node positions only). The root sits
-at the first part's centroid in space (mass-weighted, on the proxy), which only
-the last edge of each path's length sees.
+**Field.** ``f(x) = |e(x) − c| / max_y |e(y) − c|`` in [0, 1] (c of x's part),
+the intrinsic counterpart of the paper's normalised mixture distance; the
+descriptor's R bands and pruning threshold then give the skeleton, as for the
+paper's field, but on the proxy's 4,000 vertices (cheap; the bands are taken of
+an intrinsic function, so the proxy's vertex positions matter for the node
+positions only). The root sits at the first part's centroid in space with the
+centre's weights (:func:`root_position`), and the path profiles take the
+root's level as the lowest band's lower level (c lies off the surface, so the
+field's least value is above 0; :func:`~.path_profiles.node_levels`).
 
 *Changed in descriptor version 5* (issue 30, "one geometry, one descriptor"):
-version 4 measured d_B from the part's vertex of least mean squared distance
-(its least f here) and put the root there. A minimum is not continuous in the
-geometry: where a body is a flat valley of that mean with near-equal minima far
-apart (the real CGAL dino and bear), cutting its non-planar quads along the
-other diagonal moved that vertex 0.22 √area across the dino, the field's top by
-3 % and every profile with it (fused D 0.022, the bear 0.020). The mean ē and the
-mass-weighted root move as little as the surface does. What it costs: ē lies off
-the surface, so a flat face ringed by the field's least values is a local maximum
-and can add an endpoint (the generated hand's palm), and a symmetric shape's caps
-are nearly level (docs/METHOD.md, known limits). The paper's mode and field
-(:mod:`..skeleton.field`) are unchanged. The soft minima in
-between (ē weighted by ``exp(−(E − E_min)/τ)``) were measured no better on meshes
-outside the bench's table (``bench/storage_invariance.py --centre soft:τ``,
-docs/BENCHMARKS.md) and add a constant: they mix a symmetric shape's ring of equal
-minima partly, and so pick a point on it by the triangulation's noise.
+version 4's centre was the part's vertex of least E (τ = 0 here), the root
+there. A minimum is not continuous in the geometry: where a body is a flat
+valley of E with near-equal minima far apart (the real CGAL dino and bear),
+cutting its non-planar quads along the other diagonal moved that vertex
+0.22 √area across the dino, the field's top by 3 % and every profile with it
+(fused D 0.022, the bear 0.020). τ was chosen among 0, 0.3, 1, 3, 10, 30 and ∞
+on eight CGAL meshes outside the bench's storage table, the 64-vertex cylinder
+of ``tests/test_core_fusion.py`` and the bent figures of
+``tests/test_core_intrinsic_field.py`` (``bench/storage_invariance.py --centre
+soft:τ``, docs/BENCHMARKS.md): every finite τ > 0 mixes a symmetric shape's ring
+of near-equal minima partly, and so picks a point on it by the triangulation's
+noise (the cylinder's caps cut otherwise: 0.03 at τ = 0.3), and raised the
+worst fused D of others (the lion 0.028 at τ = 10, the triceratops 0.013 at 30); τ = 3, the best of
+them on those meshes, gave the straight six-limbed figure an endpoint more than
+its bent copies. ∞ needs no constant. What it costs: c lies off the surface, so a flat face ringed by the
+field's least values is a local maximum and can add an endpoint (the generated
+hand's palm), and a symmetric shape's caps are nearly level (docs/METHOD.md,
+known limits). The paper's mode and field (:mod:`..skeleton.field`) are
+unchanged.
 
 **Length.** The profiles' first number is the endpoint's d_B from the centre
 as a length (:data:`BIHARMONIC_UNIT` times d_B on the unit-area surface):
@@ -59,7 +68,8 @@ so it reads in the units of √(surface area) of the other lengths. Fixed by tha
 formula, not fitted to any set.
 
 ``intrinsic_field(pairs)`` -> (values (p,) in [0, 1], each part's vertex of least value (parts,),
-scale: the largest d_B to a centre on the unit-area proxy); ``intrinsic_skeleton(pairs,
+scale: the largest d_B to a centre on the unit-area proxy); ``centre_weights(pairs)`` -> (weights (p,),
+embedding (p, k), parts (p,)); ``root_position(pairs)`` -> (3,); ``intrinsic_skeleton(pairs,
 resolution, prune_threshold)`` -> :class:`IntrinsicSkeleton` (the pruned
 skeleton on the proxy, its endpoint nodes in canonical order, the field and
 the length its range stands for), or
@@ -82,7 +92,7 @@ from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
-__all__ = ["intrinsic_field", "root_position", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
+__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
 
 
 def _sphere_biharmonic_unit(k: int = SPECTRUM_SIZE) -> float:
@@ -115,13 +125,16 @@ class IntrinsicSkeleton:
     field_length: float
 
 
+# The soft minimum's temperature, in units of E's spread (module docstring): inf, the plain mean, chosen on
+# meshes outside the bench's storage table (docs/BENCHMARKS.md, "One geometry"); 0 is version 4's vertex.
+CENTRE_TEMPERATURE = np.inf
+
+
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
     """(values (p,) in [0, 1], each part's vertex of least value (parts,), largest d_B to a centre) of the
     proxy; see the module docstring."""
-    values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
-    embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
-    part = _parts(pairs)
-    centre = _part_means(embedded, pairs.mass, part)                  # (parts, k)
+    weights, embedded, part = centre_weights(pairs)
+    centre = _part_means(embedded, weights, part)                    # (parts, k)
     diff = embedded - centre[part]
     distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     top = float(distance.max())
@@ -131,18 +144,38 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
     return (distance / top if top > 0 else np.zeros_like(distance)), order[first], top
 
 
-def _part_means(x: np.ndarray, mass: np.ndarray, part: np.ndarray) -> np.ndarray:
-    """(parts, d) the mass-weighted mean of the rows of ``x`` (p, d) over each part."""
+def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(weights (p,) of the soft minimum, the embedding (p, k), each vertex's part (p,)) at
+    :data:`CENTRE_TEMPERATURE`: ``M exp(-(E - E_min) / (τ (Ē - E_min)))`` per part, E the squared
+    distance to the part's mean in the embedding and Ē its mean; τ = 0 the vertices of least E alone."""
+    values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
+    embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
+    part = _parts(pairs)
+    diff = embedded - _part_means(embedded, pairs.mass, part)[part]
+    energy = np.einsum("ij,ij->i", diff, diff)
+    least = np.full(int(part.max()) + 1, np.inf)
+    np.minimum.at(least, part, energy)
+    excess = energy - least[part]
+    if CENTRE_TEMPERATURE == 0:
+        return (excess == 0).astype(np.float64), embedded, part
+    spread = _part_means(excess[:, None], pairs.mass, part)[:, 0]
+    scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
+    return pairs.mass * np.exp(-excess / scale[part]), embedded, part
+
+
+def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """(parts, d) the weighted mean of the rows of ``x`` (p, d) over each part."""
     n = int(part.max()) + 1
-    weight = np.bincount(part, mass, n)
-    sums = np.stack([np.bincount(part, mass * column, n) for column in x.T], axis=1)
-    return sums / np.maximum(weight, 1e-300)[:, None]
+    total = np.bincount(part, weights, n)
+    sums = np.stack([np.bincount(part, weights * column, n) for column in x.T], axis=1)
+    return sums / np.maximum(total, 1e-300)[:, None]
 
 
 def root_position(pairs: Eigenpairs) -> np.ndarray:
-    """(3,) the skeleton's root: the first part's mass-weighted centroid on the proxy, continuous in the
-    geometry as the centre is (the vertex of least value jumps where the minima are near-equal)."""
-    return _part_means(pairs.vertices, pairs.mass, _parts(pairs))[0]
+    """(3,) the skeleton's root: the first part's centroid on the proxy with the centre's weights, continuous
+    in the geometry as the centre is (the vertex of least value jumps where the minima are near-equal)."""
+    weights, _, part = centre_weights(pairs)
+    return _part_means(pairs.vertices, weights, part)[0]
 
 
 def _parts(pairs: Eigenpairs) -> np.ndarray:

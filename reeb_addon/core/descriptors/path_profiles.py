@@ -37,7 +37,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from .matching import optimal_dissimilarities
-from ..skeleton.reeb import NODE_BAND, NODE_ROOT, ReebSkeleton
+from ..skeleton.reeb import NODE_BAND, ReebSkeleton
 
 __all__ = ["path_profiles", "profile_distances", "assignment_lower_bounds", "PROFILE_SAMPLES", "PROFILE_SIZE",
            "LOOP_COST"]
@@ -76,12 +76,17 @@ def path_profiles(skeleton: ReebSkeleton, endpoint_nodes, field_length: float) -
 
 
 def node_levels(skeleton: ReebSkeleton) -> np.ndarray:
-    """(k,) the field at each node: a band node's band middle, a joint node's level, the root's 0."""
+    """(k,) the field at each node: a band node's band middle, a joint node's level, the root's the lower
+    level of the lowest band it joins (0 where the field's least value is 0: the drop to the root is then
+    half a band, as it is where that least value is above 0, the intrinsic field's off-surface centre)."""
     levels = skeleton.levels
     band = np.clip(skeleton.band, 0, len(levels) - 2)
     out = np.where(skeleton.kind == NODE_BAND, 0.5 * (levels[band] + levels[band + 1]),
                    levels[np.clip(skeleton.band, 0, len(levels) - 1)])
-    return np.where(skeleton.kind == NODE_ROOT, 0.0, out)
+    e, root = skeleton.edges, skeleton.root
+    joined = np.concatenate([e[e[:, 0] == root, 1], e[e[:, 1] == root, 0]])
+    out[root] = levels[np.clip(skeleton.band[joined], 0, len(levels) - 1)].min() if len(joined) else 0.0
+    return out
 
 
 def _path_to_root(pred: np.ndarray, node: int, root: int) -> np.ndarray:
