@@ -47,9 +47,7 @@ def test_every_channel_has_its_size_and_survives_both_forms(classes):
     d = describe(v, t)
     width, k, n_sh, n_d2, n_hks = CHANNEL_SIZES
     c = d.channels
-    # The intrinsic skeleton's own endpoints: five fingers, the wrist and the palm's flat face (a local maximum
-    # of the distance to the mean in the embedding; measured from the vertex of least value, as version 4 did, 6).
-    assert c.profiles.shape == (7, width)
+    assert c.profiles.shape == (6, width)          # the intrinsic skeleton's own endpoints: five fingers, the wrist
     assert (len(c.spectrum), len(c.sh), len(c.d2), len(c.hks)) == (k, n_sh, n_d2, n_hks)
     assert np.isfinite(c.spectrum).all() and (c.spectrum > 0).all()
     assert np.allclose(c.hks.reshape(len(HKS_TIMES), -1).sum(axis=1), 1.0)      # one histogram per time
@@ -209,10 +207,9 @@ def test_heat_kernel_histograms_see_pose_less_than_kind(classes):
     assert hks_distances(b[None], a)[0] < min(hks_distances(o[None], a)[0] for o in others)
 
 
-def test_version_2_to_4_descriptors_are_read_without_channels(classes):
-    """Their path profiles were built on the paper's field (2, 3) or from another centre (4, a vertex) and do
-    not compare with version 5's: the descriptor is kept (features, counts), its channels dropped, so the
-    fused method describes it again."""
+def test_version_2_and_3_descriptors_are_read_without_channels(classes):
+    """Their path profiles were built on the paper's field and do not compare with version 4's: the
+    descriptor is kept (features, counts), its channels dropped, so the fused method describes it again."""
     d = describe(*classes["cup"][0])
     c = d.channels
     head = bytearray(d.to_bytes()[:40 + 24 * d.n_endpoints])
@@ -229,10 +226,6 @@ def test_version_2_to_4_descriptors_are_read_without_channels(classes):
         as_json = d.to_dict()
         as_json["version"] = version
         assert ShapeDescriptor.from_dict(as_json).channels is None
-    v4 = bytearray(d.to_bytes())                                          # version 5's layout, as 4 wrote it
-    v4[4] = 4
-    assert ShapeDescriptor.from_bytes(bytes(v4)).channels is None
-    assert ShapeDescriptor.from_bytes(d.to_bytes()) == d
     with pytest.raises(ValueError, match="channels"):
         dissimilarity(back, d, "fused")
 

@@ -1,6 +1,5 @@
 """The paths channel's intrinsic field (biharmonic distance on the spectrum's proxy) and its skeleton:
-the formula, the centre (continuous in the geometry), and what it is for: a bent limb keeps its endpoint
-and its profile."""
+the formula, the centre, and what it is for: a bent limb keeps its endpoint and its profile."""
 
 import os
 import sys
@@ -12,6 +11,7 @@ from reeb_addon import shapes
 from reeb_addon.core import analyse, describe
 from reeb_addon.core.descriptors.intrinsic_field import intrinsic_field, intrinsic_profiles, intrinsic_skeleton
 from reeb_addon.core.descriptors.path_profiles import PROFILE_SIZE, path_profiles, profile_distances
+from reeb_addon.core.descriptors import intrinsic_field as field_module
 from reeb_addon.core.descriptors.spectrum import Eigenpairs, laplace_eigenpairs
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
@@ -27,9 +27,7 @@ def _paper_profiles(a) -> np.ndarray:
     return path_profiles(a.skeleton, a.endpoint_nodes, a.field.radius / np.sqrt(a.skeleton.area.sum()))
 
 
-def test_the_field_is_the_root_mean_squared_biharmonic_distance_less_its_least_value():
-    """f(x)² ∝ mean_y d_B(x, y)² minus the part's spread: the distance to the mean in the embedding; the
-    vertex returned is the one of least mean squared distance (the centre of descriptor version 4)."""
+def test_the_field_is_the_biharmonic_distance_from_the_vertex_of_least_mean_squared_distance():
     v, t = shapes.figure(3, 0.3, spacing=0.09)
     pairs = laplace_eigenpairs(v, t, proxy_vertices=1500)
     assert len(pairs.vertices) < 2500           # small enough for the full pair matrix below
@@ -39,12 +37,11 @@ def test_the_field_is_the_root_mean_squared_biharmonic_distance_less_its_least_v
     sq = (e ** 2).sum(axis=1)
     d2 = sq[:, None] + sq[None, :] - 2 * e @ e.T                   # (p, p) squared biharmonic distances
     mean_sq = d2 @ pairs.mass
-    spread = 0.5 * pairs.mass @ mean_sq                            # Σ_y M_y |e(y) - ē|², the least mean_sq
-    direct = np.sqrt(np.maximum(mean_sq - spread, 0))
-    assert len(centres) == 1 and centres[0] == np.argmin(mean_sq) == np.argmin(values)
+    assert len(centres) == 1 and centres[0] == np.argmin(mean_sq)
+    direct = np.sqrt(np.maximum(d2[centres[0]], 0))
     assert top == pytest.approx(direct.max(), rel=1e-6)
     assert np.allclose(values, direct / direct.max(), atol=1e-6)
-    assert values.max() == pytest.approx(1.0) and 0 < values.min() == values[centres[0]]
+    assert values[centres[0]] == 0 and values.max() == pytest.approx(1.0) and values.min() >= 0
 
 
 def _two_wells(tilt):
@@ -55,10 +52,12 @@ def _two_wells(tilt):
                       np.c_[x, np.zeros((len(x), 2))], np.zeros((0, 3), np.int64))
 
 
-def test_the_field_moves_as_little_as_the_surface_where_its_least_value_jumps():
+def test_from_the_mean_the_field_moves_as_little_as_the_surface_where_its_least_value_jumps(monkeypatch):
     """Near-equal minima far apart (the real dino's and bear's bodies): a tiny change of the geometry
-    moves the vertex of least value across the body, but not the field or its top (measured from that
-    vertex, as version 4 did, the field moves by a third of its range)."""
+    moves the vertex of least value across the body; measured from the mean (``CENTRE_TEMPERATURE`` inf,
+    the centre bench/storage_invariance.py --centre mean measures) the field and its top do not move, from
+    that vertex (the default, 0) the field moves by a third of its range."""
+    monkeypatch.setattr(field_module, "CENTRE_TEMPERATURE", np.inf)
     (a, ca, ta), (b, cb, tb) = intrinsic_field(_two_wells(1e-4)), intrinsic_field(_two_wells(-1e-4))
     x = _two_wells(0).vertices[:, 0]
     assert x[ca[0]] * x[cb[0]] < 0 and min(abs(x[ca[0]]), abs(x[cb[0]])) > 0.5   # the least value jumps across
@@ -69,17 +68,14 @@ def test_the_field_moves_as_little_as_the_surface_where_its_least_value_jumps():
 
 
 def test_each_loose_part_gets_its_own_centre():
-    """Two copies of one figure apart: the least value once in each, the same there, the top reached on each."""
     a, ta = shapes.figure(4, 0.0, spacing=0.08)
     b = a + np.array([10.0, 0, 0])
     v, t = np.concatenate([a, b]), np.concatenate([ta, ta + len(a)])
     pairs = laplace_eigenpairs(v, t)
     values, centres, _ = intrinsic_field(pairs)
     assert pairs.n_parts == 2 and len(centres) == 2
+    assert np.allclose(values[centres], 0)
     assert (pairs.vertices[centres, 0] < pairs.vertices[:, 0].mean()).sum() == 1     # one in each part
-    assert abs(values[centres[0]] - values[centres[1]]) < 0.02
-    left = pairs.vertices[:, 0] < pairs.vertices[:, 0].mean()
-    assert min(values[left].max(), values[~left].max()) > 0.98
 
 
 @pytest.mark.slow
@@ -124,14 +120,18 @@ def test_no_eigenpairs_no_paths():
     assert intrinsic_profiles(None, 22, 0.01).shape == (0, PROFILE_SIZE)
 
 
-def test_the_drop_to_the_root_is_half_the_lowest_band():
-    """The centre lies off the surface, so the field's least value is above 0; the root's level is the lower
+def test_the_drop_to_the_root_is_half_the_lowest_band(monkeypatch):
+    """From the mean (off the surface) the field's least value is above 0; the root's level is the lower
     level of the lowest band it joins, so the profiles' samples are spread over the path, not over its last
-    edge to a root at 0."""
+    edge to a root at 0 (at the default centre, a vertex, that level is 0 as before)."""
     from reeb_addon.core.descriptors.path_profiles import node_levels
 
     v, t = shapes.figure(3, 0.3, spacing=0.09)
-    found = intrinsic_skeleton(laplace_eigenpairs(v, t), 22, 0.01)
+    pairs = laplace_eigenpairs(v, t)
+    at_vertex = intrinsic_skeleton(pairs, 22, 0.01).skeleton
+    assert node_levels(at_vertex)[at_vertex.root] == 0
+    monkeypatch.setattr(field_module, "CENTRE_TEMPERATURE", np.inf)
+    found = intrinsic_skeleton(pairs, 22, 0.01)
     sk, level = found.skeleton, node_levels(found.skeleton)
     joined = sk.edges[(sk.edges == sk.root).any(axis=1)].ravel()
     joined = joined[joined != sk.root]

@@ -10,11 +10,10 @@ with JSON (``to_dict`` / ``from_dict``) and compact binary (``to_bytes`` /
 version 3 the heat-kernel one and version 4 path profiles of the intrinsic
 field's skeleton (:mod:`.intrinsic_field`), as many as that skeleton has
 endpoints (the binary form stores their count), and surface samples and a
-spectrum proxy that need no face order; version 5 measures that field from the
-mean of the embedding, not from a vertex (continuous in the geometry). Versions
-1-4 are still read, without channels: the profiles of 2 and 3 were built on the
-paper's field, those of 4 from another centre, and do not compare with version
-5's, so the fused method describes such shapes again (an index of the previous schema is left as it is). ``from_*`` treat
+spectrum proxy that need no face order. Versions 1-3 are still read,
+without channels: the profiles of 2 and 3 were built on the paper's field and
+do not compare with version 4's, so the fused method describes such shapes
+again (an index of the previous schema is left as it is). ``from_*`` treat
 their input as untrusted: they check it and raise ValueError, they never
 evaluate or unpickle.
 
@@ -44,9 +43,8 @@ from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked, validate_triangle
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
-_VERSION = 5
-_READS = (1, 2, 3, 4, 5)
-_CHANNELS_SINCE = 5          # the channels of older versions are read and dropped (their profiles do not compare)
+_VERSION = 4
+_READS = (1, 2, 3, 4)
 _HEADER = struct.Struct("<4sBBHddIIII")
 _CHANNEL_HEADER = struct.Struct("<" + "H" * len(CHANNEL_SIZES) + "I")   # channel sizes, then the profile count
 _OLD_CHANNEL_HEADERS = {2: struct.Struct("<HHHH"), 3: struct.Struct("<HHHHH")}   # profiles as many as features
@@ -119,7 +117,7 @@ class ShapeDescriptor:
             raise ValueError(f"unsupported descriptor version {data.get('version')!r}")
         try:
             feats = np.asarray(data["features"], dtype=np.float64).reshape(-1, 3)
-            channels = data.get("channels") if data["version"] >= _CHANNELS_SINCE else None
+            channels = data.get("channels") if data["version"] >= 4 else None
             if channels is not None:
                 channels = ShapeChannels(
                     profiles=_json_array(channels["profiles"]).reshape(-1, CHANNEL_SIZES[0]),
@@ -191,7 +189,7 @@ class ShapeDescriptor:
 
 
 def _channels_from_bytes(blob: bytes, offset: int, n: int, version: int) -> ShapeChannels | None:
-    """The channels after the features (``n`` rows); those of versions 2-4 are checked and dropped."""
+    """The channels after the features (``n`` rows); those of versions 2 and 3 are checked and dropped."""
     header = _OLD_CHANNEL_HEADERS.get(version, _CHANNEL_HEADER)
     if len(blob) < offset + header.size:
         raise ValueError("descriptor bytes are truncated")
@@ -204,7 +202,7 @@ def _channels_from_bytes(blob: bytes, offset: int, n: int, version: int) -> Shap
     offset += header.size
     if n > _MAX_ENDPOINTS or len(blob) != offset + 8 * sum(counts):
         raise ValueError("descriptor bytes have the wrong length")
-    if version < _CHANNELS_SINCE:
+    if version < 4:
         return None
     parts = []
     for count in counts:

@@ -20,44 +20,43 @@ distance at small t).
 the Euclidean distance, let E(x) = |e(x) − ē|², ē the part's M-weighted mean
 (the origin up to round-off: φ_i is M-orthogonal to the constants of each
 part). E is x's mean squared biharmonic distance to the part less the part's
-spread, ``Σ_y M_y d_B(x, y)² = E(x) + Σ_y M_y E(y)`` (a part of unit mass).
-Each part's centre c is ē itself, the point of least mean squared biharmonic
-distance to the part: a weighted mean, it moves as little as the surface does.
-(:func:`centre_weights` gives the centres between that and version 4's, a soft
-minimum of E, for the bench to measure: the mean of the embedded points weighted
-by ``M exp(−(E − E_min) / (τ (Ē − E_min)))``, Ē the part's mean of E; τ =
-:data:`CENTRE_TEMPERATURE` = ∞ is ē, τ = 0 the vertex of least E.)
+spread, ``Σ_y M_y d_B(x, y)² = E(x) + Σ_y M_y E(y)`` (a part of unit mass), so
+each part's centre c, its vertex of least mean squared distance, is its vertex
+of least E, found in one pass.
 
 **Field.** ``f(x) = |e(x) − c| / max_y |e(y) − c|`` in [0, 1] (c of x's part),
 the intrinsic counterpart of the paper's normalised mixture distance; the
 descriptor's R bands and pruning threshold then give the skeleton, as for the
 paper's field, but on the proxy's 4,000 vertices (cheap; the bands are taken of
 an intrinsic function, so the proxy's vertex positions matter for the node
-positions only). The root sits at the first part's centroid in space with the
-centre's weights (:func:`root_position`), and the path profiles take the
-root's level as the lowest band's lower level (c lies off the surface, so the
-field's least value is above 0; :func:`~.path_profiles.node_levels`).
+positions only). The root sits at the first part's centre (:func:`root_position`).
 
-*Changed in descriptor version 5* (issue 30, "one geometry, one descriptor"):
-version 4's centre was the part's vertex of least E (τ = 0 here), the root
-there. A minimum is not continuous in the geometry: where a body is a flat
-valley of E with near-equal minima far apart (the real CGAL dino and bear),
-cutting its non-planar quads along the other diagonal moved that vertex
-0.22 √area across the dino, the field's top by 3 % and every profile with it
-(fused D 0.022, the bear 0.020). τ was chosen among 0, 0.3, 1, 3, 10, 30 and ∞
-on eight CGAL meshes outside the bench's storage table, the 64-vertex cylinder
-of ``tests/test_core_fusion.py`` and the bent figures of
-``tests/test_core_intrinsic_field.py`` (``bench/storage_invariance.py --centre
-soft:τ``, docs/BENCHMARKS.md): every finite τ > 0 mixes a symmetric shape's ring
-of near-equal minima partly, and so picks a point on it by the triangulation's
-noise (the cylinder's caps cut otherwise: 0.03 at τ = 0.3), and raised the
-worst fused D of others (the lion 0.028 at τ = 10, the triceratops 0.013 at 30); τ = 3, the best of
-them on those meshes, gave the straight six-limbed figure an endpoint more than
-its bent copies. ∞ needs no constant. What it costs: c lies off the surface, so a flat face ringed by the
-field's least values is a local maximum and can add an endpoint (the generated
-hand's palm), and a symmetric shape's caps are nearly level (docs/METHOD.md,
-known limits). The paper's mode and field (:mod:`..skeleton.field`) are
-unchanged.
+**Centres measured and not kept** (issue 30, "one geometry, one descriptor").
+A minimum is not continuous in the geometry: where a body is a flat valley of E
+with near-equal minima far apart (the real CGAL dino and bear), cutting its
+non-planar quads along the other diagonal moves c 0.22 √area across the dino,
+the field's top by 3 % and every profile with it (fused D 0.022, the bear
+0.020). :func:`centre_weights` gives, for the bench to measure, a soft minimum
+instead: c the mean of the embedded points weighted by
+``M exp(−(E − E_min) / (τ (Ē − E_min)))`` (Ē the part's mean of E), the root
+the same weights' centroid in space, with τ = :data:`CENTRE_TEMPERATURE`: 0 is
+the vertex above (the default: the descriptor's bytes are version 4's), ∞ the
+plain mean ē, which moves as little as the surface does (``bench/
+storage_invariance.py --centre mean|soft:τ``; docs/BENCHMARKS.md, "One
+geometry"). The mean brings the bench's 31 meshes within fused D 0.01 (the dino
+0.005, the bear 0.005), but it lies off the surface: a flat face or cap ringed
+by the field's least values is a local maximum, nearly level on a symmetric
+shape, and the bands cut it by the triangulation's noise. Blender's OBJ of a
+concave L-shaped prism then reads 0.0126 from its scene object
+(``tests/test_blender_exported_files.py``, limit 0.01), the gen set's paths
+retrieval loses 0.017 first tier and the mixed set's fused default 0.013.
+Finite τ mixes a symmetric shape's ring of equal minima partly (the cylinder of
+``tests/test_core_fusion.py`` 0.03 at τ = 0.3), and τ = 3 and 5, the best on
+eight CGAL meshes outside the bench's table, give a straight six-limbed figure
+an endpoint more than its bent copies. So the default stays the vertex.
+Where the field's least value is above 0 (τ > 0) the path profiles take the
+root's level as the lowest band's lower level (:func:`~.path_profiles.node_levels`;
+0, as before, at the vertex).
 
 **Length.** The profiles' first number is the endpoint's d_B from the centre
 as a length (:data:`BIHARMONIC_UNIT` times d_B on the unit-area surface):
@@ -125,9 +124,9 @@ class IntrinsicSkeleton:
     field_length: float
 
 
-# The soft minimum's temperature, in units of E's spread (module docstring): inf, the plain mean, chosen on
-# meshes outside the bench's storage table (docs/BENCHMARKS.md, "One geometry"); 0 is version 4's vertex.
-CENTRE_TEMPERATURE = np.inf
+# The soft minimum's temperature, in units of E's spread (module docstring): 0, the vertex of least E (the
+# bench measures the others: inf is the plain mean; docs/BENCHMARKS.md, "One geometry").
+CENTRE_TEMPERATURE = 0.0
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
@@ -172,8 +171,8 @@ def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndar
 
 
 def root_position(pairs: Eigenpairs) -> np.ndarray:
-    """(3,) the skeleton's root: the first part's centroid on the proxy with the centre's weights, continuous
-    in the geometry as the centre is (the vertex of least value jumps where the minima are near-equal)."""
+    """(3,) the skeleton's root: the first part's centroid on the proxy with the centre's weights (at the
+    default temperature, 0, its centre vertex)."""
     weights, _, part = centre_weights(pairs)
     return _part_means(pairs.vertices, weights, part)[0]
 
