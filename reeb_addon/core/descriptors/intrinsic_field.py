@@ -146,17 +146,23 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
 def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(weights (p,) of the soft minimum, the embedding (p, k), each vertex's part (p,)) at
     :data:`CENTRE_TEMPERATURE`: ``M exp(-(E - E_min) / (τ (Ē - E_min)))`` per part, E the squared
-    distance to the part's mean in the embedding and Ē its mean; τ = 0 the vertices of least E alone."""
+    distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone."""
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
+    if CENTRE_TEMPERATURE == 0:
+        # One vertex per part, the first of least |e|² (ē is 0 up to round-off), as version 4 chose it: a
+        # symmetric shape's tied minima must not be averaged into a point off the surface.
+        order = np.lexsort((np.einsum("ij,ij->i", embedded, embedded), part))
+        first = order[np.r_[True, part[order[1:]] != part[order[:-1]]]]
+        weights = np.zeros(len(part))
+        weights[first] = 1.0
+        return weights, embedded, part
     diff = embedded - _part_means(embedded, pairs.mass, part)[part]
     energy = np.einsum("ij,ij->i", diff, diff)
     least = np.full(int(part.max()) + 1, np.inf)
     np.minimum.at(least, part, energy)
     excess = energy - least[part]
-    if CENTRE_TEMPERATURE == 0:
-        return (excess == 0).astype(np.float64), embedded, part
     spread = _part_means(excess[:, None], pairs.mass, part)[:, 0]
     scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
     return pairs.mass * np.exp(-excess / scale[part]), embedded, part
