@@ -14,7 +14,7 @@ paper's skeleton (the drawn one) is shown beside for that share.
 
 :func:`centre_variant` sets, for a measurement, the temperature of the field's soft-minimum centre
 (core/descriptors/intrinsic_field.py, ``CENTRE_TEMPERATURE``): ``vertex`` (0: d_B from each part's vertex
-of least mean squared distance, the root there, as the release before), ``mean`` (inf: the plain mean in
+of least mean squared distance, the root there: the default), ``mean`` (inf: the plain mean in
 the embedding), ``soft:τ``, or ``default`` (``bench/storage_invariance.py --centre``).
 """
 
@@ -48,8 +48,8 @@ from reeb_addon.core.mesh.weld import geometric_order  # noqa: E402
 
 @contextlib.contextmanager
 def centre_variant(name: str):
-    """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (the release before),
-    ``mean`` (the plain mean in the embedding) or ``soft:τ`` (the core's soft minimum at another τ)."""
+    """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (τ 0, the vertex of least
+    mean squared distance, today's default), ``mean`` (τ inf, the plain mean in the embedding) or ``soft:τ``."""
     saved = field_module.CENTRE_TEMPERATURE
     if name != "default":
         named = {"vertex": 0.0, "mean": np.inf}

@@ -22,8 +22,8 @@ reference. The same geometry is then
 The fused D is taken on the pair scales (:data:`reeb_addon.core.search.fusion.PAIR_SCALES`), the D of
 two shapes compared alone; a library's local scales never fall below a quarter of them, so a library
 shows a copy at most four times this. ``--centre`` measures the paths field with another centre
-(bench/paths_field.py's ``centre_variant``: the release before's vertex, the plain mean, or the soft
-minimum at another temperature). Prints one row per mesh (its worst D and where) and the worst D of
+(bench/paths_field.py's ``centre_variant``: the vertex, the default; the plain mean; or the soft
+minimum at a temperature between). Prints one row per mesh (its worst D and where) and the worst D of
 each kind of change over every mesh, as markdown.
 """
 
@@ -51,7 +51,7 @@ def _arguments():
     p.add_argument("--join-angle", type=float, default=10.0,
                    help="triangles joined into quads within this many degrees of flat (default 10)")
     p.add_argument("--centre", default="default",
-                   help="the paths field's centre: default (the core's), vertex (the release before), mean, soft:TAU")
+                   help="the paths field's centre: default (the core's, the vertex), vertex, mean, soft:TAU")
     return p.parse_args()
 
 
