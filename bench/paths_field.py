@@ -11,11 +11,17 @@ ranking (leave-one-out NN, FT, mAP, as bench/retrieval.py measures them), the
 time per shape of field + skeleton + profiles (best of one, same run), and the
 share of re-posed copies whose endpoint count equals their original's; the
 paper's skeleton (the drawn one) is shown beside for that share.
+
+:func:`centre_variant` sets, for a measurement, the temperature of the field's soft-minimum centre
+(core/descriptors/intrinsic_field.py, ``CENTRE_TEMPERATURE``): ``vertex`` (0: d_B from each part's vertex
+of least mean squared distance, the root there: the default), ``mean`` (inf: the plain mean in
+the embedding), ``soft:τ``, or ``default`` (``bench/storage_invariance.py --centre``).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -30,6 +36,7 @@ import real_poses  # noqa: E402
 from sets import measures, rankings  # noqa: E402
 from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD, DEFAULT_RESOLUTION, analyse  # noqa: E402
 from reeb_addon.core.descriptors.features import endpoint_features  # noqa: E402
+from reeb_addon.core.descriptors import intrinsic_field as field_module  # noqa: E402
 from reeb_addon.core.descriptors.intrinsic_field import BIHARMONIC_UNIT, intrinsic_field, intrinsic_profiles  # noqa: E402
 from reeb_addon.core.mesh.kernels import triangle_areas  # noqa: E402
 from reeb_addon.core.descriptors.path_profiles import path_profiles, profile_distances  # noqa: E402
@@ -37,6 +44,20 @@ from reeb_addon.core.skeleton.pruning import prune  # noqa: E402
 from reeb_addon.core.skeleton.reeb import skeleton_of_checked  # noqa: E402
 from reeb_addon.core.descriptors.spectrum import _main_parts, laplace_eigenpairs, surface_proxy  # noqa: E402
 from reeb_addon.core.mesh.weld import geometric_order  # noqa: E402
+
+
+@contextlib.contextmanager
+def centre_variant(name: str):
+    """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (τ 0, the vertex of least
+    mean squared distance, today's default), ``mean`` (τ inf, the plain mean in the embedding) or ``soft:τ``."""
+    saved = field_module.CENTRE_TEMPERATURE
+    if name != "default":
+        named = {"vertex": 0.0, "mean": np.inf}
+        field_module.CENTRE_TEMPERATURE = named[name] if name in named else float(name.split(":")[1])
+    try:
+        yield
+    finally:
+        field_module.CENTRE_TEMPERATURE = saved
 
 
 def in_proxy_units(v, t):

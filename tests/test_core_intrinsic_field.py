@@ -11,7 +11,8 @@ from reeb_addon import shapes
 from reeb_addon.core import analyse, describe
 from reeb_addon.core.descriptors.intrinsic_field import intrinsic_field, intrinsic_profiles, intrinsic_skeleton
 from reeb_addon.core.descriptors.path_profiles import PROFILE_SIZE, path_profiles, profile_distances
-from reeb_addon.core.descriptors.spectrum import laplace_eigenpairs
+from reeb_addon.core.descriptors import intrinsic_field as field_module
+from reeb_addon.core.descriptors.spectrum import Eigenpairs, laplace_eigenpairs
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
 import real_poses  # noqa: E402  (the bench's re-posing along a mesh's own skeleton)
@@ -41,6 +42,29 @@ def test_the_field_is_the_biharmonic_distance_from_the_vertex_of_least_mean_squa
     assert top == pytest.approx(direct.max(), rel=1e-6)
     assert np.allclose(values, direct / direct.max(), atol=1e-6)
     assert values[centres[0]] == 0 and values.max() == pytest.approx(1.0) and values.min() >= 0
+
+
+def _two_wells(tilt):
+    """Eigenpairs of a made-up embedding e(x) = (x² + tilt·x, 0.3 x), x in [-1, 1]: its squared distance
+    to the mean has two near-equal minima far apart (x ≈ ±0.58), the lower one chosen by the tilt's sign."""
+    x = np.linspace(-1.0, 1.0, 201)
+    return Eigenpairs(np.ones(2), np.stack([x ** 2 + tilt * x, 0.3 * x], 1), np.full(len(x), 1 / len(x)), 0,
+                      np.c_[x, np.zeros((len(x), 2))], np.zeros((0, 3), np.int64))
+
+
+def test_from_the_mean_the_field_moves_as_little_as_the_surface_where_its_least_value_jumps(monkeypatch):
+    """Near-equal minima far apart (the real dino's and bear's bodies): a tiny change of the geometry
+    moves the vertex of least value across the body; measured from the mean (``CENTRE_TEMPERATURE`` inf,
+    the centre bench/storage_invariance.py --centre mean measures) the field and its top do not move, from
+    that vertex (the default, 0) the field moves by a third of its range."""
+    monkeypatch.setattr(field_module, "CENTRE_TEMPERATURE", np.inf)
+    (a, ca, ta), (b, cb, tb) = intrinsic_field(_two_wells(1e-4)), intrinsic_field(_two_wells(-1e-4))
+    x = _two_wells(0).vertices[:, 0]
+    assert x[ca[0]] * x[cb[0]] < 0 and min(abs(x[ca[0]]), abs(x[cb[0]])) > 0.5   # the least value jumps across
+    assert np.abs(a - b).max() < 1e-3 and abs(ta - tb) < 1e-3 * ta
+    e = _two_wells(1e-4).vectors
+    from_one, from_other = (np.linalg.norm(e - e[c[0]], axis=1) for c in (ca, cb))
+    assert np.abs(from_one / from_one.max() - from_other / from_other.max()).max() > 0.3
 
 
 def test_each_loose_part_gets_its_own_centre():
@@ -94,3 +118,23 @@ def test_the_paths_channel_is_invariant_to_rotation_translation_and_scale():
 def test_no_eigenpairs_no_paths():
     assert intrinsic_skeleton(None, 22, 0.01) is None
     assert intrinsic_profiles(None, 22, 0.01).shape == (0, PROFILE_SIZE)
+
+
+def test_the_drop_to_the_root_is_half_the_lowest_band(monkeypatch):
+    """From the mean (off the surface) the field's least value is above 0; the root's level is the lower
+    level of the lowest band it joins, so the profiles' samples are spread over the path, not over its last
+    edge to a root at 0 (at the default centre, a vertex, that level is 0 as before)."""
+    from reeb_addon.core.descriptors.path_profiles import node_levels
+
+    v, t = shapes.figure(3, 0.3, spacing=0.09)
+    pairs = laplace_eigenpairs(v, t)
+    at_vertex = intrinsic_skeleton(pairs, 22, 0.01).skeleton
+    assert node_levels(at_vertex)[at_vertex.root] == 0
+    monkeypatch.setattr(field_module, "CENTRE_TEMPERATURE", np.inf)
+    found = intrinsic_skeleton(pairs, 22, 0.01)
+    sk, level = found.skeleton, node_levels(found.skeleton)
+    joined = sk.edges[(sk.edges == sk.root).any(axis=1)].ravel()
+    joined = joined[joined != sk.root]
+    band = int(sk.band[joined].min())
+    assert found.values.min() > 0 and level[sk.root] == sk.levels[band] > 0
+    assert level[joined].min() - level[sk.root] == pytest.approx(0.5 * (sk.levels[band + 1] - sk.levels[band]))

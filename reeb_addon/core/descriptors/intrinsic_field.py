@@ -16,17 +16,47 @@ bent limb keeps it, and it is smooth and global (no cut locus, unlike a
 geodesic distance; not dominated by small features, unlike a diffusion
 distance at small t).
 
-**Centre.** Each loose part's centre c is its vertex of least mean squared
-biharmonic distance to the part, ``Σ_y M_y d_B(x, y)² = Σ_i (φ_i(x)² + 1)/λ_i²``
-(φ_i is M-orthogonal to the constants and of unit M-norm), i.e. the vertex
-minimising ``Σ_i φ_i(x)² / λ_i²``: intrinsic, found in one pass.
+**Centre.** In the biharmonic embedding ``e(x) = (φ_i(x) / λ_i)_i``, where d_B is
+the Euclidean distance, let E(x) = |e(x) − ē|², ē the part's M-weighted mean
+(the origin up to round-off: φ_i is M-orthogonal to the constants of each
+part). E is x's mean squared biharmonic distance to the part less the part's
+spread, ``Σ_y M_y d_B(x, y)² = E(x) + Σ_y M_y E(y)`` (a part of unit mass), so
+each part's centre c, its vertex of least mean squared distance, is its vertex
+of least E, found in one pass.
 
-**Field.** ``f(x) = d_B(x, c) / max_y d_B(y, c)`` in [0, 1] (c the centre of
-x's part), the intrinsic counterpart of the paper's normalised mixture
-distance; the descriptor's R bands and pruning threshold then give the
-skeleton, as for the paper's field, but on the proxy's 4,000 vertices (cheap;
-the bands are taken of an intrinsic function, so the proxy's vertex positions
-matter for the node positions only).
+**Field.** ``f(x) = |e(x) − c| / max_y |e(y) − c|`` in [0, 1] (c of x's part),
+the intrinsic counterpart of the paper's normalised mixture distance; the
+descriptor's R bands and pruning threshold then give the skeleton, as for the
+paper's field, but on the proxy's 4,000 vertices (cheap; the bands are taken of
+an intrinsic function, so the proxy's vertex positions matter for the node
+positions only). The root sits at the first part's centre (:func:`root_position`).
+
+**Centres measured and not kept** (issue 30, "one geometry, one descriptor").
+A minimum is not continuous in the geometry: where a body is a flat valley of E
+with near-equal minima far apart (the real CGAL dino and bear), cutting its
+non-planar quads along the other diagonal moves c 0.22 √area across the dino,
+the field's top by 3 % and every profile with it (fused D 0.022, the bear
+0.020). :func:`centre_weights` gives, for the bench to measure, a soft minimum
+instead: c the mean of the embedded points weighted by
+``M exp(−(E − E_min) / (τ (Ē − E_min)))`` (Ē the part's mean of E), the root
+the same weights' centroid in space, with τ = :data:`CENTRE_TEMPERATURE`: 0 is
+the vertex above (the default: the descriptor's bytes are version 4's), ∞ the
+plain mean ē, which moves as little as the surface does (``bench/
+storage_invariance.py --centre mean|soft:τ``; docs/BENCHMARKS.md, "One
+geometry"). The mean brings the bench's 31 meshes within fused D 0.01 (the dino
+0.005, the bear 0.005), but it lies off the surface: a flat face or cap ringed
+by the field's least values is a local maximum, nearly level on a symmetric
+shape, and the bands cut it by the triangulation's noise. Blender's OBJ of a
+concave L-shaped prism then reads 0.0126 from its scene object
+(``tests/test_blender_exported_files.py``, limit 0.01), the gen set's paths
+retrieval loses 0.017 first tier and the mixed set's fused default 0.013.
+Finite τ mixes a symmetric shape's ring of equal minima partly (the cylinder of
+``tests/test_core_fusion.py`` 0.03 at τ = 0.3), and τ = 3 and 5, the best on
+eight CGAL meshes outside the bench's table, give a straight six-limbed figure
+an endpoint more than its bent copies. So the default stays the vertex.
+Where the field's least value is above 0 (τ > 0) the path profiles take the
+root's level as the lowest band's lower level (:func:`~.path_profiles.node_levels`;
+0, as before, at the vertex).
 
 **Length.** The profiles' first number is the endpoint's d_B from the centre
 as a length (:data:`BIHARMONIC_UNIT` times d_B on the unit-area surface):
@@ -36,8 +66,9 @@ distance π r, with r = 1/√(4π), and d_B² = r⁴ Σ_{odd l ≤ 4} 4 (2l + 1)
 so it reads in the units of √(surface area) of the other lengths. Fixed by that
 formula, not fitted to any set.
 
-``intrinsic_field(pairs)`` -> (values (p,) in [0, 1], centre vertices (parts,),
-scale: the largest d_B on the unit-area proxy); ``intrinsic_skeleton(pairs,
+``intrinsic_field(pairs)`` -> (values (p,) in [0, 1], each part's vertex of least value (parts,),
+scale: the largest d_B to a centre on the unit-area proxy); ``centre_weights(pairs)`` -> (weights (p,),
+embedding (p, k), parts (p,)); ``root_position(pairs)`` -> (3,); ``intrinsic_skeleton(pairs,
 resolution, prune_threshold)`` -> :class:`IntrinsicSkeleton` (the pruned
 skeleton on the proxy, its endpoint nodes in canonical order, the field and
 the length its range stands for), or
@@ -60,7 +91,7 @@ from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
-__all__ = ["intrinsic_field", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
+__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
 
 
 def _sphere_biharmonic_unit(k: int = SPECTRUM_SIZE) -> float:
@@ -93,22 +124,63 @@ class IntrinsicSkeleton:
     field_length: float
 
 
+# The soft minimum's temperature, in units of E's spread (module docstring): 0, the vertex of least E (the
+# bench measures the others: inf is the plain mean; docs/BENCHMARKS.md, "One geometry").
+CENTRE_TEMPERATURE = 0.0
+
+
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
-    """(values (p,) in [0, 1], centre (parts,) vertex ids, largest d_B) of the proxy; see the module docstring."""
+    """(values (p,) in [0, 1], each part's vertex of least value (parts,), largest d_B to a centre) of the
+    proxy; see the module docstring."""
+    weights, embedded, part = centre_weights(pairs)
+    centre = _part_means(embedded, weights, part)                    # (parts, k)
+    diff = embedded - centre[part]
+    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    top = float(distance.max())
+    # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
+    order = np.lexsort((distance, part))
+    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
+    return (distance / top if top > 0 else np.zeros_like(distance)), order[first], top
+
+
+def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(weights (p,) of the soft minimum, the embedding (p, k), each vertex's part (p,)) at
+    :data:`CENTRE_TEMPERATURE`: ``M exp(-(E - E_min) / (τ (Ē - E_min)))`` per part, E the squared
+    distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone."""
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
-    energy = np.einsum("ij,ij->i", embedded, embedded)
-    # Per part, its vertex of least energy (lexsort: by part, then energy; the first of each part).
-    order = np.lexsort((energy, part))
-    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
-    centres = order[first]
-    centre_of = np.empty(int(part.max()) + 1, np.int64)
-    centre_of[part[centres]] = centres
-    diff = embedded - embedded[centre_of[part]]
-    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    top = float(distance.max())
-    return (distance / top if top > 0 else np.zeros_like(distance)), centres, top
+    if CENTRE_TEMPERATURE == 0:
+        # One vertex per part, the first of least |e|² (ē is 0 up to round-off), as version 4 chose it: a
+        # symmetric shape's tied minima must not be averaged into a point off the surface.
+        order = np.lexsort((np.einsum("ij,ij->i", embedded, embedded), part))
+        first = order[np.r_[True, part[order[1:]] != part[order[:-1]]]]
+        weights = np.zeros(len(part))
+        weights[first] = 1.0
+        return weights, embedded, part
+    diff = embedded - _part_means(embedded, pairs.mass, part)[part]
+    energy = np.einsum("ij,ij->i", diff, diff)
+    least = np.full(int(part.max()) + 1, np.inf)
+    np.minimum.at(least, part, energy)
+    excess = energy - least[part]
+    spread = _part_means(excess[:, None], pairs.mass, part)[:, 0]
+    scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
+    return pairs.mass * np.exp(-excess / scale[part]), embedded, part
+
+
+def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """(parts, d) the weighted mean of the rows of ``x`` (p, d) over each part."""
+    n = int(part.max()) + 1
+    total = np.bincount(part, weights, n)
+    sums = np.stack([np.bincount(part, weights * column, n) for column in x.T], axis=1)
+    return sums / np.maximum(total, 1e-300)[:, None]
+
+
+def root_position(pairs: Eigenpairs) -> np.ndarray:
+    """(3,) the skeleton's root: the first part's centroid on the proxy with the centre's weights (at the
+    default temperature, 0, its centre vertex)."""
+    weights, _, part = centre_weights(pairs)
+    return _part_means(pairs.vertices, weights, part)[0]
 
 
 def _parts(pairs: Eigenpairs) -> np.ndarray:
@@ -123,11 +195,10 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     """The pruned skeleton of :func:`intrinsic_field` on the proxy (None without eigenpairs or proxy)."""
     if pairs is None or pairs.vertices is None or len(pairs.values) <= pairs.n_parts:
         return None
-    values, centres, top = intrinsic_field(pairs)
+    values, _, top = intrinsic_field(pairs)
     v = np.ascontiguousarray(pairs.vertices, dtype=np.float64)
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
-    # The root at the (first part's) centre vertex: an intrinsic point, not the centroid in space.
-    raw = skeleton_of_checked(v, tri, values, v[centres[0]], resolution, refine_loops=True)
+    raw = skeleton_of_checked(v, tri, values, root_position(pairs), resolution, refine_loops=True)
     pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
