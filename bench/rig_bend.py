@@ -1,7 +1,7 @@
 """How cleanly a rig's limbs bend: our rig's weights against Blender's own Automatic Weights, one run.
 
 ``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6 2:1 ...] [--sized 50000 200000]
-[--size 2] [--limbs] [--moved] [--no-own] [--choice] [--smoothing tau] [--smooth tau ...]``
+[--size 2] [--limbs] [--moved] [--folds] [--follow] [--no-own] [--choice] [--smoothing tau] [--smooth tau ...]``
 
 Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
 ``reeb_addon.shapes.figure``, and figure 4 at ``--sized`` vertex counts, where our heat runs on a proxy) is scaled to 2 units (its largest extent) and rigged by
@@ -17,7 +17,10 @@ time (ours: the whole build, bones and weights; Blender's: its operator alone) a
 own heat's counts, on how many limbs it is at most Blender's on both, and its whole build's time.
 ``--size`` scales every mesh to that many units instead of 2; ``--limbs`` prints a row per limb too;
 ``--own-no-limit`` runs our heat without Blender's weight limit; ``--moved`` prints how many vertices the turned limbs
-move (past 1 % of the size), ours against Blender's heat. ``--choice`` runs the choice set instead (CGAL's homer,
+move (past 1 % of the size), ours against Blender's heat; ``--folds`` the triangles they turn over (ours,
+Blender's heat, then the other columns'); ``--follow`` how far each turned limb's tip follows the turn (the
+TIP vertices nearest the chain's tip: their mean displacement over that of a rigid turn; 1 is a limb whose end
+moves with its bones). ``--choice`` runs the choice set instead (CGAL's homer,
 mannequin-devil and bull, figures 2 and 5, and 3, 4, 6 at pose 1: none of the report's), ``--smoothing`` sets our
 builds' ``weight_smoothing`` and ``--smooth tau ...`` adds a column per tau of our weights smoothed by
 ``core.rig.smoothing`` (with ``--smoothing 0``: Blender's heat at 8 units smoothed), to choose tau.
@@ -117,31 +120,70 @@ def bend(rigs, chain, degrees):
         pb.rotation_euler = (np.radians(degrees), 0.0, 0.0)
 
 
-def compare(ob, rig, triangles, others=(), moved=None):
+def flipped(rest, bent, triangles) -> int:
+    """How many of ``triangles`` (F, 3) the bend turns over: the normal at ``bent`` against the normal at
+    ``rest`` (negative dot). A fold shows here whatever length its edges pass through; the stretch of an
+    edge in a fold peaks where it crosses zero length, and an edge folded past zero can read short."""
+    def normals(x):
+        return np.cross(x[triangles[:, 1]] - x[triangles[:, 0]], x[triangles[:, 2]] - x[triangles[:, 0]])
+
+    return int(((normals(rest) * normals(bent)).sum(axis=1) < 0).sum())
+
+
+TIP = 20           # the vertices nearest a chain's tip whose share of the chain's turn is measured
+
+
+def tip_share(ob, rig, chain, rest, bent) -> float:
+    """How far the TIP vertices of ``ob`` nearest the tip of ``chain`` (turned at its first bone) follow the
+    turn: their mean displacement ``bent - rest`` over the mean displacement of the same vertices moved
+    rigidly with the first bone (1: the limb's end follows its bones, 0: it stays)."""
+    import bpy
+
+    bpy.context.view_layer.update()
+    pb = rig.pose.bones[chain[0]]
+    to_rig = rig.matrix_world.inverted() @ ob.matrix_world
+    m = np.array(to_rig.inverted() @ pb.matrix @ pb.bone.matrix_local.inverted() @ to_rig)
+    tip = np.array(to_rig.inverted() @ rig.data.bones[chain[-1]].tail_local)
+    near = np.argsort(np.linalg.norm(rest - tip, axis=1))[:TIP]
+    rigid = rest[near] @ m[:3, :3].T + m[:3, 3]
+    return float(np.linalg.norm(bent[near] - rest[near], axis=1).mean()
+                 / max(np.linalg.norm(rigid - rest[near], axis=1).mean(), 1e-30))
+
+
+def compare(ob, rig, triangles, others=(), moved=None, folds=None, follow=None):
     """(limbs, 4 + 2 k) per limb chain of ``rig`` turned by TURN at its first bone: edges stretched past 2× (or
     below 0.5×) and the worst stretch on ``ob`` (our weights), then the same on a copy with Blender's own
     Automatic Weights on the same bones (-1 and nan when Blender weights nothing), then on each of the k
     ``others`` (object, rig: the same bones, other weights); and Blender's seconds. ``moved`` (a list): a row
-    per limb appended, the vertices each weighting moves by more than MOVED of the size (-1: no weights)."""
+    per limb appended, the vertices each weighting moves by more than MOVED of the size (-1: no weights);
+    ``folds`` (a list): likewise the triangles each weighting turns over (:func:`flipped`); ``follow`` (a list):
+    likewise how far the limb's tip follows its turn (:func:`tip_share`, nan: no weights)."""
     from reeb_addon.blender.armature_objects import evaluated_positions
 
     heat_ob, heat_rig, heat_s = blender_heat(ob, rig)
     rigs = [rig] + ([heat_rig] if heat_rig else []) + list({id(r): r for _, r in others if r is not rig}.values())
-    edges = edges_of(np.asarray(triangles))
+    tris = np.asarray(triangles)
+    edges = edges_of(tris)
     rest = evaluated_positions(ob).astype(np.float64)
     rows = []
     for chain in limb_chains(rig).values():
         bend(rigs, chain, TURN)
-        row, far = [], []
+        row, far, over, share = [], [], [], []
         for o, used in [(ob, True), (heat_ob, heat_rig is not None)] + [(o, True) for o, _ in others]:
             bent = evaluated_positions(o).astype(np.float64) if used else None
             s = stretch(rest, bent, edges) if used else None
             row += [(s > 2).sum(), s.max()] if s is not None else [-1, np.nan]
             far.append(int((np.linalg.norm(bent - rest, axis=1) > MOVED * SIZE).sum()) if used else -1)
+            over.append(flipped(rest, bent, tris) if used else -1)
+            share.append(tip_share(ob, rig, chain, rest, bent) if used and follow is not None else np.nan)
         bend(rigs, chain, 0.0)
         rows.append(row)
         if moved is not None:
             moved.append(far)
+        if folds is not None:
+            folds.append(over)
+        if follow is not None:
+            follow.append(share)
     return np.array(rows, dtype=np.float64).reshape(-1, 4 + 2 * len(others)), heat_s
 
 
@@ -201,8 +243,8 @@ def measure(name, v, t, own=True, smoothing=None, taus=()):
             raise RuntimeError(f"{name}: the two builds made different bones")
         others.append((own_ob, own_rig))
     others += smoothed_copies(ob, rig, taus)
-    moved = []
-    rows, heat_s = compare(ob, rig, t, others, moved)
+    moved, folds, follow = [], [], []
+    rows, heat_s = compare(ob, rig, t, others, moved, folds, follow)
     limbs = list(limb_chains(rig))
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
     used = rig["reeb_rig_weights"] + (f" (proxy {rig['reeb_rig_proxy']:,})" if rig.get("reeb_rig_proxy") else "")
@@ -217,7 +259,9 @@ def measure(name, v, t, own=True, smoothing=None, taus=()):
                 own_note=own_rig.get("reeb_rig_note", "") if own else "",
                 smooth=[(tau, int(rows[:, c].sum()), rows[:, c + 1].max(), int(at_most(rows, c).sum()))
                         for tau, c in zip(taus, range(first, rows.shape[1], 2))],
-                rows=rows, limb_names=limbs, first=first, moved=np.array(moved).reshape(len(rows), -1).sum(axis=0))
+                rows=rows, limb_names=limbs, first=first, moved=np.array(moved).reshape(len(rows), -1).sum(axis=0),
+                folds=np.array(folds).reshape(len(rows), -1),
+                follow=np.array(follow, dtype=np.float64).reshape(len(rows), -1))
 
 
 def sized_figure(n):
@@ -260,6 +304,12 @@ def main():
     ap.add_argument("--limbs", action="store_true", help="a row per limb too")
     ap.add_argument("--moved", action="store_true",
                     help="a row per mesh: the vertices a turned limb moves (past MOVED of the size), summed")
+    ap.add_argument("--folds", action="store_true",
+                    help="the triangles the turned limbs turn over (folds), summed per mesh and, with --limbs, "
+                         "per limb")
+    ap.add_argument("--follow", action="store_true",
+                    help="how far each turned limb's tip follows the turn (its TIP nearest vertices), the least "
+                         "and the mean over a mesh's limbs and, with --limbs, per limb")
     ap.add_argument("--no-own", action="store_true", help="no column of our own bone heat (weights='HEAT')")
     ap.add_argument("--smoothing", type=float, default=None,
                     help="weight_smoothing of our builds (default: the parameter's default)")
@@ -313,12 +363,23 @@ def main():
             print(f"|   | vertices moved past {MOVED:.0%} of the size, summed over the limbs: ours {m[0]:,}, Blender heat "
                   f"{heat_moved}" + "".join(f", {label} {x:,}" for label, x in zip(
                       (["own heat"] if own else []) + [f"smoothed {tau:g}" for tau in args.smooth], m[2:])) + " |")
+        if args.folds:
+            f = r["folds"].sum(axis=0)
+            print(f"|   | triangles turned over, summed over the limbs: ours {f[0]:,}, Blender heat "
+                  f"{f[1] if r['heat'] else '–'}" + "".join(f", {label} {x:,}" for label, x in zip(
+                      (["own heat"] if own else []) + [f"smoothed {tau:g}" for tau in args.smooth], f[2:])) + " |")
+        if args.follow:
+            f = r["follow"]
+            print("|   | the turned limbs' tips follow the turn, least / mean over the limbs: " + ", ".join(
+                f"{label} {np.nanmin(f[:, k]):.2f} / {np.nanmean(f[:, k]):.2f}" for k, label in enumerate(
+                    ["ours", "Blender heat"] + (["own heat"] if own else []) + [f"smoothed {tau:g}" for tau in args.smooth])
+                if not np.isnan(f[:, k]).all()) + " |")
         if r["note"]:
             print(f"|   | {r['note']} |")
         if own and (r["own_note"] or r["own_used"] != "bone heat"):
             print(f"|   | own heat: {r['own_used']}, {r['own_note']} |")
         if args.limbs:
-            for limb, row in zip(r["limb_names"], r["rows"]):
+            for limb, row, fold, share in zip(r["limb_names"], r["rows"], r["folds"], r["follow"]):
                 heat = f"{int(row[2]):,} / {row[3]:.3f}×" if row[2] >= 0 else "failed"
                 worse = lambda c: "" if row[2] < 0 or (row[c] <= row[2] and row[c + 1] <= row[3] * (1 + 1e-6)) else " **worse**"  # noqa: E731
                 text = f"|   | limb {limb}: ours {int(row[0]):,} / {row[1]:.3f}×{worse(0)}, Blender heat {heat}"
@@ -326,6 +387,10 @@ def main():
                     text += f", own heat {int(row[4]):,} / {row[5]:.3f}×{worse(4)}"
                 for tau, c in zip(args.smooth, range(r["first"], len(row), 2)):
                     text += f", smoothed {tau:g} {int(row[c]):,} / {row[c + 1]:.3f}×{worse(c)}"
+                if args.folds:
+                    text += "; turned over: " + ", ".join(f"{x:,}" for x in fold)
+                if args.follow:
+                    text += "; tip follows: " + ", ".join(f"{x:.2f}" for x in share)
                 print(text + " |")
         sys.stdout.flush()
     print("limbs at most Blender's heat on both, over the meshes where it ran: "

@@ -126,11 +126,16 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
 def _assert_bends_as_cleanly_as_blenders_own(ob, rig, t):
     """Each limb chain turned 60 degrees at its first bone: on every limb, edges stretched past 2x (or below
     0.5x) at most those of Blender's own Automatic Weights on the same bones (the heat weights smoothed by
-    default, core/rig/smoothing.py), in sum fewer, and the worst stretch at most Blender's on every limb but
-    one at most (the elephant's limb 08 folds at 8.2x against 5.1x: docs/BENCHMARKS.md, "Bending")."""
-    rows, _ = rig_bend.compare(ob, rig, t)
+    default, core/rig/smoothing.py), in sum fewer, and the triangles it turns over (folds) at most Blender's on
+    every limb and fewer in sum; the worst stretch at most Blender's on every limb but one at most (the
+    elephant's limb 08: an edge of a fold ours makes smaller, 18 triangles turned over against 75, left at 0.12 of
+    its length where Blender's turns it past zero: 8.2x against 5.1x, docs/BENCHMARKS.md, "Bending")."""
+    folds = []
+    rows, _ = rig_bend.compare(ob, rig, t, folds=folds)
+    folds = np.array(folds)
     assert len(rows) and (rows[:, 2] >= 0).all()                    # Blender's own found a solution
     assert (rows[:, 0] <= rows[:, 2]).all() and rows[:, 0].sum() < rows[:, 2].sum(), rows
+    assert (folds[:, 0] <= folds[:, 1]).all() and folds[:, 0].sum() < folds[:, 1].sum(), folds
     assert (rows[:, 1] > rows[:, 3] * (1 + 1e-6)).sum() <= 1, rows
 
 
