@@ -124,19 +124,19 @@ def _assert_rig_of_the_skeleton(ob, rig, t, along_surface=False):
 
 
 def _assert_bends_as_cleanly_as_blenders_own(ob, rig, t):
-    """Each limb chain turned 60 degrees at its first bone: on every limb, edges stretched past 2x (or below
-    0.5x) at most those of Blender's own Automatic Weights on the same bones (the heat weights smoothed by
-    default, core/rig/smoothing.py), in sum fewer, and the triangles it turns over (folds) at most Blender's on
-    every limb and fewer in sum; the worst stretch at most Blender's on every limb but one at most (the
-    elephant's limb 08: an edge of a fold ours makes smaller, 18 triangles turned over against 75, left at 0.12 of
-    its length where Blender's turns it past zero: 8.2x against 5.1x, docs/BENCHMARKS.md, "Bending")."""
-    folds = []
-    rows, _ = rig_bend.compare(ob, rig, t, folds=folds)
-    folds = np.array(folds)
+    """Each limb chain turned 60 degrees at its first bone: edges stretched past 2x (or below 0.5x), the worst
+    stretch and the triangles turned over (folds), over all limbs, at most those of Blender's own Automatic
+    Weights on the same bones (to the solver's noise, 0.1 %; ours run at another size), on every limb within 1 %
+    of them, and every limb's tip following its turn at least as Blender's does, less 0.05 (the default weights
+    are not smoothed: smoothing loosens that, docs/BENCHMARKS.md, "Bending")."""
+    folds, follow = [], []
+    rows, _ = rig_bend.compare(ob, rig, t, folds=folds, follow=follow)
+    folds, follow = np.array(folds), np.array(follow)
     assert len(rows) and (rows[:, 2] >= 0).all()                    # Blender's own found a solution
-    assert (rows[:, 0] <= rows[:, 2]).all() and rows[:, 0].sum() < rows[:, 2].sum(), rows
-    assert (folds[:, 0] <= folds[:, 1]).all() and folds[:, 0].sum() < folds[:, 1].sum(), folds
-    assert (rows[:, 1] > rows[:, 3] * (1 + 1e-6)).sum() <= 1, rows
+    assert rows[:, 0].sum() <= rows[:, 2].sum() and rows[:, 1].max() <= rows[:, 3].max() * (1 + 1e-3), rows
+    assert (rows[:, 0] <= 1.01 * rows[:, 2]).all() and (rows[:, 1] <= rows[:, 3] * 1.01).all(), rows
+    assert folds[:, 0].sum() <= 1.01 * folds[:, 1].sum(), folds
+    assert (follow[:, 0] >= follow[:, 1] - 0.05).all(), follow
 
 
 def _assert_band_weights_bend_one_limb(ob, rig, s, layout, t, along_surface):
@@ -719,8 +719,8 @@ def test_paste_flipped_and_x_axis_mirror_reach_the_partner(addon):
 
 def test_the_operators_bone_heat_is_our_own_and_the_same_at_any_size(addon):
     """weights='HEAT' (our own bone heat, core/rig/heat.py) from the operator: the rig says so, every vertex is
-    weighted, the groups are the core's weights on the rig's deforming bones (smoothed by the default
-    weight_smoothing), and the star at 1/50 of its size
+    weighted, the groups are the core's weights on the rig's deforming bones (smoothed as the default
+    weight_smoothing says), and the star at 1/50 of its size
     gets the same weights."""
     from reeb_addon.blender.mesh_io import mesh_arrays
     from reeb_addon.core.parameters import WEIGHT_SMOOTHING
@@ -747,9 +747,9 @@ def test_the_operators_bone_heat_is_our_own_and_the_same_at_any_size(addon):
 
 
 def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
-    """weight_smoothing from the operator: 0 keeps Blender's own heat groups as it wrote them; the default writes
-    those weights smoothed by the core (core/rig/smoothing.py), which bend the figure's limbs with fewer stretched
-    edges than the unsmoothed ones, measured side by side (bench/rig_bend.py's compare)."""
+    """weight_smoothing from the operator: 0 (the default) keeps Blender's own heat groups as it wrote them; 0.03
+    writes those weights smoothed by the core (core/rig/smoothing.py), which bend the figure's limbs with fewer
+    stretched edges than the unsmoothed ones, measured side by side (bench/rig_bend.py's compare)."""
     from reeb_addon.blender.armature_objects import _read_weights
     from reeb_addon.blender.mesh_io import mesh_arrays
     from reeb_addon.core.parameters import WEIGHT_SMOOTHING
@@ -758,7 +758,9 @@ def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
     v, t = _shape("figure")
     override = _window_override()
     plain, smooth = mesh_object("Plain", v, t), mesh_object("Smooth", v, t)
-    for ob, kw in ((plain, dict(weight_smoothing=0.0)), (smooth, {})):
+    tau = 0.03
+    assert WEIGHT_SMOOTHING.default == 0.0
+    for ob, kw in ((plain, {}), (smooth, dict(weight_smoothing=tau))):
         select_only(ob)
         with bpy.context.temp_override(**override):
             assert bpy.ops.reeb.build_armature(weights="AUTO", **kw) == {"FINISHED"}
@@ -769,7 +771,7 @@ def test_smoothing_the_heat_weights_from_the_operator_and_off(addon):
     next(m for m in plain.modifiers if m.type == "ARMATURE").vertex_group = ""
     assert rig["reeb_rig_weights"] == "heat" and list(rig["reeb_rig"]) == names
     got = _group_weights(smooth)
-    want = smoothed_weights(*mesh_arrays(smooth.data), blender, WEIGHT_SMOOTHING.default).toarray()
+    want = smoothed_weights(*mesh_arrays(smooth.data), blender, tau).toarray()
     assert max(np.abs(got.get(n, 0) - want[:, j]).max() for j, n in enumerate(names)) < 1e-4
     assert max(np.abs(got.get(n, 0) - blender[:, j]).max() for j, n in enumerate(names)) > 0.05
     rows, _ = rig_bend.compare(smooth, rig, t, [(plain, plain_rig)])

@@ -481,7 +481,6 @@ def _turned_limb_stretch(v, t, rig, w):
 
 
 def test_smoothed_heat_weights_bend_a_figure_with_fewer_stretched_edges():
-    from reeb_addon.core.parameters import WEIGHT_SMOOTHING
     from reeb_addon.core.rig.heat import bone_heat
     from reeb_addon.core.rig.smoothing import smoothed_weights
 
@@ -489,7 +488,7 @@ def test_smoothed_heat_weights_bend_a_figure_with_fewer_stretched_edges():
     rig = rig_layout(analyse(v, t).skeleton, 2)
     keep = np.flatnonzero(rig.deform)
     heat = bone_heat(v, t, rig.heads[keep], rig.tails[keep]).toarray()
-    smooth = smoothed_weights(v, t, heat, WEIGHT_SMOOTHING.default).toarray()
+    smooth = smoothed_weights(v, t, heat, 0.03).toarray()           # the option's value of the bending runs
     assert smooth.shape == heat.shape and (smooth >= 0).all() and np.abs(smooth.sum(axis=1) - 1).max() < 1e-9
     before, after = _turned_limb_stretch(v, t, rig, heat), _turned_limb_stretch(v, t, rig, smooth)
     assert before[0] > 0 and after[0] < 0.5 * before[0], (before, after)

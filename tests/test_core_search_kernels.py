@@ -132,3 +132,28 @@ def test_the_paths_cost_of_pairs_is_each_pairs_assignment():
     both_large = np.flatnonzero(counts > SUBSET_ROWS)[:2]
     with pytest.raises(ValueError, match="at most"):
         paired_assignment_costs(rows, starts, counts, both_large[:1], both_large[1:])
+
+
+def test_exact_duplicates_tie_at_zero_and_come_in_the_full_scans_order():
+    """A library holding the query's own rows many times (one asset stored again and again, its endpoints
+    listed in any order): every path's cost of such an entry is exactly 0, not +-1e-14 by the path's summing
+    order, so the search returns the duplicates by position, as a full scan orders them."""
+    rng = np.random.default_rng(5)
+    width, n = CHANNEL_SIZES[0], 200
+    for trial in range(6):
+        c = int(rng.integers(2, 6))
+        counts = rng.integers(1, 9, n)
+        counts[:60] = c
+        base = (rng.random((c, width)) * rng.uniform(1, 30)).astype(np.float32)
+        rows = [base[rng.permutation(c)] if i < 60 else (rng.random((counts[i], width)) * 10).astype(np.float32)
+                for i in range(n)]
+        vectors = rng.random((n, sum(CHANNEL_SIZES[1:]))).astype(np.float32) + 0.05
+        vectors[:60] = vectors[0]
+        table = FusedTable(vectors, np.zeros(n, int), counts, np.concatenate(rows), scales=np.ones((n, 5)))
+        query = Query({ch: table.columns[ch][0] for ch in VECTOR_CHANNELS}, base[rng.permutation(c)], 0)
+        full = table.dissimilarities(query)
+        assert (full[:60] == 0).all() and (full >= 0).all(), trial
+        costs = assignment_costs_of_entries(query.profiles, table.profiles, table.starts, table.counts, np.arange(60))
+        assert (costs == 0).all(), trial
+        for k in (1, 3, 10):
+            assert [p for p, _ in table.nearest(query, k)] == list(np.lexsort((np.arange(n), full))[:k]), (trial, k)

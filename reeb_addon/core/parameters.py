@@ -94,13 +94,15 @@ BONES_PER_BRANCH = Bound("bones per branch", 3, 1, 64, 8, "Bones in each chain o
 MIN_CHAIN_FRACTION = Bound("minimum chain length", 0.04, 0.0, 0.5, 0.2,
                            "Branches shorter than this share of the skeleton's size get no bones")
 # The rig's heat weights smoothed along the surface (core/rig/smoothing.py): tau, the implicit diffusion step as a
-# share of the surface's area (0: off). Chosen on meshes the bending report does not use (bench/rig_bend.py
-# --choice: CGAL's homer, mannequin-devil, bull; figures 2 and 5, and 3, 4, 6 at pose 1): the smallest of
-# 0.001, 0.003, 0.01, 0.03 at which every limb of that set bends with at most Blender's own heat's stretched
-# edges and worst stretch (docs/BENCHMARKS.md, "Bending").
-WEIGHT_SMOOTHING = Bound("weight smoothing", 0.03, 0.0, 1.0, 0.1,
+# share of the surface's area; 0, the default, is off. Off because one share of the whole surface is too wide
+# for small limbs: at 0.03 (the smallest of 0.001, 0.003, 0.01, 0.03 at which every limb of bench/rig_bend.py
+# --choice bends with at most Blender's stretched edges and worst stretch) a turned finger's tip follows its
+# bones by 0.20-0.79 of the turn where Blender's heat gives 0.94-0.97 (--follow; docs/BENCHMARKS.md, "Bending").
+# Stretch alone cannot choose it: it keeps falling as weights spread and limbs stop following.
+WEIGHT_SMOOTHING = Bound("weight smoothing", 0.0, 0.0, 1.0, 0.1,
                          "Smooth the heat weights along the surface (as Weight Paint ▸ Smooth; a share of the "
-                         "surface's area, 0: off): gentler joints, fewer stretched edges when a limb turns")
+                         "surface's area, 0: off): gentler joints and fewer stretched edges when a limb turns, "
+                         "but small limbs (fingers) follow their bones less")
 # Paired chains of a mirror-symmetric shape are named .L/.R (Blender's X-Axis Mirror, Paste Flipped).
 DEFAULT_RIG_MIRROR = True
 

@@ -43,6 +43,8 @@ from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked, validate_triangle
 __all__ = ["ShapeDescriptor", "ShapeAnalysis", "analyse", "describe", "DEFAULT_RESOLUTION"]
 
 _MAGIC = b"RGPD"
+# A change of what the numbers mean takes a new version (an index then describes its shapes again); a change
+# of their last digits (summing order, a solver's form: ~1e-15, fused D 0) does not, so an index stays.
 _VERSION = 4
 _READS = (1, 2, 3, 4)
 _HEADER = struct.Struct("<4sBBHddIIII")

@@ -40,7 +40,7 @@ the field's top by 3 % and every profile with it (fused D 0.022, the bear
 instead: c the mean of the embedded points weighted by
 ``M exp(−(E − E_min) / (τ (Ē − E_min)))`` (Ē the part's mean of E), the root
 the same weights' centroid in space, with τ = :data:`CENTRE_TEMPERATURE`: 0 is
-the vertex above (the default: the descriptor's bytes are version 4's), ∞ the
+the vertex above (the default: version 4's field), ∞ the
 plain mean ē, which moves as little as the surface does (``bench/
 storage_invariance.py --centre mean|soft:τ``; docs/BENCHMARKS.md, "One
 geometry"). The mean brings the bench's 31 meshes within fused D 0.01 (the dino

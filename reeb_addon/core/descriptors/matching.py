@@ -53,6 +53,7 @@ __all__ = [
     "dissimilarity",
     "paper_dissimilarities",
     "optimal_dissimilarities",
+    "rounding_to_zero",
 ]
 
 # The methods that compare endpoint features; core.search.index.METHODS adds "fused".
@@ -62,6 +63,7 @@ ENDPOINT_METHODS = ("paper", "optimal")
 _ENUMERATE_MAX = 720
 # Elements of the (chunk, injections, n) array the enumeration builds at once.
 _ENUMERATE_CHUNK = 1 << 22
+_ROUNDING = 64 * np.finfo(np.float64).eps     # a sum's rounding, relative to its terms' size
 
 
 def feature_array(x) -> np.ndarray:
@@ -166,9 +168,19 @@ def optimal_dissimilarities(query, stack) -> np.ndarray:
         for lo in range(0, g, step):
             picked = gain[lo:lo + step][:, rows, cols]                     # (chunk, P, small)
             out[lo:lo + step] = base[lo:lo + step] + picked.sum(axis=2).min(axis=1)
-        return out
+        return rounding_to_zero(out, base)
     out = np.empty(g)
     for k in range(g):
         r, c = linear_sum_assignment(gain[k])
         out[k] = base[k] + gain[k][r, c].sum()
-    return out
+    return rounding_to_zero(out, base)
+
+
+def rounding_to_zero(cost: np.ndarray, unmatched: np.ndarray) -> np.ndarray:
+    """(G,) ``cost`` with what is rounding of 0 made 0: an assignment's cost is ``unmatched`` (the norms'
+    sum) plus savings that cancel it exactly when the two sides are the same rows, and the sums come out at
+    +-1e-14 in an order that depends on the path taken (enumeration, Hungarian, the search's subset
+    programme). Made exactly 0 (and never below), exact duplicates tie at 0 on every path and are ordered by
+    position, as a full scan orders them."""
+    cost = np.asarray(cost, dtype=np.float64)
+    return np.where(cost <= _ROUNDING * np.asarray(unmatched, dtype=np.float64), 0.0, cost)

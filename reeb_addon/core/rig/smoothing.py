@@ -1,7 +1,7 @@
 """Skinning weights smoothed along the surface: one implicit diffusion step, scale- and resolution-free.
 
 ``smoothed_weights(vertices (m, 3), triangles (F, 3), weights (m, n), tau)`` -> scipy.sparse CSR (m, n), rows
-summing to 1 (a row the weights left empty stays empty).
+summing to 1 (a row the weights left empty takes its neighbours' by the diffusion).
 
 Equation
 --------
@@ -22,8 +22,8 @@ stay so (C annihilates constants); then Blender's weight limit (:func:`.heat.wei
 a ramp up to 0.05, continuous, so a dropped tail leaves no step for a turned limb to tear) and rows scaled to sum
 1.
 
-Vertices at one position are welded first (a soup diffuses as its surface); a vertex no triangle uses keeps its
-weights.
+Vertices at one position are welded first (a soup diffuses as its surface); a vertex no triangle uses is not
+diffused, only limited and scaled as every row.
 """
 
 from __future__ import annotations
@@ -46,6 +46,8 @@ def smoothed_weights(vertices, triangles, weights, tau: float) -> sp.csr_matrix:
     docstring."""
     w = weights.toarray() if sp.issparse(weights) else np.array(weights, np.float64)
     w = np.asarray(w, np.float64)
+    if not np.isfinite(w).all():
+        raise ValueError("weights to smooth must be finite (a NaN would spread over its whole part)")
     if tau <= 0 or w.size == 0:
         return sp.csr_matrix(w)           # off: the weights as they are (the limit is not idempotent)
     welded, tris, back = weld_coincident(np.asarray(vertices, np.float64),

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..descriptors.matching import rounding_to_zero
 from ..mesh.kernels import flat_ranges, l2_to_row
 
 __all__ = ["rows_summed_by_entry", "assignment_sum_bounds", "assignment_bounds_of_entries", "assignment_costs_of_entries",
@@ -45,6 +46,8 @@ _SQUARE_SLACK = 64 * _EPS
 # enumerate up to 720 injections per entry, from 7 they are mostly linear_sum_assignment).
 SUBSET_ROWS = 6
 SUBSET_ENTRIES = 256
+# Pairs of entries at once in paired_assignment_costs: a re-ranked query's 40-50 results give 780-1,225;
+# 4,096 keeps the (rows, 6, pairs) arrays of one pass to a few MB (set by that size, not by a timing).
 SUBSET_PAIRS = 4096
 _FLOAT32_EPS = float(np.finfo(np.float32).eps)
 # The bound is lowered by this share of Σ‖q‖ + Σ‖r‖, the sum the exact assignment's rounding scales with.
@@ -137,7 +140,7 @@ def assignment_costs_of_entries(query: np.ndarray, rows: np.ndarray, starts: np.
     # (longest, n1, E): row j of every entry, zero past its count.
     padded = np.zeros((longest, len(q), len(entries)))
     padded[np.arange(len(r)) - (np.cumsum(n) - n)[owner], :, owner] = saves.T
-    return unmatched + _subset_programme(padded)
+    return rounding_to_zero(unmatched + _subset_programme(padded), unmatched)
 
 
 def paired_assignment_costs(rows: np.ndarray, starts: np.ndarray, counts: np.ndarray, first: np.ndarray,
@@ -166,7 +169,7 @@ def paired_assignment_costs(rows: np.ndarray, starts: np.ndarray, counts: np.nda
         saves = np.linalg.norm(a[owner] - b[:, None, :], axis=2) - a_norm[owner] - b_norm[:, None]   # (R, s)
         padded = np.zeros((int(n.max()), s, len(at)))
         padded[np.arange(len(b)) - (np.cumsum(n) - n)[owner], :, owner] = saves
-        out[at] = unmatched + _subset_programme(padded)
+        out[at] = rounding_to_zero(unmatched + _subset_programme(padded), unmatched)
     return out
 
 
