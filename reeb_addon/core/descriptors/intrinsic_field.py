@@ -132,6 +132,11 @@ CENTRE_TEMPERATURE = 0.0
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
     """(values (p,) in [0, 1], each part's vertex of least value (parts,), largest d_B to a centre) of the
     proxy; see the module docstring."""
+    return _centred_field(pairs)[:3]
+
+
+def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one soft minimum."""
     weights, embedded, part = centre_weights(pairs)
     centre = _part_means(embedded, weights, part)                    # (parts, k)
     diff = embedded - centre[part]
@@ -140,7 +145,8 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
     # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
     order = np.lexsort((distance, part))
     first = np.r_[True, part[order[1:]] != part[order[:-1]]]
-    return (distance / top if top > 0 else np.zeros_like(distance)), order[first], top
+    values = distance / top if top > 0 else np.zeros_like(distance)
+    return values, order[first], top, _part_means(pairs.vertices, weights, part)[0]
 
 
 def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -179,8 +185,7 @@ def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndar
 def root_position(pairs: Eigenpairs) -> np.ndarray:
     """(3,) the skeleton's root: the first part's centroid on the proxy with the centre's weights (at the
     default temperature, 0, its centre vertex)."""
-    weights, _, part = centre_weights(pairs)
-    return _part_means(pairs.vertices, weights, part)[0]
+    return _centred_field(pairs)[3]
 
 
 def _parts(pairs: Eigenpairs) -> np.ndarray:
@@ -195,10 +200,10 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     """The pruned skeleton of :func:`intrinsic_field` on the proxy (None without eigenpairs or proxy)."""
     if pairs is None or pairs.vertices is None or len(pairs.values) <= pairs.n_parts:
         return None
-    values, _, top = intrinsic_field(pairs)
+    values, _, top, root = _centred_field(pairs)
     v = np.ascontiguousarray(pairs.vertices, dtype=np.float64)
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
-    raw = skeleton_of_checked(v, tri, values, root_position(pairs), resolution, refine_loops=True)
+    raw = skeleton_of_checked(v, tri, values, root, resolution, refine_loops=True)
     pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
