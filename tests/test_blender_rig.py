@@ -811,3 +811,17 @@ def test_fine_weights_are_written_in_bulk_and_the_meshs_attributes_kept(addon):
         assert all(len(g) == (w[i] > 0).sum() for i, g in enumerate(in_groups))
         assert ob.data.attributes.active.name == "paint"
         assert sorted(a.name for a in ob.data.attributes if a.name.startswith("b.")) == (["b.2"] if clash else [])
+
+
+def test_a_script_that_pins_the_active_object_still_gets_the_whole_rig(addon):
+    """A script running the operator inside its own ``temp_override(active_object=mesh)`` (the context pinned
+    to the mesh): the bones are still made in the rig's Edit Mode, all of them (before, Edit Mode was entered
+    on the pinned mesh, the bones never reached the armature, and the build failed as "too small")."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    ob = mesh_object("Pinned", *_shape("star"))
+    select_only(ob)
+    with bpy.context.temp_override(object=ob, active_object=ob, selected_objects=[ob]):
+        assert bpy.ops.reeb.build_armature(weights="NONE") == {"FINISHED"}
+    rig = addon.api.rig_of(ob)
+    assert rig is not None and len(rig.data.bones) > 3 and all(b.length > 0 for b in rig.data.bones)
+    assert bpy.context.mode == "OBJECT" and ob.mode == "OBJECT" and rig.mode == "OBJECT"

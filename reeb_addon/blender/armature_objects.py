@@ -153,7 +153,9 @@ def check_group_names(source, names) -> None:
 
 @contextmanager
 def _active(view_layer, ob):
-    """``ob`` the only selected, active object for the duration (the previous state restored after)."""
+    """``ob`` the only selected, active object for the duration (the previous state restored after), in the
+    view layer and in the context: a script's own ``temp_override(active_object=...)`` would otherwise keep
+    its object active, and Edit Mode would be entered on that one, not on ``ob``."""
     before_active = view_layer.objects.active
     before_selected = [o for o in view_layer.objects if o.select_get(view_layer=view_layer)]
     for o in before_selected:
@@ -161,7 +163,9 @@ def _active(view_layer, ob):
     ob.select_set(True, view_layer=view_layer)
     view_layer.objects.active = ob
     try:
-        yield
+        with bpy.context.temp_override(object=ob, active_object=ob, selected_objects=[ob],
+                                       selected_editable_objects=[ob]):
+            yield
     finally:
         ob.select_set(False, view_layer=view_layer)
         for o in before_selected:
