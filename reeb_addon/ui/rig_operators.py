@@ -74,7 +74,9 @@ class REEB_OT_build_armature(PreferenceDefaults, bpy.types.Operator):
         proxy = rig.get("reeb_rig_proxy", 0) if rig.get("reeb_rig_weights") in ("heat", "bone heat") else 0
         self.report({"INFO"}, f"Reeb rig of {len(done)} object(s); last: {len(rig.data.bones)} bones in {chains} "
                               f"chains, {WEIGHTS_USED.get(rig.get('reeb_rig_weights'), 'no weights')}"
-                              + (f" (on a proxy of {proxy:,} vertices)" if proxy else ""))
+                              + (f" (on a proxy of {proxy:,} vertices)" if proxy else "")
+                              + (", smoothed" if self.weight_smoothing > 0
+                                 and rig.get("reeb_rig_weights") in ("heat", "bone heat") else ""))
         return {"FINISHED"}
 
 
