@@ -7,6 +7,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -64,8 +65,11 @@ def test_process_pool_gives_the_serial_index(library, tmp_path):
     assert again.indexed == [] and again.unchanged == 13          # the corrupt file too: read until it changes
 
 
-def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path):
-    root = _fresh_copy(library, tmp_path, "killed")
+@pytest.mark.parametrize("pause", [0.0, 2.0], ids=["resumed-at-once", "resumed-after-the-pool-broke"])
+def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path, pause):
+    # With a pause the pool has marked itself broken before the run asks it for more work (CI met
+    # that order by chance: the next submit raised BrokenProcessPool out of the run).
+    root = _fresh_copy(library, tmp_path, f"killed-{pause:g}")
     run = indexer.IndexRun(str(root), describer=describers.ProcessDescriber(2))
     steps = run.steps()
     while next(steps).phase != "describing":      # one file written; workers are busy with others
@@ -75,6 +79,7 @@ def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path):
     children = multiprocessing.active_children()
     assert children
     os.kill(children[-1].pid, signal.SIGKILL)
+    time.sleep(pause)
     for _ in steps:
         pass
     report = run.report

@@ -193,10 +193,18 @@ class ProcessDescriber:
         attempts: dict[str, int] = {}
         running = {}
         while waiting or running:
+            # A worker can die while the caller holds a result: the pool is then broken before the next
+            # submit, which refuses; the file goes back to the queue, and the dead pool is replaced below.
+            refused = False
             while waiting and len(running) < _AHEAD * self.workers_used:
                 path = waiting.pop()
-                running[pool.submit(self.work, path, fields)] = path
-            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                try:
+                    running[pool.submit(self.work, path, fields)] = path
+                except BrokenProcessPool:
+                    waiting.append(path)
+                    refused = True
+                    break
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED) if running else ((), ())
             broken = []
             for future in done:
                 path = running.pop(future)
@@ -204,7 +212,7 @@ class ProcessDescriber:
                     yield future.result()
                 except BrokenProcessPool:
                     broken.append(path)
-            if broken:
+            if broken or refused:
                 # Every file still in the dead pool comes back; each gets one more try.
                 broken += list(running.values())
                 running.clear()
