@@ -49,15 +49,25 @@ from reeb_addon.core.mesh.weld import geometric_order  # noqa: E402
 @contextlib.contextmanager
 def centre_variant(name: str):
     """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (τ 0, the vertex of least
-    mean squared distance, today's default), ``mean`` (τ inf, the plain mean in the embedding) or ``soft:τ``."""
-    saved = field_module.CENTRE_TEMPERATURE
-    if name != "default":
+    mean squared distance, today's default), ``mean`` (τ inf, the plain mean in the embedding), ``soft:τ``,
+    or ``valley:δ`` (the distance to the valley E <= E_min + δ (Ē − E_min))."""
+    saved = (field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.NODE_POSITIONS_BY_MASS,
+             field_module.VALLEY_SOFTNESS)
+    if name.endswith("+mass"):
+        field_module.NODE_POSITIONS_BY_MASS, name = True, name[:-len("+mass")]
+    if name.startswith("valley:"):
+        numbers = [float(x) for x in name.split(":")[1:]]
+        field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH = 0.0, numbers[0]
+        field_module.VALLEY_SOFTNESS = numbers[1] if len(numbers) > 1 else 0.0
+    elif name != "default":
         named = {"vertex": 0.0, "mean": np.inf}
+        field_module.VALLEY_DEPTH = 0.0
         field_module.CENTRE_TEMPERATURE = named[name] if name in named else float(name.split(":")[1])
     try:
         yield
     finally:
-        field_module.CENTRE_TEMPERATURE = saved
+        (field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.NODE_POSITIONS_BY_MASS,
+         field_module.VALLEY_SOFTNESS) = saved
 
 
 def in_proxy_units(v, t):

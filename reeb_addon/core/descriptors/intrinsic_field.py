@@ -80,9 +80,10 @@ without area).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .features import endpoint_features
 from ..mesh.kernels import weak_components
@@ -91,7 +92,7 @@ from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
-__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
+__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "VALLEY_DEPTH", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
 
 
 def _sphere_biharmonic_unit(k: int = SPECTRUM_SIZE) -> float:
@@ -127,6 +128,13 @@ class IntrinsicSkeleton:
 # The soft minimum's temperature, in units of E's spread (module docstring): 0, the vertex of least E (the
 # bench measures the others: inf is the plain mean; docs/BENCHMARKS.md, "One geometry").
 CENTRE_TEMPERATURE = 0.0
+# The valley's depth δ, in units of E's spread (module docstring): the field is the distance to the set
+# S = {E <= E_min + δ (Ē − E_min)}; 0, the vertex of least E alone (the bench measures the others).
+VALLEY_DEPTH = 0.0
+# The soft minimum's temperature over the valley, in units of √(Ē − E_min); 0 the plain distance to it.
+VALLEY_SOFTNESS = 0.0
+# Band nodes at their vertices' M-weighted centroid instead of their plain mean (bench measures it).
+NODE_POSITIONS_BY_MASS = False
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
@@ -136,17 +144,63 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one soft minimum."""
+    """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one centre."""
     weights, embedded, part = centre_weights(pairs)
-    centre = _part_means(embedded, weights, part)                    # (parts, k)
-    diff = embedded - centre[part]
-    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    if VALLEY_DEPTH > 0:
+        if VALLEY_SOFTNESS > 0:
+            distance, least = _soft_distance_to_valley(embedded, weights, part, pairs.mass)
+        else:
+            distance, least = _distance_to_valley(embedded, weights / np.maximum(pairs.mass, 1e-300), part)
+    else:
+        centre = _part_means(embedded, weights, part)                # (parts, k)
+        diff = embedded - centre[part]
+        distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
+        order = np.lexsort((distance, part))
+        least = order[np.r_[True, part[order[1:]] != part[order[:-1]]]]
     top = float(distance.max())
-    # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
-    order = np.lexsort((distance, part))
-    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
     values = distance / top if top > 0 else np.zeros_like(distance)
-    return values, order[first], top, _part_means(pairs.vertices, weights, part)[0]
+    return values, least, top, _part_means(pairs.vertices, weights, part)[0]
+
+
+def _soft_distance_to_valley(embedded: np.ndarray, weights: np.ndarray, part: np.ndarray, mass: np.ndarray):
+    """((p,) the weights' soft minimum of each vertex's distances to its part's valley, less its least
+    value on the part, (parts,) each part's vertex of that least value): ``−T log Σ_s w_s exp(−d(x, s) / T)
+    / Σ_s w_s``, T = :data:`VALLEY_SOFTNESS` √(Ē − E_min)."""
+    distance = np.zeros(len(part))
+    least = np.zeros(int(part.max()) + 1, np.int64)
+    excess, spread = _energy_excess(embedded, mass, part)
+    for k in range(len(least)):
+        members = np.flatnonzero(part == k)
+        valley = members[weights[members] > 0]
+        w = weights[valley] / weights[valley].sum()
+        temperature = VALLEY_SOFTNESS * np.sqrt(max(spread[k], 1e-300))
+        out = np.empty(len(members))
+        for start in range(0, len(members), 512):
+            block = embedded[members[start:start + 512]]
+            d = np.sqrt(np.maximum(np.einsum("ij,ij->i", block, block)[:, None]
+                                   + np.einsum("ij,ij->i", embedded[valley], embedded[valley])[None, :]
+                                   - 2 * block @ embedded[valley].T, 0.0))
+            low = d.min(axis=1)
+            out[start:start + 512] = low - temperature * np.log(np.exp(-(d - low[:, None]) / temperature) @ w)
+        distance[members] = out - out.min()
+        least[k] = members[np.argmin(out)]
+    return distance, least
+
+
+def _distance_to_valley(embedded: np.ndarray, depth: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((p,) each vertex's biharmonic distance to its part's valley, the vertices of ``depth`` > 0, and
+    (parts,) each part's deepest vertex, its vertex of least E); ``depth`` (p,) is 1 − (E − E_min) /
+    (δ (Ē − E_min)) clipped at 0."""
+    distance = np.zeros(len(part))
+    least = np.zeros(int(part.max()) + 1, np.int64)
+    for k in range(len(least)):
+        members = np.flatnonzero(part == k)
+        valley = members[depth[members] > 0]
+        distance[members] = cKDTree(embedded[valley]).query(embedded[members])[0]
+        distance[valley] = 0.0
+        least[k] = valley[np.argmax(depth[valley])]
+    return distance, least
 
 
 def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -156,6 +210,8 @@ def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarra
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
+    if VALLEY_DEPTH > 0:
+        return _valley_weights(embedded, pairs.mass, part), embedded, part
     if CENTRE_TEMPERATURE == 0:
         # One vertex per part, the first of least |e|² (ē is 0 up to round-off), as version 4 chose it: a
         # symmetric shape's tied minima must not be averaged into a point off the surface.
@@ -164,14 +220,29 @@ def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarra
         weights = np.zeros(len(part))
         weights[first] = 1.0
         return weights, embedded, part
-    diff = embedded - _part_means(embedded, pairs.mass, part)[part]
+    excess, spread = _energy_excess(embedded, pairs.mass, part)
+    scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
+    return pairs.mass * np.exp(-excess / scale[part]), embedded, part
+
+
+def _energy_excess(embedded: np.ndarray, mass: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((p,) E - E_min of each vertex's part, (parts,) Ē - E_min): E the squared distance to the part's
+    M-weighted mean in the embedding, Ē its M-weighted mean."""
+    diff = embedded - _part_means(embedded, mass, part)[part]
     energy = np.einsum("ij,ij->i", diff, diff)
     least = np.full(int(part.max()) + 1, np.inf)
     np.minimum.at(least, part, energy)
     excess = energy - least[part]
-    spread = _part_means(excess[:, None], pairs.mass, part)[:, 0]
-    scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
-    return pairs.mass * np.exp(-excess / scale[part]), embedded, part
+    return excess, _part_means(excess[:, None], mass, part)[:, 0]
+
+
+def _valley_weights(embedded: np.ndarray, mass: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """(p,) the valley's weights: ``M (1 − (E − E_min) / (δ (Ē − E_min)))`` where positive, else 0
+    (δ = :data:`VALLEY_DEPTH`): > 0 exactly on the valley S, and falling to 0 at its rim so that the
+    root, their centroid, does not jump where a vertex enters or leaves S."""
+    excess, spread = _energy_excess(embedded, mass, part)
+    depth = VALLEY_DEPTH * np.maximum(spread, 1e-300)
+    return mass * np.maximum(1.0 - excess / depth[part], 0.0)
 
 
 def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndarray:
@@ -204,9 +275,22 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     v = np.ascontiguousarray(pairs.vertices, dtype=np.float64)
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
     raw = skeleton_of_checked(v, tri, values, root, resolution, refine_loops=True)
+    if NODE_POSITIONS_BY_MASS:
+        raw = _nodes_at_mass_centroids(raw, v, pairs.mass)
     pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
+
+
+def _nodes_at_mass_centroids(skeleton: ReebSkeleton, vertices: np.ndarray, mass: np.ndarray) -> ReebSkeleton:
+    """The skeleton with each band node at the M-weighted centroid of its proxy vertices (a node without
+    vertices keeps its place): the vertices' plain mean leans towards where a triangulation is dense."""
+    node, n = skeleton.vertex_node, skeleton.n_nodes
+    held = node >= 0
+    total = np.bincount(node[held], mass[held], n)
+    sums = np.stack([np.bincount(node[held], mass[held] * vertices[held, i], n) for i in range(3)], 1)
+    positions = np.where(total[:, None] > 0, sums / np.maximum(total, 1e-300)[:, None], skeleton.positions)
+    return replace(skeleton, positions=positions)
 
 
 def intrinsic_profiles(pairs: Eigenpairs | None, resolution: int, prune_threshold: float) -> np.ndarray:
