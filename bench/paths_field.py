@@ -12,10 +12,12 @@ time per shape of field + skeleton + profiles (best of one, same run), and the
 share of re-posed copies whose endpoint count equals their original's; the
 paper's skeleton (the drawn one) is shown beside for that share.
 
-:func:`centre_variant` sets, for a measurement, the temperature of the field's soft-minimum centre
-(core/descriptors/intrinsic_field.py, ``CENTRE_TEMPERATURE``): ``vertex`` (0: d_B from each part's vertex
+:func:`centre_variant` sets, for a measurement, the field's centre (core/descriptors/intrinsic_field.py):
+the temperature of its soft minimum (``CENTRE_TEMPERATURE``): ``vertex`` (0: d_B from each part's vertex
 of least mean squared distance, the root there: the default), ``mean`` (inf: the plain mean in
-the embedding), ``soft:τ``, or ``default`` (``bench/storage_invariance.py --centre``).
+the embedding), ``soft:τ``; or the valley's depth (``VALLEY_DEPTH``): ``valley:δ``, d_B to the set
+E <= E_min + δ (Ē − E_min), the root at its weights' centroid; or ``default``
+(``bench/storage_invariance.py --centre``).
 """
 
 from __future__ import annotations
@@ -51,14 +53,10 @@ def centre_variant(name: str):
     """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (τ 0, the vertex of least
     mean squared distance, today's default), ``mean`` (τ inf, the plain mean in the embedding), ``soft:τ``,
     or ``valley:δ`` (the distance to the valley E <= E_min + δ (Ē − E_min))."""
-    saved = (field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.NODE_POSITIONS_BY_MASS,
-             field_module.VALLEY_SOFTNESS)
-    if name.endswith("+mass"):
-        field_module.NODE_POSITIONS_BY_MASS, name = True, name[:-len("+mass")]
-    if name.startswith("valley:"):
-        numbers = [float(x) for x in name.split(":")[1:]]
-        field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH = 0.0, numbers[0]
-        field_module.VALLEY_SOFTNESS = numbers[1] if len(numbers) > 1 else 0.0
+    saved = field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.VALLEY_FROM
+    if name.startswith(("valley:", "nearest:")):
+        field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH = 0.0, float(name.split(":")[1])
+        field_module.VALLEY_FROM = "set" if name.startswith("valley:") else "nearest vertex"
     elif name != "default":
         named = {"vertex": 0.0, "mean": np.inf}
         field_module.VALLEY_DEPTH = 0.0
@@ -66,8 +64,7 @@ def centre_variant(name: str):
     try:
         yield
     finally:
-        (field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.NODE_POSITIONS_BY_MASS,
-         field_module.VALLEY_SOFTNESS) = saved
+        field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.VALLEY_FROM = saved
 
 
 def in_proxy_units(v, t):

@@ -2,7 +2,7 @@
 otherwise, on the generated set and on the bench's real meshes (bpy, background mode).
 
     .venv/bin/python bench/storage_invariance.py [--per-class 1] [--real armadillo,camel,...] [--join-angle 10]
-        [--centre default|vertex|mean|soft:TAU]
+        [--centre default|vertex|mean|soft:TAU|valley:DELTA]
 
 Each mesh becomes a Blender object whose triangles are joined into quads where Blender can
 (``mesh.tris_convert_to_quads``, pairs of triangles within ``--join-angle`` degrees of flat, as
@@ -22,8 +22,8 @@ reference. The same geometry is then
 The fused D is taken on the pair scales (:data:`reeb_addon.core.search.fusion.PAIR_SCALES`), the D of
 two shapes compared alone; a library's local scales never fall below a quarter of them, so a library
 shows a copy at most four times this. ``--centre`` measures the paths field with another centre
-(bench/paths_field.py's ``centre_variant``: the vertex, the default; the plain mean; or the soft
-minimum at a temperature between). Prints one row per mesh (its worst D and where) and the worst D of
+(bench/paths_field.py's ``centre_variant``: the vertex, the default; the plain mean; the soft
+minimum at a temperature between; or the distance to the valley of depth DELTA). Prints one row per mesh (its worst D and where) and the worst D of
 each kind of change over every mesh, as markdown.
 """
 
@@ -51,7 +51,8 @@ def _arguments():
     p.add_argument("--join-angle", type=float, default=10.0,
                    help="triangles joined into quads within this many degrees of flat (default 10)")
     p.add_argument("--centre", default="default",
-                   help="the paths field's centre: default (the core's, the vertex), vertex, mean, soft:TAU")
+                   help="the paths field's centre: default (the core's, the vertex), vertex, mean, soft:TAU, "
+                        "valley:DELTA")
     return p.parse_args()
 
 

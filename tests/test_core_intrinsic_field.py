@@ -67,6 +67,33 @@ def test_from_the_mean_the_field_moves_as_little_as_the_surface_where_its_least_
     assert np.abs(from_one / from_one.max() - from_other / from_other.max()).max() > 0.3
 
 
+def test_from_the_valley_the_field_is_zero_on_it_and_does_not_jump_where_the_least_value_does(monkeypatch):
+    """The two wells again, measured from the valley S = {E <= E_min + δ (Ē − E_min)} (``VALLEY_DEPTH``,
+    bench/storage_invariance.py --centre valley:δ): S holds both wells whichever is lower, the field is 0 on
+    S and the biharmonic distance to S elsewhere, and the tilt that moves the vertex across leaves it."""
+    monkeypatch.setattr(field_module, "VALLEY_DEPTH", 0.7)
+    (a, ca, ta), (b, cb, tb) = intrinsic_field(_two_wells(1e-4)), intrinsic_field(_two_wells(-1e-4))
+    weights, e, _ = field_module.centre_weights(_two_wells(1e-4))
+    valley = weights > 0
+    x = _two_wells(0).vertices[:, 0]
+    assert x[valley].min() < -0.5 and x[valley].max() > 0.5 and not valley[np.abs(x) < 0.1].any()
+    assert np.all(a[valley] == 0) and np.all(a[~valley] > 0) and a.max() == pytest.approx(1.0)
+    nearest = np.sqrt(((e[:, None, :] - e[None, valley, :]) ** 2).sum(axis=2)).min(axis=1)
+    assert np.allclose(a, nearest / nearest.max(), atol=1e-12)
+    assert x[ca[0]] * x[cb[0]] < 0                                   # its deepest vertex still jumps across
+    assert np.abs(a - b).max() < 1e-3 and abs(ta - tb) < 1e-3 * ta
+
+
+def test_a_valley_only_its_least_vertex_deep_is_the_vertex(monkeypatch):
+    v, t = shapes.figure(3, 0.3, spacing=0.09)
+    pairs = laplace_eigenpairs(v, t, proxy_vertices=1500)
+    at_vertex = intrinsic_field(pairs)
+    monkeypatch.setattr(field_module, "VALLEY_DEPTH", 1e-12)
+    assert field_module.centre_weights(pairs)[0].astype(bool).sum() == 1
+    in_valley = intrinsic_field(pairs)
+    assert np.allclose(in_valley[0], at_vertex[0], atol=1e-12) and in_valley[1][0] == at_vertex[1][0]
+
+
 def test_each_loose_part_gets_its_own_centre():
     a, ta = shapes.figure(4, 0.0, spacing=0.08)
     b = a + np.array([10.0, 0, 0])

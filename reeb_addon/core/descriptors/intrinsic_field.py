@@ -54,6 +54,20 @@ Finite τ mixes a symmetric shape's ring of equal minima partly (the cylinder of
 ``tests/test_core_fusion.py`` 0.03 at τ = 0.3), and τ = 3 and 5, the best on
 eight CGAL meshes outside the bench's table, give a straight six-limbed figure
 an endpoint more than its bent copies. So the default stays the vertex.
+**The valley, measured and not kept** (``--centre valley:δ``, :data:`VALLEY_DEPTH`).
+A root that is a region: S = {x : E(x) <= E_min + δ (Ē − E_min)} per part (E_min is
+continuous in the geometry where its argmin jumps), the field the biharmonic
+distance to S, ``min_{s in S} |e(x) − e(s)|`` (0 on S, on the surface), the root
+the centroid of S's weights ``M (1 − (E − E_min) / (δ (Ē − E_min)))`` (0 at S's rim,
+so a vertex entering S does not move it); δ → 0 is the vertex. δ = 0.7, chosen on
+the eight CGAL meshes outside the bench's table, brings all 31 of the table within
+fused D 0.01 (the dino 0.0049, the bear 0.0097). But where E is flat by symmetry S is
+a region shaped by how the surface is cut (Blender's triangulated UV sphere reads
+0.18 from its scene object), and where its valley is a ring the field grows from it
+into both caps of a cylinder, whose level rings the cut of a cap moves (the 64-vertex
+cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022): the vertex is safe there
+only because every vertex of a symmetric ring gives the same descriptor. No δ from
+0.001 to 2 keeps the cylinder (docs/BENCHMARKS.md, "One geometry").
 Where the field's least value is above 0 (τ > 0) the path profiles take the
 root's level as the lowest band's lower level (:func:`~.path_profiles.node_levels`;
 0, as before, at the vertex).
@@ -80,7 +94,7 @@ without area).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -131,10 +145,9 @@ CENTRE_TEMPERATURE = 0.0
 # The valley's depth δ, in units of E's spread (module docstring): the field is the distance to the set
 # S = {E <= E_min + δ (Ē − E_min)}; 0, the vertex of least E alone (the bench measures the others).
 VALLEY_DEPTH = 0.0
-# The soft minimum's temperature over the valley, in units of √(Ē − E_min); 0 the plain distance to it.
-VALLEY_SOFTNESS = 0.0
-# Band nodes at their vertices' M-weighted centroid instead of their plain mean (bench measures it).
-NODE_POSITIONS_BY_MASS = False
+# What the field is measured from at δ > 0: "set", the valley itself; "nearest vertex", the vertex nearest
+# the valley weights' mean in the embedding (δ → ∞ is ē, whose nearest vertex is the vertex of least E).
+VALLEY_FROM = "set"
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
@@ -146,11 +159,10 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
 def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one centre."""
     weights, embedded, part = centre_weights(pairs)
-    if VALLEY_DEPTH > 0:
-        if VALLEY_SOFTNESS > 0:
-            distance, least = _soft_distance_to_valley(embedded, weights, part, pairs.mass)
-        else:
-            distance, least = _distance_to_valley(embedded, weights / np.maximum(pairs.mass, 1e-300), part)
+    if VALLEY_DEPTH > 0 and VALLEY_FROM == "nearest vertex":
+        weights = _vertices_nearest(embedded, _part_means(embedded, weights, part), part)
+    if VALLEY_DEPTH > 0 and VALLEY_FROM == "set":
+        distance, least = _distance_to_valley(embedded, weights / np.maximum(pairs.mass, 1e-300), part)
     else:
         centre = _part_means(embedded, weights, part)                # (parts, k)
         diff = embedded - centre[part]
@@ -163,29 +175,13 @@ def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np
     return values, least, top, _part_means(pairs.vertices, weights, part)[0]
 
 
-def _soft_distance_to_valley(embedded: np.ndarray, weights: np.ndarray, part: np.ndarray, mass: np.ndarray):
-    """((p,) the weights' soft minimum of each vertex's distances to its part's valley, less its least
-    value on the part, (parts,) each part's vertex of that least value): ``−T log Σ_s w_s exp(−d(x, s) / T)
-    / Σ_s w_s``, T = :data:`VALLEY_SOFTNESS` √(Ē − E_min)."""
-    distance = np.zeros(len(part))
-    least = np.zeros(int(part.max()) + 1, np.int64)
-    excess, spread = _energy_excess(embedded, mass, part)
-    for k in range(len(least)):
-        members = np.flatnonzero(part == k)
-        valley = members[weights[members] > 0]
-        w = weights[valley] / weights[valley].sum()
-        temperature = VALLEY_SOFTNESS * np.sqrt(max(spread[k], 1e-300))
-        out = np.empty(len(members))
-        for start in range(0, len(members), 512):
-            block = embedded[members[start:start + 512]]
-            d = np.sqrt(np.maximum(np.einsum("ij,ij->i", block, block)[:, None]
-                                   + np.einsum("ij,ij->i", embedded[valley], embedded[valley])[None, :]
-                                   - 2 * block @ embedded[valley].T, 0.0))
-            low = d.min(axis=1)
-            out[start:start + 512] = low - temperature * np.log(np.exp(-(d - low[:, None]) / temperature) @ w)
-        distance[members] = out - out.min()
-        least[k] = members[np.argmin(out)]
-    return distance, least
+def _vertices_nearest(embedded: np.ndarray, points: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """(p,) weights 1 at each part's (first) vertex nearest its point (parts, k) in the embedding, else 0."""
+    diff = embedded - points[part]
+    order = np.lexsort((np.einsum("ij,ij->i", diff, diff), part))
+    weights = np.zeros(len(part))
+    weights[order[np.r_[True, part[order[1:]] != part[order[:-1]]]]] = 1.0
+    return weights
 
 
 def _distance_to_valley(embedded: np.ndarray, depth: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -206,7 +202,8 @@ def _distance_to_valley(embedded: np.ndarray, depth: np.ndarray, part: np.ndarra
 def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(weights (p,) of the soft minimum, the embedding (p, k), each vertex's part (p,)) at
     :data:`CENTRE_TEMPERATURE`: ``M exp(-(E - E_min) / (τ (Ē - E_min)))`` per part, E the squared
-    distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone."""
+    distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone.
+    With :data:`VALLEY_DEPTH` δ > 0 the valley's weights instead (:func:`_valley_weights`: > 0 on the valley)."""
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
@@ -275,22 +272,9 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     v = np.ascontiguousarray(pairs.vertices, dtype=np.float64)
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
     raw = skeleton_of_checked(v, tri, values, root, resolution, refine_loops=True)
-    if NODE_POSITIONS_BY_MASS:
-        raw = _nodes_at_mass_centroids(raw, v, pairs.mass)
     pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
-
-
-def _nodes_at_mass_centroids(skeleton: ReebSkeleton, vertices: np.ndarray, mass: np.ndarray) -> ReebSkeleton:
-    """The skeleton with each band node at the M-weighted centroid of its proxy vertices (a node without
-    vertices keeps its place): the vertices' plain mean leans towards where a triangulation is dense."""
-    node, n = skeleton.vertex_node, skeleton.n_nodes
-    held = node >= 0
-    total = np.bincount(node[held], mass[held], n)
-    sums = np.stack([np.bincount(node[held], mass[held] * vertices[held, i], n) for i in range(3)], 1)
-    positions = np.where(total[:, None] > 0, sums / np.maximum(total, 1e-300)[:, None], skeleton.positions)
-    return replace(skeleton, positions=positions)
 
 
 def intrinsic_profiles(pairs: Eigenpairs | None, resolution: int, prune_threshold: float) -> np.ndarray:
