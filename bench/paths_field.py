@@ -53,10 +53,9 @@ def centre_variant(name: str):
     """The paths field's centre while inside: ``default`` (the core's), ``vertex`` (τ 0, the vertex of least
     mean squared distance, today's default), ``mean`` (τ inf, the plain mean in the embedding), ``soft:τ``,
     or ``valley:δ`` (the distance to the valley E <= E_min + δ (Ē − E_min))."""
-    saved = field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.VALLEY_FROM
-    if name.startswith(("valley:", "nearest:")):
+    saved = field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH
+    if name.startswith("valley:"):
         field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH = 0.0, float(name.split(":")[1])
-        field_module.VALLEY_FROM = "set" if name.startswith("valley:") else "nearest vertex"
     elif name != "default":
         named = {"vertex": 0.0, "mean": np.inf}
         field_module.VALLEY_DEPTH = 0.0
@@ -64,7 +63,7 @@ def centre_variant(name: str):
     try:
         yield
     finally:
-        field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH, field_module.VALLEY_FROM = saved
+        field_module.CENTRE_TEMPERATURE, field_module.VALLEY_DEPTH = saved
 
 
 def in_proxy_units(v, t):

@@ -67,7 +67,8 @@ a region shaped by how the surface is cut (Blender's triangulated UV sphere read
 into both caps of a cylinder, whose level rings the cut of a cap moves (the 64-vertex
 cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022): the vertex is safe there
 only because every vertex of a symmetric ring gives the same descriptor. No δ from
-0.001 to 2 keeps the cylinder (docs/BENCHMARKS.md, "One geometry").
+0.001 to 1.5 keeps the cylinder, and δ = 2 costs the bent six-limbed figure endpoints
+(docs/BENCHMARKS.md, "One geometry").
 Where the field's least value is above 0 (τ > 0) the path profiles take the
 root's level as the lowest band's lower level (:func:`~.path_profiles.node_levels`;
 0, as before, at the vertex).
@@ -145,9 +146,6 @@ CENTRE_TEMPERATURE = 0.0
 # The valley's depth δ, in units of E's spread (module docstring): the field is the distance to the set
 # S = {E <= E_min + δ (Ē − E_min)}; 0, the vertex of least E alone (the bench measures the others).
 VALLEY_DEPTH = 0.0
-# What the field is measured from at δ > 0: "set", the valley itself; "nearest vertex", the vertex nearest
-# the valley weights' mean in the embedding (δ → ∞ is ē, whose nearest vertex is the vertex of least E).
-VALLEY_FROM = "set"
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
@@ -159,9 +157,7 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
 def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one centre."""
     weights, embedded, part = centre_weights(pairs)
-    if VALLEY_DEPTH > 0 and VALLEY_FROM == "nearest vertex":
-        weights = _vertices_nearest(embedded, _part_means(embedded, weights, part), part)
-    if VALLEY_DEPTH > 0 and VALLEY_FROM == "set":
+    if VALLEY_DEPTH > 0:
         distance, least = _distance_to_valley(embedded, weights / np.maximum(pairs.mass, 1e-300), part)
     else:
         centre = _part_means(embedded, weights, part)                # (parts, k)
@@ -173,15 +169,6 @@ def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np
     top = float(distance.max())
     values = distance / top if top > 0 else np.zeros_like(distance)
     return values, least, top, _part_means(pairs.vertices, weights, part)[0]
-
-
-def _vertices_nearest(embedded: np.ndarray, points: np.ndarray, part: np.ndarray) -> np.ndarray:
-    """(p,) weights 1 at each part's (first) vertex nearest its point (parts, k) in the embedding, else 0."""
-    diff = embedded - points[part]
-    order = np.lexsort((np.einsum("ij,ij->i", diff, diff), part))
-    weights = np.zeros(len(part))
-    weights[order[np.r_[True, part[order[1:]] != part[order[:-1]]]]] = 1.0
-    return weights
 
 
 def _distance_to_valley(embedded: np.ndarray, depth: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
