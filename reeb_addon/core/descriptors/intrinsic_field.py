@@ -65,7 +65,8 @@ fused D 0.01 (the dino 0.0049, the bear 0.0097). But where E is flat by symmetry
 a region shaped by how the surface is cut (Blender's triangulated UV sphere reads
 0.18 from its scene object), and where its valley is a ring the field grows from it
 into both caps of a cylinder, whose level rings the cut of a cap moves (the 64-vertex
-cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022): the vertex is safe there
+cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022), and retrieval loses (the fused
+default's first tier, hard-pose 0.924 → 0.907, mixed 0.876 → 0.862): the vertex is safe there
 only because every vertex of a symmetric ring gives the same descriptor. No δ from
 0.001 to 1.5 keeps the cylinder, and δ = 2 costs the bent six-limbed figure endpoints
 (docs/BENCHMARKS.md, "One geometry").
