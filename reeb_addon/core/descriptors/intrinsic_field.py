@@ -54,6 +54,7 @@ Finite τ mixes a symmetric shape's ring of equal minima partly (the cylinder of
 ``tests/test_core_fusion.py`` 0.03 at τ = 0.3), and τ = 3 and 5, the best on
 eight CGAL meshes outside the bench's table, give a straight six-limbed figure
 an endpoint more than its bent copies. So the default stays the vertex.
+
 **The valley, measured and not kept** (``--centre valley:δ``, :data:`VALLEY_DEPTH`).
 A root that is a region: S = {x : E(x) <= E_min + δ (Ē − E_min)} per part (E_min is
 continuous in the geometry where its argmin jumps), the field the biharmonic
@@ -65,11 +66,12 @@ fused D 0.01 (the dino 0.0049, the bear 0.0097). But where E is flat by symmetry
 a region shaped by how the surface is cut (Blender's triangulated UV sphere reads
 0.18 from its scene object), and where its valley is a ring the field grows from it
 into both caps of a cylinder, whose level rings the cut of a cap moves (the 64-vertex
-cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022), and retrieval loses (the fused
-default's first tier, hard-pose 0.924 → 0.907, mixed 0.876 → 0.862): the vertex is safe there
+cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022); the vertex is safe there
 only because every vertex of a symmetric ring gives the same descriptor. No δ from
-0.001 to 1.5 keeps the cylinder, and δ = 2 costs the bent six-limbed figure endpoints
-(docs/BENCHMARKS.md, "One geometry").
+0.001 to 1.5 keeps the cylinder, and δ = 2 costs the bent six-limbed figure endpoints.
+Retrieval loses too (the fused default's first tier, hard-pose 0.924 → 0.907, mixed
+0.876 → 0.862; docs/BENCHMARKS.md, "One geometry").
+
 Where the field's least value is above 0 (τ > 0) the path profiles take the
 root's level as the lowest band's lower level (:func:`~.path_profiles.node_levels`;
 0, as before, at the vertex).
