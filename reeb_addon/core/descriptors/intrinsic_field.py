@@ -54,6 +54,24 @@ Finite τ mixes a symmetric shape's ring of equal minima partly (the cylinder of
 ``tests/test_core_fusion.py`` 0.03 at τ = 0.3), and τ = 3 and 5, the best on
 eight CGAL meshes outside the bench's table, give a straight six-limbed figure
 an endpoint more than its bent copies. So the default stays the vertex.
+
+**The valley, measured and not kept** (``--centre valley:δ``, :data:`VALLEY_DEPTH`).
+A root that is a region: S = {x : E(x) <= E_min + δ (Ē − E_min)} per part (E_min is
+continuous in the geometry where its argmin jumps), the field the biharmonic
+distance to S, ``min_{s in S} |e(x) − e(s)|`` (0 on S, on the surface), the root
+the centroid of S's weights ``M (1 − (E − E_min) / (δ (Ē − E_min)))`` (0 at S's rim,
+so a vertex entering S does not move it); δ → 0 is the vertex. δ = 0.7, chosen on
+the eight CGAL meshes outside the bench's table, brings all 31 of the table within
+fused D 0.01 (the dino 0.0049, the bear 0.0097). But where E is flat by symmetry S is
+a region shaped by how the surface is cut (Blender's triangulated UV sphere reads
+0.18 from its scene object), and where its valley is a ring the field grows from it
+into both caps of a cylinder, whose level rings the cut of a cap moves (the 64-vertex
+cylinder 0.015, limit 0.005; Blender's 32-gon one 0.022); the vertex is safe there
+only because every vertex of a symmetric ring gives the same descriptor. No δ from
+0.001 to 1.5 keeps the cylinder, and δ = 2 costs the bent six-limbed figure endpoints.
+Retrieval loses too (the fused default's first tier, hard-pose 0.924 → 0.907, mixed
+0.876 → 0.862; docs/BENCHMARKS.md, "One geometry").
+
 Where the field's least value is above 0 (τ > 0) the path profiles take the
 root's level as the lowest band's lower level (:func:`~.path_profiles.node_levels`;
 0, as before, at the vertex).
@@ -83,6 +101,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .features import endpoint_features
 from ..mesh.kernels import weak_components
@@ -91,7 +110,7 @@ from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
-__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
+__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "VALLEY_DEPTH", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
 
 
 def _sphere_biharmonic_unit(k: int = SPECTRUM_SIZE) -> float:
@@ -127,6 +146,9 @@ class IntrinsicSkeleton:
 # The soft minimum's temperature, in units of E's spread (module docstring): 0, the vertex of least E (the
 # bench measures the others: inf is the plain mean; docs/BENCHMARKS.md, "One geometry").
 CENTRE_TEMPERATURE = 0.0
+# The valley's depth δ, in units of E's spread (module docstring): the field is the distance to the set
+# S = {E <= E_min + δ (Ē − E_min)}; 0, the vertex of least E alone (the bench measures the others).
+VALLEY_DEPTH = 0.0
 
 
 def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
@@ -136,26 +158,47 @@ def intrinsic_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one soft minimum."""
+    """:func:`intrinsic_field`'s three, and the root (3,) of :func:`root_position`, from one centre."""
     weights, embedded, part = centre_weights(pairs)
-    centre = _part_means(embedded, weights, part)                    # (parts, k)
-    diff = embedded - centre[part]
-    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    if VALLEY_DEPTH > 0:
+        distance, least = _distance_to_valley(embedded, weights / np.maximum(pairs.mass, 1e-300), part)
+    else:
+        centre = _part_means(embedded, weights, part)                # (parts, k)
+        diff = embedded - centre[part]
+        distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
+        order = np.lexsort((distance, part))
+        least = order[np.r_[True, part[order[1:]] != part[order[:-1]]]]
     top = float(distance.max())
-    # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
-    order = np.lexsort((distance, part))
-    first = np.r_[True, part[order[1:]] != part[order[:-1]]]
     values = distance / top if top > 0 else np.zeros_like(distance)
-    return values, order[first], top, _part_means(pairs.vertices, weights, part)[0]
+    return values, least, top, _part_means(pairs.vertices, weights, part)[0]
+
+
+def _distance_to_valley(embedded: np.ndarray, depth: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((p,) each vertex's biharmonic distance to its part's valley, the vertices of ``depth`` > 0, and
+    (parts,) each part's deepest vertex, its vertex of least E); ``depth`` (p,) is 1 − (E − E_min) /
+    (δ (Ē − E_min)) clipped at 0."""
+    distance = np.zeros(len(part))
+    least = np.zeros(int(part.max()) + 1, np.int64)
+    for k in range(len(least)):
+        members = np.flatnonzero(part == k)
+        valley = members[depth[members] > 0]
+        distance[members] = cKDTree(embedded[valley]).query(embedded[members])[0]
+        distance[valley] = 0.0
+        least[k] = valley[np.argmax(depth[valley])]
+    return distance, least
 
 
 def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(weights (p,) of the soft minimum, the embedding (p, k), each vertex's part (p,)) at
     :data:`CENTRE_TEMPERATURE`: ``M exp(-(E - E_min) / (τ (Ē - E_min)))`` per part, E the squared
-    distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone."""
+    distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone.
+    With :data:`VALLEY_DEPTH` δ > 0 the valley's weights instead (:func:`_valley_weights`: > 0 on the valley)."""
     values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
     embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
     part = _parts(pairs)
+    if VALLEY_DEPTH > 0:
+        return _valley_weights(embedded, pairs.mass, part), embedded, part
     if CENTRE_TEMPERATURE == 0:
         # One vertex per part, the first of least |e|² (ē is 0 up to round-off), as version 4 chose it: a
         # symmetric shape's tied minima must not be averaged into a point off the surface.
@@ -164,14 +207,29 @@ def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarra
         weights = np.zeros(len(part))
         weights[first] = 1.0
         return weights, embedded, part
-    diff = embedded - _part_means(embedded, pairs.mass, part)[part]
+    excess, spread = _energy_excess(embedded, pairs.mass, part)
+    scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
+    return pairs.mass * np.exp(-excess / scale[part]), embedded, part
+
+
+def _energy_excess(embedded: np.ndarray, mass: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((p,) E - E_min of each vertex's part, (parts,) Ē - E_min): E the squared distance to the part's
+    M-weighted mean in the embedding, Ē its M-weighted mean."""
+    diff = embedded - _part_means(embedded, mass, part)[part]
     energy = np.einsum("ij,ij->i", diff, diff)
     least = np.full(int(part.max()) + 1, np.inf)
     np.minimum.at(least, part, energy)
     excess = energy - least[part]
-    spread = _part_means(excess[:, None], pairs.mass, part)[:, 0]
-    scale = CENTRE_TEMPERATURE * np.maximum(spread, 1e-300)
-    return pairs.mass * np.exp(-excess / scale[part]), embedded, part
+    return excess, _part_means(excess[:, None], mass, part)[:, 0]
+
+
+def _valley_weights(embedded: np.ndarray, mass: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """(p,) the valley's weights: ``M (1 − (E − E_min) / (δ (Ē − E_min)))`` where positive, else 0
+    (δ = :data:`VALLEY_DEPTH`): > 0 exactly on the valley S, and falling to 0 at its rim so that the
+    root, their centroid, does not jump where a vertex enters or leaves S."""
+    excess, spread = _energy_excess(embedded, mass, part)
+    depth = VALLEY_DEPTH * np.maximum(spread, 1e-300)
+    return mass * np.maximum(1.0 - excess / depth[part], 0.0)
 
 
 def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndarray:
