@@ -1,7 +1,8 @@
 """How cleanly a rig's limbs bend: our rig's weights against Blender's own Automatic Weights, one run.
 
 ``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6 2:1 ...] [--sized 50000 200000]
-[--size 2] [--limbs] [--moved] [--folds] [--follow] [--no-own] [--choice] [--smoothing tau] [--smooth tau ...]``
+[--size 2] [--limbs] [--moved] [--folds] [--follow] [--no-own] [--choice] [--smoothing tau] [--smooth tau ...]
+[--per-bone bone|chain]``
 
 Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
 ``reeb_addon.shapes.figure``, and figure 4 at ``--sized`` vertex counts, where our heat runs on a proxy) is scaled to 2 units (its largest extent) and rigged by
@@ -23,7 +24,11 @@ TIP vertices nearest the chain's tip: their mean displacement over that of a rig
 moves with its bones). ``--choice`` runs the choice set instead (CGAL's homer,
 mannequin-devil and bull, figures 2 and 5, and 3, 4, 6 at pose 1: none of the report's), ``--smoothing`` sets our
 builds' ``weight_smoothing`` and ``--smooth tau ...`` adds a column per tau of our weights smoothed by
-``core.rig.smoothing`` (with ``--smoothing 0``: Blender's heat at 8 units smoothed), to choose tau.
+``core.rig.smoothing`` (with ``--smoothing 0``: Blender's heat at 8 units smoothed), to choose tau; with
+``--per-bone bone`` (or ``chain``) those values are kappa of the smoothing scaled by each bone's (or its chain's)
+length (``smoothed_weights(bone_lengths=)``). With ``--follow`` each mesh and the run also count the limbs that pass
+both rules of ``tests/test_blender_rig.py``: at most Blender's heat on both stretch counts, and the tip following at
+least Blender's less FOLLOW_SLACK.
 """
 
 from __future__ import annotations
@@ -187,9 +192,13 @@ def compare(ob, rig, triangles, others=(), moved=None, folds=None, follow=None):
     return np.array(rows, dtype=np.float64).reshape(-1, 4 + 2 * len(others)), heat_s
 
 
+PER_BONE = None      # --per-bone bone|chain: the --smooth values are kappa, the step scaled by those lengths
+
+
 def smoothed_copies(ob, rig, taus):
     """For each tau a copy of ``ob`` whose groups are ``ob``'s rig weights (read back from Blender) smoothed by
-    ``core.rig.smoothing.smoothed_weights(tau)``, bent by ``rig`` itself (an Armature modifier on it)."""
+    ``core.rig.smoothing.smoothed_weights(tau)`` (with PER_BONE: tau is kappa, with the bones' lengths), bent by
+    ``rig`` itself (an Armature modifier on it)."""
     import bpy
 
     from reeb_addon.blender import armature_objects
@@ -201,6 +210,8 @@ def smoothed_copies(ob, rig, taus):
     w = armature_objects._read_weights(ob, rig, names, bpy.context.view_layer).astype(np.float64)
     mod.vertex_group = ""            # the read sets the modifier's own group: every group deforms again
     v, t = mesh_arrays(ob.data)
+    scale = np.array(ob.matrix_world.inverted() @ rig.matrix_world)[:3, :3]
+    lengths = bone_lengths(rig, names, scale, PER_BONE) if PER_BONE else None
     out = []
     for tau in taus:
         copy = bpy.data.objects.new(f"{ob.name} smooth {tau:g}", ob.data.copy())
@@ -208,12 +219,33 @@ def smoothed_copies(ob, rig, taus):
         copy.matrix_world = ob.matrix_world
         for g in list(copy.vertex_groups):
             copy.vertex_groups.remove(g)
-        armature_objects.write_weights(copy, {}, names, smoothed_weights(v, t, w, tau), "smoothed",
+        armature_objects.write_weights(copy, {}, names, smoothed_weights(v, t, w, tau, lengths), "smoothed",
                                        armature_objects.FINE_LEVELS)
         armature_objects.add_modifier(copy, rig)
         out.append((copy, rig))
     bpy.context.view_layer.update()
     return out
+
+
+FOLLOW_SLACK = 0.05    # tests/test_blender_rig.py's rule: every tip follows at least Blender's heat less this
+
+
+def both_rules(rows, follow, col, share_col):
+    """(limbs,) bool: the weights of columns ``col``, ``col + 1`` at most Blender's heat on both counts and their
+    tip (``follow`` column ``share_col``) following at least Blender's less FOLLOW_SLACK."""
+    return at_most(rows, col) & (follow[:, share_col] >= follow[:, 1] - FOLLOW_SLACK)
+
+
+def bone_lengths(rig, names, scale, kind):
+    """(n,) the length of each of ``rig``'s bones ``names`` in the mesh's units (``scale``: the rig's axes in the
+    mesh's), for ``smoothed_weights(bone_lengths=)``: ``kind`` "bone" each bone's own, "chain" the summed length
+    of its chain (``limb.07.1``, ``.2``, ... and a pair's side apart), the ``body`` stub infinite (no say)."""
+    own = np.array([np.linalg.norm(scale @ np.array(rig.data.bones[b].vector)) for b in names])
+    if kind == "bone":
+        return own
+    chain = np.array([".".join(b.split(".")[:2] + b.split(".")[3:]) if b.count(".") >= 2 else "" for b in names])
+    summed = {c: own[chain == c].sum() for c in set(chain) if c}
+    return np.array([summed[c] if c else np.inf for c in chain])
 
 
 def at_most(rows, col):
@@ -245,6 +277,7 @@ def measure(name, v, t, own=True, smoothing=None, taus=()):
     others += smoothed_copies(ob, rig, taus)
     moved, folds, follow = [], [], []
     rows, heat_s = compare(ob, rig, t, others, moved, folds, follow)
+    follow_a = np.array(follow, dtype=np.float64).reshape(len(rows), -1)
     limbs = list(limb_chains(rig))
     heat_ran = bool(len(rows)) and rows[0, 2] >= 0
     used = rig["reeb_rig_weights"] + (f" (proxy {rig['reeb_rig_proxy']:,})" if rig.get("reeb_rig_proxy") else "")
@@ -259,6 +292,9 @@ def measure(name, v, t, own=True, smoothing=None, taus=()):
                 own_note=own_rig.get("reeb_rig_note", "") if own else "",
                 smooth=[(tau, int(rows[:, c].sum()), rows[:, c + 1].max(), int(at_most(rows, c).sum()))
                         for tau, c in zip(taus, range(first, rows.shape[1], 2))],
+                both=[int(both_rules(rows, follow_a, c, k).sum()) for c, k in       # ours, then each tau's column
+                      zip([0] + list(range(first, rows.shape[1], 2)),
+                          [0] + list(range(first // 2, first // 2 + len(taus))))],
                 rows=rows, limb_names=limbs, first=first, moved=np.array(moved).reshape(len(rows), -1).sum(axis=0),
                 folds=np.array(folds).reshape(len(rows), -1),
                 follow=np.array(follow, dtype=np.float64).reshape(len(rows), -1))
@@ -270,6 +306,29 @@ def sized_figure(n):
 
     probe = 0.06
     return shapes.figure(4, 0.5, spacing=probe * np.sqrt(len(shapes.figure(4, 0.5, spacing=probe)[0]) / n))
+
+
+def smoothing_times(sizes, kappa=0.3, tau=0.03):
+    """Print, for figure 4 at each of ``sizes`` vertices, the seconds of ``smoothed_weights`` with one tau and
+    scaled by the bones' lengths (26 columns of smooth synthetic weights, 26 lengths from 0.05 to 0.4 of the size),
+    best of 2, same process: the scaled step costs one conductance per edge more, on the same one factorisation."""
+    from reeb_addon.core.rig.smoothing import smoothed_weights
+
+    rng = np.random.default_rng(0)
+    for n in sizes:
+        v, t = sized_figure(n)
+        d = np.linalg.norm(v[:, None] - v[rng.choice(len(v), 26, replace=False)][None], axis=2)
+        w = np.exp(-d / (0.025 * np.ptp(v, axis=0).max()))
+        w /= w.sum(axis=1, keepdims=True)
+        lengths = rng.uniform(0.05, 0.4, 26) * np.ptp(v, axis=0).max()
+        best = [np.inf, np.inf]
+        for _ in range(2):
+            for k, extra in enumerate(((tau,), (kappa, lengths))):
+                start = time.perf_counter()
+                smoothed_weights(v, t, w, *extra)
+                best[k] = min(best[k], time.perf_counter() - start)
+        print(f"smoothing, figure 4 at {len(v):,} vertices: one tau {best[0]:.2f} s, scaled by the bones "
+              f"{best[1]:.2f} s ({best[1] / best[0]:.2f}×)")
 
 
 CHOICE_MESHES = ("homer", "mannequin-devil", "bull")     # the choice set: none of the report's meshes
@@ -315,10 +374,20 @@ def main():
                     help="weight_smoothing of our builds (default: the parameter's default)")
     ap.add_argument("--smooth", nargs="*", type=float, default=[],
                     help="columns of our AUTO weights smoothed by core.rig.smoothing with these tau")
+    ap.add_argument("--per-bone", choices=("bone", "chain"), default=None,
+                    help="the --smooth values are kappa: the step at each vertex kappa times the squared length "
+                         "of its bones (bone) or of their chains (chain; the body stub has no say)")
     ap.add_argument("--own-no-limit", action="store_true",
                     help="our own heat without Blender's weight limit (core.rig.heat.LIMIT off)")
+    ap.add_argument("--smoothing-time", nargs="*", type=int, default=None,
+                    help="only time core.rig.smoothing on figure 4 at these vertex counts (one tau against "
+                         "scaled by the bones), no Blender")
     args = ap.parse_args()
+    if args.smoothing_time is not None:
+        return smoothing_times(args.smoothing_time or [20_000, 200_000])
     SIZE = args.size
+    global PER_BONE
+    PER_BONE = args.per_bone
     if args.own_no_limit:
         from reeb_addon.core.rig import heat
 
@@ -338,7 +407,7 @@ def main():
           + ("| own heat: edges | own worst | limbs own ≤ heat on both | own s (whole build) |" if own else "|")
           + smooth_head)
     print("|---|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|" + ("--:|" * 4 if own else "") + "--:|" * 3 * len(args.smooth))
-    totals = {}
+    totals, both_totals = {}, {}
     for name, (v, t) in items:
         r = measure(name, v, t, own=own, smoothing=args.smoothing, taus=args.smooth)
         heat = f"{r['heat'][0]:,}" if r["heat"] else "failed"
@@ -357,6 +426,15 @@ def main():
                 got = totals.setdefault(key, [0, 0])
                 got[0] += fine
                 got[1] += r["limbs"]
+            for key, fine in zip(["ours"] + list(args.smooth), r["both"]):
+                got = both_totals.setdefault(key, [0, 0])
+                got[0] += fine
+                got[1] += r["limbs"]
+            if args.follow:
+                labels = ["ours"] + [f"smoothed {tau:g}" for tau in args.smooth]
+                print("|   | limbs at most Blender's heat on both counts and with the tip following at least Blender's "
+                      f"less {FOLLOW_SLACK:g}: "
+                      + ", ".join(f"{label} {n} of {r['limbs']}" for label, n in zip(labels, r["both"])) + " |")
         if args.moved:
             m = r["moved"]
             heat_moved = f"{m[1]:,}" if r["heat"] else "–"
@@ -395,6 +473,10 @@ def main():
         sys.stdout.flush()
     print("limbs at most Blender's heat on both, over the meshes where it ran: "
           + ", ".join(f"{'ours' if k == 'ours' else f'smoothed {k:g}'} {a} of {b}" for k, (a, b) in totals.items()))
+    if args.follow:
+        print(f"limbs at most Blender's heat on both and every tip following at least Blender's less {FOLLOW_SLACK:g}: "
+              + ", ".join(f"{'ours' if k == 'ours' else f'smoothed {k:g}'} {a} of {b}"
+                          for k, (a, b) in both_totals.items()))
 
 
 if __name__ == "__main__":
