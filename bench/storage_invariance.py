@@ -2,7 +2,7 @@
 otherwise, on the generated set and on the bench's real meshes (bpy, background mode).
 
     .venv/bin/python bench/storage_invariance.py [--per-class 1] [--real armadillo,camel,...] [--join-angle 10]
-        [--centre default|vertex|mean|soft:TAU|valley:DELTA]
+        [--centre default|vertex|mean|soft:TAU|valley:DELTA] [--roots]
 
 Each mesh becomes a Blender object whose triangles are joined into quads where Blender can
 (``mesh.tris_convert_to_quads``, pairs of triangles within ``--join-angle`` degrees of flat, as
@@ -24,7 +24,9 @@ two shapes compared alone; a library's local scales never fall below a quarter o
 shows a copy at most four times this. ``--centre`` measures the paths field with another centre
 (bench/paths_field.py's ``centre_variant``: the vertex, the default; the plain mean; the soft
 minimum at a temperature between; or the distance to the valley of depth DELTA). Prints one row per mesh (its worst D and where) and the worst D of
-each kind of change over every mesh, as markdown.
+each kind of change over every mesh, as markdown. ``--roots`` measures several roots as well
+(bench/multi_root.py: up to H wells of E per shape, the paths distance the least over pairs of them) on
+its grid of (δ, H, separation), and prints each mesh's worst D and well count for each.
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import multi_root  # noqa: E402
 
 QUAD_METHODS = ("BEAUTY", "FIXED", "FIXED_ALTERNATE", "SHORTEST_DIAGONAL", "LONGEST_DIAGONAL")
 NGON_METHODS = ("BEAUTY", "CLIP")
@@ -53,6 +57,8 @@ def _arguments():
     p.add_argument("--centre", default="default",
                    help="the paths field's centre: default (the core's, the vertex), vertex, mean, soft:TAU, "
                         "valley:DELTA")
+    p.add_argument("--roots", action="store_true",
+                   help="also the fused D with several roots (bench/multi_root.py), on its grid of choices")
     return p.parse_args()
 
 
@@ -109,7 +115,7 @@ def _triangulated_otherwise(ob):
     return out
 
 
-def _carried_otherwise(ob, folder):
+def _carried_otherwise(ob, folder, roots=False):
     import bpy
 
     from reeb_addon.core.parameters import DescriptorParameters
@@ -137,7 +143,8 @@ def _carried_otherwise(ob, folder):
     path = os.path.join(folder, f"{ob.name}.blend")
     bpy.data.libraries.write(path, {ob})
     ob.asset_clear()
-    out[".blend asset"] = ("descriptor", file_shapes(path, DescriptorParameters())[0][1])
+    with multi_root.capturing(roots) as wells:
+        out[".blend asset"] = ("descriptor", (file_shapes(path, DescriptorParameters())[0][1], wells[-1]))
     return out
 
 
@@ -148,29 +155,60 @@ def _uv_seams(ob):
     _in_edit_mode(ob, lambda: bpy.ops.uv.smart_project(angle_limit=1.15))
 
 
-def _changes(name, v, t, folder, rng, join_angle):
-    """{change: fused D on the pair scales} of one mesh, and its reference's vertex and face counts."""
+def _described(p, v, t, roots=False):
+    """(descriptor, its :class:`multi_root.Wells` with ``roots``, else None) of a welded shape."""
+    from reeb_addon.library.reading import describe_with
+
+    with multi_root.capturing(roots) as wells:
+        return describe_with(p, v, t), wells[-1]
+
+
+def _changes(name, v, t, folder, rng, join_angle, roots=False):
+    """{change: fused D on the pair scales} of one mesh (with ``roots``, {change: {choice: D}}: None today's,
+    each of bench/multi_root.py's grid with several roots), its reference's vertex and face counts, and
+    the reference's wells."""
     from reeb_addon.blender.mesh_io import new_mesh_object, read_object
     from reeb_addon.core.parameters import DescriptorParameters
     from reeb_addon.core.search.fusion import fused_dissimilarity
-    from reeb_addon.library.reading import describe_with
 
     p = DescriptorParameters()
     ob = new_mesh_object(name, v, t)
     _quads(ob, join_angle)
     _uv_seams(ob)
     data = read_object(ob, use_modifiers=False)
-    ref = describe_with(p, data.vertices, data.triangles)
+    ref = _described(p, data.vertices, data.triangles, roots)
+    grid = multi_root.choices()
+
+    def compared(other):
+        if roots:
+            return multi_root.fused_multi(ref[0], ref[1], other[0], other[1], grid)
+        return fused_dissimilarity(ref[0], other[0])
+
     kinds = {"listing": _listed_otherwise(data.vertices, data.triangles, rng),
              "triangulation": _triangulated_otherwise(ob)}
     out = {}
     for kind, variants in kinds.items():
         for label, (vv, tt) in variants.items():
-            out[(kind, label)] = fused_dissimilarity(ref, describe_with(p, vv, tt))
-    for label, (form, value) in _carried_otherwise(ob, folder).items():
-        other = describe_with(p, *value) if form == "arrays" else value
-        out[("carrier", label)] = fused_dissimilarity(ref, other)
-    return out, len(data.vertices), len(ob.data.polygons)
+            out[(kind, label)] = compared(_described(p, vv, tt, roots))
+    for label, (form, value) in _carried_otherwise(ob, folder, roots).items():
+        out[("carrier", label)] = compared(_described(p, *value, roots) if form == "arrays" else value)
+    return out, len(data.vertices), len(ob.data.polygons), ref[1]
+
+
+def _roots_tables(results):
+    """Print, for every choice of the grid (a row), each mesh's worst fused D with several roots and its
+    well count (the reference's), and the worst over every mesh; ``results`` [(mesh, {change: {choice:
+    D}}, wells)]."""
+    grid = multi_root.choices()
+    print("\n| δ, H, separation | worst | " + " | ".join(name for name, _, _ in results) + " |")
+    print("|---|--:|" + "--:|" * len(results))
+    for c in [None] + grid:
+        cells = []
+        for _, d, wells in results:
+            count = "" if c is None or wells is None else f" ({wells.count(*c)})"
+            cells.append((max(v[c] for v in d.values()), count))
+        label = "one root (today)" if c is None else f"{c[0]}, {c[1]}, {c[2]}"
+        print(f"| {label} | {max(x for x, _ in cells):.4f} | " + " | ".join(f"{x:.4f}{n}" for x, n in cells) + " |")
 
 
 def main():
@@ -187,11 +225,14 @@ def main():
     real = tuple(name for name in args.real.split(",") if name)         # --real "": the generated set only
     if real:
         meshes += [(n, v, t) for n, (v, t) in real_meshes.load(real).items()]
-    rows, worst = [], {}
+    rows, worst, results = [], {}, []
     with tempfile.TemporaryDirectory() as folder, paths_field.centre_variant(args.centre):
         for i, (name, v, t) in enumerate(meshes):
-            d, n_v, n_f = _changes(f"m{i:02d}", np.asarray(v, np.float64), np.asarray(t, np.int64), folder, rng,
-                                   args.join_angle)
+            d, n_v, n_f, wells = _changes(f"m{i:02d}", np.asarray(v, np.float64), np.asarray(t, np.int64), folder,
+                                          rng, args.join_angle, args.roots)
+            if args.roots:
+                results.append((name, d, wells))
+                d = {k: value[None] for k, value in d.items()}
             key = max(d, key=d.get)
             rows.append(f"| {name} | {n_v:,} | {n_f:,} | {d[key]:.4f} | {key[1]} |")
             for (kind, label), value in d.items():
@@ -202,6 +243,8 @@ def main():
     print("\n| change | worst fused D over every mesh | where |\n|---|--:|---|")
     for kind, (value, where) in worst.items():
         print(f"| {kind} | {value:.4f} | {where} |")
+    if args.roots:
+        _roots_tables(results)
 
 
 if __name__ == "__main__":

@@ -110,7 +110,7 @@ from ..skeleton.pruning import prune
 from ..skeleton.reeb import ReebSkeleton, skeleton_of_checked
 from .spectrum import SPECTRUM_SIZE, Eigenpairs
 
-__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "VALLEY_DEPTH", "intrinsic_skeleton", "intrinsic_profiles", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
+__all__ = ["intrinsic_field", "centre_weights", "root_position", "CENTRE_TEMPERATURE", "VALLEY_DEPTH", "intrinsic_skeleton", "intrinsic_profiles", "profiles_from_centres", "IntrinsicSkeleton", "BIHARMONIC_UNIT"]
 
 
 def _sphere_biharmonic_unit(k: int = SPECTRUM_SIZE) -> float:
@@ -259,12 +259,35 @@ def intrinsic_skeleton(pairs: Eigenpairs | None, resolution: int, prune_threshol
     if pairs is None or pairs.vertices is None or len(pairs.values) <= pairs.n_parts:
         return None
     values, _, top, root = _centred_field(pairs)
+    return _skeleton_of_field(pairs, values, top, root, resolution, prune_threshold)
+
+
+def _skeleton_of_field(pairs: Eigenpairs, values: np.ndarray, top: float, root: np.ndarray, resolution: int,
+                       prune_threshold: float) -> IntrinsicSkeleton:
+    """The pruned skeleton on the proxy of the field ``values`` (p,) whose range stands for ``top`` (d_B)."""
     v = np.ascontiguousarray(pairs.vertices, dtype=np.float64)
     tri = np.ascontiguousarray(pairs.triangles, dtype=np.int32)
     raw = skeleton_of_checked(v, tri, values, root, resolution, refine_loops=True)
     pruned = prune(raw, prune_threshold)
     _, ends = endpoint_features(pruned, return_nodes=True)
     return IntrinsicSkeleton(pruned, ends, values, BIHARMONIC_UNIT * top)
+
+
+def profiles_from_centres(pairs: Eigenpairs, centres: np.ndarray, resolution: int,
+                          prune_threshold: float) -> np.ndarray:
+    """(n, PROFILE_SIZE) the path profiles of the field measured from given centre vertices ``centres``
+    (parts,), one per part, the root at the first: what :func:`intrinsic_profiles` does from its own
+    centres (which give its bytes), for the bench's several roots (issue 30, docs/BENCHMARKS.md "One
+    geometry": ``bench/multi_root.py``). Not used by the descriptor."""
+    vectors = pairs.vectors[:, pairs.n_parts:]
+    embedded = vectors / np.maximum(pairs.values[pairs.n_parts:], 1e-12)[None, :]
+    part = _parts(pairs)
+    diff = embedded - embedded[np.asarray(centres)][part]
+    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    top = float(distance.max())
+    values = distance / top if top > 0 else np.zeros_like(distance)
+    found = _skeleton_of_field(pairs, values, top, pairs.vertices[int(centres[0])], resolution, prune_threshold)
+    return path_profiles(found.skeleton, found.endpoint_nodes, found.field_length)
 
 
 def intrinsic_profiles(pairs: Eigenpairs | None, resolution: int, prune_threshold: float) -> np.ndarray:
