@@ -16,7 +16,10 @@ distance; the other channels are today's.
 ``capturing()`` wraps the channels' profiles so that every describe in it also records its shape's
 :class:`Wells` (the eigenpairs are the descriptor's own); ``Wells.sets(δ, H, separation)`` the profile
 sets; ``fused_multi(a, wells_a, b, wells_b, choices)`` {choice: fused D on the pair scales}.
-Used by ``bench/storage_invariance.py --roots`` and ``bench/multi_root_retrieval.py``.
+Used by ``bench/storage_invariance.py --roots`` and ``bench/multi_root_retrieval.py``. Run alone it prints
+the cost (describe, and what the wells add: finding them, one field + skeleton + profiles each):
+
+    .venv/bin/python bench/multi_root.py [--sizes 50000] [--repeat 3] [--choice 0.1:4:0.1]
 """
 
 from __future__ import annotations
@@ -88,23 +91,25 @@ def wells_of(pairs, resolution, prune_threshold, depths=DEPTHS, separations=SEPA
              most=MOST_WELLS) -> Wells:
     """:class:`Wells` of one shape for every separation of the grid, with their profiles."""
     wells, depth, centres = local_minima(pairs)
-    candidates = wells[depth <= max(depths)], depth[depth <= max(depths)]
-    positions = np.asarray(pairs.vertices)
-    by_separation = {}
-    for separation in separations:
-        kept = []
-        for v, d in zip(*candidates):
-            if all(np.linalg.norm(positions[v] - positions[u]) >= separation for u, _ in kept):
-                kept.append((int(v), float(d)))
-            if len(kept) == most:
-                break
-        by_separation[separation] = kept
+    by_separation = {s: suppressed(wells, depth, pairs.vertices, max(depths), s, most) for s in separations}
     profiles = {}
     for v in {v for kept in by_separation.values() for v, _ in kept}:
         at = centres.copy()
         at[0] = v
         profiles[v] = profiles_from_centres(pairs, at, resolution, prune_threshold)
     return Wells(by_separation, profiles)
+
+
+def suppressed(wells, depth, positions, deepest: float, separation: float, most: int) -> list:
+    """[(vertex, depth)] the wells (deepest first) within ``deepest``, each kept if at least ``separation``
+    from every well kept before (greedy non-maximum suppression), at most ``most``."""
+    kept = []
+    for v, d in zip(wells[depth <= deepest], depth[depth <= deepest]):
+        if all(np.linalg.norm(positions[v] - positions[u]) >= separation for u, _ in kept):
+            kept.append((int(v), float(d)))
+        if len(kept) == most:
+            break
+    return kept
 
 
 @contextlib.contextmanager
@@ -170,3 +175,53 @@ def fused_multi(a, wells_a, b, wells_b, chosen) -> dict:
         least = min(cache[(va, vb)] for va in key_a for vb in key_b)
         out[choice] = float(combine_rows(dict(rows, paths=np.array([least])), PAIR_SCALES)[0])
     return out
+
+
+def _cost(sizes, repeat, choice):
+    """Print, per mesh and size, the describe time and what the wells of ``choice`` add (best of ``repeat``,
+    same process): finding them, and one field + skeleton + profiles per extra well on the proxy."""
+    import time
+
+    import sized_meshes
+    from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD as prune, DEFAULT_RESOLUTION as bands, describe
+    from reeb_addon.core.descriptors.spectrum import laplace_eigenpairs
+
+    def best(f):
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            out = f()
+            times.append(time.perf_counter() - t0)
+        return min(times), out
+
+    print("| mesh | vertices | proxy vertices | describe, ms | finding the wells, ms | wells (δ, H, sep "
+          f"{choice}) | each extra well, ms | describe + extra wells / describe |\n|---|--:|--:|--:|--:|--:|--:|--:|")
+    for size in sizes:
+        for name, make in (("torus", sized_meshes.torus_of), ("genus-2", sized_meshes.genus2_of)):
+            v, t = make(size)
+            whole, _ = best(lambda: describe(v, t))
+            pairs = laplace_eigenpairs(v, t)
+            finding, (wells, depth, centres) = best(lambda: local_minima(pairs))
+            kept = [w for w, _ in suppressed(wells, depth, pairs.vertices, choice[0], choice[2], choice[1])]
+            each = []
+            for w in kept[1:]:
+                at = centres.copy()
+                at[0] = w
+                each.append(best(lambda: profiles_from_centres(pairs, at, bands, prune))[0])
+            extra = finding + sum(each)
+            print(f"| {name} | {len(v):,} | {len(pairs.vertices):,} | {1000 * whole:.0f} | {1000 * finding:.1f} | "
+                  f"{len(kept)} | {1000 * np.mean(each) if each else float('nan'):.0f} | "
+                  f"{(whole + extra) / whole:.3f} |", flush=True)
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description="the cost of several roots (bench/multi_root.py's docstring)")
+    ap.add_argument("--sizes", nargs="+", type=int, default=[50000])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--choice", default="0.1:4:0.1", help="δ:H:separation")
+    a = ap.parse_args()
+    d, h, s = a.choice.split(":")
+    sys.path.insert(0, os.path.dirname(__file__))
+    _cost(a.sizes, a.repeat, (float(d), int(h), float(s)))
