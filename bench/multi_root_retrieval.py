@@ -11,8 +11,9 @@ two shapes' profile sets (δ:H:separation, each choice of ``--choices``). Everyt
 code and the same numbers: the library's local scales and each query's agreement weights are those of
 the one-root table (a real implementation would take them from the new paths distances too). Prints
 NN / FT / ST / mAP for the paths channel alone, the fused default (local scales, agreement weights) and
-the fused default re-ranked (core/search/rerank.py, default k, λ, α), one root and several, and the wells
-per shape (mean, largest).
+the fused default re-ranked (core/search/rerank.py, default k, λ, α), one root and several, the wells
+per shape (mean, largest), and the time of the all-pairs paths distances each way (the same code: one
+root is one set per shape).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ def described_with_wells(shapes, chosen):
 
 def least_paths_matrix(descs, wells, choice) -> np.ndarray:
     """(N, N) the least paths distance over the pairs of profile sets (a shape with fewer sets than the
-    most repeats its first: the least is unchanged)."""
+    most repeats its first: the least is unchanged; a shape whose wells are None has today's one)."""
     sets = [w.sets(*choice) if w is not None else [d.channels.profiles] for d, w in zip(descs, wells)]
     most = max(len(s) for s in sets)
     tables = [FusedTable.from_descriptors([multi_root.with_profiles(d, s[i] if i < len(s) else s[0])
@@ -106,14 +107,21 @@ def main():
         mats, scales = channel_matrices(descs)
         weights = query_weights(descs)
         print("| roots | method | NN | FT | ST | mAP |\n|---|---|--:|--:|--:|--:|")
+        seconds = {}
         for label, choice in [("one (today)", None)] + [(f"δ {c[0]}, H {c[1]}, sep {c[2]}", c) for c in args.choices]:
-            m = mats if choice is None else dict(mats, paths=least_paths_matrix(descs, wells, choice))
+            t0 = time.perf_counter()
+            least = least_paths_matrix(descs, [None] * len(descs) if choice is None else wells, choice)
+            seconds[label] = time.perf_counter() - t0
+            if choice is None:   # the same code with one set per shape is the table's own paths matrix
+                assert np.array_equal(least, mats["paths"]), "one root differs from the table's paths"
+            m = mats if choice is None else dict(mats, paths=least)
             for method, r in _rows(m, scales, weights, labels).items():
                 print(f"| {label} | {method} | " + " | ".join(f"{r[k]:.3f}" for k in ("NN", "FT", "ST", "mAP")) + " |")
             if choice is not None:
                 counts = np.array([1 if w is None else w.count(*choice) for w in wells])
                 print(f"| {label} | wells per shape | mean {counts.mean():.2f} | largest {counts.max()} | "
                       f"one well: {(counts == 1).mean():.0%} | |", flush=True)
+        print("\nall-pairs paths distances, same code: " + ", ".join(f"{k} {1000 * v:.0f} ms" for k, v in seconds.items()))
 
 
 if __name__ == "__main__":
