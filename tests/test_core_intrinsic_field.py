@@ -94,6 +94,21 @@ def test_a_valley_only_its_least_vertex_deep_is_the_vertex(monkeypatch):
     assert np.allclose(in_valley[0], at_vertex[0], atol=1e-12) and in_valley[1][0] == at_vertex[1][0]
 
 
+def test_profiles_from_the_fields_own_centres_are_its_profiles_and_from_another_vertex_differ():
+    """The bench's several roots (bench/multi_root.py) build on this: from the default's centres the
+    helper gives the descriptor's profiles to the byte; from a far vertex, other profiles."""
+    from reeb_addon.core import DEFAULT_PRUNE_THRESHOLD as prune, DEFAULT_RESOLUTION as bands
+    from reeb_addon.core.descriptors.intrinsic_field import profiles_from_centres
+
+    v, t = shapes.figure(3, 0.3, spacing=0.09)
+    pairs = laplace_eigenpairs(v, t, proxy_vertices=1500)
+    values, centres, _ = intrinsic_field(pairs)
+    today = intrinsic_profiles(pairs, bands, prune)
+    assert profiles_from_centres(pairs, centres, bands, prune).tobytes() == today.tobytes()
+    far = profiles_from_centres(pairs, np.array([np.argmax(values)]), bands, prune)
+    assert _profile_distance(far, today) > 0.1
+
+
 def test_each_loose_part_gets_its_own_centre():
     a, ta = shapes.figure(4, 0.0, spacing=0.08)
     b = a + np.array([10.0, 0, 0])

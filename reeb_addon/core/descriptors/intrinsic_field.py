@@ -93,7 +93,8 @@ the length its range stands for), or
 None without eigenpairs; ``intrinsic_profiles(pairs, resolution,
 prune_threshold)`` -> (n, PROFILE_SIZE) the path profiles of its endpoints
 (:mod:`.path_profiles`), (0, PROFILE_SIZE) without eigenpairs (a surface
-without area).
+without area); ``profiles_from_centres(pairs, centres (parts,), resolution, prune_threshold)`` -> the
+same from given centre vertices (the bench's several roots, ``bench/multi_root.py``; not the descriptor's).
 """
 
 from __future__ import annotations
