@@ -11,7 +11,9 @@ two shapes' profile sets (δ:H:separation, each choice of ``--choices``). Everyt
 code and the same numbers: the library's local scales and each query's agreement weights are those of
 the one-root table (a real implementation would take them from the new paths distances too). Prints
 NN / FT / ST / mAP for the paths channel alone, the fused default (local scales, agreement weights) and
-the fused default re-ranked (core/search/rerank.py, default k, λ, α), one root and several, the wells
+the fused default re-ranked (core/search/rerank.py, default k, λ, α), one root and several (with
+``--own-scales`` also with the paths' local scales and the agreement weights taken again, by one rule
+both ways, from each way's own full rows), the wells
 per shape (mean, largest), and the time of the all-pairs paths distances each way (the same code: one
 root is one set per shape).
 """
@@ -78,6 +80,21 @@ def least_paths_matrix(descs, wells, choice) -> np.ndarray:
     return out
 
 
+def own_scales_and_weights(mats, scales, weights):
+    """(scales, weights) with the paths' local scale and every query's agreement weights taken again from
+    the full rows of ``mats`` (the k-th positive paths distance, floored as the library floors it; the
+    agreement of every channel's k nearest among all shapes), the same rule for one root and several."""
+    from reeb_addon.core.search.agreement import agreement_weights
+    from reeb_addon.core.search.fusion import _FLOORS, CHANNELS, PAIR_SCALES, WEIGHTS, kth_positive_rows
+
+    out = scales.copy()
+    paths = kth_positive_rows(mats["paths"])
+    j = CHANNELS.index("paths")
+    out[:, j] = np.where(np.isnan(paths), PAIR_SCALES["paths"], np.maximum(paths, _FLOORS["paths"]))
+    agree = [agreement_weights({c: mats[c][q] for c in CHANNELS}) for q in range(len(scales))]
+    return out, np.array([[WEIGHTS[c] * a[c] for c in CHANNELS] for a in agree])
+
+
 def _rows(mats, scales, weights, labels) -> dict:
     fused = fused_matrix(mats, scales, weights)
     default = (int(RERANK_NEIGHBOURS.default), RERANK_WEIGHT.default, RERANK_ALPHA.default)
@@ -94,6 +111,9 @@ def main():
     ap.add_argument("--choices", nargs="+", type=_choice, default=[(0.1, 4, 0.1)],
                     help="δ:H:separation (default: 0.1:4:0.1, chosen on the storage bench's choice set)")
     ap.add_argument("--per-class", type=int, default=10)
+    ap.add_argument("--own-scales", action="store_true",
+                    help="also rank with the paths' local scales and the agreement weights taken again from each "
+                         "way's own full rows (the same rule both ways)")
     args = ap.parse_args()
     makers = {"gen": lambda: dataset.make(args.per_class), "hard-pose": hard_sets.make_pose_only,
               "mixed": hard_sets.make_mixed}
@@ -117,6 +137,10 @@ def main():
             m = mats if choice is None else dict(mats, paths=least)
             for method, r in _rows(m, scales, weights, labels).items():
                 print(f"| {label} | {method} | " + " | ".join(f"{r[k]:.3f}" for k in ("NN", "FT", "ST", "mAP")) + " |")
+            if args.own_scales:
+                for method, r in _rows(m, *own_scales_and_weights(m, scales, weights), labels).items():
+                    print(f"| {label} | {method}, scales and weights from its own rows | " +
+                          " | ".join(f"{r[k]:.3f}" for k in ("NN", "FT", "ST", "mAP")) + " |")
             if choice is not None:
                 counts = np.array([1 if w is None else w.count(*choice) for w in wells])
                 print(f"| {label} | wells per shape | mean {counts.mean():.2f} | largest {counts.max()} | "
