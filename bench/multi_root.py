@@ -20,6 +20,9 @@ Used by ``bench/storage_invariance.py --roots`` and ``bench/multi_root_retrieval
 the cost (describe, and what the wells add: finding them, one field + skeleton + profiles each):
 
     .venv/bin/python bench/multi_root.py [--sizes 50000] [--repeat 3] [--choice 0.1:4:0.1]
+
+and with ``--cylinder`` the fused D of tests/test_core_fusion.py's 64-vertex cylinder, caps fanned against
+stripped, with one root and with the choice.
 """
 
 from __future__ import annotations
@@ -214,6 +217,23 @@ def _cost(sizes, repeat, choice):
                   f"{(whole + extra) / whole:.3f} |", flush=True)
 
 
+def _cylinder(choice):
+    """Print the fused D of the 64-vertex cylinder of tests/test_core_fusion.py, caps fanned against caps
+    stripped (the test's own functions), with one root and with ``choice``, and its wells."""
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+    from test_core_fusion import _cylinder_polygons, _fan, _strip
+    from reeb_addon.core import describe
+
+    v, quads, caps = _cylinder_polygons()
+    one = np.concatenate([np.concatenate([_fan(q) for q in quads])] + [_fan(c) for c in caps])
+    other = np.concatenate([np.concatenate([_fan(q, 1) for q in quads])] + [_strip(c) for c in caps])
+    with capturing() as wells:
+        a, b = describe(v, one), describe(v, other)
+    d = fused_multi(a, wells[0], b, wells[1], [choice])
+    print(f"cylinder, caps fanned against stripped: one root {d[None]:.4f}, δ H sep {choice}: {d[choice]:.4f}, "
+          f"wells {wells[0].count(*choice)} and {wells[1].count(*choice)}")
+
+
 if __name__ == "__main__":
     import argparse
 
@@ -221,7 +241,11 @@ if __name__ == "__main__":
     ap.add_argument("--sizes", nargs="+", type=int, default=[50000])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--choice", default="0.1:4:0.1", help="δ:H:separation")
+    ap.add_argument("--cylinder", action="store_true", help="the test's 64-vertex cylinder instead of the cost")
     a = ap.parse_args()
     d, h, s = a.choice.split(":")
     sys.path.insert(0, os.path.dirname(__file__))
-    _cost(a.sizes, a.repeat, (float(d), int(h), float(s)))
+    if a.cylinder:
+        _cylinder((float(d), int(h), float(s)))
+    else:
+        _cost(a.sizes, a.repeat, (float(d), int(h), float(s)))
