@@ -83,13 +83,14 @@ def test_a_dead_worker_is_never_recorded_and_the_file_is_read_next_run(tmp_path)
     dying = describers.ProcessDescriber(2)
     dying.work = dying_describe
     report = indexer.index_library(str(lib), db_path=db, describer=dying)
-    # The files in flight with it when the pool broke share its fate (each retried once): none recorded.
-    assert str(lib / "die.off") in report.not_read and not report.failed
+    # The files in flight beside it when the pool broke are tried again alone and indexed: only the file
+    # that kills its worker is reported, and it is not recorded.
+    assert list(report.not_read) == [str(lib / "die.off")] and not report.failed
     assert "a worker died twice" in report.not_read[str(lib / "die.off")]
-    n = len(report.not_read)
-    assert f"{n} file(s) failed for a reason outside them (see the log)" in report.summary()
+    assert len(report.indexed) == 4
+    assert "1 file(s) failed for a reason outside them (see the log)" in report.summary()
     again = indexer.index_library(str(lib), db_path=db)
-    assert sorted(again.indexed) == sorted(report.not_read) and again.shapes == 5 and not again.failed
+    assert again.indexed == [str(lib / "die.off")] and again.shapes == 5 and not again.failed
 
 
 def test_the_log_has_the_traceback_and_the_lines_stay_as_they_are(tmp_path, monkeypatch, capfd):

@@ -87,6 +87,27 @@ def test_a_killed_pool_worker_loses_no_completed_file(library, tmp_path, pause):
     assert list(report.failed) == [str(root / "corrupt.off")]
 
 
+def test_closing_the_run_after_a_worker_died_leaves_no_worker(library, tmp_path):
+    # The pool that replaces a dead one is stopped when the run is closed, as the first one is.
+    import multiprocessing
+
+    root = _fresh_copy(library, tmp_path, "closed")
+    run = indexer.IndexRun(str(root), describer=describers.ProcessDescriber(2))
+    steps = run.steps()
+    while next(steps).phase != "describing":
+        pass
+    first = {child.pid for child in multiprocessing.active_children()}
+    os.kill(min(first), signal.SIGKILL)
+    time.sleep(1.0)
+    for _ in range(20):                          # until the replacing pool's workers are up
+        next(steps)
+        if {child.pid for child in multiprocessing.active_children()} - first:
+            break
+    assert {child.pid for child in multiprocessing.active_children()} - first
+    steps.close()
+    assert multiprocessing.active_children() == []
+
+
 @pytest.fixture(scope="module")
 def cluster():
     pytest.importorskip("distributed", reason="dask.distributed is installed by tools/test.sh (stages 1, 4, 5)")

@@ -33,7 +33,8 @@ Serially, this process describes with both of its threads, the spectrum with one
   exception (Ctrl-C, a SIGTERM the command line turns into one), terminates
   the workers and waits for them, so none outlives the run. A worker that dies (killed, out of memory, a
   crash in a reader) breaks the pool; a new one is started and the files that
-  were in flight are tried again, once; a second death reports them failed (not recorded).
+  were in flight are tried again, each alone, so a file is not blamed for its neighbour's crash;
+  a file in flight at a second death, alone, is reported failed (not recorded).
 * :class:`DaskDescriber` ``(address)`` - the tasks of a running
   ``dask.distributed`` scheduler (``pip install "dask[distributed]"``; not part
   of the extension). Each task describes on one core (one BLAS thread for the
@@ -182,49 +183,73 @@ class ProcessDescriber:
             self.workers_used = 1
             yield from SerialDescriber().run(paths, parameters)
             return
+        yield from self._results(paths, _fields(parameters))
+
+    def _results(self, paths, fields):
+        """Each file's result as it completes; a pool that dies is replaced (:meth:`_charged` says which of
+        its files are tried again), and the pool in use is stopped however the run ends (closed, interrupted)."""
+        waiting = paths[::-1]                  # popped from the end: the largest first
+        suspects: list[str] = []               # in flight when a pool died: each runs alone until cleared
+        deaths: dict[str, int] = {}
+        running: dict = {}
         pool = self._pool(self.workers_used)
         try:
-            yield from self._results(pool, paths, _fields(parameters))
+            while waiting or suspects or running:
+                refused = not self._submitted(pool, waiting, suspects, running, fields)
+                lost = []
+                for future in _completed(running, refused):
+                    path = running.pop(future)
+                    try:
+                        yield future.result()
+                    except BrokenProcessPool:
+                        lost.append(path)
+                if lost or refused:
+                    lost += list(running.values())     # every file still in the dead pool
+                    running.clear()
+                    _stop(pool)
+                    pool = self._pool(self.workers_used)
+                    yield from self._charged(lost, deaths, suspects)
         finally:
             _stop(pool)
 
-    def _results(self, pool, paths, fields):
-        waiting = paths[::-1]
-        attempts: dict[str, int] = {}
-        running = {}
-        while waiting or running:
-            # A worker can die while the caller holds a result: the pool is then broken before the next
-            # submit, which refuses; the file goes back to the queue, and the dead pool is replaced below.
-            refused = False
-            while waiting and len(running) < _AHEAD * self.workers_used:
-                path = waiting.pop()
-                try:
-                    running[pool.submit(self.work, path, fields)] = path
-                except BrokenProcessPool:
-                    waiting.append(path)
-                    refused = True
-                    break
-            done, _ = wait(list(running), return_when=FIRST_COMPLETED) if running else ((), ())
-            broken = []
-            for future in done:
-                path = running.pop(future)
-                try:
-                    yield future.result()
-                except BrokenProcessPool:
-                    broken.append(path)
-            if broken or refused:
-                # Every file still in the dead pool comes back; each gets one more try.
-                broken += list(running.values())
-                running.clear()
-                _stop(pool)
-                pool = self._pool(self.workers_used)
-                for path in broken:
-                    attempts[path] = attempts.get(path, 0) + 1
-                    if attempts[path] > 1:
-                        yield outside_the_file(path, None, "a worker died twice while describing it")
-                    else:
-                        waiting.append(path)
-        _stop(pool)
+    def _submitted(self, pool, waiting, suspects, running, fields) -> bool:
+        """Fill the pool: a suspect alone (nothing else in flight), else up to ``_AHEAD`` files a worker.
+        False where the pool refused a file (a worker died since the last look, perhaps while the caller
+        held a result): the file goes back to its queue."""
+        if suspects:
+            queue, room = suspects, 0 if running else 1
+        else:
+            queue, room = waiting, _AHEAD * self.workers_used - len(running)
+        for _ in range(min(room, len(queue))):
+            path = queue.pop()
+            try:
+                running[pool.submit(self.work, path, fields)] = path
+            except BrokenProcessPool:
+                queue.append(path)
+                return False
+        return True
+
+    @staticmethod
+    def _charged(lost, deaths, suspects):
+        """The files ``lost`` in a dead pool: each is tried again alone, so a file in flight beside the one
+        that killed its worker is not blamed for it; a file in flight at two deaths, the last alone, killed
+        the worker itself and is reported failed (not recorded)."""
+        alone = len(lost) == 1
+        for path in lost:
+            deaths[path] = deaths.get(path, 0) + 1
+            if alone and deaths[path] > 1:
+                yield outside_the_file(path, None, "a worker died twice while describing it")
+            else:
+                suspects.append(path)
+
+
+def _completed(running: dict, refused: bool):
+    """The futures of ``running`` that are done. Once a submit was refused the pool is broken and waiting
+    on it could hang (on Python 3.11 a future submitted as the pool broke may never complete): then only
+    those already done; the others are lost with the pool."""
+    if refused or not running:
+        return [future for future in running if future.done()]
+    return wait(list(running), return_when=FIRST_COMPLETED)[0]
 
 
 def _size(path: str) -> int:
