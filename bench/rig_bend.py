@@ -2,7 +2,7 @@
 
 ``.venv/bin/python bench/rig_bend.py [--meshes man camel ...] [--figures 3 4 6 2:1 ...] [--sized 50000 200000]
 [--size 2] [--limbs] [--moved] [--folds] [--follow] [--no-own] [--choice] [--smoothing tau] [--smooth tau ...]
-[--per-bone bone|chain]``
+[--per-bone bone|chain] [--smoothing-time]``
 
 Each mesh (the bench's ten real meshes, Debian's libcgal-demo, and generated figures
 ``reeb_addon.shapes.figure``, and figure 4 at ``--sized`` vertex counts, where our heat runs on a proxy) is scaled to 2 units (its largest extent) and rigged by

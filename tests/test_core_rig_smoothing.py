@@ -27,6 +27,8 @@ def test_bone_scaled_stiffness_is_the_stiffness_times_one_squared_length_when_th
     x = v[off.row[keep], 0]
     ratio = off.data[keep] / -c.tocoo().data[(c.tocoo().row != c.tocoo().col)]
     assert ratio[x < -0.6].max() < 0.02 and ratio[x > 0.6].min() > 0.5
+    # At the joint, where both bones weigh, the mean is harmonic (~0.02), not arithmetic (~0.5).
+    assert ratio[np.abs(x) < 0.1].max() < 0.1
     # A bone of infinite length has no say: the other bone's length everywhere.
     assert abs(bone_scaled_stiffness(c, heat, np.array([np.inf, 0.3])) - 0.09 * c).max() < 1e-12
 
