@@ -129,11 +129,15 @@ def load_sets(args):
     makers = {"gen": lambda: dataset.make(args.per_class), "pose": lambda: dataset.make_poses(args.poses),
               "real-pose": lambda: real_poses.make(args.real_poses),
               "hard-pose": hard_sets.make_pose_only, "mixed": hard_sets.make_mixed}
+    from paths_field import centre_variant     # paths_field imports this module
+
     out = {}
+    centre = "" if args.centre == "default" else "-centre-" + args.centre.replace(":", "_")
     for name in args.sets:
         sizes = f"{args.per_class}-{args.poses}-{args.real_poses}" if name in SETS[:3] else \
             f"{hard_sets.POSE_MEMBERS}-{hard_sets.MIXED_MEMBERS}"
-        labels, descs = descriptors(f"{name}-{sizes}", makers[name], args.out)
+        with centre_variant(args.centre):
+            labels, descs = descriptors(f"{name}-{sizes}{centre}", makers[name], args.out)
         mats, scales = channel_matrices(descs)
         out[name] = dict(labels=labels, descs=descs, mats=mats, scales=scales, weights=query_weights(descs))
     return out
@@ -146,6 +150,9 @@ def set_parser(description: str) -> argparse.ArgumentParser:
     ap.add_argument("--poses", type=int, default=9)
     ap.add_argument("--real-poses", type=int, default=9)
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "out"))
+    ap.add_argument("--centre", default="default",
+                    help="the paths field's centre (bench/paths_field.py's centre_variant: default, vertex, mean, "
+                         "soft:TAU, valley:DELTA); descriptors cached per centre")
     ap.add_argument("--sets", nargs="+", choices=SETS, default=list(SETS),
                     help="which sets (default: all; choices chosen leave-one-set-out over those given)")
     return ap
