@@ -267,6 +267,21 @@ def test_lattice_crossings_follow_the_area_and_need_no_order():
     assert np.allclose(p, again[0], rtol=0, atol=1e-12) and np.allclose(w, again[1], rtol=0, atol=1e-12)
 
 
+def test_a_triangle_without_area_crosses_nothing():
+    """A degenerate triangle (here two corners one vertex, its span along y rounding to a column) adds no
+    crossing: SH and D2 are those of the mesh without it, and finite (they were NaN: a property test's find)."""
+    from reeb_addon.core.descriptors.extrinsic import extrinsic_channels
+    from reeb_addon.core.descriptors.surface_points import lattice_crossings
+
+    v = np.array([[0.0, 0.0, 0.0], [1.0, -2.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]])
+    t = np.array([[2, 3, 1], [1, 3, 3], [3, 0, 2]])
+    p, w = lattice_crossings(v, t, 400)
+    assert np.isfinite(p).all() and (w > 0).all()
+    with_it, without = extrinsic_channels(v, t), extrinsic_channels(v, t[[0, 2]])
+    for a, b in zip(with_it, without):
+        assert np.isfinite(a).all() and np.array_equal(a, b)
+
+
 @pytest.mark.parametrize("scale", [1e-8, 3.7, 1e8])
 def test_lattice_crossings_of_a_moved_and_scaled_copy_are_its_crossings_moved_and_scaled(scale):
     """The lattice sits in the mesh's own frame (its mean, a spacing from its area): a copy moved and

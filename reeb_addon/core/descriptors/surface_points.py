@@ -134,6 +134,13 @@ def _axis_crossings(g, above, apart, corners, a: int, budget: int):
     row = row[ok][inner]
     # The triangle's plane gives the crossing's coordinate along the axis (normals only where it crosses).
     nrm, p0 = _unit_normals(g, tri)
+    # A triangle without area (a repeated or collinear corner) has no normal and crosses no line, but its
+    # span can round to one column: without this its crossing came out NaN, and so did SH and D2.
+    edge_on = nrm[a] == 0
+    if edge_on.any():
+        keep = ~edge_on
+        tri, row, col = tri[keep], row[keep], col[keep]
+        nrm, p0 = [x[keep] for x in nrm], [x[keep] for x in p0]
     along = p0[a] - (nrm[pa] * (col - p0[pa]) + nrm[qa] * (row - p0[qa])) / nrm[a]
     points = np.empty((len(tri), 3))
     points[:, a], points[:, pa], points[:, qa] = along, col, row
