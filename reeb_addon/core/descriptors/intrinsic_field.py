@@ -164,15 +164,29 @@ def _centred_field(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, float, np
     if VALLEY_DEPTH > 0:
         distance, least = _distance_to_valley(embedded, weights / np.maximum(pairs.mass, 1e-300), part)
     else:
-        centre = _part_means(embedded, weights, part)                # (parts, k)
-        diff = embedded - centre[part]
-        distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        distance = _distances_to(embedded, _part_means(embedded, weights, part)[part])
         # Per part, its vertex of least distance (lexsort: by part, then distance; the first of each part).
         order = np.lexsort((distance, part))
         least = order[np.r_[True, part[order[1:]] != part[order[:-1]]]]
-    top = float(distance.max())
-    values = distance / top if top > 0 else np.zeros_like(distance)
+    values, top = _normalised(distance)
     return values, least, top, _part_means(pairs.vertices, weights, part)[0]
+
+
+def _embedding(pairs: Eigenpairs) -> np.ndarray:
+    """(p, k) the biharmonic embedding e(x) = (φ_i(x) / λ_i)_i of the proxy: d_B is the distance here."""
+    return pairs.vectors[:, pairs.n_parts:] / np.maximum(pairs.values[pairs.n_parts:], 1e-12)[None, :]
+
+
+def _distances_to(embedded: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(p,) each row of ``embedded`` (p, k)'s distance to its row of ``centres`` (p, k)."""
+    diff = embedded - centres
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
+def _normalised(distance: np.ndarray) -> tuple[np.ndarray, float]:
+    """(``distance`` scaled into [0, 1], its largest value)."""
+    top = float(distance.max())
+    return (distance / top if top > 0 else np.zeros_like(distance)), top
 
 
 def _distance_to_valley(embedded: np.ndarray, depth: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,8 +209,7 @@ def centre_weights(pairs: Eigenpairs) -> tuple[np.ndarray, np.ndarray, np.ndarra
     :data:`CENTRE_TEMPERATURE`: ``M exp(-(E - E_min) / (τ (Ē - E_min)))`` per part, E the squared
     distance to the part's mean in the embedding and Ē its mean; τ = 0 the (first) vertex of least E alone.
     With :data:`VALLEY_DEPTH` δ > 0 the valley's weights instead (:func:`_valley_weights`: > 0 on the valley)."""
-    values, vectors = pairs.values[pairs.n_parts:], pairs.vectors[:, pairs.n_parts:]
-    embedded = vectors / np.maximum(values, 1e-12)[None, :]          # (p, k): d_B is the distance here
+    embedded = _embedding(pairs)
     part = _parts(pairs)
     if VALLEY_DEPTH > 0:
         return _valley_weights(embedded, pairs.mass, part), embedded, part
@@ -229,8 +242,8 @@ def _valley_weights(embedded: np.ndarray, mass: np.ndarray, part: np.ndarray) ->
     (δ = :data:`VALLEY_DEPTH`): > 0 exactly on the valley S, and falling to 0 at its rim so that the
     root, their centroid, does not jump where a vertex enters or leaves S."""
     excess, spread = _energy_excess(embedded, mass, part)
-    depth = VALLEY_DEPTH * np.maximum(spread, 1e-300)
-    return mass * np.maximum(1.0 - excess / depth[part], 0.0)
+    threshold = VALLEY_DEPTH * np.maximum(spread, 1e-300)
+    return mass * np.maximum(1.0 - excess / threshold[part], 0.0)
 
 
 def _part_means(x: np.ndarray, weights: np.ndarray, part: np.ndarray) -> np.ndarray:
@@ -280,13 +293,8 @@ def profiles_from_centres(pairs: Eigenpairs, centres: np.ndarray, resolution: in
     (parts,), one per part, the root at the first: what :func:`intrinsic_profiles` does from its own
     centres (which give its bytes), for the bench's several roots (issue 30, docs/BENCHMARKS.md "One
     geometry": ``bench/multi_root.py``). Not used by the descriptor."""
-    vectors = pairs.vectors[:, pairs.n_parts:]
-    embedded = vectors / np.maximum(pairs.values[pairs.n_parts:], 1e-12)[None, :]
-    part = _parts(pairs)
-    diff = embedded - embedded[np.asarray(centres)][part]
-    distance = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    top = float(distance.max())
-    values = distance / top if top > 0 else np.zeros_like(distance)
+    embedded = _embedding(pairs)
+    values, top = _normalised(_distances_to(embedded, embedded[np.asarray(centres)][_parts(pairs)]))
     found = _skeleton_of_field(pairs, values, top, pairs.vertices[int(centres[0])], resolution, prune_threshold)
     return path_profiles(found.skeleton, found.endpoint_nodes, found.field_length)
 
